@@ -1,0 +1,79 @@
+"""The ``beliefplan`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import warnings
+
+from beliefplan.errors import BeliefplanError
+
+
+def _perception(args: argparse.Namespace) -> int:
+    from beliefplan.dataset import DatasetConfig, load_or_generate
+    from beliefplan.perception.evaluate import format_table, perception_table
+
+    cfg = DatasetConfig(n_probes=args.probes, n_instances=args.instances, seed=args.seed)
+    quiet = args.json
+    if args.no_cache:
+        from beliefplan.dataset import generate
+
+        ds = generate(cfg, workers=args.workers, progress=not quiet)
+    else:
+        ds = load_or_generate(cfg, cache_dir=args.cache_dir, workers=args.workers,
+                              progress=not quiet)
+    train, test = ds.subset(ds.train), ds.subset(~ds.train)
+    result = perception_table(train.recordings, train.y, train.groups, test.recordings, test.y,
+                              n_jobs=args.workers)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"Normalized RMSE over all six properties on the test split "
+              f"({result['n_train']} training and {result['n_test']} test probes, "
+              f"{ds.n_instances} instances)")
+        print(format_table(result))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (exposed for documentation and tests)."""
+    parser = argparse.ArgumentParser(
+        prog="beliefplan",
+        description="Belief-space manipulation planning with haptic perception of food.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    perc = sub.add_parser(
+        "perception",
+        help="probe food in the simulated kitchen and print Table II (NRMSE of nu-SVR "
+             "property regression per action and feature set)")
+    perc.add_argument("--json", action="store_true", help="print the table as JSON only")
+    perc.add_argument("--probes", type=int, default=941, help="probes in the data set")
+    perc.add_argument("--instances", type=int, default=355, help="object instances")
+    perc.add_argument("--seed", type=int, default=0)
+    perc.add_argument("--workers", type=int, default=None,
+                      help="processes for probing and fitting (default: all cores)")
+    perc.add_argument("--cache-dir", default=None,
+                      help="data-set cache (default: $BELIEFPLAN_CACHE or ~/.cache/beliefplan)")
+    perc.add_argument("--no-cache", action="store_true", help="always regenerate the data set")
+    perc.set_defaults(func=_perception)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    try:
+        with warnings.catch_warnings():
+            if getattr(args, "json", False):
+                warnings.simplefilter("ignore")
+            return args.func(args)
+    except BeliefplanError as exc:
+        print(f"beliefplan: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("beliefplan: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

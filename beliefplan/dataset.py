@@ -1,0 +1,310 @@
+"""The haptic data set: probes on object instances, split by instance, cached on disk.
+
+Like the paper's: at least 941 probes on at least 350 instances of the 11 training
+categories, several information-gathering actions per instance (run in sequence, so
+later probes meet the holes and damage of earlier ones), 80/20 split by instance.
+Generation runs in parallel on local processes; every instance's episode depends only
+on its own seed, so the result does not depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing as mp
+import os
+import warnings
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from beliefplan import __version__
+from beliefplan.errors import CacheError, InvalidInputError
+from beliefplan.recording import HapticRecording
+
+FORMAT = 1
+
+
+@dataclass(frozen=True)
+class DatasetConfig:
+    """What to generate.
+
+    Parameters
+    ----------
+    n_probes : int
+        Total probes (the paper: 941).
+    n_instances : int
+        Object instances (the paper: more than 350), spread evenly over the categories.
+    categories : tuple of str or None
+        Default: the catalog's training categories (all but tofu).
+    actions : tuple of str or None
+        Default: the four information-gathering actions.
+    test_fraction : float
+        Share of instances held out.
+    param_jitter : float
+        Relative spread of each action's speed/depth around its default, as a real
+        robot's executions vary.
+    seed : int
+    """
+
+    n_probes: int = 941
+    n_instances: int = 355
+    categories: tuple | None = None
+    actions: tuple | None = None
+    test_fraction: float = 0.2
+    param_jitter: float = 0.1
+    seed: int = 0
+
+    def resolved(self) -> DatasetConfig:
+        """Fill the defaults and validate."""
+        from beliefplan.sim.actions import INFO_ACTIONS, get_action
+        from beliefplan.sim.food.catalog import category_names, get_category
+
+        cats = tuple(self.categories) if self.categories else category_names(include_unseen=False)
+        acts = tuple(self.actions) if self.actions else INFO_ACTIONS
+        for c in cats:
+            get_category(c)
+        for a in acts:
+            get_action(a)
+        if self.n_instances < 2 or self.n_probes < self.n_instances:
+            raise InvalidInputError(
+                f"need n_probes >= n_instances >= 2; got n_probes={self.n_probes}, "
+                f"n_instances={self.n_instances}")
+        if self.n_probes > self.n_instances * len(acts):
+            raise InvalidInputError(
+                f"n_probes={self.n_probes} exceeds one probe per action per instance "
+                f"({self.n_instances} x {len(acts)})")
+        if not 0.0 < self.test_fraction < 1.0:
+            raise InvalidInputError(f"test_fraction must lie in (0, 1); got {self.test_fraction}")
+        return DatasetConfig(self.n_probes, self.n_instances, cats, acts, self.test_fraction,
+                             self.param_jitter, self.seed)
+
+    def key(self) -> str:
+        """Cache key: a hash of the configuration and the package version."""
+        blob = json.dumps({"config": asdict(self.resolved()), "version": __version__,
+                           "format": FORMAT}, sort_keys=True)
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+@dataclass
+class HapticDataset:
+    """Recordings with their labels and provenance.
+
+    Attributes
+    ----------
+    recordings : list of HapticRecording, length n
+    y : numpy.ndarray, shape (n, 6)
+        The category's expert label (the regression target, as in the paper).
+    y_true : numpy.ndarray, shape (n, 6)
+        The instance's true properties the simulation used.
+    groups : numpy.ndarray, shape (n,)
+        Instance ids.
+    categories : numpy.ndarray of str, shape (n,)
+    train : numpy.ndarray of bool, shape (n,)
+        True for the training split.
+    config : DatasetConfig
+    """
+
+    recordings: list
+    y: np.ndarray
+    y_true: np.ndarray
+    groups: np.ndarray
+    categories: np.ndarray
+    train: np.ndarray
+    config: DatasetConfig = field(default_factory=DatasetConfig)
+
+    def __len__(self) -> int:
+        return len(self.recordings)
+
+    def subset(self, mask) -> HapticDataset:
+        """The rows where ``mask`` is true."""
+        idx = np.flatnonzero(mask)
+        return HapticDataset([self.recordings[i] for i in idx], self.y[idx], self.y_true[idx],
+                             self.groups[idx], self.categories[idx], self.train[idx], self.config)
+
+    @property
+    def n_instances(self) -> int:
+        """Distinct object instances."""
+        return len(np.unique(self.groups))
+
+
+def _schedule(cfg: DatasetConfig) -> list[tuple]:
+    """Per instance: (instance id, category, seed, actions) — deterministic in the seed."""
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 1]))
+    n_act = len(cfg.actions)
+    base, extra = divmod(cfg.n_probes, cfg.n_instances)
+    counts = np.full(cfg.n_instances, base)
+    counts[rng.permutation(cfg.n_instances)[:extra]] += 1
+    seeds = np.random.SeedSequence([cfg.seed, 2]).generate_state(cfg.n_instances)
+    jobs, cursor = [], 0
+    for i in range(cfg.n_instances):
+        # rotate the actions so that each gets an even share of the probes
+        acts = [cfg.actions[(cursor + j) % n_act] for j in range(counts[i])]
+        cursor += counts[i]
+        order = rng.permutation(len(acts))
+        jobs.append((i, cfg.categories[i % len(cfg.categories)], int(seeds[i]),
+                     tuple(acts[j] for j in order)))
+    return jobs
+
+
+_KITCHEN = None
+
+
+def _worker_init(seed: int) -> None:
+    global _KITCHEN
+    from beliefplan.sim import Kitchen
+
+    _KITCHEN = Kitchen(seed=seed)
+
+
+def _run_instance(job: tuple, jitter: float) -> list[tuple]:
+    from beliefplan.sim.actions import get_action
+
+    instance_id, category, seed, actions = job
+    rng = np.random.default_rng(seed)
+    obj = _KITCHEN.sample_object(category, rng=rng)
+    obj.instance_id = instance_id
+    out = []
+    for action in actions:
+        params = {}
+        for name, prm in get_action(action).params.items():
+            if name in ("speed", "depth"):
+                v = prm.default * (1.0 + jitter * rng.uniform(-1.0, 1.0))
+                params[name] = float(min(max(v, prm.low), prm.high))
+        rec = _KITCHEN.probe(obj, action, rng=np.random.default_rng(rng.integers(2**63)),
+                             **params)
+        out.append((rec, obj.label.copy(), obj.properties.copy(), instance_id, category))
+    return out
+
+
+def _split(cfg: DatasetConfig, groups: np.ndarray, categories: np.ndarray) -> np.ndarray:
+    """Train mask: per category, a test_fraction share of its instances held out."""
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 3]))
+    test = set()
+    for c in cfg.categories:
+        ids = np.unique(groups[categories == c])
+        n_test = max(1, int(round(cfg.test_fraction * len(ids))))
+        test.update(rng.choice(ids, size=n_test, replace=False).tolist())
+    return ~np.isin(groups, list(test))
+
+
+def generate(config: DatasetConfig | None = None, workers: int | None = None,
+             progress: bool = True) -> HapticDataset:
+    """Probe objects in the kitchen and build the data set (no cache).
+
+    Parameters
+    ----------
+    config : DatasetConfig, optional
+    workers : int, optional
+        Processes; default: the machine's cores. 1 runs in this process.
+    progress : bool
+        Show a progress bar.
+    """
+    cfg = (config or DatasetConfig()).resolved()
+    jobs = _schedule(cfg)
+    workers = (os.cpu_count() or 1) if workers is None else int(workers)
+    if workers < 1:
+        raise InvalidInputError(f"workers must be at least 1; got {workers}")
+    bar = tqdm(total=cfg.n_probes, desc="probing", unit="probe", disable=not progress)
+    rows = []
+    if workers == 1:
+        _worker_init(cfg.seed)
+        for job in jobs:
+            rows.extend(_run_instance(job, cfg.param_jitter))
+            bar.update(len(job[3]))
+    else:
+        # fork needs no __main__ guard in users' scripts; each worker opens its own client
+        method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+        ctx = mp.get_context(method)
+        with ctx.Pool(workers, initializer=_worker_init, initargs=(cfg.seed,)) as pool:
+            from functools import partial
+
+            for res in pool.imap(partial(_run_instance, jitter=cfg.param_jitter), jobs,
+                                 chunksize=2):
+                rows.extend(res)
+                bar.update(len(res))
+    bar.close()
+    recs, y, y_true, groups, cats = zip(*rows, strict=True)
+    groups, cats = np.array(groups), np.array(cats)
+    return HapticDataset(list(recs), np.array(y), np.array(y_true), groups, cats,
+                         _split(cfg, groups, cats), cfg)
+
+
+def default_cache_dir() -> Path:
+    """``$BELIEFPLAN_CACHE`` or ``~/.cache/beliefplan``."""
+    env = os.environ.get("BELIEFPLAN_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "beliefplan"
+
+
+def save(ds: HapticDataset, path: Path) -> None:
+    """Write a data set as ``<path>.npz`` plus a JSON manifest with its checksum."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {f"r{i}": r.data for i, r in enumerate(ds.recordings)}
+    arrays.update(y=ds.y, y_true=ds.y_true, groups=ds.groups, train=ds.train,
+                  categories=ds.categories.astype("U32"))
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(tmp, **arrays)
+    digest = hashlib.sha256(tmp.read_bytes()).hexdigest()
+    manifest = {
+        "format": FORMAT, "version": __version__, "sha256": digest,
+        "config": asdict(ds.config),
+        "recordings": [{"channels": list(r.channels), "rate": r.rate, "action": r.action,
+                        "params": dict(r.params), "meta": dict(r.meta)} for r in ds.recordings],
+    }
+    os.replace(tmp, path.with_suffix(".npz"))
+    path.with_suffix(".json").write_text(json.dumps(manifest))
+
+
+def load(path: Path) -> HapticDataset:
+    """Read a data set written by :func:`save`.
+
+    Raises
+    ------
+    CacheError
+        If a file is missing, unreadable or fails its checksum.
+    """
+    path = Path(path)
+    npz, js = path.with_suffix(".npz"), path.with_suffix(".json")
+    try:
+        manifest = json.loads(js.read_text())
+        blob = npz.read_bytes()
+    except (OSError, ValueError) as exc:
+        raise CacheError(f"cannot read cached data set {path}: {exc}") from exc
+    if hashlib.sha256(blob).hexdigest() != manifest.get("sha256"):
+        raise CacheError(f"cached data set {npz} fails its checksum (damaged or partial)")
+    try:
+        with np.load(npz) as z:
+            recs = [HapticRecording(z[f"r{i}"], tuple(m["channels"]), m["rate"], m["action"],
+                                    m["params"], m["meta"])
+                    for i, m in enumerate(manifest["recordings"])]
+            cfg = manifest["config"]
+            cfg = DatasetConfig(**{**cfg, "categories": tuple(cfg["categories"]),
+                                   "actions": tuple(cfg["actions"])})
+            return HapticDataset(recs, z["y"], z["y_true"], z["groups"], z["categories"],
+                                 z["train"], cfg)
+    except (KeyError, ValueError, TypeError, OSError) as exc:
+        raise CacheError(f"cached data set {npz} is malformed: {exc}") from exc
+
+
+def load_or_generate(config: DatasetConfig | None = None, cache_dir: Path | None = None,
+                     workers: int | None = None, progress: bool = True) -> HapticDataset:
+    """The data set for ``config`` from the cache, generating (and caching) it if needed.
+
+    A damaged cache entry is reported with a warning and rebuilt.
+    """
+    cfg = (config or DatasetConfig()).resolved()
+    path = Path(cache_dir or default_cache_dir()) / f"haptic-{cfg.key()}"
+    if path.with_suffix(".json").exists():
+        try:
+            return load(path)
+        except CacheError as exc:
+            warnings.warn(f"{exc}; rebuilding it", stacklevel=2)
+    ds = generate(cfg, workers=workers, progress=progress)
+    try:
+        save(ds, path)
+    except OSError as exc:
+        warnings.warn(f"could not cache the data set at {path}: {exc}", stacklevel=2)
+    return ds

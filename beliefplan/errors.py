@@ -1,0 +1,100 @@
+"""One exception hierarchy for the whole package.
+
+Every error a user can provoke is a :class:`BeliefplanError`; each subclass also
+derives from the built-in exception a Python user would expect (``KeyError``,
+``ValueError``, ...), so ``except ValueError`` keeps working.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class BeliefplanError(Exception):
+    """Base class of every error raised by beliefplan."""
+
+
+class UnknownNameError(BeliefplanError, KeyError):
+    """A name (action, category, feature set, channel, ...) is not registered.
+
+    Parameters
+    ----------
+    kind : str
+        What was looked up, e.g. ``"action"``.
+    name : str
+        The name that was given.
+    known : iterable of str
+        The names that would have been accepted.
+    """
+
+    def __init__(self, kind: str, name: object, known: Iterable[str]):
+        self.kind = kind
+        self.name = name
+        self.known = tuple(known)
+        super().__init__(f"unknown {kind} {name!r}; known: {', '.join(self.known)}")
+
+    def __str__(self) -> str:  # KeyError would repr() the message
+        return str(self.args[0])
+
+
+class InvalidInputError(BeliefplanError, ValueError):
+    """User input has the wrong shape, type, value or range."""
+
+
+class ParameterRangeError(InvalidInputError):
+    """A numeric parameter lies outside its safe range.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name.
+    value : float
+        The value that was given.
+    low, high : float
+        The closed safe range.
+    context : str
+        Where the parameter belongs, e.g. ``"action 'pierce'"``.
+    """
+
+    def __init__(self, name: str, value: float, low: float, high: float, context: str = ""):
+        self.name, self.value, self.low, self.high = name, value, low, high
+        where = f" of {context}" if context else ""
+        super().__init__(
+            f"parameter {name!r}{where} is {value!r}; its safe range is [{low}, {high}]"
+        )
+
+
+class RecordingError(InvalidInputError):
+    """A haptic recording is malformed (names the channel where one is at fault)."""
+
+
+class NotFittedError(BeliefplanError, AttributeError):
+    """A model was used before ``fit``."""
+
+
+class SimulationError(BeliefplanError, RuntimeError):
+    """The physics went wrong: a tool tunnelled, a state exploded, IK failed.
+
+    Parameters
+    ----------
+    message : str
+        What went wrong.
+    action : str, optional
+        The action that was running.
+    step : int, optional
+        The physics step at which it was detected.
+    """
+
+    def __init__(self, message: str, action: str | None = None, step: int | None = None):
+        self.action, self.step = action, step
+        where = []
+        if action is not None:
+            where.append(f"action {action!r}")
+        if step is not None:
+            where.append(f"step {step}")
+        prefix = f"{' at '.join(where)}: " if where else ""
+        super().__init__(prefix + message)
+
+
+class CacheError(BeliefplanError, OSError):
+    """A cached artefact could not be read or written."""

@@ -1,0 +1,190 @@
+"""The perception contract: a :class:`Perceiver` turns a recording into an :class:`Observation`."""
+
+from __future__ import annotations
+
+import inspect
+from abc import ABC, abstractmethod
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from beliefplan.errors import InvalidInputError, NotFittedError
+from beliefplan.properties import N_PROPERTIES, as_property_array
+from beliefplan.recording import HapticRecording
+
+
+def _frozen(arr: np.ndarray) -> np.ndarray:
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Observation:
+    """What one perception call returns.
+
+    Parameters
+    ----------
+    action : str
+        The information-gathering action whose recording was perceived.
+    mean : numpy.ndarray, shape (6,)
+        Estimate in property space (finite).
+    cov : numpy.ndarray, shape (6, 6)
+        Its error covariance, symmetric positive definite.
+    latent : numpy.ndarray, optional
+        The raw latent code of models that have one (any shape, finite).
+
+    Raises
+    ------
+    InvalidInputError
+        On a wrong shape, a NaN/inf, an asymmetric or not positive definite ``cov``.
+    """
+
+    action: str
+    mean: np.ndarray
+    cov: np.ndarray
+    latent: np.ndarray | None = None
+
+    def __post_init__(self):
+        if not isinstance(self.action, str) or not self.action:
+            raise InvalidInputError(f"action must be a non-empty string; got {self.action!r}")
+        mean = np.array(self.mean, dtype=float)
+        if mean.shape != (N_PROPERTIES,):
+            raise InvalidInputError(
+                f"mean must have shape ({N_PROPERTIES},); got shape {mean.shape}"
+            )
+        if not np.all(np.isfinite(mean)):
+            raise InvalidInputError("mean contains NaN or inf")
+        cov = np.array(self.cov, dtype=float)
+        if cov.shape != (N_PROPERTIES, N_PROPERTIES):
+            raise InvalidInputError(
+                f"cov must have shape ({N_PROPERTIES}, {N_PROPERTIES}); got shape {cov.shape}"
+            )
+        if not np.all(np.isfinite(cov)):
+            raise InvalidInputError("cov contains NaN or inf")
+        tol = 1e-8 * max(1.0, float(np.max(np.abs(cov))))
+        if not np.allclose(cov, cov.T, rtol=0.0, atol=tol):
+            raise InvalidInputError("cov must be symmetric")
+        cov = 0.5 * (cov + cov.T)  # drop rounding-level asymmetry
+        try:
+            np.linalg.cholesky(cov)
+        except np.linalg.LinAlgError:
+            raise InvalidInputError(
+                f"cov must be positive definite; its smallest eigenvalue is "
+                f"{np.linalg.eigvalsh(cov)[0]:.3g}"
+            ) from None
+        latent = None
+        if self.latent is not None:
+            latent = np.array(self.latent, dtype=float)
+            if not np.all(np.isfinite(latent)):
+                raise InvalidInputError("latent contains NaN or inf")
+            latent = _frozen(latent)
+        object.__setattr__(self, "mean", _frozen(mean))
+        object.__setattr__(self, "cov", _frozen(cov))
+        object.__setattr__(self, "latent", latent)
+
+
+def check_is_fitted(obj: object, attrs: Iterable[str] | None = None) -> None:
+    """Raise :class:`~beliefplan.errors.NotFittedError` unless ``obj`` has been fitted.
+
+    Parameters
+    ----------
+    obj : object
+        The model.
+    attrs : iterable of str, optional
+        Learned attributes that must exist; default: any attribute ending in ``_``.
+    """
+    if attrs is None:
+        fitted = any(k.endswith("_") and not k.startswith("__") for k in vars(obj))
+    else:
+        fitted = all(hasattr(obj, a) for a in attrs)
+    if not fitted:
+        raise NotFittedError(
+            f"this {type(obj).__name__} instance is not fitted yet; "
+            f"call fit(recordings, y) before using it"
+        )
+
+
+def check_fit_inputs(recordings, y, groups):
+    """Validate the arguments of :meth:`Perceiver.fit`.
+
+    Returns
+    -------
+    recordings : list of HapticRecording, length n
+    y : numpy.ndarray, shape (n, 6)
+    groups : numpy.ndarray, shape (n,)
+        ``arange(n)`` when ``groups`` is None (each recording its own group).
+    """
+    recs = list(recordings)
+    if not recs:
+        raise InvalidInputError("recordings is empty; need at least one HapticRecording")
+    for i, r in enumerate(recs):
+        if not isinstance(r, HapticRecording):
+            raise InvalidInputError(
+                f"recordings[{i}] is a {type(r).__name__}, not a HapticRecording"
+            )
+    y = as_property_array(y)
+    if y.ndim != 2 or y.shape[0] != len(recs):
+        raise InvalidInputError(
+            f"y must have shape ({len(recs)}, {N_PROPERTIES}), one row per recording; "
+            f"got shape {y.shape}"
+        )
+    if groups is None:
+        groups = np.arange(len(recs))
+    else:
+        groups = np.asarray(groups)
+        if groups.shape != (len(recs),):
+            raise InvalidInputError(
+                f"groups must have shape ({len(recs)},), one object id per recording; "
+                f"got shape {groups.shape}"
+            )
+    return recs, y, groups
+
+
+class Perceiver(ABC):
+    """Abstract perception model, scikit-learn style.
+
+    ``__init__`` only stores parameters; :meth:`fit` learns attributes whose names end
+    in ``_`` and returns ``self``; :meth:`observe` before :meth:`fit` raises
+    :class:`~beliefplan.errors.NotFittedError`.
+    """
+
+    @abstractmethod
+    def fit(self, recordings: Sequence[HapticRecording], y, groups=None) -> Perceiver:
+        """Learn from labelled recordings.
+
+        Parameters
+        ----------
+        recordings : sequence of HapticRecording, length n
+        y : array_like, shape (n, 6)
+            Property labels in [0, 1].
+        groups : array_like, shape (n,), optional
+            Object-instance id of each recording, so that validation never splits one
+            object across training and held-out data.
+
+        Returns
+        -------
+        self
+        """
+
+    @abstractmethod
+    def observe(self, recording: HapticRecording) -> Observation:
+        """Perceive one recording.
+
+        Parameters
+        ----------
+        recording : HapticRecording
+
+        Returns
+        -------
+        Observation
+        """
+
+    def get_params(self) -> dict:
+        """The constructor parameters, by name."""
+        sig = inspect.signature(type(self).__init__)
+        return {k: getattr(self, k) for k in sig.parameters if k != "self"}
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        return f"{type(self).__name__}({args})"

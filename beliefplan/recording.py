@@ -1,0 +1,174 @@
+"""The haptic recording: what one information-gathering probe produced.
+
+Channels follow Table I of Gemici & Saxena, per arm. A channel is named
+``"<arm>.<input>.<component>"``, e.g. ``"right.D1.fz"``; the input code's first letter
+is its set (C configuration, E effort, D dynamics). Any source (the simulated kitchen,
+a real robot, a public data set) can build a :class:`HapticRecording`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+
+from beliefplan.errors import RecordingError
+
+#: Table I inputs and their components, per arm.
+INPUTS: dict[str, tuple[str, ...]] = {
+    "C1": ("x", "y", "z"),
+    "C2": ("qx", "qy", "qz", "qw"),
+    "E1": tuple(f"j{i}" for i in range(1, 8)),
+    "E2": tuple(f"j{i}" for i in range(1, 8)),
+    "E3": ("norm",),
+    "D1": ("fx", "fy", "fz"),
+    "D2": ("tx", "ty", "tz"),
+    "D3": (*(f"p{i:02d}" for i in range(1, 23)), "mean"),
+}
+CHANNELS_PER_ARM = sum(len(c) for c in INPUTS.values())  # 51, as in Table I
+INPUT_SETS = ("C", "E", "D")
+
+
+def arm_channels(arm: str) -> tuple[str, ...]:
+    """Channel names of one arm, in Table I order.
+
+    Parameters
+    ----------
+    arm : str
+        Arm name, e.g. ``"left"``.
+
+    Returns
+    -------
+    tuple of str, length 51
+    """
+    return tuple(f"{arm}.{code}.{comp}" for code, comps in INPUTS.items() for comp in comps)
+
+
+def channel_set(name: str) -> str:
+    """The input set ("C", "E" or "D") of a channel name."""
+    return name.split(".")[1][0]
+
+
+def _check_name(name: object, index: int) -> None:
+    parts = name.split(".") if isinstance(name, str) else []
+    if len(parts) != 3 or not parts[0] or parts[1] not in INPUTS or parts[2] not in INPUTS[parts[1]]:
+        raise RecordingError(
+            f"channel {index} is named {name!r}; expected '<arm>.<input>.<component>' "
+            f"with input in {sorted(INPUTS)} and its Table I components"
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class HapticRecording:
+    """One probe's haptic signals.
+
+    Parameters
+    ----------
+    data : numpy.ndarray, shape (T, C)
+        Samples over time, one column per channel; finite floats.
+    channels : sequence of str, length C
+        Channel names (see the module docstring); unique.
+    rate : float
+        Sample rate in Hz, positive.
+    action : str
+        Name of the information-gathering action that produced it.
+    params : mapping
+        The action's parameters (speed, depth, ...).
+    meta : mapping
+        Provenance: seed, ``sim_steps``, object category, ...
+
+    Raises
+    ------
+    RecordingError
+        On a wrong shape, a channel count that does not match the names, a bad or
+        duplicate name, a NaN/inf sample (naming the channel and the sample), or a
+        non-positive rate.
+    """
+
+    data: np.ndarray
+    channels: tuple[str, ...]
+    rate: float
+    action: str
+    params: Mapping = field(default_factory=dict)
+    meta: Mapping = field(default_factory=dict)
+
+    def __post_init__(self):
+        data = np.asarray(self.data, dtype=float)
+        if data.ndim != 2:
+            raise RecordingError(f"data must be 2-D (T, C); got shape {data.shape}")
+        channels = tuple(self.channels)
+        if data.shape[1] != len(channels):
+            missing = (
+                f"column {len(channels)} has no channel name"
+                if data.shape[1] > len(channels)
+                else f"channel {channels[data.shape[1]]!r} has no data column"
+            )
+            raise RecordingError(
+                f"data has {data.shape[1]} columns but {len(channels)} channel names: {missing}"
+            )
+        if data.shape[0] < 2:
+            raise RecordingError(f"a recording needs at least 2 samples; got {data.shape[0]}")
+        for i, name in enumerate(channels):
+            _check_name(name, i)
+        if len(set(channels)) != len(channels):
+            dup = next(c for c in channels if channels.count(c) > 1)
+            raise RecordingError(f"channel {dup!r} appears more than once")
+        bad = ~np.isfinite(data)
+        if bad.any():
+            t, c = np.argwhere(bad)[0]
+            raise RecordingError(
+                f"channel {channels[c]!r} has a non-finite value ({data[t, c]}) at sample {t}"
+            )
+        rate = float(self.rate)
+        if not np.isfinite(rate) or rate <= 0:
+            raise RecordingError(f"rate must be a positive number of Hz; got {self.rate!r}")
+        if not isinstance(self.action, str) or not self.action:
+            raise RecordingError(f"action must be a non-empty string; got {self.action!r}")
+        data.setflags(write=False)
+        object.__setattr__(self, "data", data)
+        object.__setattr__(self, "channels", channels)
+        object.__setattr__(self, "rate", rate)
+        object.__setattr__(self, "params", MappingProxyType(dict(self.params)))
+        object.__setattr__(self, "meta", MappingProxyType(dict(self.meta)))
+
+    def __reduce__(self):  # read-only mappings do not pickle; rebuild (and revalidate) instead
+        return (HapticRecording, (np.array(self.data), self.channels, self.rate, self.action,
+                                  dict(self.params), dict(self.meta)))
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples T."""
+        return self.data.shape[0]
+
+    @property
+    def duration(self) -> float:
+        """Length in seconds."""
+        return self.n_samples / self.rate
+
+    def channel(self, name: str) -> np.ndarray:
+        """One channel's samples, shape (T,)."""
+        try:
+            return self.data[:, self.channels.index(name)]
+        except ValueError:
+            from beliefplan.errors import UnknownNameError
+
+            raise UnknownNameError("channel", name, self.channels) from None
+
+    def select(self, names: Sequence[str]) -> np.ndarray:
+        """Columns for the given channel names, shape (T, len(names)).
+
+        Raises
+        ------
+        RecordingError
+            Naming the first channel the recording lacks.
+        """
+        index = {c: i for i, c in enumerate(self.channels)}
+        missing = [n for n in names if n not in index]
+        if missing:
+            raise RecordingError(
+                f"recording of action {self.action!r} lacks channel {missing[0]!r} "
+                f"({len(missing)} missing of {len(names)} expected; it has {len(self.channels)})"
+            )
+        return self.data[:, [index[n] for n in names]]

@@ -1,0 +1,268 @@
+"""The food catalog: categories, their expert labels, shapes and instance variability.
+
+Labels are built the paper's way: experts order the categories per property (ties
+allowed) and the ordering is projected linearly onto [0, 1]. The data lives in
+``catalog.json`` so that it can be read and edited without touching code.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from functools import cache
+from importlib import resources
+
+import numpy as np
+
+from beliefplan.errors import InvalidInputError, UnknownNameError
+from beliefplan.properties import PROPERTIES
+
+SHAPES = ("box", "cylinder", "sphere", "capsule")
+
+
+@dataclass(frozen=True)
+class Category:
+    """One food category.
+
+    Parameters
+    ----------
+    name : str
+    label : numpy.ndarray, shape (6,)
+        Expert property label in [0, 1]^6.
+    shape : str
+        One of ``SHAPES``.
+    size : tuple of float
+        Range [low, high] of the first dimension, metres.
+    aspect : tuple of float
+        Further dimensions as multiples of the first.
+    density : float
+        kg/m^3.
+    variability : dict
+        Std of the ripeness and temperature factors and of independent jitter.
+    unseen : bool
+        Never used in training (tofu in the paper).
+    """
+
+    name: str
+    label: np.ndarray
+    shape: str
+    size: tuple[float, float]
+    aspect: tuple[float, ...]
+    density: float
+    variability: dict
+    unseen: bool = False
+
+
+@dataclass
+class FoodState:
+    """What an episode's actions have done to an object; persists across its probes.
+
+    Attributes
+    ----------
+    holes : list of [x, y, depth]
+        Punctures in the object frame (metres); a tool entering one meets no skin.
+    dents : list of [x, y, set]
+        Permanent plastic set of the surface at a point.
+    tensile_damage : float
+        Largest cohesive opening reached by a split, as a fraction of the opening
+        at which the object separates (1 = separated).
+    bend_set : float
+        Permanent bend angle, radians.
+    cracked : bool
+        A brittle fracture has happened.
+    pieces : int
+        Number of pieces the object is in.
+    """
+
+    holes: list = field(default_factory=list)
+    dents: list = field(default_factory=list)
+    tensile_damage: float = 0.0
+    bend_set: float = 0.0
+    cracked: bool = False
+    pieces: int = 1
+
+
+@dataclass
+class FoodObject:
+    """One object instance.
+
+    Parameters
+    ----------
+    category : str
+    properties : numpy.ndarray, shape (6,)
+        The instance's true properties (label plus ripeness/temperature/jitter).
+    label : numpy.ndarray, shape (6,)
+        Its category's expert label (the regression target, as in the paper).
+    shape : str
+    dims : tuple of float
+        Shape dimensions (see ``catalog.json``), metres.
+    mass : float
+        kg.
+    offset : numpy.ndarray, shape (3,)
+        Placement on the board: x, y offset (m) and yaw (rad).
+    instance_id : int
+        Identifies the instance (for grouped data splits).
+    state : FoodState
+    """
+
+    category: str
+    properties: np.ndarray
+    label: np.ndarray
+    shape: str
+    dims: tuple
+    mass: float
+    offset: np.ndarray
+    instance_id: int = 0
+    state: FoodState = field(default_factory=FoodState)
+
+    @property
+    def half_extents(self) -> tuple[float, float, float]:
+        """Bounding half extents (x along the long axis, y, z), metres."""
+        return half_extents(self.shape, self.dims)
+
+    @property
+    def height(self) -> float:
+        """Full height, metres."""
+        return 2.0 * self.half_extents[2]
+
+
+def half_extents(shape: str, dims: tuple) -> tuple[float, float, float]:
+    """Bounding-box half extents of a shape."""
+    if shape == "box":
+        return dims[0], dims[1], dims[2]
+    if shape == "cylinder":
+        return dims[0], dims[0], dims[1]
+    if shape == "sphere":
+        return dims[0], dims[0], dims[0]
+    return dims[1] + dims[0], dims[0], dims[0]  # capsule along x
+
+
+def top_height(shape: str, dims: tuple, x: float, y: float) -> float:
+    """Height of the top surface above the object's centre at local (x, y).
+
+    Returns ``-inf`` outside the footprint.
+    """
+    if shape == "box":
+        return dims[2] if abs(x) <= dims[0] and abs(y) <= dims[1] else -np.inf
+    if shape == "cylinder":
+        return dims[1] if x * x + y * y <= dims[0] ** 2 else -np.inf
+    if shape == "sphere":
+        r2 = dims[0] ** 2 - x * x - y * y
+        return r2**0.5 if r2 > 0 else -np.inf
+    r, hl = dims
+    xc = max(abs(x) - hl, 0.0)
+    r2 = r * r - y * y - xc * xc
+    return r2**0.5 if r2 > 0 else -np.inf
+
+
+def _labels(orderings: dict, names: list[str]) -> dict[str, np.ndarray]:
+    labels = {n: np.zeros(len(PROPERTIES)) for n in names}
+    for j, prop in enumerate(PROPERTIES):
+        groups = orderings[prop]
+        seen = [c for g in groups for c in g]
+        if sorted(seen) != sorted(names):
+            raise InvalidInputError(
+                f"catalog ordering of {prop!r} must list every category exactly once"
+            )
+        for rank, group in enumerate(groups):
+            for c in group:
+                labels[c][j] = rank / (len(groups) - 1)
+    return labels
+
+
+@cache
+def _load() -> tuple[dict[str, Category], dict]:
+    raw = json.loads(resources.files("beliefplan.sim.food").joinpath("catalog.json").read_text())
+    names = list(raw["categories"])
+    labels = _labels(raw["orderings"], names)
+    cats = {}
+    for n, c in raw["categories"].items():
+        labels[n].setflags(write=False)
+        cats[n] = Category(
+            name=n,
+            label=labels[n],
+            shape=c["shape"],
+            size=tuple(c["size"]),
+            aspect=tuple(c["aspect"]),
+            density=float(c["density"]),
+            variability=dict(c["variability"]),
+            unseen=bool(c.get("unseen", False)),
+        )
+    effects = {
+        k: np.array([raw[k][p] for p in PROPERTIES]) for k in ("ripeness_effect", "temperature_effect")
+    }
+    return cats, effects
+
+
+def categories() -> dict[str, Category]:
+    """All categories by name, in catalog order."""
+    return dict(_load()[0])
+
+
+def category_names(include_unseen: bool = True) -> tuple[str, ...]:
+    """Category names; ``include_unseen=False`` gives the training categories."""
+    return tuple(n for n, c in _load()[0].items() if include_unseen or not c.unseen)
+
+
+def get_category(name: str) -> Category:
+    """Look a category up by name.
+
+    Raises
+    ------
+    UnknownNameError
+        Listing the known categories.
+    """
+    cats = _load()[0]
+    if name not in cats:
+        raise UnknownNameError("food category", name, cats)
+    return cats[name]
+
+
+def label_matrix(names=None) -> np.ndarray:
+    """Expert labels, shape (K, 6), for ``names`` (default: all categories)."""
+    names = category_names() if names is None else names
+    return np.stack([get_category(n).label for n in names])
+
+
+def sample_object(category: str, rng: np.random.Generator, instance_id: int = 0) -> FoodObject:
+    """Draw one instance of a category.
+
+    Parameters
+    ----------
+    category : str
+    rng : numpy.random.Generator
+    instance_id : int
+
+    Returns
+    -------
+    FoodObject
+    """
+    cat = get_category(category)
+    _, effects = _load()
+    v = cat.variability
+    props = (
+        cat.label
+        + v["ripeness"] * rng.standard_normal() * effects["ripeness_effect"]
+        + v["temperature"] * rng.standard_normal() * effects["temperature_effect"]
+        + v["jitter"] * rng.standard_normal(len(PROPERTIES))
+    )
+    props = np.clip(props, 0.0, 1.0)
+    first = rng.uniform(*cat.size)
+    dims = (first, *(first * a for a in cat.aspect))
+    if cat.shape == "cylinder":
+        dims = (first, first * cat.aspect[0])
+    hx, hy, hz = half_extents(cat.shape, dims)
+    volume = {"box": 8 * hx * hy * hz, "cylinder": 2 * np.pi * dims[0] ** 2 * dims[1],
+              "sphere": 4 / 3 * np.pi * dims[0] ** 3,
+              "capsule": np.pi * dims[0] ** 2 * (2 * dims[1] + 4 / 3 * dims[0])}[cat.shape]
+    offset = np.array([rng.uniform(-0.01, 0.01), rng.uniform(-0.01, 0.01), rng.uniform(-0.3, 0.3)])
+    return FoodObject(
+        category=category,
+        properties=props,
+        label=cat.label.copy(),
+        shape=cat.shape,
+        dims=tuple(float(d) for d in dims),
+        mass=float(cat.density * volume),
+        offset=offset,
+        instance_id=instance_id,
+    )

@@ -1,0 +1,426 @@
+"""The simulated kitchen: two Panda arms, tools, a cutting board and a food object."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet as p
+from beliefplan.sim import sensors
+from beliefplan.sim.actions import get_action, plan_action, resolve_params, sample_timeline
+from beliefplan.sim.arm import (
+    ACTUATOR_LAG,
+    EE_LINK,
+    FT_JOINT,
+    KD,
+    KNOT_DT,
+    KP,
+    N_JOINTS,
+    REST,
+    TORQUE_LIMIT,
+    Arm,
+    JointTrajectory,
+    search_path,
+)
+from beliefplan.sim.food.catalog import FoodObject, sample_object, top_height
+from beliefplan.sim.material import FORK, AxialContact, BendHinge, CohesiveLink, knife_geometry
+from beliefplan.sim.tools import SPECS, create_tool
+
+from beliefplan.errors import SimulationError
+from beliefplan.recording import HapticRecording
+
+DT = 1.0 / sensors.PHYSICS_RATE
+BOARD_TOP = 0.015
+FOOD_XY = (0.5, 0.0)
+ARM_BASES = {"left": (0.0, 0.32, 0.0), "right": (0.0, -0.32, 0.0)}
+ARMS = ("left", "right")
+MAX_FORCE = 400.0  # N; beyond this the contact state has exploded
+SPLIT_GAUGE = 0.03
+
+
+class Kitchen:
+    """One PyBullet world with two Panda arms, two forks, a knife and two spatulas.
+
+    Parameters
+    ----------
+    seed : int
+        Seeds every stochastic part (object sampling, sensor noise, taxel spread)
+        through ``numpy.random.SeedSequence``; the same seed and calls give
+        bit-identical recordings.
+    gui : bool
+        Open PyBullet's GUI instead of the DIRECT (headless) client.
+
+    Notes
+    -----
+    Each instance owns its own physics client, so kitchens can live side by side.
+    """
+
+    def __init__(self, seed: int = 0, gui: bool = False):
+        self.seed = int(seed)
+        seq = np.random.SeedSequence(self.seed)
+        sensor_seq, object_seq, probe_seq = seq.spawn(3)
+        self.rng = np.random.default_rng(object_seq)
+        self._probe_rng = np.random.default_rng(probe_seq)
+        self.client = p.connect(p.GUI if gui else p.DIRECT)
+        if self.client < 0:
+            raise SimulationError("could not connect to a PyBullet physics server")
+        c = self.client
+        p.setAdditionalSearchPath(search_path(), physicsClientId=c)
+        p.setGravity(0, 0, -9.81, physicsClientId=c)
+        p.setTimeStep(DT, physicsClientId=c)
+        p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=c)
+        table = p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.5, 0.7, 0.35],
+                                       physicsClientId=c)
+        self.table = p.createMultiBody(0, table, -1, [0.45, 0.0, -0.35], physicsClientId=c)
+        board = p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.16, 0.2, BOARD_TOP / 2],
+                                       physicsClientId=c)
+        board_vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[0.16, 0.2, BOARD_TOP / 2],
+                                        rgbaColor=[0.7, 0.5, 0.3, 1], physicsClientId=c)
+        self.board = p.createMultiBody(0, board, board_vis, [*FOOD_XY, BOARD_TOP / 2],
+                                       physicsClientId=c)
+        p.changeDynamics(self.board, -1, lateralFriction=0.8, physicsClientId=c)
+        self.arms = {name: Arm(name, base, c) for name, base in ARM_BASES.items()}
+        # hands working 3 cm apart overlap in their collision boxes; the tools are kept
+        # vertical for a one-axis contact model, so the two arms do not collide
+        left, right = self.arms["left"].robot, self.arms["right"].robot
+        n_links = p.getNumJoints(left, physicsClientId=c)
+        for i in range(-1, n_links):
+            for j in range(-1, n_links):
+                p.setCollisionFilterPair(left, right, i, j, 0, physicsClientId=c)
+        parking = [(0.25, 0.55), (0.3, 0.55), (0.35, 0.55), (0.25, -0.55), (0.3, -0.55)]
+        kinds = ["fork", "fork", "knife", "spatula", "spatula"]
+        self.tools = {}
+        self._parking = {}
+        for i, (kind, xy) in enumerate(zip(kinds, parking, strict=True)):
+            tid = create_tool(kind, [xy[0], xy[1], 0.02], c)
+            self.tools.setdefault(kind, []).append(tid)
+            self._parking[tid] = ([xy[0], xy[1], 0.02], p.getQuaternionFromEuler([math.pi / 2, 0, 0]))
+            p.resetBasePositionAndOrientation(tid, *self._parking[tid], physicsClientId=c)
+        all_tools = [t for ts in self.tools.values() for t in ts]
+        for a in all_tools:
+            for b in all_tools:
+                if a < b:
+                    p.setCollisionFilterPair(a, b, -1, -1, 0, physicsClientId=c)
+        self._pads = {name: sensors.TaxelPad(np.random.default_rng(s))
+                      for name, s in zip(ARMS, sensor_seq.spawn(2), strict=True)}
+        self._food_body: int | None = None
+        # every probe starts from this snapshot, so a recording depends only on the object,
+        # the action and its seed, never on what the kitchen did before
+        self._clean_state = p.saveState(physicsClientId=c)
+        self._instances = 0
+        self.sim_steps = 0
+
+    # -- lifecycle -------------------------------------------------------------------
+    def close(self) -> None:
+        """Disconnect the physics client."""
+        if self.client is not None and p.isConnected(self.client):
+            p.disconnect(self.client)
+        self.client = None
+
+    def __enter__(self) -> Kitchen:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- objects ---------------------------------------------------------------------
+    def sample_object(self, category: str, rng: np.random.Generator | None = None) -> FoodObject:
+        """Draw an instance of a food category.
+
+        Parameters
+        ----------
+        category : str
+            A catalog name (see ``beliefplan.sim.food.catalog.category_names``).
+        rng : numpy.random.Generator, optional
+            Defaults to the kitchen's own stream.
+        """
+        obj = sample_object(category, self.rng if rng is None else rng, self._instances)
+        self._instances += 1
+        return obj
+
+    def _place(self, obj: FoodObject) -> tuple[np.ndarray, float]:
+        c = self.client
+        hx, hy, hz = obj.half_extents
+        centre = np.array([FOOD_XY[0] + obj.offset[0], FOOD_XY[1] + obj.offset[1], BOARD_TOP + hz])
+        yaw = float(obj.offset[2])
+        orn = p.getQuaternionFromEuler([0, 0, yaw])
+        for arm in self.arms.values():
+            arm.detach()
+        if self._food_body is not None:
+            p.removeBody(self._food_body, physicsClientId=c)
+        p.restoreState(self._clean_state, physicsClientId=c)
+        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[hx, hy, hz], physicsClientId=c)
+        self._food_body = p.createMultiBody(obj.mass, col, _food_visual(obj, c), centre.tolist(),
+                                            orn, physicsClientId=c)
+        p.changeDynamics(self._food_body, -1, lateralFriction=0.9, physicsClientId=c)
+        # the object is steadied on the board (the paper's objects are held or rest in
+        # place); the contact model assumes its frame does not tilt
+        hold = p.createConstraint(self._food_body, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0],
+                                  [0, 0, 0], centre.tolist(), childFrameOrientation=orn,
+                                  physicsClientId=c)
+        p.changeConstraint(hold, maxForce=500.0, physicsClientId=c)
+        for tools in self.tools.values():
+            for t in tools:
+                p.setCollisionFilterPair(t, self._food_body, -1, -1, 0, physicsClientId=c)
+        return centre, yaw
+
+    # -- probing ---------------------------------------------------------------------
+    def probe(self, obj: FoodObject, action: str, *, rng: np.random.Generator | None = None,
+              **params) -> HapticRecording:
+        """Run an information-gathering action on an object and record it.
+
+        Parameters
+        ----------
+        obj : FoodObject
+            Its ``state`` is read and updated (holes, set, damage persist).
+        action : str
+            One of ``beliefplan.sim.actions.INFO_ACTIONS``.
+        rng : numpy.random.Generator, optional
+            Sensor noise; defaults to the kitchen's probe stream.
+        **params
+            The action's parameters (speed, depth, ...), checked against safe ranges.
+
+        Returns
+        -------
+        HapticRecording
+            ``meta["sim_steps"]`` holds the number of physics steps taken.
+
+        Raises
+        ------
+        UnknownNameError, ParameterRangeError, SimulationError
+        """
+        spec = get_action(action)
+        prm = resolve_params(action, params)
+        plan = plan_action(action, obj, prm)
+        noise_rng = self._probe_rng if rng is None else rng
+        centre, yaw = self._place(obj)
+        n_steps = int(math.ceil(plan.duration / DT)) + 1
+        times, poses = sample_timeline(plan, KNOT_DT)
+        trajs, tips = {}, {}
+        for name, arm in self.arms.items():
+            kind = spec.tools.get(name)
+            if kind is None:
+                arm.detach()
+                trajs[name] = _hold(arm, n_steps)
+                continue
+            tips[name] = SPECS[kind].tip
+            hand_pos, hand_orn = _hand_path(poses[name], centre, yaw, tips[name])
+            trajs[name] = arm.plan(times, hand_pos, hand_orn, DT, n_steps, action)
+        for name, arm in self.arms.items():
+            arm.reset(trajs[name].q[0])
+            if name in spec.tools:
+                arm.attach(self._tool_for(name, spec.tools[name]))
+        contacts = _contacts(obj, spec, plan)
+        link = CohesiveLink(obj, SPLIT_GAUGE) if action == "split" else None
+        hinge = BendHinge(obj) if action == "bend" else None
+        raw = self._run(action, obj, plan, trajs, tips, contacts, link, hinge, spec, n_steps)
+        for contact in contacts.values():
+            contact.commit(obj)
+        for model in (link, hinge):
+            if model is not None:
+                model.commit(obj)
+        self.sim_steps += n_steps
+        raw_rec = {arm: sensors.arm_signals(*raw[arm], self._pads[arm]) for arm in spec.recorded}
+        meta = {"kitchen_seed": self.seed, "sim_steps": n_steps, "category": obj.category,
+                "instance_id": obj.instance_id, "depth_used": plan.depth}
+        return sensors.sample(raw_rec, noise_rng, action, prm, meta)
+
+    def _tool_for(self, arm: str, kind: str) -> int:
+        tools = self.tools[kind]
+        return tools[0] if arm == "right" or len(tools) == 1 else tools[1]
+
+    def _run(self, action, obj, plan, trajs, tips, contacts, link, hinge, spec, n_steps):
+        """The physics loop: control, contact forces, sensing. Returns raw per-step signals."""
+        c = self.client
+        names = ARMS
+        robots = [self.arms[n].robot for n in names]
+        joints = list(range(N_JOINTS))
+        q_des = np.concatenate([trajs[n].q for n in names], axis=1)
+        qd_des = np.concatenate([trajs[n].qd for n in names], axis=1)
+        tau_ff = np.concatenate([trajs[n].tau_ff for n in names], axis=1)
+        kp, kd, limit = np.tile(KP, 2), np.tile(KD, 2), np.tile(TORQUE_LIMIT, 2)
+        alpha = DT / ACTUATOR_LAG
+        tau = tau_ff[0].copy()
+        e1_log = np.empty((n_steps, 2 * N_JOINTS))
+        e2_log = np.empty((n_steps, 2 * N_JOINTS))
+        pose_log = {n: [] for n in names}
+        wrench_log = {n: [] for n in names}
+        load_log = {n: [] for n in names}
+        food = self._food_body
+        centre_z = p.getBasePositionAndOrientation(food, physicsClientId=c)[0][2]
+        tops = {n: top_height(obj.shape, obj.dims, *plan.entries[n]) for n in contacts}
+        working = [n for n in names if n in tips]
+        tool_ids = {n: self.arms[n].tool for n in working}
+        cons = {n: self.arms[n].constraint for n in working}
+        rec = [n for n in names if n in spec.recorded]
+        hinge_phi0 = None
+        prev_theta = 0.0
+        floor_z = BOARD_TOP - 0.002
+        for k in range(n_steps):
+            states = p.getJointStates(robots[0], joints, physicsClientId=c) + p.getJointStates(
+                robots[1], joints, physicsClientId=c)
+            q = np.array([s[0] for s in states])
+            qd = np.array([s[1] for s in states])
+            e1 = tau_ff[k] + kp * (q_des[k] - q) + kd * (qd_des[k] - qd)
+            tau += alpha * (e1 - tau)
+            np.minimum(tau, limit, out=tau)
+            np.maximum(tau, -limit, out=tau)
+            e1_log[k], e2_log[k] = e1, tau
+            p.setJointMotorControlArray(robots[0], joints, p.TORQUE_CONTROL,
+                                        forces=tau[:N_JOINTS].tolist(), physicsClientId=c)
+            p.setJointMotorControlArray(robots[1], joints, p.TORQUE_CONTROL,
+                                        forces=tau[N_JOINTS:].tolist(), physicsClientId=c)
+            fpos, forn = p.getBasePositionAndOrientation(food, physicsClientId=c)
+            fvel = p.getBaseVelocity(food, physicsClientId=c)[0]
+            fyaw = math.atan2(2.0 * (forn[3] * forn[2] + forn[0] * forn[1]),
+                              1.0 - 2.0 * (forn[1] ** 2 + forn[2] ** 2))
+            cy, sy = math.cos(fyaw), math.sin(fyaw)
+            tip_w, tip_v, local = {}, {}, {}
+            for i, n in enumerate(names):
+                ls = p.getLinkState(robots[i], EE_LINK, computeLinkVelocity=1,
+                                    physicsClientId=c)
+                if n in rec:
+                    pose_log[n].append(ls[4] + ls[5])
+                if n not in tips:
+                    continue
+                m = p.getMatrixFromQuaternion(ls[5])
+                L = tips[n]
+                r = (m[2] * L, m[5] * L, m[8] * L)
+                pw = (ls[4][0] + r[0], ls[4][1] + r[1], ls[4][2] + r[2])
+                v, w = ls[6], ls[7]
+                tip_w[n] = pw
+                tip_v[n] = (v[0] + w[1] * r[2] - w[2] * r[1], v[1] + w[2] * r[0] - w[0] * r[2],
+                            v[2] + w[0] * r[1] - w[1] * r[0])
+                dx, dy = pw[0] - fpos[0], pw[1] - fpos[1]
+                local[n] = (cy * dx + sy * dy, -sy * dx + cy * dy, pw[2] - fpos[2])
+                if pw[2] < floor_z or not math.isfinite(pw[2]):
+                    raise SimulationError(
+                        f"{n} {spec.tools[n]} tunnelled through the food to z={pw[2]:.4f} m",
+                        action=action, step=k)
+            if abs(fpos[2] - centre_z) > 0.15 or not math.isfinite(fpos[2]):
+                raise SimulationError(f"the {obj.category} was thrown off the board",
+                                      action=action, step=k)
+            forces = {n: [0.0, 0.0, 0.0] for n in working}
+            for n, contact in contacts.items():
+                if hinge is not None and n == "right":
+                    continue
+                depth = tops[n] - local[n][2]
+                fz = contact.force(depth, fvel[2] - tip_v[n][2], DT)
+                forces[n][2] += fz
+            if link is not None:
+                (xr, yr, zr), (xl, yl, zl) = local["right"], local["left"]
+                inserted = tops["right"] - zr > 0.002 and tops["left"] - zl > 0.002
+                dist = math.hypot(xl - xr, yl - yr)
+                f = link.force(dist - SPLIT_GAUGE) if inserted else 0.0
+                ux, uy = (xl - xr) / dist, (yl - yr) / dist
+                wx, wy = cy * ux - sy * uy, sy * ux + cy * uy
+                forces["right"][0] += f * wx
+                forces["right"][1] += f * wy
+                forces["left"][0] -= f * wx
+                forces["left"][1] -= f * wy
+            if hinge is not None:
+                x_rel, z_rel = local["right"][0] - plan.hinge[0], local["right"][2] - plan.hinge[1]
+                phi = math.atan2(z_rel, x_rel)
+                if hinge_phi0 is None:
+                    hinge_phi0 = phi
+                theta = phi - hinge_phi0
+                rate = (theta - prev_theta) / DT
+                prev_theta = theta
+                ct, st = math.cos(theta), math.sin(theta)
+                z_unrot = -st * x_rel + ct * z_rel
+                depth = tops["right"] - (plan.hinge[1] + z_unrot)
+                f_ax = contacts["right"].force(depth, (fvel[2] - tip_v["right"][2]) * ct, DT)
+                moment = hinge.moment(theta, rate) if depth > 0.002 else 0.0
+                rad = math.hypot(x_rel, z_rel)
+                fx = -st * f_ax + moment / rad * math.sin(phi)
+                fz = ct * f_ax - moment / rad * math.cos(phi)
+                forces["right"][0] += cy * fx
+                forces["right"][1] += sy * fx
+                forces["right"][2] += fz
+            for n in working:
+                f = forces[n]
+                mag = math.sqrt(f[0] ** 2 + f[1] ** 2 + f[2] ** 2)
+                if not mag < MAX_FORCE:
+                    raise SimulationError(
+                        f"contact force on the {n} {spec.tools[n]} exploded ({mag:.1f} N)",
+                        action=action, step=k)
+                if mag > 0.0:
+                    p.applyExternalForce(tool_ids[n], -1, f, tip_w[n], p.WORLD_FRAME,
+                                         physicsClientId=c)
+                    p.applyExternalForce(food, -1, [-f[0], -f[1], -f[2]], tip_w[n],
+                                         p.WORLD_FRAME, physicsClientId=c)
+            p.stepSimulation(physicsClientId=c)
+            # reaction forces exist only after a step: a reading before the first one would
+            # be left over from the previous probe
+            for i, n in enumerate(names):
+                if n in rec:
+                    wrench_log[n].append(p.getJointState(robots[i], FT_JOINT,
+                                                         physicsClientId=c)[2])
+                    load_log[n].append(p.getConstraintState(cons[n], physicsClientId=c)
+                                       if n in cons else (0.0,) * 6)
+        out = {}
+        for i, n in enumerate(names):
+            if n not in rec:
+                continue
+            poses = np.array(pose_log[n])
+            sl = slice(i * N_JOINTS, (i + 1) * N_JOINTS)
+            out[n] = (poses[:, :3], poses[:, 3:], e1_log[:, sl], e2_log[:, sl],
+                      np.array(wrench_log[n]), np.array(load_log[n]))
+        return out
+
+
+def _food_visual(obj: FoodObject, client: int) -> int:
+    colour = [0.8, 0.6, 0.3, 1]
+    if obj.shape == "sphere":
+        return p.createVisualShape(p.GEOM_SPHERE, radius=obj.dims[0], rgbaColor=colour,
+                                   physicsClientId=client)
+    if obj.shape == "cylinder":
+        return p.createVisualShape(p.GEOM_CYLINDER, radius=obj.dims[0], length=2 * obj.dims[1],
+                                   rgbaColor=colour, physicsClientId=client)
+    if obj.shape == "capsule":
+        return p.createVisualShape(p.GEOM_CAPSULE, radius=obj.dims[0], length=2 * obj.dims[1],
+                                   visualFrameOrientation=p.getQuaternionFromEuler([0, math.pi / 2, 0]),
+                                   rgbaColor=colour, physicsClientId=client)
+    return p.createVisualShape(p.GEOM_BOX, halfExtents=obj.half_extents, rgbaColor=colour,
+                               physicsClientId=client)
+
+
+def _hand_path(poses: np.ndarray, centre: np.ndarray, yaw: float, tip: float):
+    """Grasp-point positions (K, 3) and quaternions (K, 4) for tool-tip poses (K, 4)."""
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    pos, orn = [], []
+    for x, y, z, tilt in poses:
+        q = p.getQuaternionFromEuler([math.pi, -tilt, yaw])
+        m = p.getMatrixFromQuaternion(q)
+        tip_w = centre + np.array([cy * x - sy * y, sy * x + cy * y, z])
+        pos.append(tip_w - tip * np.array([m[2], m[5], m[8]]))
+        orn.append(q)
+    return np.array(pos), np.array(orn)
+
+
+def _hold(arm: Arm, n_steps: int) -> JointTrajectory:
+    """Stay at the rest pose under gravity compensation."""
+    q = np.tile(REST, (n_steps, 1))
+    zeros = np.zeros_like(q)
+    g = p.calculateInverseDynamics(arm.robot, list(REST) + [0.006, 0.006], [0.0] * 9, [0.0] * 9,
+                                   physicsClientId=arm.client)[:N_JOINTS]
+    return JointTrajectory(q, zeros, zeros, np.tile(g, (n_steps, 1)))
+
+
+def _contacts(obj: FoodObject, spec, plan) -> dict:
+    """One axial contact model per working tool, entering at the plan's entry points."""
+    out = {}
+    for arm, kind in spec.tools.items():
+        x, y = plan.entries[arm]
+        if kind == "knife":
+            hx, hy, _ = obj.half_extents
+            geom = knife_geometry(2.0 * min(hy, 0.05))
+        else:
+            geom = FORK
+        contact = AxialContact(obj, geom, x, y)
+        if arm in plan.preinserted:  # the steadying fork is already through the skin
+            contact.punctured = True
+            contact.touched = True
+            contact.front = max(contact.front, plan.preinserted[arm])
+        out[arm] = contact
+    return out

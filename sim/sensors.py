@@ -1,0 +1,131 @@
+"""Sensors after Table I: raw per-step readings to a sampled, noisy HapticRecording.
+
+Physics runs at 240 Hz; the recording is sampled at 120 Hz after a causal anti-alias
+filter, with additive noise and quantization per channel kind (magnitudes of a Panda's
+encoders and joint-torque sensing, a wrist force/torque sensor and a taxel pad).
+Without this model the solver's step-to-step jitter dominates the spectrum.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.signal import butter, sosfilt, sosfilt_zi
+
+from beliefplan.recording import INPUTS, HapticRecording, arm_channels
+
+PHYSICS_RATE = 240.0
+DECIMATE = 2
+SAMPLE_RATE = PHYSICS_RATE / DECIMATE
+N_TAXELS = 22
+GRIP_FORCE = 20.0  # N squeezing the handle
+TAXEL_FULL_SCALE = 8.0  # N per taxel at the top of the range
+TAXEL_COUNTS = 4095
+
+# noise std and quantization step per Table I input
+NOISE = {"C1": 1e-4, "C2": 2e-4, "E1": 0.02, "E2": 0.05, "E3": 0.0, "D1": 0.03, "D2": 0.003,
+         "D3": 8.0}
+QUANTUM = {"C1": 1e-5, "C2": 1e-5, "E1": 0.01, "E2": 0.01, "E3": 0.01, "D1": 0.005,
+           "D2": 0.0005, "D3": 1.0}
+_SOS = butter(2, 30.0, fs=PHYSICS_RATE, output="sos")
+_ZI = sosfilt_zi(_SOS)
+
+
+def _per_channel(table: dict) -> np.ndarray:
+    return np.concatenate([np.full(len(c), table[k]) for k, c in INPUTS.items()])
+
+
+_NOISE, _QUANTUM = _per_channel(NOISE), _per_channel(QUANTUM)
+_E1 = slice(7, 14)
+_E2 = slice(14, 21)
+_E3 = 21
+
+
+class TaxelPad:
+    """Two finger pads of 11 taxels squeezing a tool handle.
+
+    The handle's load in the hand frame (force f, moment m) redistributes the grip
+    preload over the taxels: force along the opening axis loads one pad and relieves
+    the other, moments tilt the handle against the pads' ends, axial load shears.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Draws the fixed per-taxel sensitivity spread of this pad.
+    """
+
+    def __init__(self, rng: np.random.Generator):
+        u = np.tile(np.linspace(-0.012, 0.012, 11), 2)  # along the handle
+        side = np.repeat([1.0, -1.0], 11)  # which finger
+        self.gain = rng.uniform(0.85, 1.15, N_TAXELS)
+        # rows: f_x, f_y, f_z, m_x, m_y, m_z -> taxel force, N
+        lever = u / 0.012  # -1 .. 1 along the pad
+        self.coupling = np.stack([
+            np.full(N_TAXELS, 0.05 / 11.0),  # f_x presses the handle along the pads
+            side / 11.0,  # f_y along the opening axis: one pad loads, the other relieves
+            # axial load rides on pad friction: the shear shifts pressure to the leading edge
+            (0.1 + 0.5 * lever) / 11.0,
+            side * lever / (11 * 0.012) * 0.5,  # m_x tilts the handle between the fingers
+            lever / (11 * 0.012) * 0.3,  # m_y rolls it along the pads
+            side * 0.6 / 11.0,  # m_z twists it
+        ])
+
+    def counts(self, load: np.ndarray) -> np.ndarray:
+        """Taxel readings for loads (N, 6) in the hand frame; returns (N, 23) with the mean."""
+        force = GRIP_FORCE / N_TAXELS + load @ self.coupling
+        raw = np.clip(force * self.gain, 0.0, TAXEL_FULL_SCALE) / TAXEL_FULL_SCALE * TAXEL_COUNTS
+        return np.concatenate([raw, raw.mean(axis=1, keepdims=True)], axis=1)
+
+
+def arm_signals(ee_pos, ee_quat, e1, e2, wrench, handle_load, pad: TaxelPad) -> np.ndarray:
+    """Stack one arm's per-step raw signals in Table I order.
+
+    Parameters
+    ----------
+    ee_pos : numpy.ndarray, shape (N, 3)
+    ee_quat : numpy.ndarray, shape (N, 4)
+    e1, e2 : numpy.ndarray, shape (N, 7)
+        Desired and applied joint efforts.
+    wrench : numpy.ndarray, shape (N, 6)
+        Wrist force/torque sensor.
+    handle_load : numpy.ndarray, shape (N, 6)
+        Load the tool puts on the fingers.
+    pad : TaxelPad
+
+    Returns
+    -------
+    numpy.ndarray, shape (N, 51)
+    """
+    e3 = np.linalg.norm(e1 - e2, axis=1, keepdims=True)
+    return np.concatenate([ee_pos, ee_quat, e1, e2, e3, wrench, pad.counts(handle_load)], axis=1)
+
+
+def sample(raw_by_arm: dict, rng: np.random.Generator, action: str, params: dict,
+           meta: dict) -> HapticRecording:
+    """Filter, decimate, add noise and quantize per-step signals into a recording.
+
+    Parameters
+    ----------
+    raw_by_arm : dict of str to numpy.ndarray, shape (N, 51)
+        Per-step signals of each recorded arm.
+    rng : numpy.random.Generator
+        Sensor noise.
+    action : str
+    params, meta : dict
+
+    Returns
+    -------
+    HapticRecording
+        Sampled at ``SAMPLE_RATE``.
+    """
+    blocks, names = [], []
+    for arm, raw in raw_by_arm.items():
+        # start the filter at rest on the first reading, as a sensor that was already on
+        filtered = sosfilt(_SOS, raw, axis=0, zi=_ZI[:, :, None] * raw[0][None, None, :])[0]
+        x = filtered[::DECIMATE]
+        x = x + rng.standard_normal(x.shape) * _NOISE
+        x[:, _E3] = np.linalg.norm(x[:, _E1] - x[:, _E2], axis=1)  # deviation of the sensed efforts
+        x = np.round(x / _QUANTUM) * _QUANTUM
+        blocks.append(x)
+        names.extend(arm_channels(arm))
+    return HapticRecording(np.concatenate(blocks, axis=1), tuple(names), SAMPLE_RATE, action,
+                           params, meta)

@@ -1,0 +1,269 @@
+"""SVRPerceiver, Observation and perception_table on synthetic haptic recordings.
+
+The synthetic "physics": an object has hidden properties y in [0, 1]^6. Its D channels carry
+a sinusoid plus a decay whose log-amplitude is a fixed linear function of y (one per action)
+and whose frequency and time constant follow one property each; C and E channels are white
+noise of random scale, unrelated to y. Recordings of one object share a group id.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from beliefplan.errors import (
+    InvalidInputError,
+    NotFittedError,
+    ParameterRangeError,
+    UnknownNameError,
+)
+from beliefplan.features import FEATURE_SETS
+from beliefplan.perception import (
+    Observation,
+    Perceiver,
+    SVRPerceiver,
+    check_is_fitted,
+    format_table,
+    nrmse,
+    perception_table,
+)
+from beliefplan.recording import HapticRecording, arm_channels, channel_set
+
+RATE = 40.0
+T = 320
+CHANNELS = arm_channels("right")
+_SETS = np.array([channel_set(c) for c in CHANNELS])
+D_IDX = np.flatnonzero(_SETS == "D")
+CE_IDX = np.flatnonzero(_SETS != "D")
+ACTIONS = ("bend", "pierce")
+_MIX = np.random.default_rng(20240)
+W = {a: _MIX.normal(size=(D_IDX.size, 6)) for a in ACTIONS}
+FREQ_PROP = {a: _MIX.integers(0, 6, size=D_IDX.size) for a in ACTIONS}
+SMALL_GRID = {"nu_grid": (0.25, 0.75), "C_grid": (0.1, 1.0)}
+
+
+def make_data(n_objects, reps=2, seed=0, first_id=0):
+    """Recordings, labels (n, 6) and object ids (n,) for ``n_objects`` x 2 actions x reps."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(T)[:, None] / RATE
+    recs, ys, groups = [], [], []
+    for i, y in enumerate(rng.uniform(size=(n_objects, 6))):
+        for a in ACTIONS:
+            for _ in range(reps):
+                data = 0.05 * rng.normal(size=(T, len(CHANNELS)))
+                data[:, CE_IDX] *= rng.lognormal(0.0, 0.7, size=CE_IDX.size)
+                amp = 10.0 ** (0.6 * W[a] @ y + rng.normal(0.0, 0.05, size=D_IDX.size))
+                f = 0.8 + 8.0 * y[FREQ_PROP[a]]
+                tau = 0.2 + 2.0 * y[(FREQ_PROP[a] + 1) % 6]
+                phase = rng.uniform(0.0, 2 * np.pi, size=D_IDX.size)
+                data[:, D_IDX] += amp * (np.sin(2 * np.pi * f * t + phase) + np.exp(-t / tau))
+                recs.append(HapticRecording(data, CHANNELS, RATE, a, meta={"object": i}))
+                ys.append(y)
+                groups.append(first_id + i)
+    return recs, np.array(ys), np.array(groups)
+
+
+@pytest.fixture(scope="module")
+def train():
+    return make_data(16, seed=1)
+
+
+@pytest.fixture(scope="module")
+def test_data():
+    return make_data(8, seed=2, first_id=100)
+
+
+@pytest.fixture(scope="module")
+def fitted(train):
+    return SVRPerceiver(**SMALL_GRID).fit(*train)
+
+
+# -- Observation ------------------------------------------------------------------------
+
+
+def test_observation_validates():
+    obs = Observation("pierce", np.full(6, 0.5), 0.01 * np.eye(6))
+    assert obs.mean.shape == (6,) and not obs.cov.flags.writeable and obs.latent is None
+    with pytest.raises(InvalidInputError, match="mean"):
+        Observation("pierce", np.zeros(5), np.eye(6))
+    with pytest.raises(InvalidInputError, match="NaN"):
+        Observation("pierce", np.array([np.nan, 0, 0, 0, 0, 0]), np.eye(6))
+    with pytest.raises(InvalidInputError, match="cov"):
+        Observation("pierce", np.zeros(6), np.eye(5))
+    asym = np.eye(6)
+    asym[0, 1] = 0.5
+    with pytest.raises(InvalidInputError, match="symmetric"):
+        Observation("pierce", np.zeros(6), asym)
+    with pytest.raises(InvalidInputError, match="positive definite"):
+        Observation("pierce", np.zeros(6), np.diag([1, 1, 1, 1, 1, 0.0]))
+    with pytest.raises(InvalidInputError, match="action"):
+        Observation("", np.zeros(6), np.eye(6))
+    with pytest.raises(InvalidInputError, match="latent"):
+        Observation("pierce", np.zeros(6), np.eye(6), latent=[np.inf])
+
+
+# -- the estimator contract -------------------------------------------------------------
+
+
+def test_init_only_stores_parameters():
+    m = SVRPerceiver(feature_sets="D", cv=4)
+    assert m.get_params() == {
+        "feature_sets": "D",
+        "nu_grid": (0.25, 0.5, 0.75),
+        "C_grid": (0.01, 0.1, 1.0),
+        "cv": 4,
+        "n_jobs": None,
+    }
+    assert not [k for k in vars(m) if k.endswith("_")]
+    assert repr(m).startswith("SVRPerceiver(feature_sets='D'")
+    assert isinstance(m, Perceiver)
+
+
+def test_not_fitted(train):
+    m = SVRPerceiver()
+    with pytest.raises(NotFittedError, match=r"SVRPerceiver.*call fit"):
+        m.observe(train[0][0])
+    with pytest.raises(NotFittedError):
+        check_is_fitted(m)
+    with pytest.raises(AttributeError):  # NotFittedError is an AttributeError too
+        m.predict(train[0][:2])
+
+
+def test_fit_returns_self_and_learned_attributes(fitted):
+    assert fitted.actions_ == ACTIONS
+    check_is_fitted(fitted)
+    for a in ACTIONS:
+        assert fitted.feature_set_[a] in FEATURE_SETS
+        assert len(fitted.models_[a]) == 6
+        assert set(fitted.set_scores_[a]) == set(FEATURE_SETS)
+        assert fitted.cv_nrmse_[a] == min(fitted.set_scores_[a].values())
+        chosen = fitted.feature_set_[a].split("+")
+        assert all(channel_set(c) in chosen for c in fitted.channels_[a])
+
+
+# -- quality ----------------------------------------------------------------------------
+
+
+def test_beats_mean_predictor_on_held_out_objects(fitted, train, test_data):
+    recs, y, _ = test_data
+    pred = fitted.predict(recs)
+    assert pred.shape == (len(recs), 6)
+    actions = np.array([r.action for r in recs])
+    train_actions = np.array([r.action for r in train[0]])
+    for a in ACTIONS:
+        m = actions == a
+        mean = train[1][train_actions == a].mean(axis=0)
+        baseline = nrmse(y[m], np.broadcast_to(mean, y[m].shape))
+        assert nrmse(y[m], pred[m]) < 0.6 * baseline
+        assert "D" in fitted.feature_set_[a]  # the informative channels are chosen
+
+
+def test_observation_from_observe(fitted, test_data):
+    for rec in test_data[0][:4]:
+        obs = fitted.observe(rec)
+        assert isinstance(obs, Observation)
+        assert obs.action == rec.action
+        assert np.all((obs.mean >= 0) & (obs.mean <= 1))
+        np.testing.assert_array_equal(obs.cov, obs.cov.T)
+        assert np.all(np.linalg.eigvalsh(obs.cov) > 0)
+        np.testing.assert_array_equal(obs.mean, fitted.predict([rec])[0])
+
+
+def test_cov_reflects_cv_error(fitted):
+    for a in ACTIONS:
+        # trace / 6 is the mean squared out-of-fold error (+ jitter)
+        assert np.trace(fitted.cov_[a]) / 6 == pytest.approx(fitted.cv_nrmse_[a] ** 2 + 1e-4)
+
+
+def test_unknown_action(fitted):
+    rec = HapticRecording(np.zeros((T, len(CHANNELS))), CHANNELS, RATE, "juggle")
+    with pytest.raises(UnknownNameError, match="unknown action 'juggle'; known: bend, pierce"):
+        fitted.observe(rec)
+
+
+def test_missing_channel_at_observe(fitted):
+    keep = [i for i, c in enumerate(CHANNELS) if c != "right.D1.fz"]
+    rec = HapticRecording(np.zeros((T, len(keep))), [CHANNELS[i] for i in keep], RATE, "bend")
+    with pytest.raises(InvalidInputError, match=r"right\.D1\.fz"):
+        fitted.observe(rec)
+
+
+def test_deterministic(train, test_data):
+    kw = {"feature_sets": {"bend": "D", "pierce": "C+D"}, "nu_grid": (0.5,), "C_grid": (0.1, 1.0)}
+    a = SVRPerceiver(**kw).fit(*train)
+    b = SVRPerceiver(**kw).fit(*train)
+    np.testing.assert_array_equal(a.predict(test_data[0]), b.predict(test_data[0]))
+    for act in ACTIONS:
+        np.testing.assert_array_equal(a.cov_[act], b.cov_[act])
+    assert a.feature_set_ == {"bend": "D", "pierce": "C+D"}
+
+
+def test_groups_none_means_one_group_per_recording(train):
+    recs, y, _ = train
+    m = SVRPerceiver(feature_sets="D", nu_grid=(0.5,), C_grid=(1.0,)).fit(recs, y)
+    assert m.feature_set_ == {"bend": "D", "pierce": "D"}
+
+
+def test_fit_input_errors(train):
+    recs, y, groups = train
+    with pytest.raises(InvalidInputError, match="object group"):
+        SVRPerceiver(feature_sets="D", cv=3).fit(recs, y, np.arange(len(recs)) % 2)
+    with pytest.raises(InvalidInputError, match="y must have shape"):
+        SVRPerceiver().fit(recs, y[:-1], groups)
+    with pytest.raises(InvalidInputError, match="groups"):
+        SVRPerceiver().fit(recs, y, groups[:-1])
+    with pytest.raises(UnknownNameError, match="feature set 'F'"):
+        SVRPerceiver(feature_sets="F").fit(recs, y, groups)
+    with pytest.raises(UnknownNameError, match="feature set 'X'"):
+        SVRPerceiver(feature_sets={"bend": "X", "pierce": "D"}).fit(recs, y, groups)
+    with pytest.raises(InvalidInputError, match="no entry for action 'pierce'"):
+        SVRPerceiver(feature_sets={"bend": "D"}).fit(recs, y, groups)
+    with pytest.raises(ParameterRangeError, match="nu_grid"):
+        SVRPerceiver(nu_grid=(0.0,)).fit(recs, y, groups)
+    with pytest.raises(ParameterRangeError, match="C_grid"):
+        SVRPerceiver(C_grid=(-1.0,)).fit(recs, y, groups)
+    with pytest.raises(InvalidInputError, match="cv"):
+        SVRPerceiver(cv=1).fit(recs, y, groups)
+    with pytest.raises(InvalidInputError, match="empty"):
+        SVRPerceiver().fit([], np.zeros((0, 6)))
+
+
+# -- evaluation -------------------------------------------------------------------------
+
+
+def test_nrmse():
+    assert nrmse(np.zeros((2, 6)), np.full((2, 6), 0.5)) == pytest.approx(0.5)
+    assert nrmse([0.0, 1.0], [0.0, 1.0]) == 0.0
+    with pytest.raises(InvalidInputError, match="same shape"):
+        nrmse(np.zeros((2, 6)), np.zeros((3, 6)))
+    with pytest.raises(InvalidInputError, match="empty"):
+        nrmse(np.zeros((0, 6)), np.zeros((0, 6)))
+
+
+def test_perception_table(train, test_data):
+    result = perception_table(
+        *train,
+        test_data[0],
+        test_data[1],
+        feature_sets=("C", "D"),
+        nu_grid=(0.5,),
+        C_grid=(0.1, 1.0),
+    )
+    assert set(result) == {"n_train", "n_test", "actions", "mean_predictor", "best_set"}
+    assert result["n_train"] == len(train[0]) and result["n_test"] == len(test_data[0])
+    assert set(result["actions"]) == set(ACTIONS)
+    for a in ACTIONS:
+        row = result["actions"][a]
+        assert set(row) == {"C", "D"}
+        assert row["D"] < row["C"]  # dynamics carry the properties here
+        assert row["D"] < 0.6 * result["mean_predictor"][a]
+        assert result["best_set"][a] == "D"
+    assert json.loads(json.dumps(result)) == result
+
+    text = format_table(result)
+    lines = text.splitlines()
+    assert any(line.startswith("mean predictor") for line in lines)
+    assert lines[-1].split() == ["best", "set", "D", "D"]
+    assert f"{result['actions']['bend']['D']:.3f}" in text
+    with pytest.raises(UnknownNameError, match="feature set"):
+        perception_table(*train, test_data[0], test_data[1], feature_sets=("Z",))

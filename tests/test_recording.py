@@ -1,0 +1,110 @@
+"""Validation of HapticRecording."""
+
+import numpy as np
+import pytest
+
+from beliefplan.errors import InvalidInputError, RecordingError, UnknownNameError
+from beliefplan.recording import CHANNELS_PER_ARM, HapticRecording, arm_channels, channel_set
+
+CHANNELS = arm_channels("left")
+
+
+def _data(t=20, c=CHANNELS_PER_ARM):
+    return np.random.default_rng(0).normal(size=(t, c))
+
+
+def test_arm_channels_follow_table_one():
+    assert len(CHANNELS) == CHANNELS_PER_ARM == 51
+    assert [channel_set(c) for c in CHANNELS].count("D") == 29
+    assert CHANNELS[0] == "left.C1.x"
+
+
+def test_valid_recording_is_read_only():
+    rec = HapticRecording(_data(), CHANNELS, 50.0, "pierce", params={"speed": 0.1})
+    assert rec.n_samples == 20 and rec.duration == pytest.approx(0.4)
+    assert not rec.data.flags.writeable
+    with pytest.raises(TypeError):
+        rec.params["speed"] = 1.0
+    np.testing.assert_array_equal(
+        rec.channel("left.D1.fz"), rec.data[:, CHANNELS.index("left.D1.fz")]
+    )
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_names_channel_and_sample(bad):
+    data = _data()
+    data[7, 40] = bad
+    with pytest.raises(RecordingError, match=rf"{CHANNELS[40]!r}.*sample 7"):
+        HapticRecording(data, CHANNELS, 50.0, "pierce")
+
+
+def test_recording_error_is_a_value_error():
+    data = _data()
+    data[0, 0] = np.nan
+    with pytest.raises(ValueError):
+        HapticRecording(data, CHANNELS, 50.0, "pierce")
+    assert issubclass(RecordingError, InvalidInputError)
+
+
+def test_too_many_columns():
+    with pytest.raises(RecordingError, match="52 columns but 51 channel names"):
+        HapticRecording(_data(c=52), CHANNELS, 50.0, "pierce")
+
+
+def test_too_few_columns_names_the_channel():
+    with pytest.raises(RecordingError, match=rf"{CHANNELS[-1]!r} has no data column"):
+        HapticRecording(_data(c=50), CHANNELS, 50.0, "pierce")
+
+
+@pytest.mark.parametrize("shape", [(20,), (2, 3, 51)])
+def test_wrong_dimensionality(shape):
+    with pytest.raises(RecordingError, match="2-D"):
+        HapticRecording(np.zeros(shape), CHANNELS, 50.0, "pierce")
+
+
+def test_too_few_samples():
+    with pytest.raises(RecordingError, match="at least 2 samples"):
+        HapticRecording(_data(t=1), CHANNELS, 50.0, "pierce")
+
+
+@pytest.mark.parametrize(
+    "name", ["left.D1", "left.X1.fx", "left.D1.qx", ".D1.fx", "left.D1.fx.extra", 7]
+)
+def test_bad_names(name):
+    channels = (*CHANNELS[:-1], name)
+    with pytest.raises(RecordingError, match="channel 50 is named"):
+        HapticRecording(_data(), channels, 50.0, "pierce")
+
+
+def test_duplicate_names():
+    channels = (*CHANNELS[:-1], CHANNELS[0])
+    with pytest.raises(RecordingError, match=rf"{CHANNELS[0]!r} appears more than once"):
+        HapticRecording(_data(), channels, 50.0, "pierce")
+
+
+@pytest.mark.parametrize("rate", [0.0, -10.0, np.nan, np.inf])
+def test_non_positive_rate(rate):
+    with pytest.raises(RecordingError, match="rate"):
+        HapticRecording(_data(), CHANNELS, rate, "pierce")
+
+
+@pytest.mark.parametrize("action", ["", None])
+def test_bad_action(action):
+    with pytest.raises(RecordingError, match="action"):
+        HapticRecording(_data(), CHANNELS, 50.0, action)
+
+
+def test_select():
+    rec = HapticRecording(_data(), CHANNELS, 50.0, "pierce")
+    names = ["left.D1.fz", "left.C1.x"]
+    np.testing.assert_array_equal(
+        rec.select(names), rec.data[:, [CHANNELS.index(n) for n in names]]
+    )
+    with pytest.raises(RecordingError, match=r"lacks channel 'right\.D1\.fz'"):
+        rec.select(["left.D1.fz", "right.D1.fz"])
+
+
+def test_channel_unknown_name():
+    rec = HapticRecording(_data(), CHANNELS, 50.0, "pierce")
+    with pytest.raises(UnknownNameError, match=r"unknown channel 'right\.D1\.fz'"):
+        rec.channel("right.D1.fz")
