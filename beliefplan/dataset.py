@@ -54,7 +54,7 @@ class DatasetConfig:
     categories: tuple | None = None
     actions: tuple | None = None
     test_fraction: float = 0.2
-    param_jitter: float = 0.1
+    param_jitter: float = 0.03
     seed: int = 0
 
     def resolved(self) -> DatasetConfig:
@@ -82,10 +82,36 @@ class DatasetConfig:
                              self.param_jitter, self.seed)
 
     def key(self) -> str:
-        """Cache key: a hash of the configuration and the package version."""
+        """Cache key: a hash of the configuration, the package version and the simulator.
+
+        The simulator's own files (code and the food catalog) are part of the key, so an
+        edited catalog or material model never reads a stale data set.
+        """
         blob = json.dumps({"config": asdict(self.resolved()), "version": __version__,
-                           "format": FORMAT}, sort_keys=True)
+                           "format": FORMAT, "sim": _sim_fingerprint()}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _sim_fingerprint() -> str:
+    from importlib import resources
+
+    digest = hashlib.sha256()
+    root = resources.files("beliefplan.sim")
+    files = sorted((f for f in _walk(root) if f.name.endswith((".py", ".json"))),
+                   key=lambda f: str(f))
+    for f in files:
+        digest.update(f.name.encode())
+        digest.update(f.read_bytes())
+    return digest.hexdigest()
+
+
+def _walk(node):
+    for child in node.iterdir():
+        if child.is_dir():
+            if child.name != "__pycache__":
+                yield from _walk(child)
+        else:
+            yield child
 
 
 @dataclass

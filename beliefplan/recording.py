@@ -53,7 +53,8 @@ def channel_set(name: str) -> str:
 
 def _check_name(name: object, index: int) -> None:
     parts = name.split(".") if isinstance(name, str) else []
-    if len(parts) != 3 or not parts[0] or parts[1] not in INPUTS or parts[2] not in INPUTS[parts[1]]:
+    valid = len(parts) == 3 and parts[0] and parts[1] in INPUTS and parts[2] in INPUTS[parts[1]]
+    if not valid:
         raise RecordingError(
             f"channel {index} is named {name!r}; expected '<arm>.<input>.<component>' "
             f"with input in {sorted(INPUTS)} and its Table I components"

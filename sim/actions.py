@@ -12,9 +12,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from beliefplan.sim.food.catalog import FoodObject, top_height
 
 from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
+from beliefplan.sim.food.catalog import FoodObject, top_height
 
 
 @dataclass(frozen=True)
@@ -181,7 +181,7 @@ def plan_action(action: str, food: FoodObject, params: dict) -> Plan:
     -------
     Plan
     """
-    hx, hy, hz = food.half_extents
+    hx, _, hz = food.half_extents
     bottom = -hz + CLEARANCE
 
     def depth_at(x, y):

@@ -13,11 +13,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
-import pybullet_data
 from scipy.interpolate import CubicSpline
 
 from beliefplan.errors import SimulationError
+from beliefplan.sim._bullet import p, pybullet_data
 
 N_JOINTS = 7
 EE_LINK = 11  # panda_grasptarget

@@ -5,8 +5,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pybullet as p
+
+from beliefplan.errors import SimulationError
+from beliefplan.recording import HapticRecording
 from beliefplan.sim import sensors
+from beliefplan.sim._bullet import p
 from beliefplan.sim.actions import get_action, plan_action, resolve_params, sample_timeline
 from beliefplan.sim.arm import (
     ACTUATOR_LAG,
@@ -25,9 +28,6 @@ from beliefplan.sim.arm import (
 from beliefplan.sim.food.catalog import FoodObject, sample_object, top_height
 from beliefplan.sim.material import FORK, AxialContact, BendHinge, CohesiveLink, knife_geometry
 from beliefplan.sim.tools import SPECS, create_tool
-
-from beliefplan.errors import SimulationError
-from beliefplan.recording import HapticRecording
 
 DT = 1.0 / sensors.PHYSICS_RATE
 BOARD_TOP = 0.015
@@ -90,12 +90,13 @@ class Kitchen:
         parking = [(0.25, 0.55), (0.3, 0.55), (0.35, 0.55), (0.25, -0.55), (0.3, -0.55)]
         kinds = ["fork", "fork", "knife", "spatula", "spatula"]
         self.tools = {}
-        self._parking = {}
-        for i, (kind, xy) in enumerate(zip(kinds, parking, strict=True)):
+        for kind, xy in zip(kinds, parking, strict=True):
             tid = create_tool(kind, [xy[0], xy[1], 0.02], c)
             self.tools.setdefault(kind, []).append(tid)
-            self._parking[tid] = ([xy[0], xy[1], 0.02], p.getQuaternionFromEuler([math.pi / 2, 0, 0]))
-            p.resetBasePositionAndOrientation(tid, *self._parking[tid], physicsClientId=c)
+            lying = p.getQuaternionFromEuler([math.pi / 2, 0, 0])
+            p.resetBasePositionAndOrientation(tid, [xy[0], xy[1], 0.02], lying,
+                                              physicsClientId=c)
+            p.changeDynamics(tid, -1, mass=0.0, physicsClientId=c)
         all_tools = [t for ts in self.tools.values() for t in ts]
         for a in all_tools:
             for b in all_tools:
@@ -149,6 +150,9 @@ class Kitchen:
         if self._food_body is not None:
             p.removeBody(self._food_body, physicsClientId=c)
         p.restoreState(self._clean_state, physicsClientId=c)
+        for tools in self.tools.values():  # parked tools are static: no contacts to solve
+            for t in tools:
+                p.changeDynamics(t, -1, mass=0.0, physicsClientId=c)
         col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[hx, hy, hz], physicsClientId=c)
         self._food_body = p.createMultiBody(obj.mass, col, _food_visual(obj, c), centre.tolist(),
                                             orn, physicsClientId=c)
@@ -209,7 +213,10 @@ class Kitchen:
         for name, arm in self.arms.items():
             arm.reset(trajs[name].q[0])
             if name in spec.tools:
-                arm.attach(self._tool_for(name, spec.tools[name]))
+                kind = spec.tools[name]
+                tool = self._tool_for(name, kind)
+                p.changeDynamics(tool, -1, mass=SPECS[kind].mass, physicsClientId=self.client)
+                arm.attach(tool)
         contacts = _contacts(obj, spec, plan)
         link = CohesiveLink(obj, SPLIT_GAUGE) if action == "split" else None
         hinge = BendHinge(obj) if action == "bend" else None
@@ -379,7 +386,8 @@ def _food_visual(obj: FoodObject, client: int) -> int:
                                    rgbaColor=colour, physicsClientId=client)
     if obj.shape == "capsule":
         return p.createVisualShape(p.GEOM_CAPSULE, radius=obj.dims[0], length=2 * obj.dims[1],
-                                   visualFrameOrientation=p.getQuaternionFromEuler([0, math.pi / 2, 0]),
+                                   visualFrameOrientation=p.getQuaternionFromEuler(
+                                       [0, math.pi / 2, 0]),
                                    rgbaColor=colour, physicsClientId=client)
     return p.createVisualShape(p.GEOM_BOX, halfExtents=obj.half_extents, rgbaColor=colour,
                                physicsClientId=client)
@@ -413,7 +421,7 @@ def _contacts(obj: FoodObject, spec, plan) -> dict:
     for arm, kind in spec.tools.items():
         x, y = plan.entries[arm]
         if kind == "knife":
-            hx, hy, _ = obj.half_extents
+            _, hy, _ = obj.half_extents
             geom = knife_geometry(2.0 * min(hy, 0.05))
         else:
             geom = FORK

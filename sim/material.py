@@ -170,8 +170,13 @@ class AxialContact:
         else:
             self.f_cut = self.f_puncture * (0.25 + 0.35 * math.log10(m.toughness / 30.0))
         self.f_yield0 = self.f_puncture * m.yield_ratio
-        self.k_front = 2.0 * self.k
-        self.shaft = m.friction * tool.friction_scale * m.modulus + 20.0 * m.adhesion
+        e = float(food.properties[2])
+        # the zone ahead of the tip: an elastic one stores a long recoverable indentation
+        # that pushes the tool back on withdrawal; a plastic one keeps almost none
+        self.k_front = (3.0 - 2.7 * e) * self.k
+        # elastic flesh closes around the tines or blade and grips them
+        self.shaft = (m.friction * tool.friction_scale * m.modulus * (0.4 + 1.2 * e)
+                      + 20.0 * m.adhesion)
         self.f_adhesion = m.adhesion * tool.adhesion_scale
         self.punctured, self.front, self.plastic, self.peak_plastic = False, 0.0, 0.0, 0.0
         self.touched, self.adhesion_broken = False, False
@@ -316,7 +321,7 @@ class BendHinge:
 
     def __init__(self, food: FoodObject):
         m = Material.from_properties(food.properties)
-        hx, hy, hz = food.half_extents
+        _, hy, hz = food.half_extents
         geom = (hz / 0.015) ** 3 * (hy / 0.02)
         self.k = 3e-7 * m.modulus * min(8.0, max(0.1, geom))
         p, e, b = food.properties[1], food.properties[2], food.properties[4]

@@ -21,8 +21,8 @@ GRIP_FORCE = 20.0  # N squeezing the handle
 TAXEL_FULL_SCALE = 8.0  # N per taxel at the top of the range
 TAXEL_COUNTS = 4095
 
-# noise std and quantization step per Table I input
-NOISE = {"C1": 1e-4, "C2": 2e-4, "E1": 0.02, "E2": 0.05, "E3": 0.0, "D1": 0.03, "D2": 0.003,
+# noise std and quantization step per Table I input (wrist: a Mini40-class F/T sensor, ~0.02 N)
+NOISE = {"C1": 1e-4, "C2": 2e-4, "E1": 0.02, "E2": 0.05, "E3": 0.0, "D1": 0.02, "D2": 0.002,
          "D3": 8.0}
 QUANTUM = {"C1": 1e-5, "C2": 1e-5, "E1": 0.01, "E2": 0.01, "E3": 0.01, "D1": 0.005,
            "D2": 0.0005, "D3": 1.0}

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import pybullet as p
+from beliefplan.sim._bullet import p
 
 HANDLE_RADIUS = 0.006
 HANDLE = (-0.03, 0.06)  # z range of the handle in the tool frame, m

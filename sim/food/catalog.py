@@ -188,9 +188,8 @@ def _load() -> tuple[dict[str, Category], dict]:
             variability=dict(c["variability"]),
             unseen=bool(c.get("unseen", False)),
         )
-    effects = {
-        k: np.array([raw[k][p] for p in PROPERTIES]) for k in ("ripeness_effect", "temperature_effect")
-    }
+    effects = {k: np.array([raw[k][p] for p in PROPERTIES])
+               for k in ("ripeness_effect", "temperature_effect")}
     return cats, effects
 
 

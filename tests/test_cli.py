@@ -1,0 +1,28 @@
+"""The command line: Table II as text and JSON, one clear line on bad input."""
+
+import json
+import subprocess
+import sys
+
+from beliefplan.cli import main
+
+
+def test_perception_json_keys(tmp_path, capsys):
+    code = main(["perception", "--json", "--probes", "60", "--instances", "30", "--workers",
+                 "2", "--cache-dir", str(tmp_path)])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert {"n_train", "n_test", "actions", "mean_predictor"} <= set(out)
+    assert set(out["actions"]) == {"pierce", "split", "bend", "cut"}
+    for sets in out["actions"].values():
+        assert set(sets) == {"C", "E", "D", "C+E", "C+D", "E+D", "C+E+D"}
+    assert out["n_train"] + out["n_test"] == 60
+
+
+def test_bad_input_prints_one_line_and_fails(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "beliefplan.cli", "perception", "--probes", "5", "--instances",
+         "10", "--cache-dir", str(tmp_path)], capture_output=True, text=True)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "n_probes" in lines[0] and "Traceback" not in proc.stderr

@@ -1,0 +1,36 @@
+"""Scenario: a small data set from the kitchen -> nu-SVR regressors -> Table II figures."""
+
+import numpy as np
+import pytest
+
+from beliefplan.dataset import DatasetConfig, generate
+from beliefplan.perception import SVRPerceiver
+from beliefplan.perception.evaluate import nrmse, perception_table
+
+
+@pytest.fixture(scope="module")
+def data():
+    cfg = DatasetConfig(n_probes=120, n_instances=60, actions=("split", "bend"), seed=2)
+    ds = generate(cfg, workers=2, progress=False)
+    return ds.subset(ds.train), ds.subset(~ds.train)
+
+
+def test_regressors_beat_the_mean_predictor(data):
+    train, test = data
+    table = perception_table(train.recordings, train.y, train.groups, test.recordings, test.y,
+                             feature_sets=("C", "C+D"), nu_grid=(0.5,), C_grid=(0.01, 0.1))
+    for action in ("split", "bend"):
+        best = min(table["actions"][action].values())
+        assert best < 0.7 * table["mean_predictor"][action], table
+
+
+def test_observations_in_property_space(data):
+    train, test = data
+    model = SVRPerceiver(feature_sets="C+D", nu_grid=(0.5,), C_grid=(0.1,)).fit(
+        train.recordings, train.y, train.groups)
+    obs = [model.observe(r) for r in test.recordings[:10]]
+    means = np.array([o.mean for o in obs])
+    assert np.all((means >= 0) & (means <= 1))
+    for o in obs:
+        assert np.all(np.linalg.eigvalsh(o.cov) > 0)
+    assert nrmse(test.y[:10], means) < 0.3
