@@ -29,10 +29,8 @@ def _perception(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result))
     else:
-        print(f"Normalized RMSE over all six properties on the test split "
-              f"({result['n_train']} training and {result['n_test']} test probes, "
-              f"{ds.n_instances} instances)")
         print(format_table(result))
+        print(f"({ds.n_instances} object instances; NRMSE over all six properties)")
     return 0
 
 

@@ -114,9 +114,15 @@ class Kitchen:
     # -- lifecycle -------------------------------------------------------------------
     def close(self) -> None:
         """Disconnect the physics client."""
-        if self.client is not None and p.isConnected(self.client):
+        if getattr(self, "client", None) is not None and p.isConnected(self.client):
             p.disconnect(self.client)
         self.client = None
+
+    def __del__(self):  # a forgotten kitchen must not keep its physics server alive
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown: pybullet may already be gone
+            pass
 
     def __enter__(self) -> Kitchen:
         return self

@@ -9,7 +9,7 @@ import pytest
 from beliefplan.dataset import DatasetConfig, generate, load, load_or_generate, save
 from beliefplan.errors import CacheError, InvalidInputError, UnknownNameError
 
-SMALL = DatasetConfig(n_probes=14, n_instances=6, categories=("apple", "bread", "tofu"),
+SMALL = DatasetConfig(n_probes=11, n_instances=6, categories=("apple", "bread", "tofu"),
                       actions=("pierce", "cut"), seed=5)
 
 
@@ -19,7 +19,7 @@ def small():
 
 
 def test_schedule_and_split(small):
-    assert len(small) == 14 and small.n_instances == 6
+    assert len(small) == 11 and small.n_instances == 6
     train_ids = set(small.groups[small.train])
     test_ids = set(small.groups[~small.train])
     assert train_ids and test_ids and not train_ids & test_ids  # never on both sides

@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from beliefplan.errors import InvalidInputError, RecordingError, UnknownNameError
 from beliefplan.recording import CHANNELS_PER_ARM, HapticRecording, arm_channels, channel_set
@@ -108,3 +110,13 @@ def test_channel_unknown_name():
     rec = HapticRecording(_data(), CHANNELS, 50.0, "pierce")
     with pytest.raises(UnknownNameError, match=r"unknown channel 'right\.D1\.fz'"):
         rec.channel("right.D1.fz")
+
+
+@settings(max_examples=40, deadline=None)
+@given(t=st.integers(2, 30), c=st.integers(0, 50), bad=st.sampled_from([np.nan, np.inf, -np.inf]))
+def test_any_non_finite_sample_names_its_channel(t, c, bad):
+    names = arm_channels("left")
+    data = np.zeros((t, len(names)))
+    data[t // 2, c] = bad
+    with pytest.raises(RecordingError, match=f"channel '{names[c]}'.*sample {t // 2}"):
+        HapticRecording(data, names, 100.0, "pierce")
