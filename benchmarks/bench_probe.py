@@ -19,30 +19,33 @@ import numpy as np
 
 from beliefplan.sim import INFO_ACTIONS, Kitchen
 from beliefplan.sim._bullet import p
-from beliefplan.sim.arm import N_JOINTS, TORQUE_LIMIT
+from beliefplan.sim.arm import N_JOINTS
 
 CATEGORIES = ("apple", "bread", "cream_cheese", "banana")
 
 
 def bare_step_time(kitchen: Kitchen, n_steps: int) -> float:
-    """Seconds for ``n_steps`` plain steps of the kitchen as the last probe left it.
+    """Seconds for ``n_steps`` plain ``stepSimulation`` calls of the kitchen as the last
+    probe left it (arms, held tools and food loaded).
 
-    The arms hold their pose with PyBullet's own joint motors (set once, no Python per
-    step), so they neither fall onto the table nor cost anything beyond the solver.
+    The conservative baseline: motors off, velocities zeroed and gravity off, so the arms
+    stay put without any motor constraint or contact for the solver; nothing in Python runs
+    between steps.
     """
     c = kitchen.client
     joints = list(range(N_JOINTS))
     for arm in kitchen.arms.values():
-        q = [s[0] for s in p.getJointStates(arm.robot, joints, physicsClientId=c)]
-        p.setJointMotorControlArray(arm.robot, joints, p.POSITION_CONTROL, targetPositions=q,
-                                    forces=TORQUE_LIMIT.tolist(), physicsClientId=c)
+        for j in joints:
+            q = p.getJointState(arm.robot, j, physicsClientId=c)[0]
+            p.resetJointState(arm.robot, j, q, 0.0, physicsClientId=c)
+        p.setJointMotorControlArray(arm.robot, joints, p.VELOCITY_CONTROL,
+                                    forces=[0.0] * N_JOINTS, physicsClientId=c)
+    p.setGravity(0, 0, 0, physicsClientId=c)
     t0 = time.perf_counter()
     for _ in range(n_steps):
         p.stepSimulation(physicsClientId=c)
     elapsed = time.perf_counter() - t0
-    for arm in kitchen.arms.values():  # back to torque control for the next probe
-        p.setJointMotorControlArray(arm.robot, joints, p.VELOCITY_CONTROL,
-                                    forces=[0.0] * N_JOINTS, physicsClientId=c)
+    p.setGravity(0, 0, -9.81, physicsClientId=c)
     return elapsed
 
 

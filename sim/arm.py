@@ -27,7 +27,7 @@ KP = np.array([300.0, 300.0, 300.0, 300.0, 60.0, 40.0, 15.0])
 KD = np.array([25.0, 25.0, 25.0, 25.0, 4.0, 2.5, 1.0])
 ACTUATOR_LAG = 0.008  # s, first-order current loop
 REST = [0.0, 0.2, 0.0, -2.0, 0.0, 2.2, 0.785]
-KNOT_DT = 0.12  # s between IK knots; the joint spline fills in between
+KNOT_DT = 0.2  # s between IK knots; the joint spline fills in between
 ID_STRIDE = 4  # inverse dynamics every few steps, interpolated (it varies slowly)
 
 
@@ -148,6 +148,10 @@ class Arm:
         """
         q_knots, q = [], REST
         for i, (pos, orn) in enumerate(zip(positions, orientations, strict=True)):
+            if i and np.array_equal(pos, positions[i - 1]) and np.array_equal(
+                    orn, orientations[i - 1]):
+                q_knots.append(q)  # a hold: same pose, same joints
+                continue
             # the first knot starts from the rest pose; later ones from their neighbour
             q = self.ik(pos.tolist(), orn.tolist(), q, action, repeats=3 if i == 0 else 1)
             q_knots.append(q)

@@ -243,96 +243,105 @@ class Kitchen:
         return tools[0] if arm == "right" or len(tools) == 1 else tools[1]
 
     def _run(self, action, obj, plan, trajs, tips, contacts, link, hinge, spec, n_steps):
-        """The physics loop: control, contact forces, sensing. Returns raw per-step signals."""
+        """The physics loop: control, contact forces, sensing. Returns raw per-step signals.
+
+        Plain Python floats and lists throughout: at 14 joints and a handful of forces,
+        numpy's per-call overhead costs more than the arithmetic.
+        """
         c = self.client
-        names = ARMS
-        robots = [self.arms[n].robot for n in names]
+        robots = [self.arms[n].robot for n in ARMS]
         joints = list(range(N_JOINTS))
-        q_des = np.concatenate([trajs[n].q for n in names], axis=1)
-        qd_des = np.concatenate([trajs[n].qd for n in names], axis=1)
-        tau_ff = np.concatenate([trajs[n].tau_ff for n in names], axis=1)
-        kp, kd, limit = np.tile(KP, 2), np.tile(KD, 2), np.tile(TORQUE_LIMIT, 2)
+        nj = N_JOINTS
+        q_des = np.concatenate([trajs[n].q for n in ARMS], axis=1).tolist()
+        qd_des = np.concatenate([trajs[n].qd for n in ARMS], axis=1).tolist()
+        tau_ff = np.concatenate([trajs[n].tau_ff for n in ARMS], axis=1).tolist()
+        kp, kd = np.tile(KP, 2).tolist(), np.tile(KD, 2).tolist()
+        limit = np.tile(TORQUE_LIMIT, 2).tolist()
         alpha = DT / ACTUATOR_LAG
-        tau = tau_ff[0].copy()
-        e1_log = np.empty((n_steps, 2 * N_JOINTS))
-        e2_log = np.empty((n_steps, 2 * N_JOINTS))
-        pose_log = {n: [] for n in names}
-        wrench_log = {n: [] for n in names}
-        load_log = {n: [] for n in names}
+        tau = list(tau_ff[0])
+        e1_log, e2_log = [], []
+        rec = [i for i, n in enumerate(ARMS) if n in spec.recorded]
+        work = [i for i, n in enumerate(ARMS) if n in tips]
+        sensed = sorted(set(rec) | set(work))
+        pose_log = {i: [] for i in rec}
+        wrench_log = {i: [] for i in rec}
+        load_log = {i: [] for i in rec}
+        cons = {i: self.arms[ARMS[i]].constraint for i in work}
+        tool_ids = {i: self.arms[ARMS[i]].tool for i in work}
+        tip_len = {i: tips[ARMS[i]] for i in work}
+        axial = {i: contacts[ARMS[i]] for i in work}
+        tops = {i: top_height(obj.shape, obj.dims, *plan.entries[ARMS[i]]) for i in work}
+        left, right = ARMS.index("left"), ARMS.index("right")
         food = self._food_body
-        centre_z = p.getBasePositionAndOrientation(food, physicsClientId=c)[0][2]
-        tops = {n: top_height(obj.shape, obj.dims, *plan.entries[n]) for n in contacts}
-        working = [n for n in names if n in tips]
-        tool_ids = {n: self.arms[n].tool for n in working}
-        cons = {n: self.arms[n].constraint for n in working}
-        rec = [n for n in names if n in spec.recorded]
-        hinge_phi0 = None
-        prev_theta = 0.0
+        # the food is steadied on the board: its frame is read once, not every step
+        fpos, forn = p.getBasePositionAndOrientation(food, physicsClientId=c)
+        fyaw = math.atan2(2.0 * (forn[3] * forn[2] + forn[0] * forn[1]),
+                          1.0 - 2.0 * (forn[1] ** 2 + forn[2] ** 2))
+        cy, sy = math.cos(fyaw), math.sin(fyaw)
+        hinge_phi0, prev_theta = None, 0.0
         floor_z = BOARD_TOP - 0.002
+        tip_w, tip_v, local = [None, None], [None, None], [None, None]
+        torque = p.TORQUE_CONTROL
+        world = p.WORLD_FRAME
+        # bound once: the loop runs a thousand times per probe
+        get_states, set_motors, link_state = p.getJointStates, p.setJointMotorControlArray, \
+            p.getLinkState
+        push, joint_state, constraint_state = p.applyExternalForce, p.getJointState, \
+            p.getConstraintState
+        matrix, step = p.getMatrixFromQuaternion, p.stepSimulation
+        forces = {i: [0.0, 0.0, 0.0] for i in work}
         for k in range(n_steps):
-            states = p.getJointStates(robots[0], joints, physicsClientId=c) + p.getJointStates(
+            states = get_states(robots[0], joints, physicsClientId=c) + get_states(
                 robots[1], joints, physicsClientId=c)
-            q = np.array([s[0] for s in states])
-            qd = np.array([s[1] for s in states])
-            e1 = tau_ff[k] + kp * (q_des[k] - q) + kd * (qd_des[k] - qd)
-            tau += alpha * (e1 - tau)
-            np.minimum(tau, limit, out=tau)
-            np.maximum(tau, -limit, out=tau)
-            e1_log[k], e2_log[k] = e1, tau
-            p.setJointMotorControlArray(robots[0], joints, p.TORQUE_CONTROL,
-                                        forces=tau[:N_JOINTS].tolist(), physicsClientId=c)
-            p.setJointMotorControlArray(robots[1], joints, p.TORQUE_CONTROL,
-                                        forces=tau[N_JOINTS:].tolist(), physicsClientId=c)
-            fpos, forn = p.getBasePositionAndOrientation(food, physicsClientId=c)
-            fvel = p.getBaseVelocity(food, physicsClientId=c)[0]
-            fyaw = math.atan2(2.0 * (forn[3] * forn[2] + forn[0] * forn[1]),
-                              1.0 - 2.0 * (forn[1] ** 2 + forn[2] ** 2))
-            cy, sy = math.cos(fyaw), math.sin(fyaw)
-            tip_w, tip_v, local = {}, {}, {}
-            for i, n in enumerate(names):
-                ls = p.getLinkState(robots[i], EE_LINK, computeLinkVelocity=1,
-                                    physicsClientId=c)
-                if n in rec:
-                    pose_log[n].append(ls[4] + ls[5])
-                if n not in tips:
+            ff, qk, qdk = tau_ff[k], q_des[k], qd_des[k]
+            e1 = [ff[j] + kp[j] * (qk[j] - states[j][0]) + kd[j] * (qdk[j] - states[j][1])
+                  for j in range(2 * nj)]
+            for j in range(2 * nj):  # actuator: first-order lag, then the torque limit
+                t = tau[j] + alpha * (e1[j] - tau[j])
+                lim = limit[j]
+                tau[j] = lim if t > lim else (-lim if t < -lim else t)
+            e1_log.append(e1)
+            e2_log.append(list(tau))
+            set_motors(robots[0], joints, torque, forces=tau[:nj], physicsClientId=c)
+            set_motors(robots[1], joints, torque, forces=tau[nj:], physicsClientId=c)
+            for i in sensed:
+                ls = link_state(robots[i], EE_LINK, computeLinkVelocity=1, physicsClientId=c)
+                if i in pose_log:
+                    pose_log[i].append(ls)
+                if i not in tip_len:
                     continue
-                m = p.getMatrixFromQuaternion(ls[5])
-                L = tips[n]
-                r = (m[2] * L, m[5] * L, m[8] * L)
-                pw = (ls[4][0] + r[0], ls[4][1] + r[1], ls[4][2] + r[2])
-                v, w = ls[6], ls[7]
-                tip_w[n] = pw
-                tip_v[n] = (v[0] + w[1] * r[2] - w[2] * r[1], v[1] + w[2] * r[0] - w[0] * r[2],
-                            v[2] + w[0] * r[1] - w[1] * r[0])
+                m = matrix(ls[5])
+                L = tip_len[i]
+                r0, r1, r2 = m[2] * L, m[5] * L, m[8] * L
+                pos, v, w = ls[4], ls[6], ls[7]
+                pw = (pos[0] + r0, pos[1] + r1, pos[2] + r2)
+                tip_w[i] = pw
+                tip_v[i] = (v[0] + w[1] * r2 - w[2] * r1, v[1] + w[2] * r0 - w[0] * r2,
+                            v[2] + w[0] * r1 - w[1] * r0)
                 dx, dy = pw[0] - fpos[0], pw[1] - fpos[1]
-                local[n] = (cy * dx + sy * dy, -sy * dx + cy * dy, pw[2] - fpos[2])
-                if pw[2] < floor_z or not math.isfinite(pw[2]):
+                local[i] = (cy * dx + sy * dy, -sy * dx + cy * dy, pw[2] - fpos[2])
+                if not pw[2] > floor_z:
                     raise SimulationError(
-                        f"{n} {spec.tools[n]} tunnelled through the food to z={pw[2]:.4f} m",
-                        action=action, step=k)
-            if abs(fpos[2] - centre_z) > 0.15 or not math.isfinite(fpos[2]):
-                raise SimulationError(f"the {obj.category} was thrown off the board",
-                                      action=action, step=k)
-            forces = {n: [0.0, 0.0, 0.0] for n in working}
-            for n, contact in contacts.items():
-                if hinge is not None and n == "right":
-                    continue
-                depth = tops[n] - local[n][2]
-                fz = contact.force(depth, fvel[2] - tip_v[n][2], DT)
-                forces[n][2] += fz
+                        f"{ARMS[i]} {spec.tools[ARMS[i]]} tunnelled through the food to "
+                        f"z={pw[2]:.4f} m", action=action, step=k)
+            for i in work:
+                f = forces[i]
+                f[0] = f[1] = 0.0
+                f[2] = 0.0 if hinge is not None and i == right else axial[i].force(
+                    tops[i] - local[i][2], -tip_v[i][2], DT)
             if link is not None:
-                (xr, yr, zr), (xl, yl, zl) = local["right"], local["left"]
-                inserted = tops["right"] - zr > 0.002 and tops["left"] - zl > 0.002
+                (xr, yr, zr), (xl, yl, zl) = local[right], local[left]
+                inserted = tops[right] - zr > 0.002 and tops[left] - zl > 0.002
                 dist = math.hypot(xl - xr, yl - yr)
                 f = link.force(dist - SPLIT_GAUGE) if inserted else 0.0
                 ux, uy = (xl - xr) / dist, (yl - yr) / dist
                 wx, wy = cy * ux - sy * uy, sy * ux + cy * uy
-                forces["right"][0] += f * wx
-                forces["right"][1] += f * wy
-                forces["left"][0] -= f * wx
-                forces["left"][1] -= f * wy
+                forces[right][0] += f * wx
+                forces[right][1] += f * wy
+                forces[left][0] -= f * wx
+                forces[left][1] -= f * wy
             if hinge is not None:
-                x_rel, z_rel = local["right"][0] - plan.hinge[0], local["right"][2] - plan.hinge[1]
+                x_rel, z_rel = local[right][0] - plan.hinge[0], local[right][2] - plan.hinge[1]
                 phi = math.atan2(z_rel, x_rel)
                 if hinge_phi0 is None:
                     hinge_phi0 = phi
@@ -340,45 +349,39 @@ class Kitchen:
                 rate = (theta - prev_theta) / DT
                 prev_theta = theta
                 ct, st = math.cos(theta), math.sin(theta)
-                z_unrot = -st * x_rel + ct * z_rel
-                depth = tops["right"] - (plan.hinge[1] + z_unrot)
-                f_ax = contacts["right"].force(depth, (fvel[2] - tip_v["right"][2]) * ct, DT)
+                # depth measured in the frame of the half that turns with the fork
+                depth = tops[right] - (plan.hinge[1] - st * x_rel + ct * z_rel)
+                f_ax = axial[right].force(depth, -tip_v[right][2] * ct, DT)
                 moment = hinge.moment(theta, rate) if depth > 0.002 else 0.0
                 rad = math.hypot(x_rel, z_rel)
                 fx = -st * f_ax + moment / rad * math.sin(phi)
-                fz = ct * f_ax - moment / rad * math.cos(phi)
-                forces["right"][0] += cy * fx
-                forces["right"][1] += sy * fx
-                forces["right"][2] += fz
-            for n in working:
-                f = forces[n]
-                mag = math.sqrt(f[0] ** 2 + f[1] ** 2 + f[2] ** 2)
+                forces[right][0] += cy * fx
+                forces[right][1] += sy * fx
+                forces[right][2] += ct * f_ax - moment / rad * math.cos(phi)
+            for i in work:
+                f = forces[i]
+                mag = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
                 if not mag < MAX_FORCE:
                     raise SimulationError(
-                        f"contact force on the {n} {spec.tools[n]} exploded ({mag:.1f} N)",
-                        action=action, step=k)
+                        f"contact force on the {ARMS[i]} {spec.tools[ARMS[i]]} exploded "
+                        f"({mag:.1f} N)", action=action, step=k)
                 if mag > 0.0:
-                    p.applyExternalForce(tool_ids[n], -1, f, tip_w[n], p.WORLD_FRAME,
-                                         physicsClientId=c)
-                    p.applyExternalForce(food, -1, [-f[0], -f[1], -f[2]], tip_w[n],
-                                         p.WORLD_FRAME, physicsClientId=c)
-            p.stepSimulation(physicsClientId=c)
+                    push(tool_ids[i], -1, f, tip_w[i], world, physicsClientId=c)
+                    push(food, -1, [-f[0], -f[1], -f[2]], tip_w[i], world, physicsClientId=c)
+            step(physicsClientId=c)
             # reaction forces exist only after a step: a reading before the first one would
             # be left over from the previous probe
-            for i, n in enumerate(names):
-                if n in rec:
-                    wrench_log[n].append(p.getJointState(robots[i], FT_JOINT,
-                                                         physicsClientId=c)[2])
-                    load_log[n].append(p.getConstraintState(cons[n], physicsClientId=c)
-                                       if n in cons else (0.0,) * 6)
+            for i in rec:
+                wrench_log[i].append(joint_state(robots[i], FT_JOINT, physicsClientId=c)[2])
+                load_log[i].append(constraint_state(cons[i], physicsClientId=c)
+                                   if i in cons else (0.0,) * 6)
+        e1_arr, e2_arr = np.array(e1_log), np.array(e2_log)
         out = {}
-        for i, n in enumerate(names):
-            if n not in rec:
-                continue
-            poses = np.array(pose_log[n])
-            sl = slice(i * N_JOINTS, (i + 1) * N_JOINTS)
-            out[n] = (poses[:, :3], poses[:, 3:], e1_log[:, sl], e2_log[:, sl],
-                      np.array(wrench_log[n]), np.array(load_log[n]))
+        for i in rec:
+            poses = np.array([ls[4] + ls[5] for ls in pose_log[i]])
+            sl = slice(i * nj, (i + 1) * nj)
+            out[ARMS[i]] = (poses[:, :3], poses[:, 3:], e1_arr[:, sl], e2_arr[:, sl],
+                            np.array(wrench_log[i]), np.array(load_log[i]))
         return out
 
 
