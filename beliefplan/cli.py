@@ -34,6 +34,16 @@ def _perception(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer; got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer; got {value}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     parser = argparse.ArgumentParser(
@@ -45,10 +55,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="probe food in the simulated kitchen and print Table II (NRMSE of nu-SVR "
              "property regression per action and feature set)")
     perc.add_argument("--json", action="store_true", help="print the table as JSON only")
-    perc.add_argument("--probes", type=int, default=941, help="probes in the data set")
-    perc.add_argument("--instances", type=int, default=355, help="object instances")
+    perc.add_argument("--probes", type=_positive_int, default=941, help="probes in the data set")
+    perc.add_argument("--instances", type=_positive_int, default=355, help="object instances")
     perc.add_argument("--seed", type=int, default=0)
-    perc.add_argument("--workers", type=int, default=None,
+    perc.add_argument("--workers", type=_positive_int, default=None,
                       help="processes for probing and fitting (default: all cores)")
     perc.add_argument("--cache-dir", default=None,
                       help="data-set cache (default: $BELIEFPLAN_CACHE or ~/.cache/beliefplan)")

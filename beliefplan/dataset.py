@@ -62,6 +62,10 @@ class DatasetConfig:
         from beliefplan.sim.actions import INFO_ACTIONS, get_action
         from beliefplan.sim.food.catalog import category_names, get_category
 
+        for field_name in ("categories", "actions"):
+            if isinstance(getattr(self, field_name), str):
+                raise InvalidInputError(f"{field_name} must be a sequence of names, not the "
+                                        f"string {getattr(self, field_name)!r}")
         cats = tuple(self.categories) if self.categories else category_names(include_unseen=False)
         acts = tuple(self.actions) if self.actions else INFO_ACTIONS
         for c in cats:
@@ -76,8 +80,16 @@ class DatasetConfig:
             raise InvalidInputError(
                 f"n_probes={self.n_probes} exceeds one probe per action per instance "
                 f"({self.n_instances} x {len(acts)})")
+        if self.n_instances < 2 * len(cats):
+            raise InvalidInputError(
+                f"n_instances={self.n_instances} leaves a category without a training or a test "
+                f"instance; need at least 2 per category ({2 * len(cats)} for {len(cats)})")
         if not 0.0 < self.test_fraction < 1.0:
             raise InvalidInputError(f"test_fraction must lie in (0, 1); got {self.test_fraction}")
+        if not 0.0 <= self.param_jitter < 1.0:
+            raise InvalidInputError(f"param_jitter must lie in [0, 1); got {self.param_jitter}")
+        if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise InvalidInputError(f"seed must be a non-negative integer; got {self.seed!r}")
         return DatasetConfig(self.n_probes, self.n_instances, cats, acts, self.test_fraction,
                              self.param_jitter, self.seed)
 
@@ -93,12 +105,16 @@ class DatasetConfig:
 
 
 def _sim_fingerprint() -> str:
+    """Hash of everything that shapes the recordings: the simulator, this module, the
+    recording and property definitions."""
     from importlib import resources
 
     digest = hashlib.sha256()
     root = resources.files("beliefplan.sim")
     files = sorted((f for f in _walk(root) if f.name.endswith((".py", ".json"))),
                    key=lambda f: str(f))
+    here = resources.files("beliefplan")
+    files += [here / name for name in ("dataset.py", "recording.py", "properties.py")]
     for f in files:
         digest.update(f.name.encode())
         digest.update(f.read_bytes())
@@ -236,10 +252,15 @@ def generate(config: DatasetConfig | None = None, workers: int | None = None,
     bar = tqdm(total=cfg.n_probes, desc="probing", unit="probe", disable=not progress)
     rows = []
     if workers == 1:
+        global _KITCHEN
         _worker_init(cfg.seed)
-        for job in jobs:
-            rows.extend(_run_instance(job, cfg.param_jitter))
-            bar.update(len(job[3]))
+        try:
+            for job in jobs:
+                rows.extend(_run_instance(job, cfg.param_jitter))
+                bar.update(len(job[3]))
+        finally:
+            _KITCHEN.close()
+            _KITCHEN = None
     else:
         # fork needs no __main__ guard in users' scripts; each worker opens its own client
         method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
@@ -299,6 +320,8 @@ def load(path: Path) -> HapticDataset:
         blob = npz.read_bytes()
     except (OSError, ValueError) as exc:
         raise CacheError(f"cannot read cached data set {path}: {exc}") from exc
+    if not isinstance(manifest, dict):
+        raise CacheError(f"cached data set manifest {js} is not a JSON object")
     if hashlib.sha256(blob).hexdigest() != manifest.get("sha256"):
         raise CacheError(f"cached data set {npz} fails its checksum (damaged or partial)")
     try:

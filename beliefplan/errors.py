@@ -36,6 +36,9 @@ class UnknownNameError(BeliefplanError, KeyError):
     def __str__(self) -> str:  # KeyError would repr() the message
         return str(self.args[0])
 
+    def __reduce__(self):  # rebuild from the constructor's arguments (e.g. across processes)
+        return (type(self), (self.kind, self.name, self.known))
+
 
 class InvalidInputError(BeliefplanError, ValueError):
     """User input has the wrong shape, type, value or range."""
@@ -58,10 +61,14 @@ class ParameterRangeError(InvalidInputError):
 
     def __init__(self, name: str, value: float, low: float, high: float, context: str = ""):
         self.name, self.value, self.low, self.high = name, value, low, high
+        self.context = context
         where = f" of {context}" if context else ""
         super().__init__(
             f"parameter {name!r}{where} is {value!r}; its safe range is [{low}, {high}]"
         )
+
+    def __reduce__(self):
+        return (type(self), (self.name, self.value, self.low, self.high, self.context))
 
 
 class RecordingError(InvalidInputError):
@@ -93,7 +100,11 @@ class SimulationError(BeliefplanError, RuntimeError):
         if step is not None:
             where.append(f"step {step}")
         prefix = f"{' at '.join(where)}: " if where else ""
+        self.message = message
         super().__init__(prefix + message)
+
+    def __reduce__(self):
+        return (type(self), (self.message, self.action, self.step))
 
 
 class CacheError(BeliefplanError, OSError):

@@ -14,7 +14,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from beliefplan.errors import RecordingError
+from beliefplan.errors import RecordingError, UnknownNameError
 
 #: Table I inputs and their components, per arm.
 INPUTS: dict[str, tuple[str, ...]] = {
@@ -28,7 +28,6 @@ INPUTS: dict[str, tuple[str, ...]] = {
     "D3": (*(f"p{i:02d}" for i in range(1, 23)), "mean"),
 }
 CHANNELS_PER_ARM = sum(len(c) for c in INPUTS.values())  # 51, as in Table I
-INPUT_SETS = ("C", "E", "D")
 
 
 def arm_channels(arm: str) -> tuple[str, ...]:
@@ -47,7 +46,14 @@ def arm_channels(arm: str) -> tuple[str, ...]:
 
 
 def channel_set(name: str) -> str:
-    """The input set ("C", "E" or "D") of a channel name."""
+    """The input set ("C", "E" or "D") of a channel name.
+
+    Raises
+    ------
+    RecordingError
+        If the name does not follow ``"<arm>.<input>.<component>"``.
+    """
+    _check_name(name, 0)
     return name.split(".")[1][0]
 
 
@@ -96,7 +102,10 @@ class HapticRecording:
     meta: Mapping = field(default_factory=dict)
 
     def __post_init__(self):
-        data = np.asarray(self.data, dtype=float)
+        try:  # a private copy: freezing it must not freeze the caller's array
+            data = np.array(self.data, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise RecordingError(f"data must be a numeric (T, C) array: {exc}") from None
         if data.ndim != 2:
             raise RecordingError(f"data must be 2-D (T, C); got shape {data.shape}")
         channels = tuple(self.channels)
@@ -122,11 +131,18 @@ class HapticRecording:
             raise RecordingError(
                 f"channel {channels[c]!r} has a non-finite value ({data[t, c]}) at sample {t}"
             )
-        rate = float(self.rate)
+        try:
+            rate = float(self.rate)
+        except (TypeError, ValueError):
+            rate = float("nan")
         if not np.isfinite(rate) or rate <= 0:
             raise RecordingError(f"rate must be a positive number of Hz; got {self.rate!r}")
         if not isinstance(self.action, str) or not self.action:
             raise RecordingError(f"action must be a non-empty string; got {self.action!r}")
+        for name in ("params", "meta"):
+            if not isinstance(getattr(self, name), Mapping):
+                raise RecordingError(f"{name} must be a mapping; got "
+                                     f"{type(getattr(self, name)).__name__}")
         data.setflags(write=False)
         object.__setattr__(self, "data", data)
         object.__setattr__(self, "channels", channels)
@@ -153,8 +169,6 @@ class HapticRecording:
         try:
             return self.data[:, self.channels.index(name)]
         except ValueError:
-            from beliefplan.errors import UnknownNameError
-
             raise UnknownNameError("channel", name, self.channels) from None
 
     def select(self, names: Sequence[str]) -> np.ndarray:

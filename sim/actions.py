@@ -77,6 +77,7 @@ INFO_ACTIONS = tuple(ACTIONS)
 APPROACH = 0.005  # start this far above the surface, m
 CLEARANCE = 0.004  # never closer than this to the board, m
 INSERT_SPEED = 0.02  # m/s, for inserting forks before a split or bend
+SPLIT_GAUGE = 0.03  # m between the two forks of a split
 
 
 def get_action(name: str) -> ActionSpec:
@@ -133,6 +134,10 @@ class Plan:
         The depth actually used (the requested one, limited by the object's height).
     hinge : tuple of float or None
         (x, z) of the bend's hinge in the object frame.
+    hinge_angle : float
+        Angle of the bending fork's inserted tip about the hinge before the arc, rad.
+    gauge : float
+        Distance between the forks of a split when inserted, m.
     """
 
     segments: list
@@ -140,6 +145,8 @@ class Plan:
     preinserted: dict = field(default_factory=dict)
     depth: float = 0.0
     hinge: tuple | None = None
+    hinge_angle: float = 0.0
+    gauge: float = 0.0
 
     @property
     def duration(self) -> float:
@@ -210,7 +217,7 @@ def plan_action(action: str, food: FoodObject, params: dict) -> Plan:
         return Plan(segs, entries, pre, d)
 
     if action == "split":
-        g = 0.015
+        g = 0.5 * SPLIT_GAUGE
         top_r, d_r = depth_at(-g, 0.0)
         top_l, d_l = depth_at(g, 0.0)
         d = min(d_r, d_l)
@@ -223,7 +230,7 @@ def plan_action(action: str, food: FoodObject, params: dict) -> Plan:
         segs = [Segment(0.15, _line(p0, p0))]
         segs += _move(p0, p1, INSERT_SPEED, 0.1) + _move(p1, p2, rel, 0.2)
         segs += _move(p2, p1, rel, 0.1) + _move(p1, p3, INSERT_SPEED, 0.2)
-        return Plan(segs, {"right": (-g, 0.0), "left": (g, 0.0)}, {}, d)
+        return Plan(segs, {"right": (-g, 0.0), "left": (g, 0.0)}, {}, d, gauge=2 * g)
 
     if action == "bend":
         xa = 0.55 * hx
@@ -250,7 +257,8 @@ def plan_action(action: str, food: FoodObject, params: dict) -> Plan:
         segs += [Segment(t_arc, arc(+1)), Segment(0.2, lambda s: arc(+1)(1.0)),
                  Segment(t_arc, arc(-1)), Segment(0.1, _line(p1, p1))]
         segs += _move(p1, p3, INSERT_SPEED, 0.2)
-        return Plan(segs, {"right": (xa, 0.0), "left": (-xa, 0.0)}, {}, d, hinge)
+        return Plan(segs, {"right": (xa, 0.0), "left": (-xa, 0.0)}, {}, d, hinge,
+                    hinge_angle=math.atan2(rz, rx))
 
     raise UnknownNameError("action", action, ACTIONS)
 

@@ -27,6 +27,7 @@ KP = np.array([300.0, 300.0, 300.0, 300.0, 60.0, 40.0, 15.0])
 KD = np.array([25.0, 25.0, 25.0, 25.0, 4.0, 2.5, 1.0])
 ACTUATOR_LAG = 0.008  # s, first-order current loop
 REST = [0.0, 0.2, 0.0, -2.0, 0.0, 2.2, 0.785]
+TOOL_REACH = 0.12  # m from the grasp point to the farthest tool tip
 KNOT_DT = 0.2  # s between IK knots; the joint spline fills in between
 ID_STRIDE = 4  # inverse dynamics every few steps, interpolated (it varies slowly)
 
@@ -118,13 +119,16 @@ class Arm:
                  zip(sol[:N_JOINTS], self.lower, self.upper, strict=True)]
         for j, v in zip(self.joints, q, strict=True):
             p.resetJointState(self.robot, j, v, physicsClientId=c)
-        reached = np.array(p.getLinkState(self.robot, EE_LINK, computeForwardKinematics=1,
-                                          physicsClientId=c)[4])
-        err = float(np.linalg.norm(reached - np.asarray(position)))
-        if err > 0.004:
+        state = p.getLinkState(self.robot, EE_LINK, computeForwardKinematics=1,
+                               physicsClientId=c)
+        # the tool tip sits TOOL_REACH beyond the grasp point: turn orientation error into
+        # tip displacement so a tilted solution cannot pass on position alone
+        turn = 2.0 * math.acos(min(1.0, abs(float(np.dot(state[5], orientation)))))
+        err = float(np.linalg.norm(np.array(state[4]) - np.asarray(position))) + TOOL_REACH * turn
+        if err > 0.005:
             raise SimulationError(
                 f"{self.name} arm cannot reach {np.round(position, 3).tolist()} "
-                f"(IK error {err * 1000:.1f} mm)", action=action)
+                f"(IK error at the tool tip {err * 1000:.1f} mm)", action=action)
         return q
 
     def plan(self, times, positions, orientations, dt: float, n_steps: int,
@@ -191,12 +195,6 @@ class Arm:
         if self.constraint is not None:
             p.removeConstraint(self.constraint, physicsClientId=self.client)
         self.constraint, self.tool = None, None
-
-
-def down_orientation(yaw: float, tilt: float = 0.0) -> tuple[float, float, float, float]:
-    """Quaternion of a hand pointing down, turned by yaw and tilted by ``tilt`` about
-    the world axis along the object's long side (positive lifts the tip's far side)."""
-    return p.getQuaternionFromEuler([math.pi, tilt, yaw])
 
 
 def search_path() -> str:

@@ -35,7 +35,6 @@ FOOD_XY = (0.5, 0.0)
 ARM_BASES = {"left": (0.0, 0.32, 0.0), "right": (0.0, -0.32, 0.0)}
 ARMS = ("left", "right")
 MAX_FORCE = 400.0  # N; beyond this the contact state has exploded
-SPLIT_GAUGE = 0.03
 
 
 class Kitchen:
@@ -106,7 +105,7 @@ class Kitchen:
                       for name, s in zip(ARMS, sensor_seq.spawn(2), strict=True)}
         self._food_body: int | None = None
         # every probe starts from this snapshot, so a recording depends only on the object,
-        # the action and its seed, never on what the kitchen did before
+        # the action and the noise generator passed in, never on what the kitchen did before
         self._clean_state = p.saveState(physicsClientId=c)
         self._instances = 0
         self.sim_steps = 0
@@ -153,22 +152,23 @@ class Kitchen:
         orn = p.getQuaternionFromEuler([0, 0, yaw])
         for arm in self.arms.values():
             arm.detach()
-        if self._food_body is not None:
+        if self._food_body is not None:  # the previous probe's body and its hold
+            p.removeConstraint(self._food_hold, physicsClientId=c)
             p.removeBody(self._food_body, physicsClientId=c)
         p.restoreState(self._clean_state, physicsClientId=c)
         for tools in self.tools.values():  # parked tools are static: no contacts to solve
             for t in tools:
                 p.changeDynamics(t, -1, mass=0.0, physicsClientId=c)
-        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[hx, hy, hz], physicsClientId=c)
-        self._food_body = p.createMultiBody(obj.mass, col, _food_visual(obj, c), centre.tolist(),
-                                            orn, physicsClientId=c)
+        shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[hx, hy, hz], physicsClientId=c)
+        self._food_body = p.createMultiBody(obj.mass, shape, _food_visual(obj, c),
+                                            centre.tolist(), orn, physicsClientId=c)
         p.changeDynamics(self._food_body, -1, lateralFriction=0.9, physicsClientId=c)
         # the object is steadied on the board (the paper's objects are held or rest in
         # place); the contact model assumes its frame does not tilt
-        hold = p.createConstraint(self._food_body, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0],
-                                  [0, 0, 0], centre.tolist(), childFrameOrientation=orn,
-                                  physicsClientId=c)
-        p.changeConstraint(hold, maxForce=500.0, physicsClientId=c)
+        self._food_hold = p.createConstraint(self._food_body, -1, -1, -1, p.JOINT_FIXED,
+                                             [0, 0, 0], [0, 0, 0], centre.tolist(),
+                                             childFrameOrientation=orn, physicsClientId=c)
+        p.changeConstraint(self._food_hold, maxForce=500.0, physicsClientId=c)
         for tools in self.tools.values():
             for t in tools:
                 p.setCollisionFilterPair(t, self._food_body, -1, -1, 0, physicsClientId=c)
@@ -224,7 +224,7 @@ class Kitchen:
                 p.changeDynamics(tool, -1, mass=SPECS[kind].mass, physicsClientId=self.client)
                 arm.attach(tool)
         contacts = _contacts(obj, spec, plan)
-        link = CohesiveLink(obj, SPLIT_GAUGE) if action == "split" else None
+        link = CohesiveLink(obj, plan.gauge) if action == "split" else None
         hinge = BendHinge(obj) if action == "bend" else None
         raw = self._run(action, obj, plan, trajs, tips, contacts, link, hinge, spec, n_steps)
         for contact in contacts.values():
@@ -278,7 +278,7 @@ class Kitchen:
         fyaw = math.atan2(2.0 * (forn[3] * forn[2] + forn[0] * forn[1]),
                           1.0 - 2.0 * (forn[1] ** 2 + forn[2] ** 2))
         cy, sy = math.cos(fyaw), math.sin(fyaw)
-        hinge_phi0, prev_theta = None, 0.0
+        prev_theta, prev_depth = 0.0, None
         floor_z = BOARD_TOP - 0.002
         tip_w, tip_v, local = [None, None], [None, None], [None, None]
         torque = p.TORQUE_CONTROL
@@ -333,8 +333,8 @@ class Kitchen:
                 (xr, yr, zr), (xl, yl, zl) = local[right], local[left]
                 inserted = tops[right] - zr > 0.002 and tops[left] - zl > 0.002
                 dist = math.hypot(xl - xr, yl - yr)
-                f = link.force(dist - SPLIT_GAUGE) if inserted else 0.0
-                ux, uy = (xl - xr) / dist, (yl - yr) / dist
+                f = link.force(dist - plan.gauge) if inserted and dist > 1e-6 else 0.0
+                ux, uy = ((xl - xr) / dist, (yl - yr) / dist) if f else (0.0, 0.0)
                 wx, wy = cy * ux - sy * uy, sy * ux + cy * uy
                 forces[right][0] += f * wx
                 forces[right][1] += f * wy
@@ -343,15 +343,16 @@ class Kitchen:
             if hinge is not None:
                 x_rel, z_rel = local[right][0] - plan.hinge[0], local[right][2] - plan.hinge[1]
                 phi = math.atan2(z_rel, x_rel)
-                if hinge_phi0 is None:
-                    hinge_phi0 = phi
-                theta = phi - hinge_phi0
+                theta = phi - plan.hinge_angle
                 rate = (theta - prev_theta) / DT
                 prev_theta = theta
                 ct, st = math.cos(theta), math.sin(theta)
-                # depth measured in the frame of the half that turns with the fork
+                # depth measured in the frame of the half that turns with the fork, and its
+                # rate from that depth (the arc itself lifts the tip in the world frame)
                 depth = tops[right] - (plan.hinge[1] - st * x_rel + ct * z_rel)
-                f_ax = axial[right].force(depth, -tip_v[right][2] * ct, DT)
+                d_rate = 0.0 if prev_depth is None else (depth - prev_depth) / DT
+                prev_depth = depth
+                f_ax = axial[right].force(depth, d_rate, DT)
                 moment = hinge.moment(theta, rate) if depth > 0.002 else 0.0
                 rad = math.hypot(x_rel, z_rel)
                 fx = -st * f_ax + moment / rad * math.sin(phi)

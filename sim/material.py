@@ -18,9 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from beliefplan.sim.food.catalog import FoodObject
-
-GRAVITY = 9.81
+from beliefplan.sim.food.catalog import FoodObject, top_height
 
 
 def _logerp(lo: float, hi: float, x: float) -> float:
@@ -119,6 +117,9 @@ class ToolGeometry:
         Shaft/blade friction per unit depth over (friction coefficient x modulus), m.
     adhesion_scale : float
         Adhesion multiplier relative to a fork.
+    edge_length : float
+        Length of a blade's edge in the food, m; 0 for tines, whose cutting force
+        scales with the puncture force instead.
     """
 
     name: str
@@ -126,6 +127,7 @@ class ToolGeometry:
     puncture_scale: float
     friction_scale: float
     adhesion_scale: float
+    edge_length: float = 0.0
 
 
 FORK = ToolGeometry("fork", stiffness_area=4 * 2 * 1.2e-3 / 0.8, puncture_scale=1.0,
@@ -136,7 +138,8 @@ def knife_geometry(edge_length: float) -> ToolGeometry:
     """A knife whose edge meets ``edge_length`` metres of food."""
     s = edge_length / 0.04
     return ToolGeometry("knife", stiffness_area=0.5 * edge_length, puncture_scale=1.6 * s,
-                        friction_scale=2e-4 * s, adhesion_scale=1.8 * s)
+                        friction_scale=2e-4 * s, adhesion_scale=1.8 * s,
+                        edge_length=edge_length)
 
 
 class AxialContact:
@@ -158,15 +161,18 @@ class AxialContact:
     """
 
     HOLE_RADIUS = 0.004
+    #: Plastic set at which tines sunk into soft food count as through its surface, m.
+    FLOW_PUNCTURE = 0.003
 
     def __init__(self, food: FoodObject, tool: ToolGeometry, x: float, y: float):
         m = Material.from_properties(food.properties)
         self.m, self.tool, self.x, self.y = m, tool, x, y
-        self.thickness = food.height
+        # every catalog shape is symmetric about its centre: local thickness is twice the top
+        self.thickness = 2.0 * top_height(food.shape, food.dims, x, y)
         self.k = m.modulus * tool.stiffness_area
         self.f_puncture = m.puncture_stress * tool.puncture_scale
-        if tool.name == "knife":
-            self.f_cut = m.toughness * tool.stiffness_area * 2.0
+        if tool.edge_length > 0.0:  # a blade: toughness times the edge it drives through
+            self.f_cut = m.toughness * tool.edge_length
         else:
             self.f_cut = self.f_puncture * (0.25 + 0.35 * math.log10(m.toughness / 30.0))
         self.f_yield0 = self.f_puncture * m.yield_ratio
@@ -180,13 +186,14 @@ class AxialContact:
         self.f_adhesion = m.adhesion * tool.adhesion_scale
         self.punctured, self.front, self.plastic, self.peak_plastic = False, 0.0, 0.0, 0.0
         self.touched, self.adhesion_broken = False, False
-        for hx, hy, depth in food.state.holes:
-            if (hx - x) ** 2 + (hy - y) ** 2 < self.HOLE_RADIUS**2:
-                self.punctured, self.front = True, max(self.front, depth)
-        for dx, dy, dset in food.state.dents:
-            if (dx - x) ** 2 + (dy - y) ** 2 < self.HOLE_RADIUS**2:
-                self.plastic = self.peak_plastic = max(self.plastic, dset)
-        self.max_depth = self.front
+        self._hole = _nearest(food.state.holes, x, y, self.HOLE_RADIUS)
+        self._dent = _nearest(food.state.dents, x, y, self.HOLE_RADIUS)
+        if self._hole is not None:
+            self.punctured, self.front = True, self._hole[2]
+        elif self._dent is not None:
+            # a dent holds only the permanent set; recovery must not shrink it further
+            self.plastic = self._dent[2]
+            self.peak_plastic = self._dent[2] / self.m.permanent
 
     def force(self, depth: float, rate: float, dt: float) -> float:
         """Force resisting penetration (positive pushes the tool out), N.
@@ -211,7 +218,6 @@ class AxialContact:
             return -self.f_adhesion * (s / m.stretch) * math.exp(1.0 - s / m.stretch)
         self.touched = True
         self.adhesion_broken = False
-        self.max_depth = max(self.max_depth, depth)
         damping = max(0.0, 1.0 + m.hc_damping * rate)
         if not self.punctured:
             elastic = depth - self.plastic
@@ -226,7 +232,8 @@ class AxialContact:
                 f = f_yield
             elif rate < 0.0:
                 self._recover(dt)
-            if f > self.f_puncture:
+            # skin breaks at the puncture force; soft food lets the tines sink in by flow
+            if f > self.f_puncture or self.plastic > self.FLOW_PUNCTURE:
                 self.punctured, self.front = True, depth
             return f * damping
         f_front = 0.0
@@ -246,11 +253,27 @@ class AxialContact:
         self.plastic -= (self.plastic - floor) * min(1.0, dt / self.m.recovery_time)
 
     def commit(self, food: FoodObject) -> None:
-        """Write the lasting damage of this contact into the food's state."""
+        """Write the lasting damage of this contact into the food's state (in place for
+        a hole or dent it reopened)."""
         if self.punctured:
-            food.state.holes.append([self.x, self.y, self.front])
+            if self._hole is not None:
+                self._hole[2] = max(self._hole[2], self.front)
+            else:
+                food.state.holes.append([self.x, self.y, self.front])
         elif self.peak_plastic > 0.0:
-            food.state.dents.append([self.x, self.y, self.m.permanent * self.peak_plastic])
+            dent = self.m.permanent * self.peak_plastic
+            if self._dent is not None:
+                self._dent[2] = max(self._dent[2], dent)
+            else:
+                food.state.dents.append([self.x, self.y, dent])
+
+
+def _nearest(marks: list, x: float, y: float, radius: float):
+    """The entry of ``marks`` ([x, y, value] lists) within ``radius`` of (x, y), if any."""
+    for mark in marks:
+        if (mark[0] - x) ** 2 + (mark[1] - y) ** 2 < radius * radius:
+            return mark
+    return None
 
 
 class CohesiveLink:
@@ -331,7 +354,6 @@ class BendHinge:
         self.damping = 0.05 * (1.0 - e) * self.k
         self.plastic = food.state.bend_set
         self.broken = food.state.cracked or food.state.pieces > 1
-        self.half_weight = 0.5 * food.mass * GRAVITY
 
     def moment(self, theta: float, rate: float) -> float:
         """Moment resisting the bend (N m) at an angle (rad) and rate (rad/s)."""

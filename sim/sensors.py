@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.signal import butter, sosfilt, sosfilt_zi
+from scipy.spatial.transform import Rotation
 
 from beliefplan.recording import INPUTS, HapticRecording, arm_channels
 
@@ -22,6 +23,7 @@ TAXEL_FULL_SCALE = 8.0  # N per taxel at the top of the range
 TAXEL_COUNTS = 4095
 
 # noise std and quantization step per Table I input (wrist: a Mini40-class F/T sensor, ~0.02 N)
+# (E3 is recomputed from the sensed E1 and E2, so it gets no noise of its own)
 NOISE = {"C1": 1e-4, "C2": 2e-4, "E1": 0.02, "E2": 0.05, "E3": 0.0, "D1": 0.02, "D2": 0.002,
          "D3": 8.0}
 QUANTUM = {"C1": 1e-5, "C2": 1e-5, "E1": 0.01, "E2": 0.01, "E3": 0.01, "D1": 0.005,
@@ -35,9 +37,18 @@ def _per_channel(table: dict) -> np.ndarray:
 
 
 _NOISE, _QUANTUM = _per_channel(NOISE), _per_channel(QUANTUM)
-_E1 = slice(7, 14)
-_E2 = slice(14, 21)
-_E3 = 21
+
+
+def _columns(code: str) -> slice:
+    start = 0
+    for k, comps in INPUTS.items():
+        if k == code:
+            return slice(start, start + len(comps))
+        start += len(comps)
+    raise KeyError(code)
+
+
+_E1, _E2, _E3 = _columns("E1"), _columns("E2"), _columns("E3").start
 
 
 class TaxelPad:
@@ -88,7 +99,7 @@ def arm_signals(ee_pos, ee_quat, e1, e2, wrench, handle_load, pad: TaxelPad) -> 
     wrench : numpy.ndarray, shape (N, 6)
         Wrist force/torque sensor.
     handle_load : numpy.ndarray, shape (N, 6)
-        Load the tool puts on the fingers.
+        Force and moment the tool's holding constraint carries, world frame.
     pad : TaxelPad
 
     Returns
@@ -96,7 +107,10 @@ def arm_signals(ee_pos, ee_quat, e1, e2, wrench, handle_load, pad: TaxelPad) -> 
     numpy.ndarray, shape (N, 51)
     """
     e3 = np.linalg.norm(e1 - e2, axis=1, keepdims=True)
-    return np.concatenate([ee_pos, ee_quat, e1, e2, e3, wrench, pad.counts(handle_load)], axis=1)
+    to_hand = Rotation.from_quat(ee_quat).inv()  # the pads live in the hand frame
+    load = np.concatenate([to_hand.apply(handle_load[:, :3]), to_hand.apply(handle_load[:, 3:])],
+                          axis=1)
+    return np.concatenate([ee_pos, ee_quat, e1, e2, e3, wrench, pad.counts(load)], axis=1)
 
 
 def sample(raw_by_arm: dict, rng: np.random.Generator, action: str, params: dict,

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from beliefplan.errors import UnknownNameError
 from beliefplan.sim._bullet import p
 
 HANDLE_RADIUS = 0.006
@@ -56,6 +57,9 @@ def _parts(kind: str):
         parts.append((p.GEOM_BOX, {"halfExtents": (0.0006, 0.05, half)},
                       (0.0, 0.0, HANDLE[1] + half)))
     else:
+        shank = 0.5 * (tip - 0.002 - HANDLE[1])  # a thin neck from the handle to the plate
+        parts.append((p.GEOM_BOX, {"halfExtents": (0.004, 0.001, shank)},
+                      (0.0, 0.0, HANDLE[1] + shank)))
         parts.append((p.GEOM_BOX, {"halfExtents": (0.04, 0.05, 0.001)},
                       (0.0, 0.0, tip - 0.001)))
     return parts
@@ -63,6 +67,8 @@ def _parts(kind: str):
 
 def create_tool(kind: str, position, client: int) -> int:
     """Create a tool's multibody at a parking position; returns its body id."""
+    if kind not in SPECS:
+        raise UnknownNameError("tool", kind, SPECS)
     shapes = _parts(kind)
     types = [s[0] for s in shapes]
     radii = [s[1].get("radius", 0.0) for s in shapes]

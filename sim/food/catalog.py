@@ -160,7 +160,7 @@ def _labels(orderings: dict, names: list[str]) -> dict[str, np.ndarray]:
     for j, prop in enumerate(PROPERTIES):
         groups = orderings[prop]
         seen = [c for g in groups for c in g]
-        if sorted(seen) != sorted(names):
+        if sorted(seen) != sorted(names):  # a missing or repeated category
             raise InvalidInputError(
                 f"catalog ordering of {prop!r} must list every category exactly once"
             )
@@ -170,9 +170,47 @@ def _labels(orderings: dict, names: list[str]) -> dict[str, np.ndarray]:
     return labels
 
 
+# further dimensions after the first, per shape (sphere: the first is the radius)
+ASPECTS = {"box": 2, "cylinder": 1, "sphere": 1, "capsule": 1}
+
+
+def _validate(raw: object) -> None:
+    """Check the catalog's structure; errors name the category and field."""
+    if not isinstance(raw, dict):
+        raise InvalidInputError("catalog.json must hold a JSON object")
+    for key in ("orderings", "categories", "ripeness_effect", "temperature_effect"):
+        if key not in raw:
+            raise InvalidInputError(f"catalog.json lacks the field {key!r}")
+    for prop in PROPERTIES:
+        groups = raw["orderings"].get(prop)
+        if not isinstance(groups, list) or len(groups) < 2:
+            raise InvalidInputError(f"catalog ordering of {prop!r} needs at least two groups")
+        for key in ("ripeness_effect", "temperature_effect"):
+            if prop not in raw[key]:
+                raise InvalidInputError(f"catalog field {key!r} lacks {prop!r}")
+    for name, c in raw["categories"].items():
+        for key in ("shape", "size", "aspect", "density", "variability"):
+            if key not in c:
+                raise InvalidInputError(f"catalog category {name!r} lacks the field {key!r}")
+        if c["shape"] not in SHAPES:
+            raise InvalidInputError(f"catalog category {name!r}: shape {c['shape']!r} is not "
+                                    f"one of {SHAPES}")
+        if len(c["aspect"]) != ASPECTS[c["shape"]]:
+            raise InvalidInputError(f"catalog category {name!r}: a {c['shape']} takes "
+                                    f"{ASPECTS[c['shape']]} aspect value(s); got {c['aspect']}")
+        lo, hi = c["size"]
+        if not 0 < lo <= hi:
+            raise InvalidInputError(f"catalog category {name!r}: size range {c['size']} "
+                                    f"must satisfy 0 < low <= high")
+        for key in ("ripeness", "temperature", "jitter"):
+            if key not in c["variability"]:
+                raise InvalidInputError(f"catalog category {name!r}: variability lacks {key!r}")
+
+
 @cache
 def _load() -> tuple[dict[str, Category], dict]:
     raw = json.loads(resources.files("beliefplan.sim.food").joinpath("catalog.json").read_text())
+    _validate(raw)
     names = list(raw["categories"])
     labels = _labels(raw["orderings"], names)
     cats = {}
@@ -248,8 +286,6 @@ def sample_object(category: str, rng: np.random.Generator, instance_id: int = 0)
     props = np.clip(props, 0.0, 1.0)
     first = rng.uniform(*cat.size)
     dims = (first, *(first * a for a in cat.aspect))
-    if cat.shape == "cylinder":
-        dims = (first, first * cat.aspect[0])
     hx, hy, hz = half_extents(cat.shape, dims)
     volume = {"box": 8 * hx * hy * hz, "cylinder": 2 * np.pi * dims[0] ** 2 * dims[1],
               "sphere": 4 / 3 * np.pi * dims[0] ** 3,

@@ -56,18 +56,35 @@ def test_puncture_breaks_the_surface_and_drops_the_force():
 def test_plastic_set_persists_across_contacts():
     obj = food(base(plasticity=1.0, hardness=0.3))
     c = AxialContact(obj, FORK, 0.01, 0.0)
-    press(c, np.linspace(0, 0.004, 100))
-    press(c, np.linspace(0.004, -0.002, 100), rate=-0.01)
+    press(c, np.linspace(0, 0.0025, 100))
+    press(c, np.linspace(0.0025, -0.002, 100), rate=-0.01)
     for _ in range(500):  # long rest: only the permanent part stays
         c.force(-0.003, 0.0, DT)
     assert not c.punctured
     c.commit(obj)
-    assert obj.state.dents and obj.state.dents[0][2] > 0.001
+    assert len(obj.state.dents) == 1 and obj.state.dents[0][2] > 0.001
+    kept = obj.state.dents[0][2]
     again = AxialContact(obj, FORK, 0.01, 0.0)
     assert again.force(0.0005, 0.01, DT) == 0.0  # the dent is deeper than this
+    for _ in range(500):
+        again.force(-0.003, 0.0, DT)
+    again.commit(obj)
+    assert len(obj.state.dents) == 1  # the same dent, updated in place, not shrunk
+    assert obj.state.dents[0][2] == pytest.approx(kept)
     elastic_obj = food(base(plasticity=0.0, hardness=0.3))
     fresh = AxialContact(elastic_obj, FORK, 0.01, 0.0)
     assert fresh.force(0.0005, 0.01, DT) > 0.0
+
+
+@pytest.mark.parametrize("category", ["cream_cheese", "bread", "soft_bun", "tofu", "apple",
+                                      "tomato", "cheddar"])
+def test_every_category_can_be_pierced(category):
+    obj = sample_object(category, np.random.default_rng(0))
+    c = AxialContact(obj, FORK, 0.0, 0.0)
+    press(c, np.linspace(0, 0.015, 600))
+    assert c.punctured
+    c.commit(obj)
+    assert len(obj.state.holes) == 1
 
 
 def test_adhesion_pulls_on_withdrawal_only_for_adhesive_food():
