@@ -44,7 +44,8 @@ class SVRPerceiver(Perceiver):
     nu_grid : sequence of float
         Candidate ``nu`` in (0, 1].
     C_grid : sequence of float
-        Candidate ``C`` > 0.
+        Candidate ``C`` > 0. With hundreds of standardized features and a few hundred
+        samples, C of 0.01 and above is already a hard margin, so the grid reaches lower.
     cv : int
         Number of :class:`~sklearn.model_selection.GroupKFold` folds (>= 2); every action
         needs at least this many object groups.
@@ -85,7 +86,7 @@ class SVRPerceiver(Perceiver):
         self,
         feature_sets: str | Mapping[str, str] = "best",
         nu_grid: Sequence[float] = (0.25, 0.5, 0.75),
-        C_grid: Sequence[float] = (0.01, 0.1, 1.0),
+        C_grid: Sequence[float] = (0.001, 0.01, 0.1),
         cv: int = 3,
         n_jobs: int | None = None,
     ):
