@@ -5,7 +5,11 @@ action's best set, how often a single probe's estimate lies nearest to the label
 right category, and how often alike categories (bread / soft bun, banana / peeled banana)
 are taken for each other.
 
-    python benchmarks/bench_perception.py [--workers 2]
+With ``--headroom`` it also prints, per action, what the same spectral features allow
+beyond the linear model: a nonlinear regressor (extra trees) on all channels, and the
+linear nu-SVR on the wrist force/torque channels (D1, D2) alone.
+
+    python benchmarks/bench_perception.py [--workers 2] [--headroom]
 """
 
 from __future__ import annotations
@@ -16,8 +20,10 @@ import time
 import numpy as np
 
 from beliefplan.dataset import DatasetConfig, load_or_generate
+from beliefplan.features import recording_features
 from beliefplan.perception import SVRPerceiver
-from beliefplan.perception.evaluate import format_table, perception_table
+from beliefplan.perception.evaluate import format_table, nrmse, perception_table
+from beliefplan.recording import HapticRecording
 from beliefplan.sim.food.catalog import category_names, label_matrix
 
 ALIKE = (("bread", "soft_bun"), ("banana", "peeled_banana"))
@@ -26,6 +32,7 @@ ALIKE = (("bread", "soft_bun"), ("banana", "peeled_banana"))
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--headroom", action="store_true")
     args = parser.parse_args()
     t0 = time.perf_counter()
     ds = load_or_generate(DatasetConfig(), workers=args.workers, progress=False)
@@ -50,7 +57,32 @@ def main() -> None:
             swapped = np.mean(nearest[pair] == np.where(te.categories[pair] == a, b, a))
             line += f"; {a}<->{b} swapped {swapped:.2f}"
         print(line)
+        if args.headroom:
+            print("        " + headroom(tr, te, args.workers))
     print(f"({time.perf_counter() - t0:.0f} s)")
+
+
+def headroom(train, test, workers: int) -> str:
+    """Test NRMSE of extra trees on all features and of the nu-SVR on D1+D2 only."""
+    from sklearn.ensemble import ExtraTreesRegressor
+
+    ftr = np.stack([recording_features(r) for r in train.recordings])
+    fte = np.stack([recording_features(r) for r in test.recordings])
+    trees = ExtraTreesRegressor(300, random_state=0, n_jobs=workers).fit(
+        ftr.reshape(len(ftr), -1), train.y)
+    ours = nrmse(test.y, np.clip(trees.predict(fte.reshape(len(fte), -1)), 0, 1))
+    wrist = np.array([".D1." in c or ".D2." in c for c in train.recordings[0].channels])
+    pick = [c for c, w in zip(train.recordings[0].channels, wrist, strict=True) if w]
+    tr = [_only(r, pick) for r in train.recordings]
+    te = [_only(r, pick) for r in test.recordings]
+    model = SVRPerceiver(feature_sets="D", n_jobs=workers).fit(tr, train.y, train.groups)
+    lin = nrmse(test.y, model.predict(te))
+    return f"headroom: extra trees on all channels {ours:.3f}; nu-SVR on D1+D2 only {lin:.3f}"
+
+
+def _only(rec: HapticRecording, channels) -> HapticRecording:
+    return HapticRecording(rec.select(channels), channels, rec.rate, rec.action, rec.params,
+                           rec.meta)
 
 
 if __name__ == "__main__":

@@ -4,9 +4,12 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from beliefplan.cli import main
 
 
+@pytest.mark.slow
 def test_perception_json_keys(tmp_path, capsys):
     code = main(["perception", "--json", "--probes", "60", "--instances", "30", "--workers",
                  "2", "--cache-dir", str(tmp_path)])

@@ -75,6 +75,7 @@ print(hashlib.sha256(r.data.tobytes()).hexdigest())
 """
 
 
+@pytest.mark.slow
 def test_identical_across_processes(kitchen):
     obj = kitchen.sample_object("cheddar", rng=np.random.default_rng(3))
     here = hashlib.sha256(kitchen.probe(obj, "bend", rng=np.random.default_rng(4))
