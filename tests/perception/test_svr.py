@@ -110,7 +110,7 @@ def test_init_only_stores_parameters():
     assert m.get_params() == {
         "feature_sets": "D",
         "nu_grid": (0.25, 0.5, 0.75),
-        "C_grid": (0.01, 0.1, 1.0),
+        "C_grid": (0.001, 0.01, 0.1),
         "cv": 4,
         "n_jobs": None,
     }
