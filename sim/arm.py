@@ -29,7 +29,7 @@ ACTUATOR_LAG = 0.008  # s, first-order current loop
 REST = [0.0, 0.2, 0.0, -2.0, 0.0, 2.2, 0.785]
 TOOL_REACH = 0.12  # m from the grasp point to the farthest tool tip
 KNOT_DT = 0.2  # s between IK knots; the joint spline fills in between
-ID_STRIDE = 4  # inverse dynamics every few steps, interpolated (it varies slowly)
+ID_STRIDE = 8  # inverse dynamics every few steps, interpolated (it varies slowly)
 
 
 @dataclass(frozen=True)

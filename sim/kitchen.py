@@ -278,9 +278,9 @@ class Kitchen:
         fyaw = math.atan2(2.0 * (forn[3] * forn[2] + forn[0] * forn[1]),
                           1.0 - 2.0 * (forn[1] ** 2 + forn[2] ** 2))
         cy, sy = math.cos(fyaw), math.sin(fyaw)
-        prev_theta, prev_depth = 0.0, None
+        prev_theta, prev_depth = 0.0, {i: None for i in work}
         floor_z = BOARD_TOP - 0.002
-        tip_w, tip_v, local = [None, None], [None, None], [None, None]
+        tip_w, local = [None, None], [None, None]
         torque = p.TORQUE_CONTROL
         world = p.WORLD_FRAME
         # bound once: the loop runs a thousand times per probe
@@ -305,7 +305,7 @@ class Kitchen:
             set_motors(robots[0], joints, torque, forces=tau[:nj], physicsClientId=c)
             set_motors(robots[1], joints, torque, forces=tau[nj:], physicsClientId=c)
             for i in sensed:
-                ls = link_state(robots[i], EE_LINK, computeLinkVelocity=1, physicsClientId=c)
+                ls = link_state(robots[i], EE_LINK, physicsClientId=c)
                 if i in pose_log:
                     pose_log[i].append(ls)
                 if i not in tip_len:
@@ -313,11 +313,9 @@ class Kitchen:
                 m = matrix(ls[5])
                 L = tip_len[i]
                 r0, r1, r2 = m[2] * L, m[5] * L, m[8] * L
-                pos, v, w = ls[4], ls[6], ls[7]
+                pos = ls[4]
                 pw = (pos[0] + r0, pos[1] + r1, pos[2] + r2)
                 tip_w[i] = pw
-                tip_v[i] = (v[0] + w[1] * r2 - w[2] * r1, v[1] + w[2] * r0 - w[0] * r2,
-                            v[2] + w[0] * r1 - w[1] * r0)
                 dx, dy = pw[0] - fpos[0], pw[1] - fpos[1]
                 local[i] = (cy * dx + sy * dy, -sy * dx + cy * dy, pw[2] - fpos[2])
                 if not pw[2] > floor_z:
@@ -327,8 +325,14 @@ class Kitchen:
             for i in work:
                 f = forces[i]
                 f[0] = f[1] = 0.0
-                f[2] = 0.0 if hinge is not None and i == right else axial[i].force(
-                    tops[i] - local[i][2], -tip_v[i][2], DT)
+                if hinge is not None and i == right:
+                    f[2] = 0.0
+                    continue
+                # penetration rate by finite difference of the depth the model sees
+                depth = tops[i] - local[i][2]
+                rate = 0.0 if prev_depth[i] is None else (depth - prev_depth[i]) / DT
+                prev_depth[i] = depth
+                f[2] = axial[i].force(depth, rate, DT)
             if link is not None:
                 (xr, yr, zr), (xl, yl, zl) = local[right], local[left]
                 inserted = tops[right] - zr > 0.002 and tops[left] - zl > 0.002
@@ -350,8 +354,8 @@ class Kitchen:
                 # depth measured in the frame of the half that turns with the fork, and its
                 # rate from that depth (the arc itself lifts the tip in the world frame)
                 depth = tops[right] - (plan.hinge[1] - st * x_rel + ct * z_rel)
-                d_rate = 0.0 if prev_depth is None else (depth - prev_depth) / DT
-                prev_depth = depth
+                d_rate = 0.0 if prev_depth[right] is None else (depth - prev_depth[right]) / DT
+                prev_depth[right] = depth
                 f_ax = axial[right].force(depth, d_rate, DT)
                 moment = hinge.moment(theta, rate) if depth > 0.002 else 0.0
                 rad = math.hypot(x_rel, z_rel)
