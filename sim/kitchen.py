@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from beliefplan.errors import SimulationError
+from beliefplan.errors import InvalidInputError, SimulationError
 from beliefplan.recording import HapticRecording
 from beliefplan.sim import sensors
 from beliefplan.sim._bullet import p
@@ -55,6 +55,8 @@ class Kitchen:
     """
 
     def __init__(self, seed: int = 0, gui: bool = False):
+        if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+            raise InvalidInputError(f"seed must be a non-negative integer; got {seed!r}")
         self.seed = int(seed)
         seq = np.random.SeedSequence(self.seed)
         sensor_seq, object_seq, probe_seq = seq.spawn(3)
@@ -199,6 +201,9 @@ class Kitchen:
         ------
         UnknownNameError, ParameterRangeError, SimulationError
         """
+        if not isinstance(obj, FoodObject):
+            raise InvalidInputError(
+                f"probe needs a FoodObject (see Kitchen.sample_object); got {type(obj).__name__}")
         spec = get_action(action)
         prm = resolve_params(action, params)
         plan = plan_action(action, obj, prm)

@@ -112,3 +112,12 @@ def test_parameters_change_the_motion(kitchen):
     _, fast = probe(kitchen, "cucumber", "cut", speed=0.03)
     assert slow.n_samples > fast.n_samples
     assert slow.params["speed"] == 0.01
+
+
+def test_bad_seed_and_object_are_typed_errors(kitchen):
+    from beliefplan.errors import InvalidInputError
+
+    with pytest.raises(InvalidInputError, match="seed"):
+        Kitchen(seed=-1)
+    with pytest.raises(InvalidInputError, match="FoodObject"):
+        kitchen.probe("apple", "pierce")
