@@ -68,6 +68,12 @@ class SVRPerceiver(Perceiver):
         Per action, the out-of-fold residual second-moment matrix plus ``COV_JITTER * I``.
     cv_nrmse_ : dict of str to float
         Per action, the out-of-fold NRMSE of the chosen set.
+    oof_ : dict of str to numpy.ndarray, shape (n_action, 6)
+        Per action, the out-of-fold estimates of its training recordings (in the order they
+        were given): estimates that carry the regressor's real noise, for discovering
+        haptic categories.
+    oof_index_ : dict of str to numpy.ndarray of int, shape (n_action,)
+        Which of the ``fit`` recordings each row of ``oof_`` belongs to.
     set_scores_ : dict of str to dict of str to float
         Per action, the out-of-fold NRMSE of every set that was evaluated.
 
@@ -202,6 +208,7 @@ class SVRPerceiver(Perceiver):
         actions = tuple(sorted(set(rec_actions.tolist())))
 
         feature_set, channels, models, params, cov, cv_nrmse, set_scores = ({} for _ in range(7))
+        oof_est, oof_idx = {}, {}
         for action in actions:
             candidates, fixed = self._candidates(action)
             idx = np.flatnonzero(rec_actions == action)
@@ -241,6 +248,7 @@ class SVRPerceiver(Perceiver):
             channels[action] = tuple(c for c, m in zip(all_channels, mask, strict=True) if m)
             params[action] = tuple(prm)
             cv_nrmse[action] = scores[best]
+            oof_est[action], oof_idx[action] = oof, idx
             set_scores[action] = scores
 
         self.actions_ = actions
@@ -250,6 +258,8 @@ class SVRPerceiver(Perceiver):
         self.best_params_ = params
         self.cov_ = cov
         self.cv_nrmse_ = cv_nrmse
+        self.oof_ = oof_est
+        self.oof_index_ = oof_idx
         self.set_scores_ = set_scores
         return self
 
