@@ -284,6 +284,10 @@ class Kitchen:
                           1.0 - 2.0 * (forn[1] ** 2 + forn[2] ** 2))
         cy, sy = math.cos(fyaw), math.sin(fyaw)
         prev_theta, prev_depth = 0.0, {i: None for i in work}
+        if hinge is not None:
+            hinge_x, hinge_z = plan.hinge
+            hinge_angle, top_right = plan.hinge_angle, tops[right]
+            c0, s0 = math.cos(hinge_angle), math.sin(hinge_angle)
         floor_z = BOARD_TOP - 0.002
         tip_w, local = [None, None], [None, None]
         torque = p.TORQUE_CONTROL
@@ -350,24 +354,25 @@ class Kitchen:
                 forces[left][0] -= f * wx
                 forces[left][1] -= f * wy
             if hinge is not None:
-                x_rel, z_rel = local[right][0] - plan.hinge[0], local[right][2] - plan.hinge[1]
-                phi = math.atan2(z_rel, x_rel)
-                theta = phi - plan.hinge_angle
+                x_rel, z_rel = local[right][0] - hinge_x, local[right][2] - hinge_z
+                rad = math.hypot(x_rel, z_rel)
+                cp, sp = x_rel / rad, z_rel / rad  # direction of the lever from the hinge
+                theta = math.atan2(z_rel, x_rel) - hinge_angle
                 rate = (theta - prev_theta) / DT
                 prev_theta = theta
-                ct, st = math.cos(theta), math.sin(theta)
+                ct, st = cp * c0 + sp * s0, sp * c0 - cp * s0  # cos, sin of theta
                 # depth measured in the frame of the half that turns with the fork, and its
                 # rate from that depth (the arc itself lifts the tip in the world frame)
-                depth = tops[right] - (plan.hinge[1] - st * x_rel + ct * z_rel)
+                depth = top_right - (hinge_z - st * x_rel + ct * z_rel)
                 d_rate = 0.0 if prev_depth[right] is None else (depth - prev_depth[right]) / DT
                 prev_depth[right] = depth
                 f_ax = axial[right].force(depth, d_rate, DT)
-                moment = hinge.moment(theta, rate) if depth > 0.002 else 0.0
-                rad = math.hypot(x_rel, z_rel)
-                fx = -st * f_ax + moment / rad * math.sin(phi)
-                forces[right][0] += cy * fx
-                forces[right][1] += sy * fx
-                forces[right][2] += ct * f_ax - moment / rad * math.cos(phi)
+                lever = (hinge.moment(theta, rate) if depth > 0.002 else 0.0) / rad
+                fx = -st * f_ax + lever * sp
+                f = forces[right]
+                f[0] += cy * fx
+                f[1] += sy * fx
+                f[2] += ct * f_ax - lever * cp
             for i in work:
                 f = forces[i]
                 mag = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
