@@ -177,9 +177,10 @@ class AxialContact:
             self.f_cut = self.f_puncture * (0.25 + 0.35 * math.log10(m.toughness / 30.0))
         self.f_yield0 = self.f_puncture * m.yield_ratio
         e = float(food.properties[2])
-        # the zone ahead of the tip: an elastic one stores a long recoverable indentation
-        # that pushes the tool back on withdrawal; a plastic one keeps almost none
-        self.k_front = (3.0 - 2.7 * e) * self.k
+        # the zone ahead of the tip sits in series with the body, so it is no stiffer than
+        # the flat-punch indentation; an elastic one stores a long recoverable indentation
+        # that pushes the tool back on withdrawal, a plastic one keeps little
+        self.k_front = (1.0 - 0.7 * e) * self.k
         # elastic flesh closes around the tines or blade and grips them
         self.shaft = (m.friction * tool.friction_scale * m.modulus * (0.4 + 1.2 * e)
                       + 20.0 * m.adhesion)

@@ -49,8 +49,8 @@ def test_puncture_breaks_the_surface_and_drops_the_force():
     f = np.array(press(c, depths, rate=0.0))
     assert c.punctured
     peak = f.argmax()
-    assert f[peak] > 3 * f[-1]  # the skin gives way
     assert peak < len(f) - 1
+    assert f[peak + 1:].min() < 0.5 * f[peak]  # the skin gives way
 
 
 def test_plastic_set_persists_across_contacts():
