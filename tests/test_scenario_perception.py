@@ -3,16 +3,13 @@
 import numpy as np
 import pytest
 
-from beliefplan.dataset import DatasetConfig, generate
 from beliefplan.perception import SVRPerceiver
 from beliefplan.perception.evaluate import nrmse, perception_table
 
 
 @pytest.fixture(scope="module")
-def data():
-    cfg = DatasetConfig(n_probes=120, n_instances=60, actions=("split", "bend"), seed=2)
-    ds = generate(cfg, workers=2, progress=False)
-    return ds.subset(ds.train), ds.subset(~ds.train)
+def data(small_dataset):
+    return small_dataset
 
 
 def test_regressors_beat_the_mean_predictor(data):
