@@ -1,4 +1,62 @@
 """Reward tables: their file format, the built-in expert tables, interpolation, calibration.
 
-The tables arrive with the planners; this package holds their data files.
+A :class:`RewardTable` gives every action (information gathering or task-oriented) a reward
+on each food category; :meth:`RewardTable.reward` interpolates those rewards over the 6-D
+property space by inverse distance weighting over the ``k`` nearest category prototypes
+(Gemici & Saxena, Sec. VII-B). Built-in tables load by name (:data:`BUILTIN_TABLES`,
+``"expert"``); user tables load by path.
+
+File format
+-----------
+A UTF-8 JSON object::
+
+    {
+      "name": "expert",
+      "categories": {                      # K categories: prototype property vectors
+        "tomato": [0.6, 0.22, 0.3, 0.22, 0.5, 0.25],
+        ...
+      },
+      "actions": {                         # A actions
+        "pierce":  {"kind": "info", "subgoal": null,  "rewards": {"tomato": 0.45, ...}},
+        "cut_saw": {"kind": "task", "subgoal": "cut", "rewards": {"tomato": 0.9, ...},
+                    "notes": "why these numbers"},
+        ...
+      },
+      "interpolation": {"k": 3, "power": 2.0}
+    }
+
+- ``name`` (string; default: the file's stem).
+- ``categories``: category name -> list of 6 finite numbers in the order of
+  :data:`beliefplan.properties.PROPERTIES` (hardness, plasticity, elasticity,
+  tensile_strength, brittleness, adhesiveness). No two categories may share a prototype.
+- ``actions``: action name -> object with
+  ``kind`` (``"info"`` or ``"task"``), ``subgoal`` (a string for a task action, ``null`` for
+  an info action) and ``rewards`` (category name -> finite number). Every action must give a
+  reward for every category, and only for the table's categories.
+- ``interpolation`` (optional): ``k`` (integer >= 1, nearest prototypes used; values above
+  K use all; ties with the k-th nearest are included) and ``power`` (number > 0, the
+  inverse-distance exponent). Defaults: k = 3, power = 2.
+- Comments: keys named ``"notes"`` or starting with ``"_"`` are ignored anywhere (a table's
+  and an action's ``notes`` are kept and written back by :meth:`RewardTable.save`). Any other
+  unknown key, a duplicate key, a non-finite number (``NaN``, ``Infinity``) or a missing field
+  is an :class:`~beliefplan.errors.InvalidInputError` (:class:`RewardFileError`) naming the
+  file and the dotted field path, e.g. ``actions.cut_saw.rewards``; a JSON syntax error names
+  the line.
+
+The built-in ``expert`` table (``expert.json``) covers the 12 catalog categories (prototypes =
+the catalog's expert labels) and 14 actions: the info actions ``pierce``, ``split``, ``bend``,
+``cut`` and the task actions ``cut_knife_fork``, ``cut_saw``, ``cut_knife_gripper``
+(subgoal ``cut``), ``split_forks``, ``split_hands``, ``split_knife_lever`` (``split``),
+``flip_spatula``, ``flip_gripper`` (``flip``), ``move_spatula``, ``move_gripper`` (``move``).
+Each action's ``notes`` give the food-handling reasoning behind its numbers.
 """
+
+from beliefplan.rewards.table import (
+    BUILTIN_TABLES,
+    KINDS,
+    RewardFileError,
+    RewardTable,
+    load_table,
+)
+
+__all__ = ["BUILTIN_TABLES", "KINDS", "RewardFileError", "RewardTable", "load_table"]

@@ -1,0 +1,189 @@
+"""Reading the reward-table file format (see :mod:`beliefplan.rewards`): strict checks whose
+errors name the file, the dotted field and, for JSON syntax, the line."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from beliefplan.errors import InvalidInputError
+from beliefplan.properties import N_PROPERTIES, PROPERTIES
+
+#: Action kinds: information gathering or task-oriented.
+KINDS: tuple[str, ...] = ("info", "task")
+
+#: Interpolation used when a file has no ``"interpolation"`` field.
+DEFAULT_K = 3
+DEFAULT_POWER = 2.0
+
+# Points this close to a prototype (Euclidean distance) count as an exact match; avoids
+# dividing by zero and makes r(P[i]) == R[:, i] bit for bit.
+_EXACT_ATOL = 1e-12
+
+_TOP_KEYS = ("name", "categories", "actions", "interpolation")
+_ACTION_KEYS = ("kind", "subgoal", "rewards")
+_INTERP_KEYS = ("k", "power")
+
+
+class RewardFileError(InvalidInputError):
+    """A reward-table file (or dict) is malformed.
+
+    Parameters
+    ----------
+    source : str
+        The file (or ``"<dict>"``) that was read.
+    field : str or None
+        Dotted path of the offending field, e.g. ``"actions.cut_saw.rewards"``.
+    message : str
+        What was expected and what came.
+    line : int, optional
+        Line number, for JSON syntax errors.
+    """
+
+    def __init__(self, source: str, field: str | None, message: str, line: int | None = None):
+        self.source, self.field, self.message, self.line = source, field, message, line
+        where = str(source)
+        if line is not None:
+            where += f", line {line}"
+        if field is not None:
+            where += f", field {field!r}"
+        super().__init__(f"reward table {where}: {message}")
+
+    def __reduce__(self):
+        return (type(self), (self.source, self.field, self.message, self.line))
+
+
+class _PairsDict(dict):
+    """A JSON object that remembers keys given more than once (json keeps the last)."""
+
+    duplicates: tuple[str, ...] = ()
+
+
+def _pairs_hook(pairs):
+    d = _PairsDict(pairs)
+    if len(d) != len(pairs):
+        seen, dup = set(), []
+        for key, _ in pairs:
+            if key in seen and key not in dup:
+                dup.append(key)
+            seen.add(key)
+        d.duplicates = tuple(dup)
+    return d
+
+
+def _ignored(key: str) -> bool:
+    # Comments for humans: "notes" and anything starting with "_".
+    return key == "notes" or key.startswith("_")
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)  # a private copy, so nobody else can write through it
+    a.setflags(write=False)
+    return a
+
+
+class _Checker:
+    """Validates the parsed JSON top-down so that errors can name the field path."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, field, message):
+        raise RewardFileError(self.source, field, message)
+
+    def obj(self, value, field, required=(), allowed=None):
+        if not isinstance(value, dict):
+            self.fail(field, f"expected a JSON object, got {type(value).__name__}")
+        dup = getattr(value, "duplicates", ())
+        if dup:
+            self.fail(field, f"duplicate key {dup[0]!r}; each key may appear once")
+        for key in required:
+            if key not in value:
+                self.fail(field, f"missing the field {key!r}")
+        if allowed is not None:
+            for key in value:
+                if key not in allowed and not _ignored(key):
+                    self.fail(field, f"unknown field {key!r}; expected one of {allowed} "
+                                     "(or 'notes' / a key starting with '_')")
+        return value
+
+    def number(self, value, field):
+        # bool is an int in Python; true/false in a reward table is a typo, not a number
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            self.fail(field, f"expected a number, got {json.dumps(value)}")
+        if not math.isfinite(value):
+            self.fail(field, f"expected a finite number, got {value}")
+        return float(value)
+
+    def name(self, value, field):
+        if not isinstance(value, str) or not value.strip():
+            self.fail(field, f"expected a non-empty string, got {json.dumps(value)}")
+        return value
+
+
+def _parse(raw, source: str) -> dict:
+    """Check a parsed table and return the constructor's arguments."""
+    c = _Checker(source)
+    c.obj(raw, None, required=("categories", "actions"), allowed=_TOP_KEYS)
+    name = c.name(raw.get("name", Path(source).stem), "name")
+
+    cats = c.obj(raw["categories"], "categories")
+    categories = [k for k in cats if not _ignored(k)]
+    if not categories:
+        c.fail("categories", "expected at least one category, got none")
+    protos = []
+    for cat in categories:
+        field = f"categories.{cat}"
+        v = cats[cat]
+        if not isinstance(v, list) or len(v) != N_PROPERTIES:
+            got = f"{len(v)} values" if isinstance(v, list) else json.dumps(v)
+            c.fail(field, f"expected a list of {N_PROPERTIES} property values {PROPERTIES}, "
+                          f"got {got}")
+        protos.append([c.number(x, f"{field}[{j}]") for j, x in enumerate(v)])
+
+    acts = c.obj(raw["actions"], "actions")
+    actions = [a for a in acts if not _ignored(a)]
+    if not actions:
+        c.fail("actions", "expected at least one action, got none")
+    kinds, subgoals, rows, notes = [], [], [], {}
+    for act in actions:
+        field = f"actions.{act}"
+        spec = c.obj(acts[act], field, required=_ACTION_KEYS, allowed=_ACTION_KEYS)
+        kind = spec["kind"]
+        if kind not in KINDS:
+            c.fail(f"{field}.kind", f"expected one of {KINDS}, got {json.dumps(kind)}")
+        sub = spec["subgoal"]
+        if kind == "task":
+            c.name(sub, f"{field}.subgoal")
+        elif sub is not None:
+            c.fail(f"{field}.subgoal", f"an info action has no subgoal: expected null, "
+                                       f"got {json.dumps(sub)}")
+        rew = c.obj(spec["rewards"], f"{field}.rewards")
+        for cat in categories:
+            if cat not in rew:
+                c.fail(f"{field}.rewards", f"missing the reward for category {cat!r}; "
+                                           f"every action needs one for each of {categories}")
+        for key in rew:
+            if key not in cats and not _ignored(key):
+                c.fail(f"{field}.rewards", f"unknown category {key!r}; the table's "
+                                           f"categories are {categories}")
+        rows.append([c.number(rew[cat], f"{field}.rewards.{cat}") for cat in categories])
+        kinds.append(kind)
+        subgoals.append(sub)
+        if isinstance(spec.get("notes"), str):
+            notes[act] = spec["notes"]
+
+    interp = c.obj(raw.get("interpolation", {}), "interpolation", allowed=_INTERP_KEYS)
+    k = interp.get("k", DEFAULT_K)
+    if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k:
+        c.fail("interpolation.k", f"expected an integer >= 1, got {json.dumps(k)}")
+    power = c.number(interp.get("power", DEFAULT_POWER), "interpolation.power")
+    if power <= 0:
+        c.fail("interpolation.power", f"expected a number > 0, got {power}")
+    return dict(name=name, categories=categories, prototypes=protos, actions=actions,
+                kinds=kinds, subgoals=subgoals, rewards=rows, k=min(k, len(categories)),
+                power=power, notes=notes,
+                table_notes=raw["notes"] if isinstance(raw.get("notes"), str) else None)

@@ -1,0 +1,444 @@
+"""The :class:`RewardTable`: expert rewards per action and food category, interpolated over
+the property space.
+
+A table gives every action ``a`` a reward ``R[a, k]`` on each category ``k``'s prototype
+property vector ``P[k]``. Between prototypes the reward is an inverse-distance-weighted mean
+over the ``k`` nearest prototypes (Gemici & Saxena's "distance-weighted interpolation of
+rewards of neighbouring object categories"):
+
+.. math::
+
+    r_a(y) = \\frac{\\sum_{i \\in N_k(y)} d_i^{-p} R[a, i]}{\\sum_{i \\in N_k(y)} d_i^{-p}},
+    \\qquad d_i = \\lVert y - P[i] \\rVert_2 ,
+
+and ``r_a(P[i]) = R[a, i]`` exactly. Being a convex combination, ``r_a(y)`` always lies within
+the range of the row ``R[a]``. The file format is described in :mod:`beliefplan.rewards`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from beliefplan.errors import InvalidInputError, UnknownNameError
+from beliefplan.properties import N_PROPERTIES, PROPERTIES
+from beliefplan.rewards.fileformat import (
+    _EXACT_ATOL,
+    DEFAULT_K,
+    DEFAULT_POWER,
+    KINDS,
+    RewardFileError,
+    _pairs_hook,
+    _parse,
+    _readonly,
+)
+
+__all__ = ["BUILTIN_TABLES", "KINDS", "RewardFileError", "RewardTable", "load_table"]
+
+#: Built-in tables by name -> data file inside :mod:`beliefplan.rewards`.
+BUILTIN_TABLES: Mapping[str, str] = MappingProxyType({"expert": "expert.json"})
+
+class RewardTable:
+    """Rewards of actions over the property space, interpolated between category prototypes.
+
+    Immutable: the arrays are read-only and :meth:`with_rewards` returns a modified copy.
+    Build one with :meth:`load` (a built-in name or a JSON file) or :meth:`from_dict`.
+
+    Parameters
+    ----------
+    name : str
+        The table's name.
+    categories : sequence of str, length K
+        Food category names.
+    prototypes : array_like, shape (K, 6)
+        Prototype property vector of each category (axes as in
+        :data:`beliefplan.properties.PROPERTIES`).
+    actions : sequence of str, length A
+        Action names.
+    kinds : sequence of str, length A
+        ``"info"`` or ``"task"`` per action.
+    subgoals : sequence of (str or None), length A
+        The subgoal a task action serves; ``None`` for info actions.
+    rewards : array_like, shape (A, K)
+        Reward of each action on each category's prototype.
+    k : int
+        Number of nearest prototypes the interpolation uses (clipped to K; prototypes tied
+        with the k-th nearest are all used).
+    power : float
+        Inverse-distance power ``p`` (> 0); larger values stay closer to the nearest one.
+    notes : mapping of str to str, optional
+        Per-action explanations, kept for :meth:`save`.
+    table_notes : str, optional
+        A note on the whole table.
+
+    Attributes
+    ----------
+    categories : tuple of str, length K
+    prototypes : numpy.ndarray, shape (K, 6), read-only
+    actions : tuple of str, length A
+    kinds : tuple of str, length A
+    action_subgoals : tuple of (str or None), length A
+        Per action; see :attr:`subgoals` for the distinct subgoal names.
+    rewards : numpy.ndarray, shape (A, K), read-only
+    k : int
+    power : float
+    """
+
+    __slots__ = ("_a_index", "_c_index", "action_subgoals", "actions", "categories",
+                 "k", "kinds", "name", "notes", "power", "prototypes", "rewards", "table_notes")
+
+    def __init__(self, name, categories, prototypes, actions, kinds, subgoals, rewards, *,
+                 k=DEFAULT_K, power=DEFAULT_POWER, notes=None, table_notes=None):
+        set_ = object.__setattr__
+        cats = tuple(str(c) for c in categories)
+        acts = tuple(str(a) for a in actions)
+        protos = _readonly(prototypes)
+        rew = _readonly(rewards)
+        kinds = tuple(kinds)
+        subs = tuple(subgoals)
+        K, A = len(cats), len(acts)
+        if len(set(cats)) != K or len(set(acts)) != A:
+            raise InvalidInputError("category and action names must be unique; got "
+                                    f"categories {cats} and actions {acts}")
+        if K == 0 or A == 0:
+            raise InvalidInputError(f"a reward table needs categories and actions; got K={K}, "
+                                    f"A={A}")
+        if protos.shape != (K, N_PROPERTIES):
+            raise InvalidInputError(f"prototypes must have shape (K, 6) = ({K}, 6); "
+                                    f"got {protos.shape}")
+        if rew.shape != (A, K):
+            raise InvalidInputError(f"rewards must have shape (A, K) = ({A}, {K}); "
+                                    f"got {rew.shape}")
+        if not (np.all(np.isfinite(protos)) and np.all(np.isfinite(rew))):
+            raise InvalidInputError("prototypes and rewards must be finite")
+        if len(kinds) != A or len(subs) != A:
+            raise InvalidInputError(f"kinds and subgoals need one entry per action ({A}); "
+                                    f"got {len(kinds)} and {len(subs)}")
+        for a, kd, s in zip(acts, kinds, subs, strict=True):
+            if kd not in KINDS:
+                raise InvalidInputError(f"action {a!r}: kind must be one of {KINDS}; got {kd!r}")
+            if (kd == "task") != isinstance(s, str):
+                raise InvalidInputError(f"action {a!r}: a task action needs a subgoal name and "
+                                        f"an info action None; got kind {kd!r}, subgoal {s!r}")
+        # Two categories on one point would make "the reward at a prototype" ambiguous.
+        d2 = ((protos[:, None, :] - protos[None, :, :]) ** 2).sum(-1)
+        i, j = np.nonzero(np.triu(d2 <= _EXACT_ATOL**2, 1))
+        if len(i):
+            raise InvalidInputError(f"categories {cats[i[0]]!r} and {cats[j[0]]!r} have the "
+                                    "same prototype")
+        if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
+            raise InvalidInputError(f"k must be an integer >= 1; got {k!r}")
+        power = float(power)
+        if not (math.isfinite(power) and power > 0):
+            raise InvalidInputError(f"power must be a finite number > 0; got {power}")
+        set_(self, "name", str(name))
+        set_(self, "categories", cats)
+        set_(self, "prototypes", protos)
+        set_(self, "actions", acts)
+        set_(self, "kinds", kinds)
+        set_(self, "action_subgoals", subs)
+        set_(self, "rewards", rew)
+        set_(self, "k", int(min(k, K)))
+        set_(self, "power", power)
+        set_(self, "notes", MappingProxyType({a: str(n) for a, n in (notes or {}).items()
+                                              if a in acts}))
+        set_(self, "table_notes", table_notes)
+        set_(self, "_a_index", MappingProxyType({a: i for i, a in enumerate(acts)}))
+        set_(self, "_c_index", MappingProxyType({c: i for i, c in enumerate(cats)}))
+
+    def __setattr__(self, key, value):
+        raise AttributeError(f"RewardTable is immutable; cannot set {key!r} "
+                             "(use with_rewards for a modified copy)")
+
+    def __delattr__(self, key):
+        raise AttributeError(f"RewardTable is immutable; cannot delete {key!r}")
+
+    def __reduce__(self):  # pickling (e.g. to worker processes) rebuilds through the checks
+        return (_rebuild, (self.to_dict(),))
+
+    def __repr__(self) -> str:
+        return (f"RewardTable(name={self.name!r}, categories={len(self.categories)}, "
+                f"actions={len(self.actions)}, k={self.k}, power={self.power})")
+
+    # ----------------------------------------------------------------- loading and saving
+    @classmethod
+    def load(cls, name_or_path: str | os.PathLike) -> RewardTable:
+        """Load a built-in table by name or a table file by path.
+
+        Parameters
+        ----------
+        name_or_path : str or path-like
+            A name in :data:`BUILTIN_TABLES` (``"expert"``), or the path of a JSON file in
+            the format of :mod:`beliefplan.rewards`. A string counts as a path when it is
+            not a built-in name and ends in ``.json``, contains a path separator or names an
+            existing file.
+
+        Returns
+        -------
+        RewardTable
+
+        Raises
+        ------
+        UnknownNameError
+            For a string that is neither a built-in name nor a path; lists the built-in names.
+        RewardFileError
+            (an :class:`~beliefplan.errors.InvalidInputError`) for a missing or malformed
+            file, naming the file and the field (and the line for JSON syntax errors).
+        """
+        if isinstance(name_or_path, str) and name_or_path in BUILTIN_TABLES:
+            res = resources.files("beliefplan.rewards").joinpath(BUILTIN_TABLES[name_or_path])
+            return cls._from_text(res.read_text(encoding="utf-8"), f"<built-in {name_or_path}>")
+        if isinstance(name_or_path, os.PathLike):
+            path = Path(name_or_path)
+        elif isinstance(name_or_path, str):
+            s = name_or_path
+            looks_like_path = s.endswith(".json") or "/" in s or os.sep in s
+            if not (looks_like_path or Path(s).is_file()):
+                raise UnknownNameError("reward table", s, BUILTIN_TABLES)
+            path = Path(s)
+        else:
+            raise InvalidInputError("name_or_path must be a built-in table name or a path; "
+                                    f"got {type(name_or_path).__name__}")
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as e:
+            raise RewardFileError(str(path), None, f"cannot read the file ({e.strerror or e})"
+                                  ) from e
+        except UnicodeDecodeError as e:
+            raise RewardFileError(str(path), None, f"expected UTF-8 text ({e.reason})") from e
+        return cls._from_text(text, str(path))
+
+    @classmethod
+    def _from_text(cls, text: str, source: str) -> RewardTable:
+        try:
+            raw = json.loads(text, object_pairs_hook=_pairs_hook)
+        except json.JSONDecodeError as e:
+            raise RewardFileError(source, None, f"invalid JSON: {e.msg} (column {e.colno})",
+                                  line=e.lineno) from e
+        return cls.from_dict(raw, source=source)
+
+    @classmethod
+    def from_dict(cls, data: Mapping, source: str = "<dict>") -> RewardTable:
+        """Build a table from the file format's structure (parsed JSON).
+
+        Parameters
+        ----------
+        data : mapping
+            See :mod:`beliefplan.rewards` for the format.
+        source : str
+            Named in error messages.
+
+        Raises
+        ------
+        RewardFileError
+            Naming ``source`` and the offending field.
+        """
+        if isinstance(data, Mapping) and not isinstance(data, dict):
+            data = dict(data)
+        args = _parse(data, source)
+        return cls(args.pop("name"), **args)
+
+    def to_dict(self) -> dict:
+        """The table in the file format (plain JSON types; round-trips through :meth:`from_dict`).
+        """
+        actions = {}
+        for i, a in enumerate(self.actions):
+            spec = {"kind": self.kinds[i], "subgoal": self.action_subgoals[i]}
+            if a in self.notes:
+                spec["notes"] = self.notes[a]
+            spec["rewards"] = {c: float(r) for c, r in zip(self.categories, self.rewards[i],
+                                                            strict=True)}
+            actions[a] = spec
+        out = {"name": self.name}
+        if self.table_notes is not None:
+            out["notes"] = self.table_notes
+        out["categories"] = {c: [float(x) for x in p]
+                             for c, p in zip(self.categories, self.prototypes, strict=True)}
+        out["actions"] = actions
+        out["interpolation"] = {"k": self.k, "power": self.power}
+        return out
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the table as JSON in the format :meth:`load` reads (floats written exactly).
+
+        Parameters
+        ----------
+        path : str or path-like
+
+        Returns
+        -------
+        pathlib.Path
+            The path written.
+        """
+        text = json.dumps(self.to_dict(), indent=2, ensure_ascii=False)
+        # One line per prototype: a list of numbers needs no vertical space to be readable.
+        text = re.sub(r"\[\s+([-+0-9.eE,\s]*?)\s+\]",
+                      lambda m: "[" + ", ".join(x.strip() for x in m.group(1).split(",")) + "]",
+                      text)
+        path = Path(path)
+        path.write_text(text + "\n", encoding="utf-8")
+        return path
+
+    # ----------------------------------------------------------------------------- lookup
+    def action_index(self, action: str) -> int:
+        """Row of ``action`` in :attr:`rewards`; UnknownNameError lists the actions."""
+        try:
+            return self._a_index[action]
+        except (KeyError, TypeError):
+            raise UnknownNameError("action", action, self.actions) from None
+
+    def category_index(self, category: str) -> int:
+        """Column of ``category`` in :attr:`rewards`; UnknownNameError lists the categories."""
+        try:
+            return self._c_index[category]
+        except (KeyError, TypeError):
+            raise UnknownNameError("food category", category, self.categories) from None
+
+    @property
+    def info_actions(self) -> tuple[str, ...]:
+        """The information-gathering actions, in table order."""
+        return tuple(a for a, k in zip(self.actions, self.kinds, strict=True) if k == "info")
+
+    @property
+    def task_actions(self) -> tuple[str, ...]:
+        """The task-oriented actions, in table order."""
+        return tuple(a for a, k in zip(self.actions, self.kinds, strict=True) if k == "task")
+
+    @property
+    def subgoals(self) -> tuple[str, ...]:
+        """The distinct subgoals of the task actions, in order of first appearance."""
+        return tuple(dict.fromkeys(s for s in self.action_subgoals if s is not None))
+
+    def actions_for(self, subgoal: str) -> tuple[str, ...]:
+        """The task actions of ``subgoal``; UnknownNameError lists the known subgoals."""
+        acts = tuple(a for a, s in zip(self.actions, self.action_subgoals, strict=True)
+                     if s == subgoal)
+        if not acts:
+            raise UnknownNameError("subgoal", subgoal, self.subgoals)
+        return acts
+
+    # ------------------------------------------------------------------------ interpolation
+    def _weights(self, y) -> tuple[np.ndarray, bool]:
+        """Normalized interpolation weights, shape (n, K), and whether y was one point.
+
+        Weights are ``d^-p`` on the ``k`` nearest prototypes (all prototypes tied with the
+        k-th nearest included, so ties never depend on sort order) and 0 elsewhere.
+        """
+        arr = np.asarray(y, dtype=float)
+        single = arr.ndim == 1
+        if arr.ndim not in (1, 2) or arr.shape[-1] != N_PROPERTIES:
+            raise InvalidInputError(f"y must have shape (6,) or (n, 6) over {PROPERTIES}; "
+                                    f"got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise InvalidInputError("y contains NaN or inf")
+        # Points outside [0, 1]^6 are allowed: Gaussian belief samples can fall there.
+        arr = arr.reshape(-1, N_PROPERTIES)
+        # Squared distances, one property at a time: faster than an (n, K, 6) temporary, and
+        # exact (unlike |y|^2 - 2 y.P + |P|^2), which the exact-match test below relies on.
+        d2 = np.zeros((arr.shape[0], len(self.categories)))
+        for j in range(N_PROPERTIES):
+            diff = arr[:, j, None] - self.prototypes[None, :, j]
+            d2 += diff * diff
+        with np.errstate(divide="ignore"):
+            w = d2 ** (-0.5 * self.power)  # d^-p; inf at a prototype, replaced just below
+        if self.k < d2.shape[1]:
+            kth = np.partition(d2, self.k - 1, axis=1)[:, self.k - 1, None]
+            w = np.where(d2 <= kth, w, 0.0)
+        exact = d2 <= _EXACT_ATOL**2
+        hit = exact.any(axis=1)
+        if hit.any():
+            w[hit] = exact[hit]
+        w /= w.sum(axis=1, keepdims=True)
+        return w, single
+
+    def reward(self, action: str, y) -> np.ndarray | float:
+        """Interpolated reward of one action.
+
+        Parameters
+        ----------
+        action : str
+        y : array_like, shape (n, 6) or (6,)
+            Points in property space (finite; need not lie in [0, 1]).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,), or float for y of shape (6,)
+
+        Raises
+        ------
+        UnknownNameError
+            For an unknown action (lists the table's actions).
+        InvalidInputError
+            For y of the wrong shape or with non-finite values.
+        """
+        row = self.rewards[self.action_index(action)]
+        w, single = self._weights(y)
+        out = w @ row
+        return float(out[0]) if single else out
+
+    def rewards_all(self, y) -> np.ndarray:
+        """Interpolated rewards of every action at once.
+
+        Parameters
+        ----------
+        y : array_like, shape (n, 6) or (6,)
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, A), or (A,) for y of shape (6,)
+            Column ``j`` is ``reward(actions[j], y)``.
+        """
+        w, single = self._weights(y)
+        out = w @ self.rewards.T
+        return out[0] if single else out
+
+    # ---------------------------------------------------------------------------- editing
+    def with_rewards(self, action: str, rewards) -> RewardTable:
+        """A copy with some or all of ``action``'s rewards replaced.
+
+        Parameters
+        ----------
+        action : str
+        rewards : mapping of str to float, or array_like of shape (K,)
+            New rewards by category name (the others stay), or a full row in category order.
+
+        Returns
+        -------
+        RewardTable
+        """
+        i = self.action_index(action)
+        new = np.array(self.rewards)
+        if isinstance(rewards, Mapping):
+            for cat, r in rewards.items():
+                j = self.category_index(cat)
+                if isinstance(r, bool) or not isinstance(r, int | float | np.number):
+                    raise InvalidInputError(f"reward of {action!r} on {cat!r} must be a "
+                                            f"number; got {r!r}")
+                new[i, j] = r
+        else:
+            row = np.asarray(rewards, dtype=float)
+            if row.shape != (len(self.categories),):
+                raise InvalidInputError(f"rewards for {action!r} must have shape "
+                                        f"(K,) = ({len(self.categories)},); got {row.shape}")
+            new[i] = row
+        if not np.all(np.isfinite(new[i])):
+            raise InvalidInputError(f"rewards for {action!r} must be finite")
+        return RewardTable(self.name, self.categories, self.prototypes, self.actions,
+                           self.kinds, self.action_subgoals, new, k=self.k, power=self.power,
+                           notes=self.notes, table_notes=self.table_notes)
+
+
+def _rebuild(data: dict) -> RewardTable:
+    return RewardTable.from_dict(data, source="<pickle>")
+
+
+#: Load a table by built-in name or path (same as :meth:`RewardTable.load`).
+load_table = RewardTable.load

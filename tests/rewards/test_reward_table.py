@@ -1,0 +1,345 @@
+"""Reward tables: file format, loading, interpolation, the built-in expert table."""
+
+import copy
+import json
+import pickle
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from beliefplan.errors import InvalidInputError, UnknownNameError
+from beliefplan.rewards import BUILTIN_TABLES, RewardFileError, RewardTable, load_table
+from beliefplan.sim.food.catalog import category_names, label_matrix
+
+SUBGOAL_ACTIONS = {
+    "cut": ("cut_knife_fork", "cut_saw", "cut_knife_gripper"),
+    "split": ("split_forks", "split_hands", "split_knife_lever"),
+    "flip": ("flip_spatula", "flip_gripper"),
+    "move": ("move_spatula", "move_gripper"),
+}
+INFO = ("pierce", "split", "bend", "cut")
+
+
+@pytest.fixture(scope="module")
+def expert():
+    return RewardTable.load("expert")
+
+
+@pytest.fixture(scope="module")
+def expert_dict(expert):
+    return expert.to_dict()
+
+
+def _write(tmp_path, data, name="table.json"):
+    path = tmp_path / name
+    path.write_text(data if isinstance(data, str) else json.dumps(data, indent=2))
+    return path
+
+
+def _train_idx(table):
+    return [table.category_index(c) for c in category_names(include_unseen=False)]
+
+
+# ------------------------------------------------------------------------------ loading
+def test_load_by_name_and_path(expert, tmp_path):
+    assert "expert" in BUILTIN_TABLES
+    assert load_table("expert").actions == expert.actions
+    path = expert.save(tmp_path / "copy.json")
+    for arg in (path, str(path)):
+        t = RewardTable.load(arg)
+        assert t.actions == expert.actions and t.categories == expert.categories
+        np.testing.assert_array_equal(t.rewards, expert.rewards)
+
+
+def test_round_trip_save_load(expert, tmp_path):
+    edited = expert.with_rewards("cut_saw", {"tomato": 0.123456789012345})
+    t = RewardTable.load(edited.save(tmp_path / "t.json"))
+    np.testing.assert_array_equal(t.rewards, edited.rewards)  # floats written exactly
+    np.testing.assert_array_equal(t.prototypes, edited.prototypes)
+    assert (t.name, t.kinds, t.action_subgoals, t.k, t.power) == (
+        edited.name, edited.kinds, edited.action_subgoals, edited.k, edited.power)
+    assert dict(t.notes) == dict(edited.notes) and t.table_notes == edited.table_notes
+    assert t.to_dict() == edited.to_dict()
+
+
+def test_pickle_round_trip(expert):
+    t = pickle.loads(pickle.dumps(expert))
+    np.testing.assert_array_equal(t.rewards, expert.rewards)
+    assert t.actions == expert.actions
+
+
+def test_minimal_file_defaults(tmp_path):
+    data = {"categories": {"a": [0] * 6, "b": [1] * 6},
+            "actions": {"go": {"kind": "task", "subgoal": "move", "rewards": {"a": 1, "b": 0}}}}
+    t = RewardTable.load(_write(tmp_path, data, "mine.json"))
+    assert t.name == "mine" and t.k == 2 and t.power == 2.0  # k clipped to K
+    assert t.subgoals == ("move",) and t.info_actions == ()
+
+
+# --------------------------------------------------------------------------- interpolation
+def test_reward_at_prototype_is_exact(expert):
+    for a in expert.actions:
+        row = expert.rewards[expert.action_index(a)]
+        got = expert.reward(a, expert.prototypes)
+        np.testing.assert_array_equal(got, row)
+        for c, r in zip(expert.categories, row, strict=True):
+            assert expert.reward(a, expert.prototypes[expert.category_index(c)]) == r
+
+
+def test_interpolation_between_two_prototypes(expert):
+    # bread and soft bun are each other's nearest neighbours; with k = 2 every point of the
+    # segment between them interpolates between just these two
+    t2 = RewardTable.from_dict({**expert.to_dict(), "interpolation": {"k": 2, "power": 2.0}})
+    i, j = expert.category_index("bread"), expert.category_index("soft_bun")
+    s = np.linspace(0.05, 0.95, 19)[:, None]
+    y = (1 - s) * expert.prototypes[i] + s * expert.prototypes[j]
+    r_all = t2.rewards_all(y)
+    lo = np.minimum(t2.rewards[:, i], t2.rewards[:, j])
+    hi = np.maximum(t2.rewards[:, i], t2.rewards[:, j])
+    assert np.all((r_all >= lo - 1e-12) & (r_all <= hi + 1e-12))
+    # with the expert's k = 3 the segment still stays within each action's range and
+    # close to an end's reward near that end
+    for a in expert.actions:
+        row = expert.rewards[expert.action_index(a)]
+        r = expert.reward(a, y)
+        assert np.all((r >= row.min() - 1e-12) & (r <= row.max() + 1e-12))
+        near_i = 0.999 * expert.prototypes[i] + 0.001 * expert.prototypes[j]
+        assert abs(expert.reward(a, near_i) - row[i]) < 1e-3
+
+
+def test_two_prototype_interpolation_lies_between():
+    t = RewardTable("two", ["a", "b"], [[0.0] * 6, [1.0] * 6], ["x"], ["task"], ["cut"],
+                    [[-0.5, 0.7]], k=2, power=2.0)
+    s = np.linspace(0, 1, 41)[:, None]
+    r = t.reward("x", s * np.ones(6))
+    assert r[0] == -0.5 and r[-1] == 0.7
+    assert np.all((r >= -0.5) & (r <= 0.7))
+    assert np.all(np.diff(r) > 0)  # monotone along the segment
+    assert r[20] == pytest.approx(0.1)  # midpoint: equal weights
+
+
+def test_vectorized_shapes_and_rewards_all_equals_stacked(expert, rng):
+    y = rng.uniform(0, 1, size=(257, 6))
+    assert expert.reward("cut_saw", y).shape == (257,)
+    assert isinstance(expert.reward("cut_saw", y[0]), float)
+    all_ = expert.rewards_all(y)
+    assert all_.shape == (257, len(expert.actions))
+    stacked = np.stack([expert.reward(a, y) for a in expert.actions], axis=1)
+    np.testing.assert_allclose(all_, stacked, rtol=0, atol=1e-14)
+    assert expert.rewards_all(y[3]).shape == (len(expert.actions),)
+    np.testing.assert_allclose(expert.rewards_all(y[3]), all_[3], rtol=0, atol=1e-14)
+
+
+def test_points_outside_unit_cube_are_allowed(expert):
+    # Gaussian belief samples can leave [0, 1]^6; the interpolation stays a convex combination
+    r = expert.rewards_all(np.array([[-0.3, 1.2, 0.5, 0.5, 1.5, -0.1]]))
+    assert np.all(np.isfinite(r))
+
+
+@settings(max_examples=60, deadline=None)
+@given(y=arrays(np.float64, (5, 6), elements=st.floats(0.0, 1.0)),
+       a=st.integers(0, 13))
+def test_rewards_within_table_range(y, a):
+    table = RewardTable.load("expert")
+    action = table.actions[a]
+    row = table.rewards[a]
+    r = table.reward(action, y)
+    assert np.all(r >= row.min() - 1e-12) and np.all(r <= row.max() + 1e-12)
+
+
+# --------------------------------------------------------------------------- the expert
+def test_expert_covers_catalog_and_actions(expert):
+    assert expert.categories == category_names()
+    np.testing.assert_array_equal(expert.prototypes, label_matrix(expert.categories))
+    assert expert.info_actions == INFO
+    assert expert.subgoals == tuple(SUBGOAL_ACTIONS)
+    for s, acts in SUBGOAL_ACTIONS.items():
+        assert expert.actions_for(s) == acts
+    assert len(expert.actions) == 14
+    assert np.all(np.abs(expert.rewards) <= 1.0)
+    assert set(expert.notes) == set(expert.actions)
+
+
+def test_expert_subgoals_have_clear_best_and_worst(expert):
+    for s in expert.subgoals:
+        rows = expert.rewards[[expert.action_index(a) for a in expert.actions_for(s)]]
+        for c in category_names(include_unseen=False):
+            col = rows[:, expert.category_index(c)]
+            assert col.max() - col.min() >= 0.3 - 1e-12, (s, c)
+            assert np.sum(col == col.max()) == 1 and np.sum(col == col.min()) == 1, (s, c)
+
+
+@pytest.mark.parametrize(("category", "subgoal", "best", "worst"), [
+    ("bread", "cut", "cut_saw", "cut_knife_fork"),
+    ("soft_bun", "cut", "cut_saw", "cut_knife_fork"),
+    ("apple", "cut", "cut_knife_fork", None),
+    ("cucumber", "cut", "cut_knife_fork", None),
+    ("tofu", "flip", "flip_spatula", "flip_gripper"),
+    ("tofu", "cut", "cut_saw", None),
+    ("cream_cheese", "flip", None, "flip_spatula"),
+    ("cream_cheese", "move", None, "move_spatula"),
+    ("peeled_banana", "flip", None, "flip_gripper"),
+    ("peeled_banana", "move", None, "move_gripper"),
+])
+def test_expert_food_knowledge(expert, category, subgoal, best, worst):
+    acts = expert.actions_for(subgoal)
+    col = expert.rewards[[expert.action_index(a) for a in acts], expert.category_index(category)]
+    if best:
+        assert acts[int(np.argmax(col))] == best
+    if worst:
+        assert acts[int(np.argmin(col))] == worst
+
+
+def test_expert_info_rewards_make_an_unsure_robot_look_first(expert):
+    train = _train_idx(expert)
+    info = [expert.action_index(a) for a in expert.info_actions]
+    # uniform prior over the training categories: every info action beats acting blindly
+    blind = max(expert.rewards[[expert.action_index(a) for a in expert.actions_for(s)]]
+                [:, train].mean(1).max() for s in expert.subgoals)
+    looking = expert.rewards[info][:, train].mean(1)
+    assert 0.1 <= looking.min() - blind <= 0.3
+    # ... and a sure robot acts: the best task action beats every info action on each category
+    for s in expert.subgoals:
+        best = expert.rewards[[expert.action_index(a) for a in expert.actions_for(s)]].max(0)
+        assert np.all(best > expert.rewards[info].max(0)), s
+    # probes that damage an object are worth less on it
+    for action, damaged in (("pierce", "tomato"), ("pierce", "apple"), ("bend", "apple"),
+                            ("split", "tofu")):
+        row = expert.rewards[expert.action_index(action)]
+        assert row[expert.category_index(damaged)] < np.median(row)
+
+
+# ----------------------------------------------------------------------------- errors
+def _broken(expert_dict, edit):
+    data = copy.deepcopy(expert_dict)
+    edit(data)
+    return data
+
+
+@pytest.mark.parametrize(("edit", "field", "words"), [
+    (lambda d: d["actions"]["cut_saw"]["rewards"].pop("bread"),
+     "actions.cut_saw.rewards", "bread"),
+    (lambda d: d["categories"]["apple"].pop(), "categories.apple", "6"),
+    (lambda d: d["actions"]["bend"].update(kind="probe"), "actions.bend.kind", "probe"),
+    (lambda d: d["actions"]["flip_gripper"].update(subgoal=None),
+     "actions.flip_gripper.subgoal", "string"),
+    (lambda d: d["actions"]["pierce"].update(subgoal="cut"), "actions.pierce.subgoal", "null"),
+    (lambda d: d["actions"]["move_gripper"]["rewards"].update(pizza=0.1),
+     "actions.move_gripper.rewards", "pizza"),
+    (lambda d: d["actions"]["move_gripper"]["rewards"].update(tofu="high"),
+     "actions.move_gripper.rewards.tofu", "number"),
+    (lambda d: d["actions"]["move_gripper"]["rewards"].update(tofu=True),
+     "actions.move_gripper.rewards.tofu", "number"),
+    (lambda d: d["actions"]["cut"].pop("rewards"), "actions.cut", "rewards"),
+    (lambda d: d["actions"]["cut"].update(reward={}), "actions.cut", "reward"),
+    (lambda d: d.pop("categories"), None, "categories"),
+    (lambda d: d.update(interpolation={"k": 0}), "interpolation.k", ">= 1"),
+    (lambda d: d.update(interpolation={"power": -1}), "interpolation.power", "> 0"),
+])
+def test_malformed_file_names_file_and_field(expert_dict, tmp_path, edit, field, words):
+    path = _write(tmp_path, _broken(expert_dict, edit))
+    with pytest.raises(InvalidInputError) as err:
+        RewardTable.load(path)
+    assert isinstance(err.value, RewardFileError)
+    msg = str(err.value)
+    assert str(path) in msg and words in msg
+    assert err.value.field == field
+    if field:
+        assert repr(field) in msg
+
+
+def test_non_finite_number_is_rejected(expert_dict, tmp_path):
+    text = json.dumps(expert_dict, indent=2).replace('"bagel": 0.9', '"bagel": NaN', 1)
+    with pytest.raises(RewardFileError, match="finite") as err:
+        RewardTable.load(_write(tmp_path, text))
+    assert err.value.field == "actions.cut_saw.rewards.bagel"
+
+
+def test_duplicate_key_is_rejected(expert_dict, tmp_path):
+    text = json.dumps(expert_dict, indent=2).replace(
+        '"bagel": 0.9,', '"bagel": 0.9,\n        "bagel": 0.1,', 1)
+    with pytest.raises(RewardFileError, match="duplicate key 'bagel'") as err:
+        RewardTable.load(_write(tmp_path, text))
+    assert err.value.field == "actions.cut_saw.rewards"
+
+
+def test_bad_json_names_the_line(tmp_path):
+    text = '{\n  "name": "x",\n  "categories": {\n    "a": [0, 0, 0, 0, 0, 0],,\n  }\n}\n'
+    path = _write(tmp_path, text)
+    with pytest.raises(InvalidInputError) as err:
+        RewardTable.load(path)
+    assert err.value.line == 4
+    assert str(path) in str(err.value) and "line 4" in str(err.value)
+
+
+def test_missing_file(tmp_path):
+    path = tmp_path / "nope.json"
+    with pytest.raises(InvalidInputError, match=r"nope\.json"):
+        RewardTable.load(path)
+
+
+def test_notes_and_underscore_keys_are_ignored(expert_dict, tmp_path):
+    data = copy.deepcopy(expert_dict)
+    data["_comment"] = "for humans"
+    data["actions"]["_disabled_action"] = {"anything": 1}
+    data["actions"]["cut_saw"]["_why"] = "because"
+    data["categories"]["_note"] = "prototypes from the catalog"
+    data["actions"]["cut_saw"]["rewards"]["_src"] = "expert"
+    t = RewardTable.load(_write(tmp_path, data))
+    assert t.actions == tuple(expert_dict["actions"])
+    assert t.categories == tuple(expert_dict["categories"])
+
+
+def test_unknown_names(expert):
+    with pytest.raises(UnknownNameError) as err:
+        expert.reward("juggle", np.zeros(6))
+    assert "juggle" in str(err.value) and all(a in str(err.value) for a in expert.actions)
+    assert isinstance(err.value, KeyError)
+    with pytest.raises(UnknownNameError, match="expert"):
+        RewardTable.load("experts")
+    with pytest.raises(UnknownNameError, match="cut, split, flip, move"):
+        expert.actions_for("stir")
+    with pytest.raises(UnknownNameError, match="tomato"):
+        expert.with_rewards("cut_saw", {"pizza": 0.0})
+    with pytest.raises(UnknownNameError, match="cut_saw"):
+        expert.with_rewards("saw", {"bread": 0.0})
+
+
+def test_bad_y(expert):
+    with pytest.raises(InvalidInputError, match="shape"):
+        expert.reward("cut_saw", np.zeros((3, 5)))
+    with pytest.raises(InvalidInputError, match="NaN"):
+        expert.rewards_all(np.full(6, np.nan))
+
+
+# --------------------------------------------------------------------------- immutability
+def test_immutable(expert):
+    with pytest.raises(ValueError):
+        expert.rewards[0, 0] = 5.0
+    with pytest.raises(ValueError):
+        expert.prototypes[0, 0] = 5.0
+    with pytest.raises(AttributeError):
+        expert.rewards = np.zeros_like(expert.rewards)
+    with pytest.raises(AttributeError):
+        expert.k = 1
+    with pytest.raises(TypeError):
+        expert.notes["cut_saw"] = "x"
+    assert isinstance(expert.categories, tuple) and isinstance(expert.actions, tuple)
+
+
+def test_with_rewards_returns_modified_copy(expert):
+    before = expert.rewards.copy()
+    t = expert.with_rewards("cut_saw", {"bread": -1.0})
+    assert t.rewards[t.action_index("cut_saw"), t.category_index("bread")] == -1.0
+    np.testing.assert_array_equal(expert.rewards, before)
+    row = np.linspace(-1, 1, len(expert.categories))
+    t2 = expert.with_rewards("bend", row)
+    np.testing.assert_array_equal(t2.rewards[t2.action_index("bend")], row)
+    assert t2.reward("bend", expert.prototypes[0]) == row[0]
+    with pytest.raises(InvalidInputError, match="shape"):
+        expert.with_rewards("bend", row[:-1])
+    with pytest.raises(InvalidInputError, match="finite"):
+        expert.with_rewards("bend", {"tomato": float("inf")})
