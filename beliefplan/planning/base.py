@@ -1,0 +1,363 @@
+"""The planner contract: given a belief and a subgoal, name the next action.
+
+A :class:`Planner` is built over a reward table (any object with the interface of
+:class:`beliefplan.rewards.RewardTable`; the planning layer does not import the rewards
+package, see ``ARCHITECTURE.md``). At every step it chooses among the *allowed actions* of
+the subgoal: the subgoal's task actions and every information-gathering action, in the
+table's action order. Task actions of other subgoals are never allowed (as in Gemici &
+Saxena's baselines).
+
+History
+-------
+``choose`` takes the actions performed so far on the current object, oldest first. Each
+entry is one of
+
+- an action name (``str``), for a step without an observation (a task action, or an info
+  action whose observation the caller does not pass on);
+- an observation (an object with ``.action``, ``.mean`` (6,) and ``.cov`` (6, 6), such as
+  :class:`beliefplan.perception.Observation`), for an info action and what it perceived;
+- a pair ``(action, observation_or_None)``.
+
+:func:`normalize_history` turns any of these into a tuple of ``(action, observation or
+None)`` pairs. Planners whose decision rests on the belief alone (greedy, random) only count
+actions; SVR-NN reads the newest observation. Action names in the history are not checked
+against the table (a runner may record actions the table does not know).
+"""
+
+from __future__ import annotations
+
+import inspect
+import numbers
+from abc import ABC, abstractmethod
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from beliefplan.errors import InvalidInputError, UnknownNameError
+from beliefplan.properties import N_PROPERTIES
+
+if TYPE_CHECKING:  # the planning layer never imports beliefplan.rewards at run time
+    from beliefplan.rewards import RewardTable
+
+__all__ = [
+    "DEFAULT_SAMPLES",
+    "HistoryEntry",
+    "Planner",
+    "check_generator",
+    "expected_rewards",
+    "normalize_history",
+]
+
+#: Monte-Carlo samples drawn from a belief when none are configured.
+DEFAULT_SAMPLES = 500
+
+#: One normalized history entry: the action and its observation (None when there is none).
+HistoryEntry = tuple[str, Any]
+
+# What a planner needs from its reward table.
+_TABLE_ATTRS = ("actions", "kinds", "action_subgoals", "subgoals", "info_actions",
+                "prototypes", "rewards", "rewards_all")
+
+
+def check_generator(rng, name: str = "rng") -> np.random.Generator:
+    """Return ``rng`` if it is a :class:`numpy.random.Generator`, else raise.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The random source of one decision. Seeds are not accepted: a planner called with
+        the same seed at every step would repeat its draws.
+    name : str
+        Named in the error message.
+
+    Raises
+    ------
+    InvalidInputError
+        For anything else.
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise InvalidInputError(
+            f"{name} must be a numpy.random.Generator (e.g. numpy.random.default_rng(seed)); "
+            f"got {type(rng).__name__}"
+        )
+    return rng
+
+
+def _check_table(table) -> None:
+    missing = [a for a in _TABLE_ATTRS if not hasattr(table, a)]
+    if missing:
+        raise InvalidInputError(
+            "table must be a RewardTable (or provide its interface); "
+            f"a {type(table).__name__} lacks {', '.join(missing)}"
+        )
+
+
+def _is_observation(obj) -> bool:
+    return hasattr(obj, "mean") and hasattr(obj, "cov") and hasattr(obj, "action")
+
+
+def normalize_history(history: Iterable) -> tuple[HistoryEntry, ...]:
+    """Normalize a history to ``(action, observation or None)`` pairs.
+
+    Parameters
+    ----------
+    history : iterable
+        Entries, oldest first: action names, observations, or ``(action, observation or
+        None)`` pairs (see the module docstring).
+
+    Returns
+    -------
+    tuple of (str, observation or None)
+
+    Raises
+    ------
+    InvalidInputError
+        For an entry of another type, an empty action name, or an observation whose mean
+        is not a finite vector of shape (6,).
+    """
+    if isinstance(history, str | bytes) or _is_observation(history):
+        raise InvalidInputError(
+            "history must be a sequence of entries (action names, observations or "
+            f"(action, observation) pairs); got a single {type(history).__name__}"
+        )
+    try:
+        entries = list(history)
+    except TypeError:
+        raise InvalidInputError(
+            f"history must be a sequence of entries; got {type(history).__name__}"
+        ) from None
+    out = []
+    for i, entry in enumerate(entries):
+        if isinstance(entry, str):
+            action, obs = entry, None
+        elif _is_observation(entry):
+            action, obs = entry.action, entry
+        elif isinstance(entry, tuple | list) and len(entry) == 2:
+            action, obs = entry
+            if obs is not None and not _is_observation(obs):
+                raise InvalidInputError(
+                    f"history[{i}][1] must be an Observation (with .action, .mean, .cov) or "
+                    f"None; got {type(obs).__name__}"
+                )
+        else:
+            raise InvalidInputError(
+                f"history[{i}] must be an action name, an Observation or an (action, "
+                f"Observation or None) pair; got {type(entry).__name__}"
+            )
+        if not isinstance(action, str) or not action:
+            raise InvalidInputError(
+                f"history[{i}]: the action must be a non-empty string; got {action!r}"
+            )
+        if obs is not None:
+            mean = np.asarray(obs.mean, dtype=float)
+            if mean.shape != (N_PROPERTIES,) or not np.all(np.isfinite(mean)):
+                raise InvalidInputError(
+                    f"history[{i}]: the observation's mean must be a finite array of shape "
+                    f"({N_PROPERTIES},); got shape {mean.shape}"
+                )
+        out.append((action, obs))
+    return tuple(out)
+
+
+def _check_samples(name: str, n) -> int:
+    if not isinstance(n, numbers.Integral) or isinstance(n, bool) or n < 1:
+        raise InvalidInputError(f"{name} must be an integer >= 1; got {n!r}")
+    return int(n)
+
+
+def _draw(belief, n: int, rng: np.random.Generator, clip: bool = False) -> np.ndarray:
+    """``n`` property samples (n, 6) from ``belief``, checked."""
+    sample = getattr(belief, "sample", None)
+    if not callable(sample):
+        raise InvalidInputError(
+            "belief must be a MixtureBelief (or have sample(n, rng)); "
+            f"got {type(belief).__name__}"
+        )
+    y = sample(n, rng, clip=True) if clip else sample(n, rng)
+    y = np.asarray(y, dtype=float)
+    if y.shape != (n, N_PROPERTIES):
+        raise InvalidInputError(
+            f"belief.sample({n}, rng) must return shape ({n}, {N_PROPERTIES}); got {y.shape}"
+        )
+    return y
+
+
+def expected_rewards(table: RewardTable, samples: np.ndarray) -> np.ndarray:
+    """Monte-Carlo expected reward of every action of ``table``.
+
+    Parameters
+    ----------
+    table : RewardTable
+        The reward table (A actions).
+    samples : numpy.ndarray, shape (M, 6)
+        Property vectors drawn from a belief (M >= 1).
+
+    Returns
+    -------
+    numpy.ndarray, shape (A,)
+        ``mean_m reward(action_j, samples[m])``, in table order.
+    """
+    # one vectorized call: (M, A) rewards, then the mean over samples
+    return np.asarray(table.rewards_all(samples), dtype=float).mean(axis=0)
+
+
+class Planner(ABC):
+    """Abstract planner: chooses the next action for a belief and a subgoal.
+
+    Subclasses store their parameters in ``__init__`` (validated there) and implement
+    :meth:`choose`. A planner is stateless across objects unless it says otherwise;
+    :meth:`reset` clears per-object state where there is some.
+
+    Parameters
+    ----------
+    table : RewardTable
+        The reward table that defines the actions, their kinds and subgoals, and their
+        rewards.
+
+    Raises
+    ------
+    InvalidInputError
+        When ``table`` lacks the reward-table interface.
+    """
+
+    def __init__(self, table: RewardTable):
+        _check_table(table)
+        self.table = table
+        self._allowed_cache: dict[str, np.ndarray] = {}
+
+    # -- the contract ---------------------------------------------------------------------
+
+    @abstractmethod
+    def choose(self, belief, subgoal: str, rng: np.random.Generator,
+               history: Sequence = ()) -> str:
+        """The next action on the current object.
+
+        Parameters
+        ----------
+        belief : MixtureBelief
+            The current belief over the object's properties.
+        subgoal : str
+            One of ``table.subgoals``.
+        rng : numpy.random.Generator
+            Random source of this decision (the only one used).
+        history : sequence, optional
+            The actions performed so far on this object, oldest first, with their
+            observations where there are some (see :func:`normalize_history`).
+
+        Returns
+        -------
+        str
+            One of :meth:`allowed_actions` ``(subgoal)``.
+
+        Raises
+        ------
+        UnknownNameError
+            For an unknown subgoal (lists the known ones).
+        InvalidInputError
+            For a malformed belief, rng or history.
+        """
+
+    def reset(self) -> None:  # noqa: B027 (an optional hook, not abstract on purpose)
+        """Forget per-object state before a new object; a no-op for stateless planners."""
+
+    # -- shared helpers -------------------------------------------------------------------
+
+    def allowed_indices(self, subgoal: str) -> np.ndarray:
+        """Rows of ``table.actions`` allowed for ``subgoal``, in table order.
+
+        Parameters
+        ----------
+        subgoal : str
+
+        Returns
+        -------
+        numpy.ndarray of int, shape (n_allowed,), read-only
+            The subgoal's task actions and every information action.
+
+        Raises
+        ------
+        UnknownNameError
+            For an unknown subgoal (lists ``table.subgoals``).
+        """
+        cached = self._allowed_cache.get(subgoal) if isinstance(subgoal, str) else None
+        if cached is not None:
+            return cached
+        known = tuple(self.table.subgoals)
+        if not isinstance(subgoal, str) or subgoal not in known:
+            raise UnknownNameError("subgoal", subgoal, known)
+        idx = np.array(
+            [j for j, (k, s) in enumerate(zip(self.table.kinds, self.table.action_subgoals,
+                                              strict=True))
+             if k == "info" or s == subgoal],
+            dtype=np.intp,
+        )
+        idx.setflags(write=False)
+        self._allowed_cache[subgoal] = idx  # the table is immutable, so this never goes stale
+        return idx
+
+    def allowed_actions(self, subgoal: str) -> tuple[str, ...]:
+        """Names of the actions allowed for ``subgoal``: its task actions and the info actions.
+
+        Parameters
+        ----------
+        subgoal : str
+
+        Returns
+        -------
+        tuple of str
+            In table order.
+        """
+        return tuple(self.table.actions[j] for j in self.allowed_indices(subgoal))
+
+    def task_indices(self, subgoal: str) -> np.ndarray:
+        """Rows of ``table.actions`` that are task actions of ``subgoal``, in table order."""
+        idx = self.allowed_indices(subgoal)
+        return idx[[self.table.kinds[j] == "task" for j in idx]]
+
+    def info_indices(self) -> np.ndarray:
+        """Rows of ``table.actions`` that are information actions, in table order."""
+        return np.array([j for j, k in enumerate(self.table.kinds) if k == "info"],
+                        dtype=np.intp)
+
+    def explain(self, belief, subgoal: str, rng: np.random.Generator,
+                n_samples: int | None = None) -> dict[str, float]:
+        """Monte-Carlo expected immediate reward of every allowed action (for reports).
+
+        Parameters
+        ----------
+        belief : MixtureBelief
+        subgoal : str
+        rng : numpy.random.Generator
+            Consumed by the sampling.
+        n_samples : int, optional
+            Samples M drawn from the belief; default the planner's ``n_samples`` when it
+            has one, else :data:`DEFAULT_SAMPLES`.
+
+        Returns
+        -------
+        dict of str to float
+            Action -> expected reward, in table order of the allowed actions.
+        """
+        idx = self.allowed_indices(subgoal)
+        check_generator(rng)
+        if n_samples is None:
+            n_samples = getattr(self, "n_samples", DEFAULT_SAMPLES)
+        n = _check_samples("n_samples", n_samples)
+        values = expected_rewards(self.table, _draw(belief, n, rng,
+                                                    getattr(self, "clip", False)))
+        return {self.table.actions[j]: float(values[j]) for j in idx}
+
+    # -- scikit-learn-style introspection -------------------------------------------------
+
+    def get_params(self) -> dict:
+        """The constructor parameters other than ``table``, by name."""
+        sig = inspect.signature(type(self).__init__)
+        return {k: getattr(self, k) for k in sig.parameters
+                if k not in ("self", "table") and hasattr(self, k)}
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        table = getattr(self.table, "name", type(self.table).__name__)
+        sep = ", " if args else ""
+        return f"{type(self).__name__}(table={table!r}{sep}{args})"

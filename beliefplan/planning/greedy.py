@@ -1,0 +1,133 @@
+"""Gemici & Saxena's planner: the action of highest expected immediate reward.
+
+Draw M samples from the belief, interpolate every action's reward at every sample (one
+vectorized :meth:`RewardTable.rewards_all` call), average over the samples and take the
+allowed action with the highest mean (Sec. VII-B). Information actions earn their place
+through their own rewards: the expert table gives them a moderate reward everywhere, so they
+win while the belief still puts weight on categories where every task action is risky.
+"""
+
+from __future__ import annotations
+
+import numbers
+from collections import Counter
+from collections.abc import Sequence
+
+import numpy as np
+
+from beliefplan.errors import InvalidInputError
+from beliefplan.planning.base import (
+    DEFAULT_SAMPLES,
+    Planner,
+    _check_samples,
+    _draw,
+    check_generator,
+    expected_rewards,
+    normalize_history,
+)
+
+__all__ = ["GreedyPlanner"]
+
+
+class GreedyPlanner(Planner):
+    """Monte-Carlo expected-immediate-reward planner (the paper's; registry id ``"greedy"``).
+
+    Parameters
+    ----------
+    table : RewardTable
+        Rewards of the actions over the property space.
+    n_samples : int
+        Samples M drawn from the belief per decision (>= 1; the paper does not give M).
+    max_info_uses : int or None
+        How many times one information action may be performed on one object. ``None``
+        (default): without limit, so the planner may repeat the most rewarding info action
+        (a repeated probe gives a new, independent estimate). With an integer ``n >= 0``,
+        an info action that appears ``n`` or more times in ``history`` is no longer allowed;
+        when every info action is used up, only the subgoal's task actions remain.
+    clip : bool
+        Clip the belief samples to the property range [0, 1] before interpolating
+        (default False: the interpolation is defined everywhere, and clipping would pile
+        the Gaussian tails onto the faces of the cube).
+
+    Raises
+    ------
+    InvalidInputError
+        For a bad ``n_samples`` or ``max_info_uses``, or a table without the reward-table
+        interface.
+
+    Notes
+    -----
+    Ties (equal mean rewards, e.g. a belief whose samples all lie on one prototype) go to
+    the action that comes first in the table's action order, so a decision depends only on
+    the samples. The samples, and hence the decision, depend on ``rng``.
+    """
+
+    def __init__(self, table, n_samples: int = DEFAULT_SAMPLES,
+                 max_info_uses: int | None = None, clip: bool = False):
+        super().__init__(table)
+        self.n_samples = _check_samples("n_samples", n_samples)
+        if max_info_uses is not None and (
+            not isinstance(max_info_uses, numbers.Integral) or isinstance(max_info_uses, bool)
+            or max_info_uses < 0
+        ):
+            raise InvalidInputError(
+                f"max_info_uses must be None (no limit) or an integer >= 0; got {max_info_uses!r}"
+            )
+        self.max_info_uses = None if max_info_uses is None else int(max_info_uses)
+        if not isinstance(clip, bool | np.bool_):
+            raise InvalidInputError(f"clip must be True or False; got {clip!r}")
+        self.clip = bool(clip)
+
+    def candidates(self, subgoal: str, history: Sequence = ()) -> np.ndarray:
+        """Rows of ``table.actions`` the planner may choose now, in table order.
+
+        Parameters
+        ----------
+        subgoal : str
+        history : sequence, optional
+            See :func:`~beliefplan.planning.base.normalize_history`.
+
+        Returns
+        -------
+        numpy.ndarray of int, shape (n,)
+            The allowed actions less the info actions used up (see ``max_info_uses``).
+        """
+        idx = self.allowed_indices(subgoal)
+        entries = normalize_history(history)
+        if self.max_info_uses is None:
+            return idx
+        used = Counter(action for action, _ in entries)
+        keep = [self.table.kinds[j] != "info" or used[self.table.actions[j]] < self.max_info_uses
+                for j in idx]
+        return idx[keep]
+
+    def choose(self, belief, subgoal: str, rng: np.random.Generator,
+               history: Sequence = ()) -> str:
+        """The allowed action with the highest Monte-Carlo expected reward.
+
+        Parameters
+        ----------
+        belief : MixtureBelief
+            Only ``belief.sample(n_samples, rng)`` is used.
+        subgoal : str
+            One of ``table.subgoals``.
+        rng : numpy.random.Generator
+        history : sequence, optional
+            Only counted, for ``max_info_uses``.
+
+        Returns
+        -------
+        str
+
+        Raises
+        ------
+        UnknownNameError
+            For an unknown subgoal (lists the known ones).
+        InvalidInputError
+            For a malformed belief, rng or history.
+        """
+        idx = self.candidates(subgoal, history)
+        check_generator(rng)
+        values = expected_rewards(self.table, _draw(belief, self.n_samples, rng, self.clip))
+        # argmax returns the first maximum: ties go to the earlier action in table order
+        return self.table.actions[int(idx[np.argmax(values[idx])])]
