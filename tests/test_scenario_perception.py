@@ -31,3 +31,17 @@ def test_observations_in_property_space(data):
     for o in obs:
         assert np.all(np.linalg.eigvalsh(o.cov) > 0)
     assert nrmse(test.y[:10], means) < 0.3
+
+
+def test_a_recording_missing_a_channel_is_named(data):
+    from beliefplan.errors import RecordingError
+    from beliefplan.recording import HapticRecording
+
+    train, test = data
+    model = SVRPerceiver(feature_sets="D", nu_grid=(0.5,), C_grid=(0.1,)).fit(
+        train.recordings, train.y, train.groups)
+    rec = test.recordings[0]
+    keep = [c for c in rec.channels if c != "right.D1.fz"]
+    short = HapticRecording(rec.select(keep), keep, rec.rate, rec.action)
+    with pytest.raises(RecordingError, match=r"right\.D1\.fz"):
+        model.observe(short)
