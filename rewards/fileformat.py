@@ -114,7 +114,11 @@ class _Checker:
         # bool is an int in Python; true/false in a reward table is a typo, not a number
         if isinstance(value, bool) or not isinstance(value, int | float):
             self.fail(field, f"expected a number, got {json.dumps(value)}")
-        if not math.isfinite(value):
+        try:
+            finite = math.isfinite(value)
+        except OverflowError:  # an integer too large for a float
+            finite = False
+        if not finite:
             self.fail(field, f"expected a finite number, got {value}")
         return float(value)
 

@@ -347,8 +347,11 @@ class RewardTable:
         for j in range(N_PROPERTIES):
             diff = arr[:, j, None] - self.prototypes[None, :, j]
             d2 += diff * diff
-        with np.errstate(divide="ignore"):
-            w = d2 ** (-0.5 * self.power)  # d^-p; inf at a prototype, replaced just below
+        # weights relative to the nearest prototype, (d_min / d)^p in (0, 1]: the same
+        # normalized weights as d^-p, without overflow near a prototype or underflow far away
+        d2_min = d2.min(axis=1, keepdims=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = np.where(d2 > 0.0, (d2_min / d2) ** (0.5 * self.power), 1.0)
         if self.k < d2.shape[1]:
             kth = np.partition(d2, self.k - 1, axis=1)[:, self.k - 1, None]
             w = np.where(d2 <= kth, w, 0.0)

@@ -184,11 +184,18 @@ class MixtureBelief:
             raise InvalidInputError(
                 f"{prefix}weights must have shape (K,) with K >= 1; got shape {w.shape}"
             )
-        k = w.shape[0]
-        mu = np.array(means, dtype=float)
-        if mu.shape != (k, N_PROPERTIES):
+        try:
+            mu = np.array(means, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidInputError(f"{prefix}means must be a numeric (K, 6) array") from None
+        if mu.ndim != 2 or mu.shape[1] != N_PROPERTIES:
             raise InvalidInputError(
-                f"{prefix}means must have shape ({k}, {N_PROPERTIES}); got shape {mu.shape}"
+                f"{prefix}means must have shape (K, {N_PROPERTIES}); got shape {mu.shape}"
+            )
+        k = mu.shape[0]  # the components are the means; weights and covs must match them
+        if w.shape[0] != k:
+            raise InvalidInputError(
+                f"{prefix}weights must have one entry per component ({k}); got {w.shape[0]}"
             )
         cov = np.array(covs, dtype=float)
         if cov.shape != (k, N_PROPERTIES, N_PROPERTIES):

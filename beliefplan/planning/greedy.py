@@ -129,5 +129,8 @@ class GreedyPlanner(Planner):
         idx = self.candidates(subgoal, history)
         check_generator(rng)
         values = expected_rewards(self.table, _draw(belief, self.n_samples, rng, self.clip))
+        if not np.all(np.isfinite(values[idx])):  # argmax would silently take a NaN
+            raise InvalidInputError(
+                "expected rewards are not finite; the belief's samples or the table are broken")
         # argmax returns the first maximum: ties go to the earlier action in table order
         return self.table.actions[int(idx[np.argmax(values[idx])])]

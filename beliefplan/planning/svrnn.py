@@ -142,4 +142,8 @@ class SVRNNPlanner(Planner):
             fresh = pool[[self.table.actions[j] not in done for j in pool]]
             if len(fresh):
                 pool = fresh
+        if len(pool) == 0:
+            raise InvalidInputError(
+                "SVR-NN needs an information action to estimate the object, and the reward "
+                "table has none")
         return self.table.actions[int(pool[rng.integers(len(pool))])]

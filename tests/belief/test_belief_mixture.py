@@ -63,7 +63,7 @@ def test_from_categories_weights():
         ({"weights": [0.5, 0.6]}, InvalidInputError, "sum to 1"),
         ({"weights": [1.5, -0.5]}, InvalidInputError, ">= 0"),
         ({"weights": [np.nan, 1.0]}, InvalidInputError, "NaN"),
-        ({"means": np.zeros((3, 6))}, InvalidInputError, r"means must have shape \(2, 6\)"),
+        ({"means": np.zeros((3, 6))}, InvalidInputError, r"one entry per component \(3\); got 2"),
         ({"covs": np.stack([COV, -COV])}, InvalidInputError, "positive definite"),
         ({"rule": "kalman"}, UnknownNameError, "bayes"),
         ({"decay": 0.0}, ParameterRangeError, "decay"),

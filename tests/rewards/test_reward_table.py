@@ -343,3 +343,17 @@ def test_with_rewards_returns_modified_copy(expert):
         expert.with_rewards("bend", row[:-1])
     with pytest.raises(InvalidInputError, match="finite"):
         expert.with_rewards("bend", {"tomato": float("inf")})
+
+
+def test_interpolation_stays_finite_for_extreme_powers_and_distances():
+    from beliefplan.rewards import load_table
+
+    base = load_table("expert")
+    steep = RewardTable.from_dict({**base.to_dict(), "interpolation": {"k": 3, "power": 400.0}})
+    near = base.prototypes[0] + 1.3e-12
+    far = base.prototypes[0] + 5.0
+    for table in (base, steep):
+        out = table.rewards_all(np.stack([near, far, np.full(6, 1e150)]))
+        assert np.all(np.isfinite(out))
+        row = table.rewards
+        assert np.all(out >= row.min(axis=1) - 1e-12) and np.all(out <= row.max(axis=1) + 1e-12)
