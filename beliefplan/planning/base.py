@@ -2,10 +2,10 @@
 
 A :class:`Planner` is built over a reward table (any object with the interface of
 :class:`beliefplan.rewards.RewardTable`; the planning layer does not import the rewards
-package, see ``ARCHITECTURE.md``). At every step it chooses among the *allowed actions* of
-the subgoal: the subgoal's task actions and every information-gathering action, in the
-table's action order. Task actions of other subgoals are never allowed (as in Gemici &
-Saxena's baselines).
+package: only the task runner wires the layers together). At every step it chooses among
+the *allowed actions* of the subgoal: the subgoal's task actions and every
+information-gathering action, in the table's action order. Task actions of other
+subgoals are never allowed (as in Gemici & Saxena's baselines).
 
 History
 -------
