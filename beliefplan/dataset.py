@@ -15,6 +15,8 @@ import multiprocessing as mp
 import os
 import warnings
 from dataclasses import asdict, dataclass, field
+from functools import partial
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -107,8 +109,6 @@ class DatasetConfig:
 def _sim_fingerprint() -> str:
     """Hash of everything that shapes the recordings: the simulator, this module, the
     recording and property definitions."""
-    from importlib import resources
-
     digest = hashlib.sha256()
     root = resources.files("beliefplan.sim")
     files = sorted((f for f in _walk(root) if f.name.endswith((".py", ".json"))),
@@ -266,8 +266,6 @@ def generate(config: DatasetConfig | None = None, workers: int | None = None,
         method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
         ctx = mp.get_context(method)
         with ctx.Pool(workers, initializer=_worker_init, initargs=(cfg.seed,)) as pool:
-            from functools import partial
-
             for res in pool.imap(partial(_run_instance, jitter=cfg.param_jitter), jobs,
                                  chunksize=2):
                 rows.extend(res)

@@ -108,15 +108,12 @@ def resolve_params(action: str, params: dict) -> dict:
     return out
 
 
-Pose = tuple  # (x, y, z, tilt) of a tool tip in the object frame
-
-
 @dataclass
 class Segment:
     """Motion of every working arm over ``duration`` seconds."""
 
     duration: float
-    path: Callable[[float], dict]  # s -> {arm: Pose}
+    path: Callable[[float], dict]  # s -> {arm: (x, y, z, tilt) of the tip, object frame}
 
 
 @dataclass

@@ -110,7 +110,6 @@ class Kitchen:
         # the action and the noise generator passed in, never on what the kitchen did before
         self._clean_state = p.saveState(physicsClientId=c)
         self._instances = 0
-        self.sim_steps = 0
 
     # -- lifecycle -------------------------------------------------------------------
     def close(self) -> None:
@@ -237,7 +236,6 @@ class Kitchen:
         for model in (link, hinge):
             if model is not None:
                 model.commit(obj)
-        self.sim_steps += n_steps
         raw_rec = {arm: sensors.arm_signals(*raw[arm], self._pads[arm]) for arm in spec.recorded}
         meta = {"kitchen_seed": self.seed, "sim_steps": n_steps, "category": obj.category,
                 "instance_id": obj.instance_id, "depth_used": plan.depth}
