@@ -106,13 +106,17 @@ class DatasetConfig:
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
+#: Simulator files that never touch a probe (the task actions), kept out of the cache key.
+_NOT_RECORDING = frozenset({"manipulation.py"})
+
+
 def _sim_fingerprint() -> str:
     """Hash of everything that shapes the recordings: the simulator, this module, the
     recording and property definitions."""
     digest = hashlib.sha256()
     root = resources.files("beliefplan.sim")
-    files = sorted((f for f in _walk(root) if f.name.endswith((".py", ".json"))),
-                   key=lambda f: str(f))
+    files = sorted((f for f in _walk(root) if f.name.endswith((".py", ".json"))
+                    and f.name not in _NOT_RECORDING), key=lambda f: str(f))
     here = resources.files("beliefplan")
     files += [here / name for name in ("dataset.py", "recording.py", "properties.py")]
     for f in files:

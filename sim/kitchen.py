@@ -2,15 +2,22 @@
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
 
 from beliefplan.errors import InvalidInputError, SimulationError
 from beliefplan.recording import HapticRecording
-from beliefplan.sim import sensors
+from beliefplan.sim import manipulation, sensors
 from beliefplan.sim._bullet import p
-from beliefplan.sim.actions import get_action, plan_action, resolve_params, sample_timeline
+from beliefplan.sim.actions import (
+    ActionSpec,
+    get_action,
+    plan_action,
+    resolve_params,
+    sample_timeline,
+)
 from beliefplan.sim.arm import (
     ACTUATOR_LAG,
     EE_LINK,
@@ -26,6 +33,7 @@ from beliefplan.sim.arm import (
     search_path,
 )
 from beliefplan.sim.food.catalog import FoodObject, sample_object, top_height
+from beliefplan.sim.manipulation import Outcome
 from beliefplan.sim.material import FORK, AxialContact, BendHinge, CohesiveLink, knife_geometry
 from beliefplan.sim.tools import SPECS, create_tool
 
@@ -241,11 +249,77 @@ class Kitchen:
                 "instance_id": obj.instance_id, "depth_used": plan.depth}
         return sensors.sample(raw_rec, noise_rng, action, prm, meta)
 
+    # -- task actions ----------------------------------------------------------------
+    def execute(self, obj: FoodObject, action: str) -> Outcome:
+        """Run a task action (cut, split, flip or move) on an object as it is now.
+
+        Parameters
+        ----------
+        obj : FoodObject
+            As left by the probes (holes, cracks and pieces count).
+        action : str
+            One of ``beliefplan.sim.manipulation.TASK_ACTIONS``.
+
+        Returns
+        -------
+        Outcome
+            ``success``, the deciding ``reason`` and every phase's demand/capacity ratio.
+            Deterministic in the object.
+
+        Raises
+        ------
+        UnknownNameError, InvalidInputError, SimulationError
+        """
+        return manipulation.execute(self, obj, action)
+
+    def press_knife(self, obj: FoodObject, steady: bool) -> tuple[float, bool]:
+        """Press the knife straight down through the object to the board in PyBullet.
+
+        Returns the peak blade force (N) and whether the cut reached the board. The
+        object's state is not changed (the task action's outcome decides).
+        """
+        spec = ActionSpec("press", {"right": "knife", **({"left": "fork"} if steady else {})},
+                          ("right",), {}, "task knife press")
+        plan = manipulation.press_plan(obj, steady)
+        centre, yaw = self._place(obj)
+        n_steps = int(math.ceil(plan.duration / DT)) + 1
+        times, poses = sample_timeline(plan, KNOT_DT)
+        trajs, tips = {}, {}
+        for name, arm in self.arms.items():
+            kind = spec.tools.get(name)
+            if kind is None:
+                trajs[name] = _hold(arm, n_steps)
+                continue
+            tips[name] = SPECS[kind].tip
+            hand_pos, hand_orn = _hand_path(poses[name], centre, yaw, tips[name])
+            trajs[name] = arm.plan(times, hand_pos, hand_orn, DT, n_steps, "cut")
+        for name, arm in self.arms.items():
+            arm.reset(trajs[name].q[0])
+            if name in spec.tools:
+                kind = spec.tools[name]
+                tool = self._tool_for(name, kind)
+                p.changeDynamics(tool, -1, mass=SPECS[kind].mass, physicsClientId=self.client)
+                arm.attach(tool)
+        state = copy.deepcopy(obj.state)  # the contact models write holes into it
+        contacts = _contacts(obj, spec, plan)
+        blade = manipulation._PeakForce(contacts["right"])
+        contacts["right"] = blade
+        try:
+            # the press leans on the board, whose soft contact gives a few millimetres
+            self._run("cut", obj, plan, trajs, tips, contacts, None, None, spec, n_steps,
+                      floor_z=BOARD_TOP - 0.006)
+        finally:
+            obj.state = state
+        # at the board the crushed layer under the edge severs
+        reached = blade.deepest >= blade.contact.thickness - 0.002
+        return blade.peak, bool(reached)
+
     def _tool_for(self, arm: str, kind: str) -> int:
         tools = self.tools[kind]
         return tools[0] if arm == "right" or len(tools) == 1 else tools[1]
 
-    def _run(self, action, obj, plan, trajs, tips, contacts, link, hinge, spec, n_steps):
+    def _run(self, action, obj, plan, trajs, tips, contacts, link, hinge, spec, n_steps,
+             floor_z=BOARD_TOP - 0.002):
         """The physics loop: control, contact forces, sensing. Returns raw per-step signals.
 
         Plain Python floats and lists throughout: at 14 joints and a handful of forces,
@@ -286,7 +360,6 @@ class Kitchen:
             hinge_x, hinge_z = plan.hinge
             hinge_angle, top_right = plan.hinge_angle, tops[right]
             c0, s0 = math.cos(hinge_angle), math.sin(hinge_angle)
-        floor_z = BOARD_TOP - 0.002
         tip_w, local = [None, None], [None, None]
         torque = p.TORQUE_CONTROL
         world = p.WORLD_FRAME

@@ -41,6 +41,9 @@ class Category:
         Std of the ripeness and temperature factors and of independent jitter.
     unseen : bool
         Never used in training (tofu in the paper).
+    surface : dict
+        Surface physics the six properties do not carry: ``grip_friction``, the
+        Coulomb coefficient of rubber finger pads on the food.
     """
 
     name: str
@@ -51,6 +54,7 @@ class Category:
     density: float
     variability: dict
     unseen: bool = False
+    surface: dict = field(default_factory=lambda: {"grip_friction": 0.5})
 
 
 @dataclass
@@ -205,6 +209,10 @@ def _validate(raw: object) -> None:
         for key in ("ripeness", "temperature", "jitter"):
             if key not in c["variability"]:
                 raise InvalidInputError(f"catalog category {name!r}: variability lacks {key!r}")
+        mu = c.get("surface", {}).get("grip_friction")
+        if not isinstance(mu, int | float) or isinstance(mu, bool) or not 0 < mu <= 2:
+            raise InvalidInputError(f"catalog category {name!r}: surface.grip_friction must be "
+                                    f"a number in (0, 2]; got {mu!r}")
 
 
 @cache
@@ -225,6 +233,7 @@ def _load() -> tuple[dict[str, Category], dict]:
             density=float(c["density"]),
             variability=dict(c["variability"]),
             unseen=bool(c.get("unseen", False)),
+            surface=dict(c["surface"]),
         )
     effects = {k: np.array([raw[k][p] for p in PROPERTIES])
                for k in ("ripeness_effect", "temperature_effect")}
@@ -261,6 +270,36 @@ def label_matrix(names=None) -> np.ndarray:
     return np.stack([get_category(n).label for n in names])
 
 
+def prototype_object(category: str) -> FoodObject:
+    """The category's typical instance: its label as properties, the middle of its size
+    range, centred on the board."""
+    cat = get_category(category)
+    first = 0.5 * (cat.size[0] + cat.size[1])
+    dims = (first, *(first * a for a in cat.aspect))
+    return _build(cat, cat.label.copy(), dims, np.zeros(3), -1)
+
+
+def _volume(shape: str, dims: tuple) -> float:
+    hx, hy, hz = half_extents(shape, dims)
+    return {"box": 8 * hx * hy * hz, "cylinder": 2 * np.pi * dims[0] ** 2 * dims[1],
+            "sphere": 4 / 3 * np.pi * dims[0] ** 3,
+            "capsule": np.pi * dims[0] ** 2 * (2 * dims[1] + 4 / 3 * dims[0])}[shape]
+
+
+def _build(cat: Category, props: np.ndarray, dims: tuple, offset: np.ndarray,
+           instance_id: int) -> FoodObject:
+    return FoodObject(
+        category=cat.name,
+        properties=props,
+        label=cat.label.copy(),
+        shape=cat.shape,
+        dims=tuple(float(d) for d in dims),
+        mass=float(cat.density * _volume(cat.shape, dims)),
+        offset=offset,
+        instance_id=instance_id,
+    )
+
+
 def sample_object(category: str, rng: np.random.Generator, instance_id: int = 0) -> FoodObject:
     """Draw one instance of a category.
 
@@ -286,18 +325,5 @@ def sample_object(category: str, rng: np.random.Generator, instance_id: int = 0)
     props = np.clip(props, 0.0, 1.0)
     first = rng.uniform(*cat.size)
     dims = (first, *(first * a for a in cat.aspect))
-    hx, hy, hz = half_extents(cat.shape, dims)
-    volume = {"box": 8 * hx * hy * hz, "cylinder": 2 * np.pi * dims[0] ** 2 * dims[1],
-              "sphere": 4 / 3 * np.pi * dims[0] ** 3,
-              "capsule": np.pi * dims[0] ** 2 * (2 * dims[1] + 4 / 3 * dims[0])}[cat.shape]
     offset = np.array([rng.uniform(-0.01, 0.01), rng.uniform(-0.01, 0.01), rng.uniform(-0.3, 0.3)])
-    return FoodObject(
-        category=category,
-        properties=props,
-        label=cat.label.copy(),
-        shape=cat.shape,
-        dims=tuple(float(d) for d in dims),
-        mass=float(cat.density * volume),
-        offset=offset,
-        instance_id=instance_id,
-    )
+    return _build(cat, props, dims, offset, instance_id)

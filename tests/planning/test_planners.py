@@ -67,8 +67,10 @@ def test_greedy_point_belief_takes_the_categorys_best_task_action(table):
     for k in range(len(table.categories)):
         belief = _point_belief(table, k)
         for subgoal in table.subgoals:
-            assert planner.choose(belief, subgoal, rng) == _best_task(table, subgoal, k), (
-                table.categories[k], subgoal)
+            best = _best_task(table, subgoal, k)
+            if table.rewards[table.action_index(best), k] <= 0:
+                continue  # no task action succeeds here (cream cheese cannot be flipped)
+            assert planner.choose(belief, subgoal, rng) == best, (table.categories[k], subgoal)
 
 
 def test_greedy_flat_belief_gathers_information(table):

@@ -178,7 +178,7 @@ def test_expert_subgoals_have_clear_best_and_worst(expert):
     ("apple", "cut", "cut_knife_fork", None),
     ("cucumber", "cut", "cut_knife_fork", None),
     ("tofu", "flip", "flip_spatula", "flip_gripper"),
-    ("tofu", "cut", "cut_saw", None),
+    ("tofu", "cut", "cut_knife_fork", "cut_knife_gripper"),
     ("cream_cheese", "flip", None, "flip_spatula"),
     ("cream_cheese", "move", None, "move_spatula"),
     ("peeled_banana", "flip", None, "flip_gripper"),
@@ -202,9 +202,12 @@ def test_expert_info_rewards_make_an_unsure_robot_look_first(expert):
     looking = expert.rewards[info][:, train].mean(1)
     assert 0.1 <= looking.min() - blind <= 0.3
     # ... and a sure robot acts: the best task action beats every info action on each category
+    # where the subgoal is feasible (soft cream cheese can be neither flipped nor moved)
     for s in expert.subgoals:
         best = expert.rewards[[expert.action_index(a) for a in expert.actions_for(s)]].max(0)
-        assert np.all(best > expert.rewards[info].max(0)), s
+        feasible = best > 0
+        assert feasible.sum() >= len(best) - 1, s
+        assert np.all(best[feasible] > expert.rewards[info].max(0)[feasible]), s
     # probes that damage an object are worth less on it
     for action, damaged in (("pierce", "tomato"), ("pierce", "apple"), ("bend", "apple"),
                             ("split", "tofu")):
