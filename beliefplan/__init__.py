@@ -10,4 +10,23 @@ try:
 except PackageNotFoundError:  # running from a source tree without an install
     __version__ = "0.0.0+unknown"
 
-__all__ = ["PROPERTIES", "HapticRecording", "__version__"]
+# The runner pulls in the simulator, scikit-learn and the planners; ``import beliefplan``
+# stays light by importing it on first use.
+_LAZY = {"run_task": "beliefplan.runner", "TaskResult": "beliefplan.runner"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'beliefplan' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted([*globals(), *_LAZY])
+
+
+__all__ = ["PROPERTIES", "HapticRecording", "TaskResult", "__version__", "run_task"]

@@ -34,6 +34,38 @@ def _perception(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run(args: argparse.Namespace) -> int:
+    from beliefplan.runner import run_task
+
+    result = run_task(args.task, strategies=args.strategies, trials=args.trials,
+                      seed=args.seed, rewards=args.rewards, workers=args.workers,
+                      progress=not args.json, cache_dir=args.cache_dir)
+    if args.json:
+        print(json.dumps(result.to_dict()))
+    else:
+        print(result)
+    return 0
+
+
+def _strategy_list(text: str) -> list[str]:
+    names = [s.strip() for s in text.split(",")]
+    if not all(names):
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated strategy names (e.g. greedy,random); got {text!r}")
+    return names
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer; got {text!r}"
+                                         ) from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer; got {value}")
+    return value
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -64,6 +96,27 @@ def build_parser() -> argparse.ArgumentParser:
                       help="data-set cache (default: $BELIEFPLAN_CACHE or ~/.cache/beliefplan)")
     perc.add_argument("--no-cache", action="store_true", help="always regenerate the data set")
     perc.set_defaults(func=_perception)
+
+    run = sub.add_parser(
+        "run",
+        help="run a task (food, salad or a spec file) with several strategies in the "
+             "simulated kitchen and print the paper-like tables")
+    run.add_argument("task", help="a built-in task (food, salad) or the path of a task spec")
+    run.add_argument("--strategies", type=_strategy_list, default=None,
+                     help="comma-separated planners (default: greedy,svr-nn,random)")
+    run.add_argument("--trials", type=_positive_int, default=None,
+                     help="subgoal trials per strategy (default: the task's own number)")
+    run.add_argument("--seed", type=_seed, default=0)
+    run.add_argument("--rewards", default=None,
+                     help="reward table: a built-in name (expert) or a JSON file")
+    run.add_argument("--json", action="store_true",
+                     help="print the result as JSON only (no progress bars)")
+    run.add_argument("--workers", type=_positive_int, default=None,
+                     help="processes for probing, fitting and trials (default: all cores)")
+    run.add_argument("--cache-dir", default=None,
+                     help="data-set and model cache (default: $BELIEFPLAN_CACHE or "
+                          "~/.cache/beliefplan)")
+    run.set_defaults(func=_run)
     return parser
 
 

@@ -1,0 +1,910 @@
+"""The experiment runner: a task, several strategies, trials in the kitchen, a paper-like result.
+
+:func:`run_task` wires the layers together (the only module of ``beliefplan`` that imports
+``beliefplan.sim``, ``beliefplan.tasks`` and ``beliefplan.rewards``):
+
+1. the haptic data set (:func:`beliefplan.dataset.load_or_generate`) trains the per-action
+   nu-SVR regressors, whose out-of-fold estimates give the haptic categories
+   (:func:`fit_models`; both cached on disk next to the data set);
+2. every trial meets a fresh object in the kitchen and starts from the prior belief over the
+   categories; at each step the strategy's planner names an action: an info action is probed
+   (``kitchen.probe``), perceived (``perceiver.observe``) and integrated
+   (``belief.update``); a task action is executed (``kitchen.execute``) and ends the trial;
+3. the trials are scored by the task's rules (:class:`beliefplan.tasks.TaskSpec`) into a
+   :class:`TaskResult`.
+
+Common random numbers: trial ``i`` meets the same object instance, and a probe at step
+``s`` of trial ``i`` gets the same sensor-noise stream, whatever the strategy, so strategies
+differ only by their decisions. Every trial depends on ``(seed, i)`` alone: results do not
+depend on the number of worker processes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import multiprocessing as mp
+import numbers
+import os
+import pickle
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from beliefplan import __version__
+from beliefplan.errors import (
+    CacheError,
+    InvalidInputError,
+    SimulationError,
+    UnknownNameError,
+)
+
+__all__ = [
+    "DEFAULT_FEATURE_SETS",
+    "DEFAULT_PLANNER_OPTIONS",
+    "DEFAULT_STRATEGIES",
+    "FittedModels",
+    "TaskResult",
+    "TrialRecord",
+    "fit_models",
+    "run_task",
+    "wilson_interval",
+]
+
+#: Strategies compared when none are given: the paper's planner and its two baselines.
+DEFAULT_STRATEGIES = ("greedy", "svr-nn", "random")
+
+#: Feature set per info action: the best sets of ``beliefplan perception`` on the default
+#: data set (README, Table II). Fixed, because searching all seven sets per action costs
+#: about seven times the fit (some 45 s instead of 7 s on 2 cores).
+DEFAULT_FEATURE_SETS = {"bend": "C+E+D", "cut": "C+E+D", "pierce": "C+D", "split": "E+D"}
+
+#: Planner settings the runner uses unless ``planner_options`` says otherwise. Greedy performs
+#: each info action at most once per object (then only task actions remain), as the paper's
+#: robot gathers information with different actions and SVR-NN draws a new one: a repeated
+#: probe of the same kind mostly repeats its regressor's bias for that food (the errors are
+#: far from independent), so it adds little. Without the limit greedy keeps probing wherever
+#: the perceived properties fall between prototypes whose best task actions differ (the
+#: expected reward of acting stays below the info actions' reward): on the default salad
+#: run (seed 0) 51/60 successes, 9 of them trials that never act in 6 steps, against 56/60
+#: with it. ``planner_options={"greedy": {"max_info_uses": None}}`` restores the planner's
+#: own default.
+DEFAULT_PLANNER_OPTIONS = {"greedy": {"max_info_uses": 1}}
+
+#: z of a two-sided 95 % normal interval.
+Z95 = 1.959963984540054
+
+MODEL_FORMAT = 1
+
+# Stream ids under the run seed: object instances, per-trial noise and decisions.
+_OBJECT_STREAM, _TRIAL_STREAM = 1, 2
+
+_PERCEPTION_KEYS = ("feature_sets", "nu_grid", "C_grid", "cv")
+_CATEGORY_KEYS = ("concentration", "max_components", "reg_covar", "random_state")
+_DEFAULT_CATEGORIES = {"concentration": 1.0, "max_components": 10, "reg_covar": 1e-3,
+                       "random_state": 0}
+
+#: Trial results.
+RESULTS = ("success", "failure", "undecided")
+#: Step kinds: an info action, the best task action for the object's true category,
+#: another task action.
+STEP_KINDS = ("info", "best", "other")
+
+
+# ----------------------------------------------------------------------------- statistics
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion.
+
+    Parameters
+    ----------
+    successes : int
+        Events counted, ``0 <= successes <= n``.
+    n : int
+        Trials (>= 0).
+    z : float
+        Normal quantile (default: 95 % two-sided).
+
+    Returns
+    -------
+    (float, float)
+        Lower and upper bound in [0, 1]; ``(0.0, 1.0)`` when ``n == 0``.
+
+    Raises
+    ------
+    InvalidInputError
+        For counts that are not integers with ``0 <= successes <= n``.
+    """
+    for name, v in (("successes", successes), ("n", n)):
+        if not isinstance(v, numbers.Integral) or isinstance(v, bool):
+            raise InvalidInputError(f"{name} must be an integer; got {v!r}")
+    if not 0 <= successes <= n:
+        raise InvalidInputError(f"need 0 <= successes <= n; got successes={successes}, n={n}")
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    z2 = z * z
+    denom = 1.0 + z2 / n
+    centre = (p + z2 / (2 * n)) / denom
+    half = z * math.sqrt(p * (1.0 - p) / n + z2 / (4 * n * n)) / denom
+    # the exact ends: 0 and n events give a bound at 0 and 1 (no round-off outside)
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)
+    hi = 1.0 if successes == n else min(1.0, centre + half)
+    return lo, hi
+
+
+# ------------------------------------------------------------------------- fitted models
+@dataclass(frozen=True)
+class HeldOutInstance:
+    """A held-out object instance of the data set, regenerable from its seed.
+
+    Parameters
+    ----------
+    instance_id : int
+    category : str
+    seed : int
+        ``kitchen.sample_object(category, rng=numpy.random.default_rng(seed))`` rebuilds
+        the instance the data set probed (before any probe).
+    """
+
+    instance_id: int
+    category: str
+    seed: int
+
+
+@dataclass
+class FittedModels:
+    """What the trials need from training.
+
+    Attributes
+    ----------
+    perceiver : SVRPerceiver
+        Fitted on the data set's training split.
+    categories : HapticCategories
+        Discovered from the perceiver's out-of-fold estimates.
+    test_instances : tuple of HeldOutInstance
+        The data set's held-out instances, by instance id.
+    kitchen_seed : int
+        The seed of the kitchen that recorded the data set: trials run in a kitchen with the
+        same seed, so the fingertip sensors have the same gains as in training.
+    key : str
+        The cache key.
+    """
+
+    perceiver: object
+    categories: object
+    test_instances: tuple
+    kitchen_seed: int
+    key: str = ""
+
+
+def _jsonable(value, name: str):
+    """Settings as plain JSON values (tuples -> lists), or an error naming the setting."""
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v, f"{name}.{k}") for k, v in sorted(value.items())}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v, name) for v in value]
+    if isinstance(value, bool | str) or value is None:
+        return value
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        return float(value)
+    raise InvalidInputError(f"{name} must be built of numbers, strings, lists and dicts; "
+                            f"got a {type(value).__name__}")
+
+
+def _settings(given, defaults: dict, allowed: tuple, what: str) -> dict:
+    if given is None:
+        given = {}
+    if not isinstance(given, Mapping):
+        raise InvalidInputError(f"{what} must be a mapping of settings; got "
+                                f"{type(given).__name__}")
+    for k in given:
+        if k not in allowed:
+            raise UnknownNameError(f"{what} setting", k, allowed)
+    return _jsonable({**defaults, **given}, what)
+
+
+def _code_fingerprint() -> str:
+    """Hash of the modules that shape the fitted models (features, perception, categories)."""
+    digest = hashlib.sha256()
+    here = resources.files("beliefplan")
+    for rel in ("features.py", "perception/svr.py", "perception/base.py",
+                "belief/categories.py"):
+        f = here.joinpath(*rel.split("/"))
+        digest.update(rel.encode())
+        digest.update(f.read_bytes())
+    return digest.hexdigest()
+
+
+def _models_key(cfg, perception: dict, categories: dict) -> str:
+    import sklearn
+
+    blob = json.dumps({"dataset": cfg.key(), "perception": perception,
+                       "categories": categories, "version": __version__,
+                       "sklearn": sklearn.__version__, "format": MODEL_FORMAT,
+                       "code": _code_fingerprint()}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _save_models(models: FittedModels, path: Path) -> None:
+    """A JSON header line (format, key, checksum) followed by the pickled models."""
+    payload = pickle.dumps(models, protocol=pickle.HIGHEST_PROTOCOL)
+    header = json.dumps({"format": MODEL_FORMAT, "key": models.key,
+                         "sha256": hashlib.sha256(payload).hexdigest()})
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_bytes(header.encode() + b"\n" + payload)
+    os.replace(tmp, path)  # a reader never sees half a file
+
+
+def _load_models(path: Path, key: str) -> FittedModels:
+    """Read :func:`_save_models`' file; CacheError when it is damaged or not ours.
+
+    The pickle is only unpickled after its checksum matched (the cache is the user's own
+    directory; this guards against partial or corrupted files, not against tampering).
+    """
+    try:
+        blob = path.read_bytes()
+    except OSError as exc:
+        raise CacheError(f"cannot read cached models {path}: {exc}") from exc
+    head, sep, payload = blob.partition(b"\n")
+    try:
+        header = json.loads(head.decode())
+    except (UnicodeDecodeError, ValueError):
+        header = None
+    if not sep or not isinstance(header, dict) or header.get("format") != MODEL_FORMAT:
+        raise CacheError(f"cached models {path} have no valid header (damaged or foreign)")
+    if header.get("key") != key or hashlib.sha256(payload).hexdigest() != header.get("sha256"):
+        raise CacheError(f"cached models {path} fail their checksum (damaged or partial)")
+    try:
+        models = pickle.loads(payload)
+    except Exception as exc:  # any unpickling failure means: rebuild
+        raise CacheError(f"cached models {path} cannot be unpickled: {exc}") from exc
+    if not isinstance(models, FittedModels):
+        raise CacheError(f"cached models {path} hold a {type(models).__name__}")
+    return models
+
+
+def _test_instances(ds) -> tuple[HeldOutInstance, ...]:
+    from beliefplan.dataset import _schedule
+
+    # the data set draws every instance from its own seed; its schedule gives the seeds
+    seeds = {job[0]: (job[1], job[2]) for job in _schedule(ds.config.resolved())}
+    ids = np.unique(ds.groups[~ds.train])
+    out = []
+    for i in ids.tolist():
+        cat, seed = seeds[int(i)]
+        out.append(HeldOutInstance(int(i), cat, int(seed)))
+    return tuple(out)
+
+
+def fit_models(dataset=None, *, perception: Mapping | None = None,
+               categories: Mapping | None = None, cache_dir: str | os.PathLike | None = None,
+               workers: int | None = None, progress: bool = True) -> FittedModels:
+    """The perceiver and haptic categories for a data set, from the cache or fitted now.
+
+    Parameters
+    ----------
+    dataset : DatasetConfig, optional
+        Default: :class:`~beliefplan.dataset.DatasetConfig` ``()`` (941 probes).
+    perception : mapping, optional
+        :class:`~beliefplan.perception.SVRPerceiver` settings (``feature_sets``, ``nu_grid``,
+        ``C_grid``, ``cv``) over the defaults (``feature_sets`` =
+        :data:`DEFAULT_FEATURE_SETS`).
+    categories : mapping, optional
+        :func:`~beliefplan.belief.discover_categories` settings (``concentration``,
+        ``max_components``, ``reg_covar``, ``random_state``).
+    cache_dir : path, optional
+        Default: :func:`beliefplan.dataset.default_cache_dir`.
+    workers : int, optional
+        Processes for probing and fitting (default: all cores).
+    progress : bool
+        Progress bars while the data set is generated.
+
+    Returns
+    -------
+    FittedModels
+
+    Notes
+    -----
+    The models are cached as ``models-<key>.pkl`` in ``cache_dir``; the key hashes the data
+    set's key (its configuration, the simulator's code), these settings, the package and
+    scikit-learn versions and the code of the perception and category modules. A damaged
+    file is reported with a warning and rebuilt. With the models cached, the data set is not
+    loaded at all.
+    """
+    from beliefplan.dataset import DatasetConfig, default_cache_dir, load_or_generate
+
+    if dataset is None:
+        dataset = DatasetConfig()
+    if not isinstance(dataset, DatasetConfig):
+        raise InvalidInputError(f"dataset must be a DatasetConfig; got {type(dataset).__name__}")
+    cfg = dataset.resolved()
+    perc = _settings(perception, {"feature_sets": DEFAULT_FEATURE_SETS}, _PERCEPTION_KEYS,
+                     "perception")
+    cats_kw = _settings(categories, _DEFAULT_CATEGORIES, _CATEGORY_KEYS, "categories")
+    key = _models_key(cfg, perc, cats_kw)
+    path = Path(cache_dir or default_cache_dir()) / f"models-{key}.pkl"
+    if path.exists():
+        try:
+            return _load_models(path, key)
+        except CacheError as exc:
+            warnings.warn(f"{exc}; rebuilding it", stacklevel=2)
+
+    from beliefplan.belief import discover_categories
+    from beliefplan.perception import SVRPerceiver
+
+    ds = load_or_generate(cfg, cache_dir=cache_dir, workers=workers, progress=progress)
+    train = ds.subset(ds.train)
+    fs = perc["feature_sets"]
+    if isinstance(fs, Mapping):
+        # the mapping may name actions the data set does not probe
+        present = set(cfg.actions)
+        fs = {a: s for a, s in fs.items() if a in present}
+    kw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in perc.items()
+          if k != "feature_sets"}
+    n_jobs = (os.cpu_count() or 1) if workers is None else int(workers)
+    perceiver = SVRPerceiver(feature_sets=fs, n_jobs=n_jobs, **kw).fit(
+        train.recordings, train.y, train.groups)
+    cats = discover_categories(perceiver.oof_, **cats_kw)
+    models = FittedModels(perceiver, cats, _test_instances(ds), int(cfg.seed), key)
+    try:
+        _save_models(models, path)
+    except OSError as exc:
+        warnings.warn(f"could not cache the fitted models at {path}: {exc}", stacklevel=2)
+    return models
+
+
+# --------------------------------------------------------------------------- the trials
+@dataclass(frozen=True)
+class _Trial:
+    index: int
+    category: str
+    subgoal: str
+    object_seed: int
+    instance_id: int | None  # a data-set test instance, or None for a fresh one
+
+
+@dataclass(frozen=True)
+class TrialRecord:
+    """One trial of one strategy.
+
+    Attributes
+    ----------
+    strategy : str
+    index : int
+        The trial number (the same object for every strategy).
+    category : str
+        The object's true category.
+    subgoal : str
+    instance_id : int or None
+        The data set's instance id when the object is one of its test instances.
+    actions : tuple of str
+        The actions performed, in order.
+    kinds : tuple of str
+        Per action: ``"info"``, ``"best"`` (a best task action for the true category) or
+        ``"other"`` (another task action).
+    result : {"success", "failure", "undecided"}
+    reason : str
+        The kitchen's reason, or why no task action was performed.
+    best : tuple of str
+        The best task actions for the true category and the subgoal.
+    details : dict of str to float
+        The kitchen's outcome details (empty without a task action).
+    """
+
+    strategy: str
+    index: int
+    category: str
+    subgoal: str
+    instance_id: int | None
+    actions: tuple
+    kinds: tuple
+    result: str
+    reason: str
+    best: tuple
+    details: dict = field(default_factory=dict)
+
+    @property
+    def acted(self) -> bool:
+        """Whether a task action was performed."""
+        return bool(self.kinds) and self.kinds[-1] != "info"
+
+
+def best_task_actions(table, subgoal: str, category: str, properties) -> tuple[str, ...]:
+    """The subgoal's best task actions for an object (all of them when rewards tie).
+
+    Parameters
+    ----------
+    table : RewardTable
+    subgoal : str
+    category : str
+        The object's true category: its column of the table decides when the table has it.
+    properties : array_like, shape (6,)
+        The object's true properties: the table is interpolated there for a category the
+        table lacks.
+
+    Returns
+    -------
+    tuple of str
+    """
+    acts = table.actions_for(subgoal)
+    if category in table.categories:
+        col = table.category_index(category)
+        values = np.array([table.rewards[table.action_index(a), col] for a in acts])
+    else:
+        values = np.array([float(table.reward(a, np.asarray(properties, float)))
+                           for a in acts])
+    top = values.max()
+    return tuple(a for a, v in zip(acts, values, strict=True) if v >= top - 1e-12)
+
+
+_CTX = None  # per process: (kitchen, perceiver, prior, table, planners, max_steps, undecided)
+
+
+def _init_context(kitchen_seed, perceiver, prior, table, planners, max_steps, no_act):
+    global _CTX
+    from beliefplan.sim import Kitchen
+
+    _CTX = (Kitchen(seed=kitchen_seed), perceiver, prior, table, planners, max_steps, no_act)
+
+
+def _close_context():
+    global _CTX
+    if _CTX is not None:
+        _CTX[0].close()
+    _CTX = None
+
+
+def _trial_streams(seed: int, index: int, max_steps: int):
+    """Per-step probe noise generators and the decision generator of one trial."""
+    probe_ss, plan_ss = np.random.SeedSequence([seed, _TRIAL_STREAM, index]).spawn(2)
+    return ([np.random.default_rng(s) for s in probe_ss.spawn(max_steps)],
+            np.random.default_rng(plan_ss))
+
+
+def _run_job(job) -> TrialRecord:
+    strategy, trial, seed = job
+    kitchen, perceiver, prior, table, planners, max_steps, no_act = _CTX
+    planner = planners[strategy]
+    planner.reset()
+    obj = kitchen.sample_object(trial.category, rng=np.random.default_rng(trial.object_seed))
+    if trial.instance_id is not None:
+        obj.instance_id = trial.instance_id
+    best = best_task_actions(table, trial.subgoal, obj.category, obj.properties)
+    probe_rngs, rng = _trial_streams(seed, trial.index, max_steps)
+    belief, history, actions, kinds = prior, [], [], []
+    outcome = None
+    try:
+        for step in range(max_steps):
+            action = planner.choose(belief, trial.subgoal, rng, history)
+            actions.append(action)
+            if table.kinds[table.action_index(action)] == "info":
+                rec = kitchen.probe(obj, action, rng=probe_rngs[step])
+                obs = perceiver.observe(rec)
+                belief = belief.update(obs)
+                history.append((action, obs))
+                kinds.append("info")
+                continue
+            kinds.append("best" if action in best else "other")
+            outcome = kitchen.execute(obj, action)
+            break
+    except SimulationError as exc:
+        raise SimulationError(
+            f"trial {trial.index} ({strategy}, {trial.category}, {trial.subgoal}): "
+            f"{exc.message}", exc.action, exc.step) from exc
+    if outcome is None:
+        result = "failure" if no_act == "failure" else "undecided"
+        reason, details = f"no task action in {max_steps} steps", {}
+    else:
+        result = "success" if outcome.success else "failure"
+        reason, details = str(outcome.reason), dict(outcome.details)
+    return TrialRecord(strategy, trial.index, trial.category, trial.subgoal, trial.instance_id,
+                       tuple(actions), tuple(kinds), result, reason, best, details)
+
+
+def _make_trials(spec, n: int, seed: int, test_instances) -> list[_Trial]:
+    base = spec.base_trials(test_instances)
+    if not base:
+        raise InvalidInputError(f"task {spec.name!r} has no trials (the data set holds no "
+                                "test instances)")
+    out = []
+    for i in range(n):
+        obj, subgoal = base[i % len(base)]
+        fresh = int(np.random.SeedSequence([seed, _OBJECT_STREAM, i]).generate_state(1)[0])
+        if isinstance(obj, HeldOutInstance):
+            # the first pass meets the data set's own test instances; later passes new ones
+            if i < len(base):
+                out.append(_Trial(i, obj.category, subgoal, obj.seed, obj.instance_id))
+            else:
+                out.append(_Trial(i, obj.category, subgoal, fresh, None))
+        else:
+            out.append(_Trial(i, obj, subgoal, fresh, None))
+    return out
+
+
+def _check_int(name: str, value, low: int) -> int:
+    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < low:
+        raise InvalidInputError(f"{name} must be an integer >= {low}; got {value!r}")
+    return int(value)
+
+
+def _strategies(strategies) -> tuple[str, ...]:
+    from beliefplan.planning import planner_names
+
+    if strategies is None:
+        return DEFAULT_STRATEGIES
+    if isinstance(strategies, str):
+        strategies = [s.strip() for s in strategies.split(",")]
+    names = tuple(strategies)
+    if not names:
+        raise InvalidInputError("strategies is empty; give at least one")
+    known = planner_names()
+    for s in names:
+        if s not in known:
+            raise UnknownNameError("strategy", s, known)
+    if len(set(names)) != len(names):
+        raise InvalidInputError(f"strategies names one twice: {', '.join(names)}")
+    return names
+
+
+def _observable_table(table, observable: Sequence[str]):
+    """The table without the info actions the perceiver cannot observe (not fitted)."""
+    from beliefplan.rewards import RewardTable
+
+    missing = [a for a in table.info_actions if a not in observable]
+    if not missing:
+        return table
+    if len(missing) == len(table.info_actions):
+        raise InvalidInputError(
+            f"the perceiver observes none of the table's info actions "
+            f"({', '.join(table.info_actions)}); it was fitted on {', '.join(observable)}")
+    data = table.to_dict()
+    for a in missing:
+        del data["actions"][a]
+    return RewardTable.from_dict(data, source=f"{table.name} (observable info actions)")
+
+
+def run_task(name, *, strategies=None, trials: int | None = None, seed: int = 0,
+             rewards=None, workers: int | None = None, progress: bool = True,
+             cache_dir: str | os.PathLike | None = None, dataset=None,
+             perception: Mapping | None = None, categories: Mapping | None = None,
+             rule: str = "bayes", prior: str = "uniform",
+             planner_options: Mapping | None = None, max_steps: int | None = None,
+             models: FittedModels | None = None) -> TaskResult:
+    """Run a task with several strategies on the same objects.
+
+    Parameters
+    ----------
+    name : str, path or TaskSpec
+        A built-in task (:func:`beliefplan.tasks.task_names`: ``"food"``, ``"salad"``) or
+        the path of a task spec file.
+    strategies : sequence of str or str, optional
+        Registered planners (:func:`beliefplan.planning.planner_names`), or one
+        comma-separated string. Default :data:`DEFAULT_STRATEGIES`.
+    trials : int, optional
+        Subgoal trials per strategy (>= 1). Default: one pass over the task (salad: its 60;
+        food: every test object x 4 subgoals). Fewer run a prefix of the task's list; more
+        repeat it with new object instances.
+    seed : int
+        Run seed (>= 0): object instances (other than the data set's test objects), sensor
+        noise and the planners' random draws.
+    rewards : str, path or RewardTable, optional
+        The planners' reward table (default ``"expert"``); it also defines each object's best
+        task action.
+    workers : int, optional
+        Processes for the data set, the fit and the trials (default: all cores); the result
+        does not depend on it.
+    progress : bool
+        Show progress bars.
+    cache_dir : path, optional
+        Cache of the data set and the fitted models (default:
+        :func:`beliefplan.dataset.default_cache_dir`).
+    dataset : DatasetConfig, optional
+        The training data set (default: the paper-sized one).
+    perception, categories : mapping, optional
+        Settings of the regressors and of the haptic categories (see :func:`fit_models`).
+    rule : {"bayes", "paper"}
+        Belief update rule (:class:`~beliefplan.belief.MixtureBelief`).
+    prior : {"uniform", "counts"}
+        Prior weights over the haptic categories.
+    planner_options : mapping of str to mapping, optional
+        Keyword arguments per strategy, e.g. ``{"greedy": {"n_samples": 1000}}``, over
+        :data:`DEFAULT_PLANNER_OPTIONS` (greedy: ``max_info_uses=1``).
+    max_steps : int, optional
+        Override the task's steps per trial.
+    models : FittedModels, optional
+        Use these instead of :func:`fit_models` (then ``dataset``, ``perception`` and
+        ``categories`` are ignored).
+
+    Returns
+    -------
+    TaskResult
+
+    Raises
+    ------
+    UnknownNameError
+        For an unknown task, strategy, subgoal (one the reward table lacks) or reward table;
+        each lists the known names.
+    TaskSpecError, RewardFileError
+        For a malformed task spec or reward table file.
+    InvalidInputError
+        For other bad arguments.
+
+    Notes
+    -----
+    An info action the perceiver was not fitted for (a data set without it) is removed from
+    the planners' table. Trials run in a kitchen with the data set's seed (the same sensor
+    gains as in training).
+    """
+    from beliefplan.belief import MixtureBelief
+    from beliefplan.planning import make
+    from beliefplan.rewards import RewardTable
+    from beliefplan.tasks import load_task
+
+    spec = load_task(name)
+    names = _strategies(strategies)
+    seed = _check_int("seed", seed, 0)
+    steps = spec.max_steps if max_steps is None else _check_int("max_steps", max_steps, 1)
+    if workers is not None:
+        workers = _check_int("workers", workers, 1)
+    if rewards is None:
+        rewards = "expert"
+    table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
+    from beliefplan.sim.manipulation import TASK_ACTIONS
+
+    for s in spec.all_subgoals:
+        if s not in table.subgoals:
+            raise UnknownNameError("subgoal", s, table.subgoals)
+        for a in table.actions_for(s):  # fail now, not in a worker halfway through the run
+            if a not in TASK_ACTIONS:
+                raise UnknownNameError("kitchen task action", a, TASK_ACTIONS)
+    opts = {} if planner_options is None else planner_options
+    if not isinstance(opts, Mapping):
+        raise InvalidInputError("planner_options must map strategy names to keyword "
+                                f"arguments; got {type(opts).__name__}")
+    for s, kw in opts.items():
+        if s not in names:
+            raise UnknownNameError("strategy", s, names)
+        if not isinstance(kw, Mapping):
+            raise InvalidInputError(f"planner_options[{s!r}] must be a mapping of keyword "
+                                    f"arguments; got {type(kw).__name__}")
+    opts = {s: {**DEFAULT_PLANNER_OPTIONS.get(s, {}), **opts.get(s, {})} for s in names}
+    # build once here, so that a bad option fails before the (long) training
+    for s in names:
+        make(s, table, **opts.get(s, {}))
+
+    if models is None:
+        models = fit_models(dataset, perception=perception, categories=categories,
+                            cache_dir=cache_dir, workers=workers, progress=progress)
+    elif not isinstance(models, FittedModels):
+        raise InvalidInputError(f"models must be FittedModels; got {type(models).__name__}")
+    table = _observable_table(table, models.perceiver.actions_)
+    planners = {s: make(s, table, **opts.get(s, {})) for s in names}
+    prior_belief = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
+
+    default_n = len(spec.base_trials(models.test_instances))
+    n = default_n if trials is None else _check_int("trials", trials, 1)
+    trial_list = _make_trials(spec, n, seed, models.test_instances)
+    jobs = [(s, t, seed) for t in trial_list for s in names]
+    n_workers = (os.cpu_count() or 1) if workers is None else workers
+    n_workers = max(1, min(n_workers, len(jobs)))
+    ctx_args = (models.kitchen_seed, models.perceiver, prior_belief, table, planners, steps,
+                spec.no_task_action)
+    bar = tqdm(total=len(jobs), desc=f"{spec.name} trials", unit="trial",
+               disable=not progress)
+    records = []
+    try:
+        if n_workers == 1:
+            _init_context(*ctx_args)
+            try:
+                for job in jobs:
+                    records.append(_run_job(job))
+                    bar.update()
+            finally:
+                _close_context()
+        else:
+            # fork: the fitted models reach the workers without pickling; one kitchen each
+            method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+            with mp.get_context(method).Pool(n_workers, initializer=_init_context,
+                                             initargs=ctx_args) as pool:
+                # a trial costs 0.1-1 s against microseconds of messaging: one at a time
+                # balances the load best
+                for rec in pool.imap(_run_job, jobs):
+                    records.append(rec)
+                    bar.update()
+    finally:
+        bar.close()
+    by_strategy = {s: tuple(r for r in records if r.strategy == s) for s in names}
+    present = set(spec.all_subgoals)
+    return TaskResult(task=spec.name, seed=seed, trials=n, max_steps=steps,
+                      headline=spec.headline, no_task_action=spec.no_task_action,
+                      strategies=names, records=by_strategy,
+                      subgoals=tuple(s for s in table.subgoals if s in present),
+                      rewards=table.name)
+
+
+# ------------------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class TaskResult:
+    """The trials of a task run, per strategy, and the paper-like tables they make.
+
+    Attributes
+    ----------
+    task : str
+    seed : int
+    trials : int
+        Trials per strategy.
+    max_steps : int
+    headline : {"success", "failure"}
+        The rate ``ci95`` bounds (the task's headline: salad success, food failure).
+    no_task_action : {"failure", "undecided"}
+        How a trial without a task action counted.
+    strategies : tuple of str
+    records : dict of str to tuple of TrialRecord
+        Per strategy, its trials in order.
+    subgoals : tuple of str
+        The task's subgoals, in the reward table's order.
+    rewards : str
+        The reward table's name.
+
+    Notes
+    -----
+    ``steps`` shares are cumulative, as in the paper's Figs. 10 and 11: at step ``s`` a trial
+    is ``"info"`` while its ``s``-th action is an info action, and ``"best"`` / ``"other"``
+    from the step of its task action on (a best task action for the object's true category
+    by the reward table, or another). Every step's shares sum to 1; a trial that never acts
+    is ``"info"`` at every step.
+    """
+
+    task: str
+    seed: int
+    trials: int
+    max_steps: int
+    headline: str
+    no_task_action: str
+    strategies: tuple
+    records: dict
+    subgoals: tuple
+    rewards: str = "expert"
+
+    # -- per strategy -----------------------------------------------------------------
+    def _recs(self, strategy: str) -> tuple:
+        if strategy not in self.records:
+            raise UnknownNameError("strategy", strategy, self.strategies)
+        return self.records[strategy]
+
+    def counts(self, strategy: str, subgoal: str | None = None) -> dict[str, int]:
+        """Trials and results of a strategy (optionally of one subgoal).
+
+        Returns
+        -------
+        dict
+            ``{"trials", "success", "failure", "undecided"}``.
+        """
+        recs = [r for r in self._recs(strategy) if subgoal is None or r.subgoal == subgoal]
+        out = {"trials": len(recs)}
+        for res in RESULTS:
+            out[res] = sum(r.result == res for r in recs)
+        return out
+
+    def steps(self, strategy: str) -> list[dict[str, float]]:
+        """Per step, the shares of trials gathering information / done best / done other.
+
+        Returns
+        -------
+        list of dict, length max_steps
+            ``{"info", "best", "other"}`` shares summing to 1 (see the class notes).
+        """
+        recs = self._recs(strategy)
+        out = []
+        for s in range(self.max_steps):
+            tally = dict.fromkeys(STEP_KINDS, 0)
+            for r in recs:
+                # a trial that acted before step s keeps its task action's kind
+                kind = r.kinds[s] if s < len(r.kinds) else r.kinds[-1]
+                tally[kind] += 1
+            n = max(len(recs), 1)
+            out.append({k: tally[k] / n for k in STEP_KINDS})
+        return out
+
+    def summary(self, strategy: str) -> dict:
+        """The JSON summary of one strategy (see :meth:`to_dict`)."""
+        c = self.counts(strategy)
+        n = c["trials"]
+        ci = {res: list(wilson_interval(c[res], n)) for res in ("success", "failure")}
+        recs = self._recs(strategy)
+        return {
+            "success_rate": c["success"] / n if n else 0.0,
+            "failure_rate": c["failure"] / n if n else 0.0,
+            "ci95": ci[self.headline],
+            "ci95_of": f"{self.headline}_rate",
+            "undecided_rate": c["undecided"] / n if n else 0.0,
+            "successes": c["success"],
+            "failures": c["failure"],
+            "undecided": c["undecided"],
+            "ci95_success": ci["success"],
+            "ci95_failure": ci["failure"],
+            "best_rate": sum(r.kinds[-1] == "best" for r in recs) / n if n else 0.0,
+            "mean_steps": float(np.mean([len(r.actions) for r in recs])) if n else 0.0,
+            "per_subgoal": {sg: self.counts(strategy, sg) for sg in self.subgoals},
+            "steps": self.steps(strategy),
+        }
+
+    def to_dict(self) -> dict:
+        """The result as plain JSON-ready data.
+
+        Returns
+        -------
+        dict
+            ``{"task", "seed", "trials", "strategies": {name: {"success_rate",
+            "failure_rate", "ci95": [lo, hi], "per_subgoal": {subgoal: {"trials", "success",
+            "failure"}}, "steps": [{"info", "best", "other"}, ...]}}}``, plus
+            ``"max_steps"``, ``"headline"``, ``"no_task_action"``, ``"rewards"`` and, per
+            strategy, ``"ci95_of"`` (which rate ``ci95`` bounds: the task's headline,
+            ``"success_rate"`` for salad, ``"failure_rate"`` for food), ``"ci95_success"``,
+            ``"ci95_failure"``, ``"undecided_rate"``, the counts, ``"best_rate"`` (share of
+            trials whose task action was a best one) and ``"mean_steps"``; per subgoal also
+            ``"undecided"``. Rates are shares in [0, 1]; intervals are Wilson 95 %.
+        """
+        return {
+            "task": self.task,
+            "seed": self.seed,
+            "trials": self.trials,
+            "max_steps": self.max_steps,
+            "headline": self.headline,
+            "no_task_action": self.no_task_action,
+            "rewards": self.rewards,
+            "strategies": {s: self.summary(s) for s in self.strategies},
+        }
+
+    def __str__(self) -> str:
+        lines = []
+        undecided = ("a trial without a task action failed" if self.no_task_action == "failure"
+                     else "a trial without a task action is undecided (neither)")
+        lines.append(f"task {self.task!r}: {self.trials} trials per strategy, at most "
+                     f"{self.max_steps} steps, seed {self.seed}, reward table {self.rewards!r}")
+        lines.append(f"success = the task action reached the subgoal in the kitchen; {undecided}")
+        lines.append("")
+        w = max(8, *(len(s) for s in self.strategies))
+        hl = self.headline
+        head = (f"{'strategy':<{w}}  {'success':>14}  {'failure':>14}  {'undecided':>14}  "
+                f"95% CI of {hl} rate")
+        lines.append(head)
+        for s in self.strategies:
+            c = self.counts(s)
+            n = c["trials"]
+
+            def cell(k, c=c, n=n):
+                return f"{c[k]:>3}/{n:<3} {100 * c[k] / max(n, 1):5.1f}%"
+
+            lo, hi = wilson_interval(c[hl], n)
+            lines.append(f"{s:<{w}}  {cell('success')}  {cell('failure')}  "
+                         f"{cell('undecided')}  [{100 * lo:.1f}, {100 * hi:.1f}] %")
+        lines.append("")
+        lines.append("per subgoal: success / failure / trials (cf. the paper's Table III)")
+        cols = [*self.subgoals, "all"]
+        lines.append(f"{'strategy':<{w}}  " + "  ".join(f"{c:>11}" for c in cols))
+        for s in self.strategies:
+            cells = []
+            for sg in cols:
+                c = self.counts(s, None if sg == "all" else sg)
+                cells.append(f"{c['success']}/{c['failure']}/{c['trials']}")
+            lines.append(f"{s:<{w}}  " + "  ".join(f"{c:>11}" for c in cells))
+        lines.append("")
+        lines.append("per step: % of trials still gathering information / done with the best "
+                     "task action / done with another (cf. Figs. 10, 11)")
+        lines.append(f"{'strategy':<{w}}  " + "  ".join(
+            f"{'step ' + str(k + 1):>11}" for k in range(self.max_steps)))
+        for s in self.strategies:
+            cells = [f"{100 * d['info']:.0f}/{100 * d['best']:.0f}/{100 * d['other']:.0f}"
+                     for d in self.steps(s)]
+            lines.append(f"{s:<{w}}  " + "  ".join(f"{c:>11}" for c in cells))
+        return "\n".join(lines)

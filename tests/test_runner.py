@@ -1,0 +1,285 @@
+"""The task runner: Wilson intervals, step shares, the result's JSON, workers, names, cache.
+
+The kitchen's task actions are replaced here by a fast stand-in (success iff the action is a
+best one for the object's true category); the scenario tests use the real ones.
+"""
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+
+import beliefplan
+from beliefplan.belief import discover_categories
+from beliefplan.cli import main
+from beliefplan.dataset import DatasetConfig, load_or_generate
+from beliefplan.errors import InvalidInputError, UnknownNameError
+from beliefplan.perception import SVRPerceiver
+from beliefplan.rewards import RewardTable
+from beliefplan.runner import (
+    FittedModels,
+    TaskResult,
+    TrialRecord,
+    best_task_actions,
+    fit_models,
+    run_task,
+    wilson_interval,
+)
+from beliefplan.sim import Kitchen
+
+EXPERT = RewardTable.load("expert")
+
+
+class _Outcome:
+    def __init__(self, action, success):
+        self.action, self.success, self.reason = action, success, "stand-in"
+        self.details = {"ratio": 0.5}
+
+
+def _stand_in_execute(self, obj, action):
+    subgoal = EXPERT.action_subgoals[EXPERT.action_index(action)]
+    return _Outcome(action, action in best_task_actions(EXPERT, subgoal, obj.category,
+                                                        obj.properties))
+
+
+@pytest.fixture
+def stand_in(monkeypatch):
+    # a class attribute: forked worker processes inherit it
+    monkeypatch.setattr(Kitchen, "execute", _stand_in_execute, raising=False)
+
+
+@pytest.fixture(scope="module")
+def models(small_dataset):
+    train, _ = small_dataset
+    perceiver = SVRPerceiver(feature_sets="C+D", nu_grid=(0.5,), C_grid=(0.01, 0.1)).fit(
+        train.recordings, train.y, train.groups)
+    cats = discover_categories(perceiver.oof_, random_state=0)
+    return FittedModels(perceiver, cats, (), kitchen_seed=2)
+
+
+# ------------------------------------------------------------------------- statistics
+@pytest.mark.parametrize("k, n, lo, hi", [
+    (0, 10, 0.0, 0.27753), (5, 10, 0.23659, 0.76341), (10, 10, 0.72247, 1.0),
+])
+def test_wilson_interval_reference_values(k, n, lo, hi):
+    assert wilson_interval(k, n) == pytest.approx((lo, hi), abs=5e-5)
+
+
+@pytest.mark.parametrize("k, n", [(56, 60), (3, 60), (1, 7), (250, 264)])
+def test_wilson_bounds_solve_the_score_equation(k, n):
+    # each bound p is where the score statistic |k/n - p| / sqrt(p (1 - p) / n) equals z
+    lo, hi = wilson_interval(k, n)
+    assert 0.0 < lo < k / n < hi < 1.0
+    for p in (lo, hi):
+        assert abs(k / n - p) / np.sqrt(p * (1 - p) / n) == pytest.approx(1.959964, abs=1e-6)
+
+
+def test_wilson_interval_edges_and_bad_input():
+    assert wilson_interval(0, 0) == (0.0, 1.0)
+    for k, n in ((-1, 3), (4, 3), (1.5, 3), (True, 3)):
+        with pytest.raises(InvalidInputError):
+            wilson_interval(k, n)
+
+
+# ----------------------------------------------------------------------------- results
+def _rec(strategy, i, subgoal, kinds, result):
+    actions = tuple("bend" if k == "info" else f"{subgoal}_x" for k in kinds)
+    return TrialRecord(strategy, i, "tomato", subgoal, None, actions, tuple(kinds), result,
+                       "r", ("x",))
+
+
+def _result():
+    recs = {"greedy": (_rec("greedy", 0, "cut", ["info", "best"], "success"),
+                       _rec("greedy", 1, "flip", ["info", "info", "info"], "undecided"),
+                       _rec("greedy", 2, "cut", ["other"], "failure"),
+                       _rec("greedy", 3, "flip", ["best"], "success")),
+            "random": (_rec("random", 0, "cut", ["other"], "failure"),
+                       _rec("random", 1, "flip", ["other"], "success"),
+                       _rec("random", 2, "cut", ["info", "other"], "failure"),
+                       _rec("random", 3, "flip", ["info", "info", "best"], "success"))}
+    return TaskResult(task="t", seed=3, trials=4, max_steps=3, headline="failure",
+                      no_task_action="undecided", strategies=("greedy", "random"),
+                      records=recs, subgoals=("cut", "flip"))
+
+
+def test_step_shares_are_cumulative_and_sum_to_one():
+    res = _result()
+    assert res.steps("greedy") == [
+        {"info": 0.5, "best": 0.25, "other": 0.25},
+        {"info": 0.25, "best": 0.5, "other": 0.25},
+        {"info": 0.25, "best": 0.5, "other": 0.25},
+    ]
+    for s in res.strategies:
+        for d in res.steps(s):
+            assert sum(d.values()) == pytest.approx(1.0)
+    assert res.steps("random")[2] == {"info": 0.0, "best": 0.25, "other": 0.75}
+
+
+def test_to_dict_has_the_documented_keys_and_is_json():
+    d = json.loads(json.dumps(_result().to_dict()))
+    assert {"task", "seed", "trials", "strategies"} <= set(d)
+    assert d["task"] == "t" and d["seed"] == 3 and d["trials"] == 4
+    g = d["strategies"]["greedy"]
+    assert {"success_rate", "failure_rate", "ci95", "per_subgoal", "steps"} <= set(g)
+    assert g["success_rate"] == 0.5 and g["failure_rate"] == 0.25
+    assert g["undecided_rate"] == 0.25
+    # the headline of this task is the failure rate: ci95 bounds it, and says so
+    assert g["ci95_of"] == "failure_rate"
+    assert g["ci95"] == pytest.approx(list(wilson_interval(1, 4)))
+    assert g["ci95_success"] == pytest.approx(list(wilson_interval(2, 4)))
+    assert set(g["per_subgoal"]) == {"cut", "flip"}
+    assert {"trials", "success", "failure"} <= set(g["per_subgoal"]["cut"])
+    assert g["per_subgoal"]["flip"] == {"trials": 2, "success": 1, "failure": 0,
+                                        "undecided": 1}
+    assert len(g["steps"]) == 3 and set(g["steps"][0]) == {"info", "best", "other"}
+
+
+def test_str_prints_the_tables():
+    text = str(_result())
+    for words in ("greedy", "random", "per subgoal", "per step", "95% CI of failure rate",
+                  "step 3", "undecided"):
+        assert words in text
+    with pytest.raises(UnknownNameError, match="greedy"):
+        _result().counts("svr-nn")
+
+
+# ------------------------------------------------------------------------------- runs
+def test_workers_do_not_change_the_result(models, stand_in):
+    kw = dict(trials=4, seed=1, models=models, progress=False)
+    one = run_task("salad", workers=1, **kw)
+    two = run_task("salad", workers=2, **kw)
+    assert one.to_dict() == two.to_dict()
+    assert one.records == two.records
+    assert one.strategies == ("greedy", "svr-nn", "random") and one.trials == 4
+    for recs in one.records.values():
+        assert [r.index for r in recs] == [0, 1, 2, 3]
+        assert all(r.result in ("success", "failure") for r in recs)
+        # the perceiver knows split and bend only; the planners never choose the others
+        assert {a for r in recs for a, k in zip(r.actions, r.kinds, strict=True)
+                if k == "info"} <= {"split", "bend"}
+    # common random numbers: every strategy met the same objects
+    cats = [[(r.category, r.subgoal) for r in recs] for recs in one.records.values()]
+    assert cats[0] == cats[1] == cats[2]
+
+
+def test_trials_above_the_list_repeat_it(models, stand_in, tmp_path):
+    spec = tmp_path / "two.json"
+    spec.write_text(json.dumps({
+        "max_steps": 2, "headline": "success", "no_task_action": "undecided",
+        "trials": [{"category": "apple", "subgoal": "move"},
+                   {"category": "bread", "subgoal": "cut"}]}))
+    res = run_task(spec, strategies="random", trials=5, models=models, workers=1,
+                   progress=False)
+    recs = res.records["random"]
+    assert [(r.category, r.subgoal) for r in recs] == [
+        ("apple", "move"), ("bread", "cut"), ("apple", "move"), ("bread", "cut"),
+        ("apple", "move")]
+    assert res.max_steps == 2 and all(len(r.actions) <= 2 for r in recs)
+    assert res.to_dict()["strategies"]["random"]["ci95_of"] == "success_rate"
+    # the same seed gives the same run
+    again = run_task(spec, strategies="random", trials=5, models=models, workers=1,
+                     progress=False)
+    assert again.records == res.records
+
+
+def test_unknown_names_list_the_known_ones(models, tmp_path):
+    with pytest.raises(UnknownNameError, match="salad"):
+        run_task("picnic", models=models)
+    with pytest.raises(UnknownNameError, match="greedy"):
+        run_task("salad", strategies=["greedy", "oracle"], models=models)
+    with pytest.raises(UnknownNameError, match="expert"):
+        run_task("salad", rewards="nonsense", models=models)
+    spec = tmp_path / "peel.json"
+    spec.write_text(json.dumps({"max_steps": 2, "headline": "success",
+                                "no_task_action": "failure",
+                                "trials": [{"category": "apple", "subgoal": "peel"}]}))
+    with pytest.raises(UnknownNameError) as info:
+        run_task(spec, models=models)
+    assert "subgoal 'peel'" in str(info.value) and "cut" in str(info.value)
+    data = EXPERT.to_dict()
+    data["actions"]["cut_laser"] = {**data["actions"]["cut_saw"], "notes": "no such tool"}
+    laser = RewardTable.from_dict(data)
+    with pytest.raises(UnknownNameError, match=r"kitchen task action 'cut_laser'.*cut_saw"):
+        run_task("salad", rewards=laser, models=models)
+    with pytest.raises(UnknownNameError, match="strategy"):
+        run_task("salad", strategies="greedy", planner_options={"random": {}}, models=models)
+    with pytest.raises(InvalidInputError, match="n_samples"):
+        run_task("salad", strategies="greedy", planner_options={"greedy": {"n_samples": 0}},
+                 models=models)
+    for bad in ({"trials": 0}, {"seed": -1}, {"workers": 0}, {"strategies": []}):
+        with pytest.raises(InvalidInputError):
+            run_task("salad", models=models, **bad)
+
+
+def test_lazy_exports():
+    assert beliefplan.run_task is run_task and beliefplan.TaskResult is TaskResult
+    with pytest.raises(AttributeError):
+        beliefplan.no_such_thing  # noqa: B018
+
+
+# ------------------------------------------------------------------------ model cache
+TINY = DatasetConfig(n_probes=24, n_instances=12, categories=("apple", "bread", "tomato"),
+                     actions=("split", "bend"), seed=5)
+TINY_FIT = {"perception": {"nu_grid": [0.5], "C_grid": [0.1], "cv": 2}}
+
+
+def test_model_cache_round_trip_damage_and_test_instances(tmp_path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a first fit warns about nothing
+        first = fit_models(TINY, cache_dir=tmp_path, workers=1, progress=False, **TINY_FIT)
+    files = list(tmp_path.glob("models-*.pkl"))
+    assert len(files) == 1 and files[0].name == f"models-{first.key}.pkl"
+    again = fit_models(TINY, cache_dir=tmp_path, workers=1, progress=False, **TINY_FIT)
+    assert again.key == first.key and again.test_instances == first.test_instances
+    assert np.array_equal(again.categories.means, first.categories.means)
+    # other settings, another key
+    other = fit_models(TINY, cache_dir=tmp_path, workers=1, progress=False,
+                       perception={"nu_grid": [0.25], "C_grid": [0.1], "cv": 2})
+    assert other.key != first.key
+    # a damaged file warns and is rebuilt
+    blob = bytearray(files[0].read_bytes())
+    blob[len(blob) // 2] ^= 0xFF
+    files[0].write_bytes(bytes(blob))
+    with pytest.warns(UserWarning, match="rebuilding"):
+        rebuilt = fit_models(TINY, cache_dir=tmp_path, workers=1, progress=False, **TINY_FIT)
+    assert np.array_equal(rebuilt.categories.means, first.categories.means)
+    fit_models(TINY, cache_dir=tmp_path, workers=1, progress=False, **TINY_FIT)  # whole again
+
+    # the food task's objects are the data set's own test instances, regenerated exactly
+    ds = load_or_generate(TINY, cache_dir=tmp_path, workers=1, progress=False)  # cached
+    test_ids = sorted(set(ds.groups[~ds.train].tolist()))
+    assert [t.instance_id for t in first.test_instances] == test_ids
+    with Kitchen(seed=5) as kitchen:
+        for t in first.test_instances:
+            obj = kitchen.sample_object(t.category, rng=np.random.default_rng(t.seed))
+            row = np.flatnonzero(ds.groups == t.instance_id)[0]
+            assert obj.category == ds.categories[row]
+            assert np.array_equal(obj.properties, ds.y_true[row])
+    with pytest.raises(UnknownNameError, match="perception setting"):
+        fit_models(TINY, cache_dir=tmp_path, perception={"kernel": "rbf"})
+
+
+# --------------------------------------------------------------------------------- CLI
+def test_cli_errors_are_one_line(capsys):
+    assert main(["run", "picnic"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown task 'picnic'" in err[0] and "salad" in err[0]
+    assert main(["run", "salad", "--strategies", "greedy,oracle"]) == 2
+    assert "unknown strategy 'oracle'" in capsys.readouterr().err
+
+
+def test_cli_json_prints_only_the_json(monkeypatch, capsys):
+    seen = {}
+
+    def fake(task, **kw):
+        seen.update(kw, task=task)
+        return _result()
+
+    monkeypatch.setattr("beliefplan.runner.run_task", fake)
+    assert main(["run", "salad", "--json", "--strategies", "greedy,random", "--trials", "4",
+                 "--seed", "3", "--rewards", "expert", "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    assert json.loads(out) == json.loads(json.dumps(_result().to_dict()))
+    assert seen["strategies"] == ["greedy", "random"] and seen["trials"] == 4
+    assert seen["progress"] is False and seen["seed"] == 3 and seen["workers"] == 1

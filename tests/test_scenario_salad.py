@@ -1,0 +1,93 @@
+"""Scenario: a small seeded salad run in the real kitchen, from probes to task outcomes.
+
+A small data set (60 instances, all four info actions) trains the regressors and the haptic
+categories once for the module; the trials then probe, update beliefs and execute task
+actions in PyBullet.
+"""
+
+import numpy as np
+import pytest
+
+from beliefplan.dataset import DatasetConfig
+from beliefplan.rewards import RewardTable
+from beliefplan.runner import fit_models, run_task
+
+SMALL = DatasetConfig(n_probes=120, n_instances=60, seed=2)
+FIT = {"perception": {"nu_grid": [0.5], "C_grid": [0.01, 0.1]}}
+TRIALS = 12
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory):
+    return fit_models(SMALL, cache_dir=tmp_path_factory.mktemp("cache"), workers=2,
+                      progress=False, **FIT)
+
+
+@pytest.fixture(scope="module")
+def salad(models):
+    return run_task("salad", trials=TRIALS, seed=0, models=models, workers=2, progress=False)
+
+
+def test_small_salad_run_completes_for_every_strategy(salad):
+    assert salad.strategies == ("greedy", "svr-nn", "random")
+    for name, recs in salad.records.items():
+        assert len(recs) == TRIALS
+        for r in recs:
+            assert r.result in ("success", "failure")  # salad: never acting is a failure
+            assert 1 <= len(r.actions) <= 6 and len(r.kinds) == len(r.actions)
+            assert all(k == "info" for k in r.kinds[:-1])
+            if r.acted:
+                assert r.reason  # the kitchen said why
+            else:
+                assert r.result == "failure" and len(r.actions) == 6
+        summary = salad.to_dict()["strategies"][name]
+        assert summary["success_rate"] + summary["failure_rate"] == pytest.approx(1.0)
+        lo, hi = summary["ci95"]
+        assert summary["ci95_of"] == "success_rate" and lo <= summary["success_rate"] <= hi
+    # every strategy met the same objects, tofu (never seen in training) among them
+    metas = {tuple((r.category, r.subgoal) for r in recs) for recs in salad.records.values()}
+    assert len(metas) == 1 and "tofu" in {c for c, _ in next(iter(metas))}
+
+
+def test_greedy_is_not_worse_than_the_baselines(salad):
+    s = {name: salad.counts(name)["success"] for name in salad.strategies}
+    assert s["greedy"] >= s["random"]
+    assert s["greedy"] >= s["svr-nn"]
+    # greedy looks before it acts: its first step on the flat prior is an info action
+    assert salad.steps("greedy")[0]["info"] == 1.0
+
+
+def test_a_user_reward_table_changes_the_decisions(models, tmp_path):
+    expert = RewardTable.load("expert")
+    # a user who trusts the gripper-held knife above everything for cutting
+    mine = expert.with_rewards("cut_knife_gripper", np.ones(len(expert.categories)))
+    path = mine.save(tmp_path / "mine.json")
+    kw = dict(strategies="greedy", trials=6, seed=0, models=models, workers=1, progress=False)
+    base = run_task("salad", **kw).records["greedy"]
+    user = run_task("salad", rewards=str(path), **kw).records["greedy"]
+    cut = [i for i, r in enumerate(base) if r.subgoal == "cut"]
+    assert cut
+    for i in cut:
+        # a sure reward of 1 beats every info action: act at once, with that knife
+        assert user[i].actions == ("cut_knife_gripper",)
+        assert "cut_knife_gripper" in user[i].best and user[i].kinds == ("best",)
+        assert "cut_knife_gripper" not in base[i].actions
+    for i, (b, u) in enumerate(zip(base, user, strict=True)):
+        if i not in cut:  # the other subgoals' rewards did not change, nor their decisions
+            assert b == u
+
+
+def test_small_food_run_counts_undecided_apart(models):
+    res = run_task("food", strategies=["greedy", "random"], trials=8, seed=0, models=models,
+                   workers=2, progress=False)
+    for name in res.strategies:
+        recs = res.records[name]
+        assert len(recs) == 8 and all(len(r.actions) <= 3 for r in recs)
+        # the first pass meets the data set's own held-out objects, four subgoals each
+        assert [r.instance_id for r in recs[:4]] == [models.test_instances[0].instance_id] * 4
+        assert [r.subgoal for r in recs[:4]] == ["cut", "split", "flip", "move"]
+        for r in recs:
+            assert (r.result == "undecided") == (not r.acted)
+        d = res.to_dict()["strategies"][name]
+        assert d["ci95_of"] == "failure_rate"
+        assert d["success_rate"] + d["failure_rate"] + d["undecided_rate"] == pytest.approx(1)
