@@ -7,7 +7,8 @@ each cost as a ratio to the smallest configuration measured in the same run.
 
     python benchmarks/bench_planner.py [--repeats 300]
 
-Target (issue 3): a greedy decision with M = 1000 samples takes at most 1 ms (median).
+Targets: a greedy decision with M = 1000 samples takes at most 1 ms (median); a depth-2
+Monte-Carlo lookahead decision at most 50 ms.
 """
 
 from __future__ import annotations
@@ -61,6 +62,14 @@ def main() -> None:
     for k, m, med, p90, ratio in rows:
         flag = "  <- target <= 1 ms" if m == 1000 else ""
         print(f"{k:>10} {m:>8} {med:>8.3f} {p90:>8.3f} {ratio:>10.2f}{flag}")
+    print("\nMonte-Carlo lookahead decision (ms), 20 components, 8 observations per probe")
+    print(f"{'depth':>6} {'particles':>9} {'median':>8} {'p90':>8}")
+    belief = random_belief(20, rng)
+    for depth, m in ((1, 400), (2, 200), (2, 400), (2, 800), (3, 200)):
+        planner = make("mc", table, depth=depth, n_samples=m, n_obs=8, max_info_uses=1)
+        ms = timed(lambda p=planner: p.choose(belief, "cut", rng), max(5, args.repeats // 20))
+        flag = "  <- target <= 50 ms" if (depth, m) == (2, 400) else ""
+        print(f"{depth:>6} {m:>9} {np.median(ms):>8.1f} {np.percentile(ms, 90):>8.1f}{flag}")
     obs = Observation("pierce", np.full(6, 0.5), np.eye(6) * 0.01)
     print("\nBayes belief update (ms)")
     for k in (5, 10, 20, 40):

@@ -12,17 +12,27 @@ over a reward table and is built by name with :func:`make`:
     Their SVR-NN baseline: the best task action of the category nearest to the latest
     estimate, or a new random info action when the estimate is far from every category.
 
-User planners plug in with :func:`register`.
+``"mc"`` (:class:`MCPlanner`)
+    Monte-Carlo lookahead over simulated probes: values probes by what they change in
+    the decision (value of information), not by a reward of their own.
+
+User planners plug in with :func:`register`; :mod:`beliefplan.planning.lookahead` plans
+over any :class:`BeliefProblem` (e.g. :class:`~beliefplan.planning.tiger.TigerProblem`).
 """
 
 from beliefplan.planning.base import Planner, expected_rewards, normalize_history
 from beliefplan.planning.greedy import GreedyPlanner
+from beliefplan.planning.lookahead import BeliefProblem, Lookahead
+from beliefplan.planning.mc import MCPlanner
 from beliefplan.planning.random import RandomPlanner
 from beliefplan.planning.registry import make, planner_names, register
 from beliefplan.planning.svrnn import SVRNNPlanner
 
 __all__ = [
+    "BeliefProblem",
     "GreedyPlanner",
+    "Lookahead",
+    "MCPlanner",
     "Planner",
     "RandomPlanner",
     "SVRNNPlanner",

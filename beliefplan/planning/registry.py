@@ -7,7 +7,7 @@ use and calls it as ``entry_point(table, **defaults, **kwargs)``. An entry point
 callable; either way it must return a :class:`~beliefplan.planning.base.Planner`.
 
 Built in: ``"greedy"`` (:class:`GreedyPlanner`), ``"random"`` (:class:`RandomPlanner`),
-``"svr-nn"`` (:class:`SVRNNPlanner`).
+``"svr-nn"`` (:class:`SVRNNPlanner`), ``"mc"`` (:class:`~beliefplan.planning.mc.MCPlanner`).
 """
 
 from __future__ import annotations
@@ -208,3 +208,4 @@ def make(name: str, table: RewardTable, **kwargs) -> Planner:
 register("greedy", "beliefplan.planning.greedy:GreedyPlanner")
 register("random", "beliefplan.planning.random:RandomPlanner")
 register("svr-nn", "beliefplan.planning.svrnn:SVRNNPlanner")
+register("mc", "beliefplan.planning.mc:MCPlanner")
