@@ -362,6 +362,14 @@ class RewardTable:
         w /= w.sum(axis=1, keepdims=True)
         return w, single
 
+    def interpolation_weights(self, y) -> np.ndarray:
+        """The inverse-distance weights over the prototypes, shape (n, K), for y (n, 6).
+
+        Every interpolated reward is linear in them: ``reward(a, y) = weights @
+        rewards[a]`` (what :mod:`beliefplan.rewards.calibrate` relies on).
+        """
+        return self._weights(y)[0]
+
     def reward(self, action: str, y) -> np.ndarray | float:
         """Interpolated reward of one action.
 

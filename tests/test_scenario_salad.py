@@ -18,9 +18,13 @@ TRIALS = 12
 
 
 @pytest.fixture(scope="module")
-def models(tmp_path_factory):
-    return fit_models(SMALL, cache_dir=tmp_path_factory.mktemp("cache"), workers=2,
-                      progress=False, **FIT)
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("cache")
+
+
+@pytest.fixture(scope="module")
+def models(cache):
+    return fit_models(SMALL, cache_dir=cache, workers=2, progress=False, **FIT)
 
 
 @pytest.fixture(scope="module")
@@ -91,3 +95,30 @@ def test_small_food_run_counts_undecided_apart(models):
         d = res.to_dict()["strategies"][name]
         assert d["ci95_of"] == "failure_rate"
         assert d["success_rate"] + d["failure_rate"] + d["undecided_rate"] == pytest.approx(1)
+
+
+def test_calibration_on_training_beliefs_writes_a_table_the_runner_accepts(models, cache,
+                                                                            tmp_path):
+    from beliefplan.calibration import calibration_samples
+    from beliefplan.rewards.calibrate import calibrate
+
+    samples = calibration_samples(models, SMALL, cache_dir=cache, n_samples=100)
+    assert len(samples) > 30 and all(s.shape == (100, 6) for s in samples)
+    out = calibrate(RewardTable.load("expert"), samples, threshold=0.2)
+    assert out.agreement >= out.agreement_before
+    path = out.save(tmp_path / "calibrated.json")
+    result = run_task("salad", strategies=["greedy"], trials=4, seed=0, rewards=str(path),
+                      models=models, workers=1, progress=False)
+    assert len(result.records["greedy"]) == 4
+
+
+def test_monte_carlo_planner_probes_on_a_cost_only_table(models, tmp_path):
+    table = RewardTable.load("expert")
+    for a in table.info_actions:
+        table = table.with_rewards(a, np.full(len(table.categories), -0.05))
+    path = table.save(tmp_path / "cost_only.json")
+    result = run_task("salad", strategies=["greedy", "mc"], trials=6, seed=0,
+                      rewards=str(path), models=models, workers=2, progress=False)
+    first = {s: [r.kinds[0] for r in recs] for s, recs in result.records.items()}
+    assert "info" not in first["greedy"]  # probing only costs: greedy never looks
+    assert first["mc"].count("info") >= 3  # lookahead sees what a probe is worth
