@@ -106,8 +106,9 @@ class DatasetConfig:
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-#: Simulator files that never touch a probe (the task actions), kept out of the cache key.
-_NOT_RECORDING = frozenset({"manipulation.py"})
+#: Simulator files that never touch a probe (task actions, rendering, the consensus labels
+#: the catalog does not use), kept out of the cache key.
+_NOT_RECORDING = frozenset({"manipulation.py", "render.py", "consensus.py", "experts.json"})
 
 
 def _sim_fingerprint() -> str:
