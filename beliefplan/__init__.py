@@ -10,6 +10,12 @@ try:
 except PackageNotFoundError:  # running from a source tree without an install
     __version__ = "0.0.0+unknown"
 
+# Gymnasium's "beliefplan/FoodProbe-v0", registered without importing gymnasium here
+# (see beliefplan.envs); nothing happens when gymnasium is not installed.
+from beliefplan.envs import _register_on_import
+
+_register_on_import()
+
 # The runner pulls in the simulator, scikit-learn and the planners; ``import beliefplan``
 # stays light by importing it on first use.
 _LAZY = {"run_task": "beliefplan.runner", "TaskResult": "beliefplan.runner"}

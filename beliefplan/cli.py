@@ -35,15 +35,46 @@ def _perception(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from beliefplan.runner import run_task
+    from pathlib import Path
 
-    result = run_task(args.task, strategies=args.strategies, trials=args.trials,
-                      seed=args.seed, rewards=args.rewards, workers=args.workers,
-                      progress=not args.json, cache_dir=args.cache_dir)
+    from beliefplan.errors import InvalidInputError
+    from beliefplan.rundir import default_run_dir
+    from beliefplan.runner import resume_run, run_task
+
+    common = dict(workers=args.workers, progress=not args.json, cache_dir=args.cache_dir,
+                  backend=args.backend)
+    if args.resume is None and args.task is None:
+        raise InvalidInputError("run needs a task (food, salad or a spec file) or --resume DIR")
+    seed = 0 if args.seed is None and args.resume is None else args.seed
+    out = args.resume or args.out or default_run_dir(args.task, seed)
+    try:
+        if args.resume is not None:
+            # what the command line names besides --resume must agree with the recorded run
+            result = resume_run(out, task=args.task, seed=seed, trials=args.trials,
+                                strategies=args.strategies, rewards=args.rewards, **common)
+        else:
+            result = run_task(args.task, strategies=args.strategies, trials=args.trials,
+                              seed=seed, rewards=args.rewards, out=out, **common)
+    except KeyboardInterrupt:
+        if (Path(out) / "config.json").exists():
+            print(f"beliefplan: continue with: beliefplan run --resume {out}", file=sys.stderr)
+        raise
     if args.json:
         print(json.dumps(result.to_dict()))
+        print(f"beliefplan: run directory: {out}", file=sys.stderr)
     else:
         print(result)
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from beliefplan.report import write_report
+
+    rep = write_report(args.dir, args.out)
+    print(f"wrote {rep.path} with {len(rep.figures)} figures "
+          f"({', '.join(f.name for f in rep.figures.values())}) in {rep.seconds:.1f} s")
+    for note in rep.notes:
+        print(f"note: {note}")
     return 0
 
 
@@ -101,12 +132,14 @@ def build_parser() -> argparse.ArgumentParser:
         "run",
         help="run a task (food, salad or a spec file) with several strategies in the "
              "simulated kitchen and print the paper-like tables")
-    run.add_argument("task", help="a built-in task (food, salad) or the path of a task spec")
+    run.add_argument("task", nargs="?", default=None,
+                     help="a built-in task (food, salad) or the path of a task spec "
+                          "(optional with --resume)")
     run.add_argument("--strategies", type=_strategy_list, default=None,
                      help="comma-separated planners (default: greedy,svr-nn,random)")
     run.add_argument("--trials", type=_positive_int, default=None,
                      help="subgoal trials per strategy (default: the task's own number)")
-    run.add_argument("--seed", type=_seed, default=0)
+    run.add_argument("--seed", type=_seed, default=None, help="run seed (default: 0)")
     run.add_argument("--rewards", default=None,
                      help="reward table: a built-in name (expert) or a JSON file")
     run.add_argument("--json", action="store_true",
@@ -116,7 +149,24 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--cache-dir", default=None,
                      help="data-set and model cache (default: $BELIEFPLAN_CACHE or "
                           "~/.cache/beliefplan)")
+    where = run.add_mutually_exclusive_group()
+    where.add_argument("--out", metavar="DIR", default=None,
+                       help="run directory: config, one record per trial, summary (default: "
+                            "beliefplan-runs/<task>-seed<S>-<UTC time>)")
+    where.add_argument("--resume", metavar="DIR", default=None,
+                       help="continue the interrupted run in DIR (its config decides the "
+                            "task and options; the summary equals an uninterrupted run's)")
+    run.add_argument("--backend", choices=("local", "ray"), default="local",
+                     help="trials on local processes or on Ray (extra: beliefplan[ray])")
     run.set_defaults(func=_run)
+
+    rep = sub.add_parser(
+        "report",
+        help="render a run directory's figures (PNG) and a Markdown report linking them")
+    rep.add_argument("dir", help="a run directory written by 'beliefplan run'")
+    rep.add_argument("--out", default=None,
+                     help="where to write the report (default: DIR/report)")
+    rep.set_defaults(func=_report)
     return parser
 
 

@@ -8,7 +8,7 @@ a real robot, a public data set) can build a :class:`HapticRecording`.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
@@ -103,11 +103,18 @@ class HapticRecording:
 
     def __post_init__(self):
         try:  # a private copy: freezing it must not freeze the caller's array
-            data = np.array(self.data, dtype=float)
+            raw = np.asarray(self.data)
+            # a cast of complex values would silently drop the imaginary part
+            data = None if np.iscomplexobj(raw) else np.array(raw, dtype=float)
         except (TypeError, ValueError) as exc:
             raise RecordingError(f"data must be a numeric (T, C) array: {exc}") from None
+        if data is None:
+            raise RecordingError("data must be real; got complex values")
         if data.ndim != 2:
             raise RecordingError(f"data must be 2-D (T, C); got shape {data.shape}")
+        if isinstance(self.channels, str) or not isinstance(self.channels, Iterable):
+            raise RecordingError(f"channels must be a sequence of channel names; got "
+                                 f"{type(self.channels).__name__}")
         channels = tuple(self.channels)
         if data.shape[1] != len(channels):
             missing = (
@@ -179,8 +186,12 @@ class HapticRecording:
         RecordingError
             Naming the first channel the recording lacks.
         """
+        if isinstance(names, str) or not isinstance(names, Iterable):
+            raise RecordingError(f"select takes a sequence of channel names (channel() takes "
+                                 f"one); got {type(names).__name__}")
+        names = list(names)
         index = {c: i for i, c in enumerate(self.channels)}
-        missing = [n for n in names if n not in index]
+        missing = [n for n in names if not isinstance(n, str) or n not in index]
         if missing:
             raise RecordingError(
                 f"recording of action {self.action!r} lacks channel {missing[0]!r} "

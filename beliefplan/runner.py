@@ -13,14 +13,21 @@
 3. the trials are scored by the task's rules (:class:`beliefplan.tasks.TaskSpec`) into a
    :class:`TaskResult`.
 
+With ``out``, the run is written to a run directory as it goes (:mod:`beliefplan.rundir`:
+the configuration, one checksummed record per completed trial, the summary), and
+:func:`resume_run` continues an interrupted one with only the trials it lacks. Trials run in
+local worker processes or, with ``backend="ray"``, on Ray actors.
+
 Common random numbers: trial ``i`` meets the same object instance, and a probe at step
 ``s`` of trial ``i`` gets the same sensor-noise stream, whatever the strategy, so strategies
 differ only by their decisions. Every trial depends on ``(seed, i)`` alone: results do not
-depend on the number of worker processes.
+depend on the number of worker processes, the backend, the order in which trials complete
+or on an interruption and resume.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -28,6 +35,7 @@ import multiprocessing as mp
 import numbers
 import os
 import pickle
+import sys
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -46,13 +54,17 @@ from beliefplan.errors import (
 )
 
 __all__ = [
+    "BACKENDS",
     "DEFAULT_FEATURE_SETS",
     "DEFAULT_PLANNER_OPTIONS",
     "DEFAULT_STRATEGIES",
+    "BeliefSummary",
     "FittedModels",
+    "ObservationSummary",
     "TaskResult",
     "TrialRecord",
     "fit_models",
+    "resume_run",
     "run_task",
     "wilson_interval",
 ]
@@ -372,6 +384,107 @@ class _Trial:
     instance_id: int | None  # a data-set test instance, or None for a fresh one
 
 
+def _frozen_array(value, shape: tuple, name: str) -> np.ndarray:
+    """A read-only float copy of ``value`` with the given shape (``None``: any length)."""
+    arr = np.array(value, dtype=float)
+    if arr.ndim != len(shape) or any(n is not None and a != n
+                                     for a, n in zip(arr.shape, shape, strict=True)):
+        want = "(" + ", ".join("K" if n is None else str(n) for n in shape) + ")"
+        raise InvalidInputError(f"{name} must have shape {want}; got shape {arr.shape}")
+    arr.setflags(write=False)
+    return arr
+
+
+class _ArrayRecord:
+    """Equality by exact array contents, and read-only arrays again after unpickling."""
+
+    _arrays: tuple = ()
+
+    def __eq__(self, other):
+        if type(other) is not type(self):
+            return NotImplemented
+        for name in self.__dataclass_fields__:
+            a, b = getattr(self, name), getattr(other, name)
+            if name in self._arrays:
+                if not np.array_equal(a, b):
+                    return False
+            elif a != b:
+                return False
+        return True
+
+    __hash__ = None
+
+    def __setstate__(self, state: dict) -> None:
+        for name, value in state.items():
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+            object.__setattr__(self, name, value)
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class ObservationSummary(_ArrayRecord):
+    """What perception returned for one info action of a trial.
+
+    Parameters
+    ----------
+    action : str
+    mean : numpy.ndarray, shape (6,)
+        The estimate in property space.
+    cov : numpy.ndarray, shape (6, 6)
+        Its error covariance.
+    """
+
+    action: str
+    mean: np.ndarray
+    cov: np.ndarray
+    _arrays = ("mean", "cov")
+
+    def __post_init__(self):
+        object.__setattr__(self, "mean", _frozen_array(self.mean, (6,), "mean"))
+        object.__setattr__(self, "cov", _frozen_array(self.cov, (6, 6), "cov"))
+
+    def __repr__(self) -> str:
+        mean = np.array2string(self.mean, precision=3, separator=", ")
+        return f"ObservationSummary({self.action!r}, mean={mean})"
+
+    @classmethod
+    def of(cls, obs) -> ObservationSummary:
+        """The summary of an :class:`~beliefplan.perception.Observation`."""
+        return cls(obs.action, obs.mean, obs.cov)
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class BeliefSummary(_ArrayRecord):
+    """A Gaussian-mixture belief's components at one step of a trial.
+
+    Parameters
+    ----------
+    weights : numpy.ndarray, shape (K,)
+    means : numpy.ndarray, shape (K, 6)
+    covs : numpy.ndarray, shape (K, 6, 6)
+    """
+
+    weights: np.ndarray
+    means: np.ndarray
+    covs: np.ndarray
+    _arrays = ("weights", "means", "covs")
+
+    def __post_init__(self):
+        w = _frozen_array(self.weights, (None,), "weights")
+        k = w.shape[0]
+        object.__setattr__(self, "weights", w)
+        object.__setattr__(self, "means", _frozen_array(self.means, (k, 6), "means"))
+        object.__setattr__(self, "covs", _frozen_array(self.covs, (k, 6, 6), "covs"))
+
+    def __repr__(self) -> str:
+        return f"BeliefSummary(K={self.weights.shape[0]}, max weight={self.weights.max():.3f})"
+
+    @classmethod
+    def of(cls, belief) -> BeliefSummary:
+        """The summary of a :class:`~beliefplan.belief.MixtureBelief`."""
+        return cls(belief.weights, belief.means, belief.covs)
+
+
 @dataclass(frozen=True)
 class TrialRecord:
     """One trial of one strategy.
@@ -398,6 +511,12 @@ class TrialRecord:
         The best task actions for the true category and the subgoal.
     details : dict of str to float
         The kitchen's outcome details (empty without a task action).
+    observations : tuple of (ObservationSummary or None)
+        Per action, what perception returned for an info action; ``None`` for the task
+        action. Empty for records built without them.
+    beliefs : tuple of BeliefSummary
+        The prior belief, then the belief after every action (length ``len(actions) + 1``;
+        a task action leaves it unchanged). Empty for records built without them.
     """
 
     strategy: str
@@ -411,6 +530,8 @@ class TrialRecord:
     reason: str
     best: tuple
     details: dict = field(default_factory=dict)
+    observations: tuple = ()
+    beliefs: tuple = ()
 
     @property
     def acted(self) -> bool:
@@ -449,11 +570,13 @@ def best_task_actions(table, subgoal: str, category: str, properties) -> tuple[s
 _CTX = None  # per process: (kitchen, perceiver, prior, table, planners, max_steps, undecided)
 
 
-def _init_context(kitchen_seed, perceiver, prior, table, planners, max_steps, no_act):
+def _init_context(kitchen_seed, perceiver, prior, table, planners, max_steps, no_act,
+                  faults=None):
     global _CTX
     from beliefplan.sim import Kitchen
 
-    _CTX = (Kitchen(seed=kitchen_seed), perceiver, prior, table, planners, max_steps, no_act)
+    _CTX = (Kitchen(seed=kitchen_seed, faults=faults), perceiver, prior, table, planners,
+            max_steps, no_act)
 
 
 def _close_context():
@@ -481,6 +604,7 @@ def _run_job(job) -> TrialRecord:
     best = best_task_actions(table, trial.subgoal, obj.category, obj.properties)
     probe_rngs, rng = _trial_streams(seed, trial.index, max_steps)
     belief, history, actions, kinds = prior, [], [], []
+    observations, beliefs = [], [BeliefSummary.of(prior)]
     outcome = None
     try:
         for step in range(max_steps):
@@ -492,8 +616,12 @@ def _run_job(job) -> TrialRecord:
                 belief = belief.update(obs)
                 history.append((action, obs))
                 kinds.append("info")
+                observations.append(ObservationSummary.of(obs))
+                beliefs.append(BeliefSummary.of(belief))
                 continue
             kinds.append("best" if action in best else "other")
+            observations.append(None)
+            beliefs.append(beliefs[-1])  # a task action does not change the belief
             outcome = kitchen.execute(obj, action)
             break
     except SimulationError as exc:
@@ -507,7 +635,16 @@ def _run_job(job) -> TrialRecord:
         result = "success" if outcome.success else "failure"
         reason, details = str(outcome.reason), dict(outcome.details)
     return TrialRecord(strategy, trial.index, trial.category, trial.subgoal, trial.instance_id,
-                       tuple(actions), tuple(kinds), result, reason, best, details)
+                       tuple(actions), tuple(kinds), result, reason, best, details,
+                       tuple(observations), tuple(beliefs))
+
+
+def _run_job_line(job) -> tuple[TrialRecord, bytes]:
+    """:func:`_run_job` and the record's ``trials.jsonl`` line, encoded in the worker."""
+    from beliefplan.rundir import encode_record
+
+    rec = _run_job(job)
+    return rec, encode_record(rec)
 
 
 def _make_trials(spec, n: int, seed: int, test_instances) -> list[_Trial]:
@@ -578,7 +715,8 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int = 0,
              perception: Mapping | None = None, categories: Mapping | None = None,
              rule: str = "bayes", prior: str = "uniform",
              planner_options: Mapping | None = None, max_steps: int | None = None,
-             models: FittedModels | None = None) -> TaskResult:
+             models: FittedModels | None = None, out: str | os.PathLike | None = None,
+             backend: str = "local", faults=None) -> TaskResult:
     """Run a task with several strategies on the same objects.
 
     Parameters
@@ -600,8 +738,8 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int = 0,
         The planners' reward table (default ``"expert"``); it also defines each object's best
         task action.
     workers : int, optional
-        Processes for the data set, the fit and the trials (default: all cores); the result
-        does not depend on it.
+        Processes for the data set, the fit and the trials (default: all cores; with
+        ``backend="ray"``: the Ray cluster's CPUs); the result does not depend on it.
     progress : bool
         Show progress bars.
     cache_dir : path, optional
@@ -623,6 +761,19 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int = 0,
     models : FittedModels, optional
         Use these instead of :func:`fit_models` (then ``dataset``, ``perception`` and
         ``categories`` are ignored).
+    out : path, optional
+        Write a run directory there (:mod:`beliefplan.rundir`: ``config.json``, one
+        ``trials.jsonl`` record per trial as it completes, ``summary.json`` at the end), so
+        that :func:`resume_run` can continue the run if it is interrupted. A new or empty
+        directory; one that already holds a run is refused. Default: none.
+    backend : {"local", "ray"}
+        Where the trials run: local processes, or Ray actors (the ``ray`` extra; an
+        existing ``ray.init`` connection is used, else a local instance is started and shut
+        down again). The result does not depend on it.
+    faults : Faults or mapping, optional
+        Fault injection in the trials' kitchen (:class:`beliefplan.sim.faults.Faults`:
+        sensor channel dropout, noise bursts, tool slip; recorded in the run directory's
+        ``options.faults``); default none. The data set and the models are not affected.
 
     Returns
     -------
@@ -631,10 +782,12 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int = 0,
     Raises
     ------
     UnknownNameError
-        For an unknown task, strategy, subgoal (one the reward table lacks) or reward table;
-        each lists the known names.
+        For an unknown task, strategy, subgoal (one the reward table lacks), reward table or
+        backend; each lists the known names.
     TaskSpecError, RewardFileError
         For a malformed task spec or reward table file.
+    RunDirError
+        For an ``out`` directory that already holds a run.
     InvalidInputError
         For other bad arguments.
 
@@ -644,12 +797,221 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int = 0,
     the planners' table. Trials run in a kitchen with the data set's seed (the same sensor
     gains as in training).
     """
+    _check_backend(backend)
+    if out is not None:
+        from beliefplan.rundir import check_new_run_dir
+
+        check_new_run_dir(out)  # before the (long) training
+    run = _prepare(name, strategies=strategies, trials=trials, seed=seed, rewards=rewards,
+                   workers=workers, progress=progress, cache_dir=cache_dir, dataset=dataset,
+                   perception=perception, categories=categories, rule=rule, prior=prior,
+                   planner_options=planner_options, max_steps=max_steps, models=models,
+                   faults=faults)
+    return _execute(run, workers=workers, backend=backend, progress=progress, out=out)
+
+
+def resume_run(path: str | os.PathLike, *, workers: int | None = None, progress: bool = True,
+               cache_dir: str | os.PathLike | None = None, models: FittedModels | None = None,
+               backend: str = "local", task=None, seed: int | None = None,
+               trials: int | None = None, strategies=None, rewards=None) -> TaskResult:
+    """Continue an interrupted run from its run directory.
+
+    The run's configuration comes from ``config.json``. Every record in ``trials.jsonl`` is
+    verified by its checksum; a damaged or truncated last record (a run killed while
+    writing it) is dropped with a warning and its trial is run again. Only the missing
+    (strategy, trial) pairs run, with the run's seeds, so the result -- and the
+    ``summary.json`` written at the end -- is exactly that of an uninterrupted run.
+
+    Parameters
+    ----------
+    path : path
+        The run directory (written by :func:`run_task` with ``out``).
+    workers, progress, cache_dir, backend
+        As for :func:`run_task`; they do not change the result.
+    models : FittedModels, optional
+        The models the run used, when they were given to :func:`run_task` rather than
+        fitted by it (then the run directory cannot rebuild them). Otherwise they are
+        loaded from the cache or fitted again with the recorded settings.
+    task, seed, trials, strategies, rewards : optional
+        When given (e.g. on the command line next to ``--resume``), each must agree with the
+        run's configuration; ``task`` and ``rewards`` are compared by name or path as the run
+        recorded them.
+
+    Returns
+    -------
+    TaskResult
+
+    Raises
+    ------
+    RunDirError
+        For a missing or malformed ``config.json``, a damaged record that is not the last,
+        records that do not belong to the run, models whose components differ from the
+        recorded ones, or arguments that disagree with the configuration (each names the
+        file and the field or line).
+    """
+    from beliefplan.dataset import DatasetConfig
+    from beliefplan.rewards import RewardTable
+    from beliefplan.rundir import CONFIG_FILE, RunDirError, read_config
+    from beliefplan.tasks import TaskSpec
+
+    _check_backend(backend)
+    root = Path(path)
+    cfg = read_config(root)
+    where = str(root / CONFIG_FILE)
+    opts = cfg["options"]
+    given = {"task": task, "seed": seed, "trials": trials, "rewards": rewards,
+             "strategies": None if strategies is None else list(_strategies(strategies))}
+    for key, value in given.items():
+        if value is None:
+            continue
+        stored = cfg[key]
+        same = (value == stored
+                or (key == "task" and isinstance(value, str | os.PathLike)
+                    and _task_source(value, None) == opts.get("task_source"))
+                or (key == "rewards" and _rewards_label(value) == stored))
+        if not same:
+            raise RunDirError(where, key, f"the run has {key} = {stored!r}; got {value!r} "
+                              "(leave it out to resume the recorded run)")
+    try:
+        spec = TaskSpec.from_dict(opts["task_spec"], source=f"{where} options.task_spec")
+        table = RewardTable.from_dict(cfg["reward_table"], source=f"{where} reward_table")
+    except InvalidInputError as exc:
+        raise RunDirError(where, None, f"cannot rebuild the run's task or reward table: "
+                          f"{exc}") from exc
+    dataset = None
+    if models is None:
+        if opts.get("dataset") is None:
+            raise RunDirError(where, "options.dataset",
+                              "the run used models given to run_task(models=...), which the "
+                              "run directory cannot rebuild; pass them: "
+                              "resume_run(path, models=...)")
+        ds = {k: (tuple(v) if isinstance(v, list) else v) for k, v in opts["dataset"].items()}
+        try:
+            dataset = DatasetConfig(**ds)
+        except TypeError as exc:
+            raise RunDirError(where, "options.dataset", str(exc)) from exc
+    run = _prepare(spec, strategies=cfg["strategies"], trials=cfg["trials"], seed=cfg["seed"],
+                   rewards=table, workers=workers, progress=progress, cache_dir=cache_dir,
+                   dataset=dataset, perception=opts.get("perception"),
+                   categories=opts.get("categories"), rule=opts["rule"], prior=opts["prior"],
+                   planner_options=opts["planner_options"], max_steps=cfg["max_steps"],
+                   models=models, rewards_label=cfg["rewards"], faults=opts.get("faults"))
+    # what decides the trials must be what the run recorded
+    fresh = run.config
+    checks = [(k, fresh[k], cfg[k]) for k in ("task", "seed", "trials", "strategies",
+                                              "max_steps", "reward_table", "components")]
+    checks += [(f"options.{k}", fresh["options"][k], opts.get(k))
+               for k in ("task_spec", "rule", "prior", "planner_options", "kitchen_seed",
+                         "models_key")]
+    for key, now, then in checks:
+        if now != then:
+            hint = (" (the models differ from the run's: another cache, data set or "
+                    "package version)" if key in ("components", "options.models_key") else "")
+            raise RunDirError(where, key, f"the resumed run would use a different {key}{hint}")
+    versions = _versions()
+    if versions != cfg.get("versions"):
+        warnings.warn(f"{where}: the run was made with other package versions "
+                      f"({cfg.get('versions')}; now {versions}); the resumed trials may differ",
+                      stacklevel=2)
+    return _execute(run, workers=workers, backend=backend, progress=progress, resume=root)
+
+
+BACKENDS = ("local", "ray")
+
+
+def _check_backend(backend) -> None:
+    if backend not in BACKENDS:
+        raise UnknownNameError("backend", backend, BACKENDS)
+    if backend == "ray":
+        import importlib.util
+
+        if importlib.util.find_spec("ray") is None:
+            raise InvalidInputError("backend 'ray' needs the ray package: "
+                                    "pip install 'beliefplan[ray]'")
+
+
+@dataclass
+class _Run:
+    """A validated run: what the trials need, and the configuration a run directory keeps."""
+
+    spec: object
+    names: tuple
+    seed: int
+    steps: int
+    n: int
+    table: object  # the planners' table (observable info actions)
+    planners: dict
+    prior_belief: object
+    models: FittedModels
+    trial_list: list
+    config: dict
+    faults: object = None  # beliefplan.sim.faults.Faults of the trials' kitchen
+    config_error: Exception | None = None  # why the config cannot be written as JSON
+
+
+def _rewards_label(rewards) -> str:
+    """The ``rewards`` entry of config.json: a built-in name, a file's absolute path."""
+    from beliefplan.rewards import RewardTable
+
+    if isinstance(rewards, RewardTable):
+        return rewards.name
+    from beliefplan.rewards.table import BUILTIN_TABLES
+
+    text = os.fspath(rewards)
+    return text if text in BUILTIN_TABLES else str(Path(text).resolve())
+
+
+def _task_source(name, spec) -> str:
+    """The ``options.task_source`` of config.json: a built-in name, a file's absolute path."""
+    from beliefplan.tasks import task_names
+
+    if isinstance(name, str) and name in task_names():
+        return name
+    if isinstance(name, str | os.PathLike):
+        return str(Path(name).resolve())
+    return spec.source
+
+
+def _spec_dict(spec) -> dict:
+    """A task spec in the file format of :mod:`beliefplan.tasks.registry`."""
+    out = {"name": spec.name, "description": spec.description, "max_steps": spec.max_steps,
+           "headline": spec.headline, "no_task_action": spec.no_task_action}
+    if spec.trials is not None:
+        out["trials"] = [{"category": c, "subgoal": s} for c, s in spec.trials]
+    else:
+        out["objects"] = (spec.objects if isinstance(spec.objects, str)
+                          else list(spec.objects))
+        out["subgoals"] = list(spec.subgoals)
+    return out
+
+
+def _versions() -> dict:
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"beliefplan": __version__, "python": platform.python_version()}
+    for dist in ("numpy", "scipy", "scikit-learn", "pybullet"):
+        try:
+            out[dist] = version(dist)
+        except PackageNotFoundError:
+            out[dist] = None
+    return out
+
+
+def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cache_dir,
+             dataset, perception, categories, rule, prior, planner_options, max_steps,
+             models, rewards_label=None, faults=None) -> _Run:
+    from datetime import datetime, timezone
+
     from beliefplan.belief import MixtureBelief
     from beliefplan.planning import make
+    from beliefplan.properties import PROPERTIES
     from beliefplan.rewards import RewardTable
+    from beliefplan.sim.faults import Faults
     from beliefplan.tasks import load_task
 
     spec = load_task(name)
+    fault_cfg = Faults.coerce(faults)
     names = _strategies(strategies)
     seed = _check_int("seed", seed, 0)
     steps = spec.max_steps if max_steps is None else _check_int("max_steps", max_steps, 1)
@@ -657,13 +1019,15 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int = 0,
         workers = _check_int("workers", workers, 1)
     if rewards is None:
         rewards = "expert"
-    table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
+    given_table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
+    if rewards_label is None:
+        rewards_label = _rewards_label(rewards)
     from beliefplan.sim.manipulation import TASK_ACTIONS
 
     for s in spec.all_subgoals:
-        if s not in table.subgoals:
-            raise UnknownNameError("subgoal", s, table.subgoals)
-        for a in table.actions_for(s):  # fail now, not in a worker halfway through the run
+        if s not in given_table.subgoals:
+            raise UnknownNameError("subgoal", s, given_table.subgoals)
+        for a in given_table.actions_for(s):  # fail now, not in a worker halfway through
             if a not in TASK_ACTIONS:
                 raise UnknownNameError("kitchen task action", a, TASK_ACTIONS)
     opts = {} if planner_options is None else planner_options
@@ -679,56 +1043,219 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int = 0,
     opts = {s: {**DEFAULT_PLANNER_OPTIONS.get(s, {}), **opts.get(s, {})} for s in names}
     # build once here, so that a bad option fails before the (long) training
     for s in names:
-        make(s, table, **opts.get(s, {}))
+        make(s, given_table, **opts.get(s, {}))
 
+    fit_settings = {"dataset": None, "perception": None, "categories": None}
     if models is None:
+        from beliefplan.dataset import DatasetConfig
+
         models = fit_models(dataset, perception=perception, categories=categories,
                             cache_dir=cache_dir, workers=workers, progress=progress)
+        cfg = (DatasetConfig() if dataset is None else dataset).resolved()
+        fit_settings = {
+            "dataset": _jsonable(dataclasses.asdict(cfg), "dataset"),
+            "perception": _settings(perception, {"feature_sets": DEFAULT_FEATURE_SETS},
+                                    _PERCEPTION_KEYS, "perception"),
+            "categories": _settings(categories, _DEFAULT_CATEGORIES, _CATEGORY_KEYS,
+                                    "categories")}
     elif not isinstance(models, FittedModels):
         raise InvalidInputError(f"models must be FittedModels; got {type(models).__name__}")
-    table = _observable_table(table, models.perceiver.actions_)
+    table = _observable_table(given_table, models.perceiver.actions_)
     planners = {s: make(s, table, **opts.get(s, {})) for s in names}
     prior_belief = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
 
     default_n = len(spec.base_trials(models.test_instances))
     n = default_n if trials is None else _check_int("trials", trials, 1)
     trial_list = _make_trials(spec, n, seed, models.test_instances)
-    jobs = [(s, t, seed) for t in trial_list for s in names]
+    cats = models.categories
+    try:
+        plain_opts = {s: _jsonable(opts[s], f"planner_options.{s}") for s in names}
+        config_error = None
+    except InvalidInputError as exc:  # only a run directory needs them as JSON
+        plain_opts, config_error = None, exc
+    config = {
+        "format": 1,
+        "task": spec.name,
+        "seed": seed,
+        "trials": n,
+        "strategies": list(names),
+        "rewards": rewards_label,
+        "max_steps": steps,
+        "options": {
+            "task_source": _task_source(name, spec),
+            "task_spec": _spec_dict(spec),
+            "rule": rule,
+            "prior": prior,
+            "planner_options": plain_opts,
+            **fit_settings,
+            "models_key": models.key,
+            "kitchen_seed": int(models.kitchen_seed),
+            "faults": fault_cfg.to_dict(),
+        },
+        "versions": _versions(),
+        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "properties": list(PROPERTIES),
+        "components": {"means": cats.means.tolist(), "covs": cats.covs.tolist(),
+                       "weights": prior_belief.weights.tolist(),
+                       "actions": [str(a) for a in cats.actions]},
+        "reward_table": given_table.to_dict(),
+    }
+    return _Run(spec, names, seed, steps, n, table, planners, prior_belief, models,
+                trial_list, config, fault_cfg, config_error)
+
+
+def _execute(run: _Run, *, workers, backend, progress, out=None, resume=None) -> TaskResult:
+    """Run the trials a run still lacks, write them to the run directory, score them."""
+    from beliefplan import rundir
+
+    order = {s: i for i, s in enumerate(run.names)}
+    done: list[TrialRecord] = []
+    log = None
+    try:
+        if resume is not None:
+            log = rundir.TrialLog.open(resume)
+            done = log.load(repair=True)
+            _check_records(done, run, log)
+            if progress:
+                tqdm.write(f"resuming {resume}: {len(done)} of {run.n * len(run.names)} "
+                           "trials done", file=sys.stderr)
+        elif out is not None:
+            if run.config_error is not None:
+                raise InvalidInputError(f"a run directory needs JSON settings: "
+                                        f"{run.config_error}")
+            log = rundir.TrialLog.create(out, run.config)
+            if progress:
+                tqdm.write(f"run directory: {out}", file=sys.stderr)
+        have = {(r.strategy, r.index) for r in done}
+        jobs = [(s, t, run.seed) for t in run.trial_list for s in run.names
+                if (s, t.index) not in have]
+        records = list(done)
+        bar = tqdm(total=run.n * len(run.names), initial=len(done),
+                   desc=f"{run.spec.name} trials", unit="trial", disable=not progress)
+        try:
+            ctx_args = (run.models.kitchen_seed, run.models.perceiver, run.prior_belief,
+                        run.table, run.planners, run.steps, run.spec.no_task_action,
+                        run.faults)
+            job_fn = _run_job if log is None else _run_job_line
+            for item in _map_jobs(job_fn, jobs, ctx_args, workers, backend):
+                if log is None:
+                    records.append(item)
+                else:
+                    rec, line = item
+                    log.append(line)  # flushed and synced: it survives a kill from here on
+                    records.append(rec)
+                bar.update()
+        finally:
+            bar.close()
+        # the canonical order: completion order never reaches the result
+        records.sort(key=lambda r: (order[r.strategy], r.index))
+        by_strategy = {s: tuple(r for r in records if r.strategy == s) for s in run.names}
+        present = set(run.spec.all_subgoals)
+        result = TaskResult(task=run.spec.name, seed=run.seed, trials=run.n,
+                            max_steps=run.steps, headline=run.spec.headline,
+                            no_task_action=run.spec.no_task_action, strategies=run.names,
+                            records=by_strategy,
+                            subgoals=tuple(s for s in run.table.subgoals if s in present),
+                            rewards=run.table.name)
+        if log is not None:
+            log.write_summary(result.to_dict())
+        return result
+    finally:
+        if log is not None:
+            log.close()
+
+
+def _check_records(records, run: _Run, log) -> None:
+    """Records read back must be trials of this run (strategy, index, object, subgoal)."""
+    from beliefplan.rundir import RunDirError
+
+    for r in records:
+        line = log.line_of[(r.strategy, r.index)]
+        if r.strategy not in run.names or not 0 <= r.index < run.n:
+            raise RunDirError(str(log.path), line, f"the record of ({r.strategy!r}, trial "
+                              f"{r.index}) is not part of this run ({run.n} trials of "
+                              f"{', '.join(run.names)})")
+        t = run.trial_list[r.index]
+        if (r.category, r.subgoal, r.instance_id) != (t.category, t.subgoal, t.instance_id):
+            raise RunDirError(str(log.path), line,
+                              f"trial {r.index} is {r.category}/{r.subgoal} in the record "
+                              f"but {t.category}/{t.subgoal} in this run")
+
+
+def _map_jobs(fn, jobs, ctx_args, workers, backend):
+    """Yield ``fn(job)`` for every job, in completion order, on the chosen backend."""
+    if not jobs:
+        return
+    if backend == "ray":
+        yield from _ray_map(fn, jobs, ctx_args, workers)
+        return
     n_workers = (os.cpu_count() or 1) if workers is None else workers
     n_workers = max(1, min(n_workers, len(jobs)))
-    ctx_args = (models.kitchen_seed, models.perceiver, prior_belief, table, planners, steps,
-                spec.no_task_action)
-    bar = tqdm(total=len(jobs), desc=f"{spec.name} trials", unit="trial",
-               disable=not progress)
-    records = []
+    if n_workers == 1:
+        _init_context(*ctx_args)
+        try:
+            for job in jobs:
+                yield fn(job)
+        finally:
+            _close_context()
+        return
+    # fork: the fitted models reach the workers without pickling; one kitchen each
+    method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+    with mp.get_context(method).Pool(n_workers, initializer=_init_context,
+                                     initargs=ctx_args) as pool:
+        # a trial costs 0.1-1 s against microseconds of messaging: one at a time balances
+        # the load best; unordered, so a finished trial is written at once
+        yield from pool.imap_unordered(fn, jobs)
+
+
+class _TrialActor:
+    """A Ray actor: one kitchen and the run's models, trials one at a time."""
+
+    def __init__(self, ctx_args):
+        _init_context(*ctx_args)
+
+    def run(self, fn, job):
+        return fn(job)
+
+
+def _ray_map(fn, jobs, ctx_args, workers):
+    import ray
+
+    started = not ray.is_initialized()
+    if started:
+        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+    actors = []
     try:
-        if n_workers == 1:
-            _init_context(*ctx_args)
+        n = workers or int(ray.cluster_resources().get("CPU", 1))
+        n = max(1, min(n, len(jobs)))
+        actor_cls = ray.remote(num_cpus=1)(_TrialActor)
+        ctx_ref = ray.put(ctx_args)
+        actors = [actor_cls.remote(ctx_ref) for _ in range(n)]
+        todo = iter(jobs)
+        pending = {}
+        for actor in actors:
+            job = next(todo, None)
+            if job is not None:
+                pending[actor.run.remote(fn, job)] = actor
+        while pending:
+            (ref,), _ = ray.wait(list(pending), num_returns=1)
+            actor = pending.pop(ref)
             try:
-                for job in jobs:
-                    records.append(_run_job(job))
-                    bar.update()
-            finally:
-                _close_context()
-        else:
-            # fork: the fitted models reach the workers without pickling; one kitchen each
-            method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-            with mp.get_context(method).Pool(n_workers, initializer=_init_context,
-                                             initargs=ctx_args) as pool:
-                # a trial costs 0.1-1 s against microseconds of messaging: one at a time
-                # balances the load best
-                for rec in pool.imap(_run_job, jobs):
-                    records.append(rec)
-                    bar.update()
+                item = ray.get(ref)
+            except ray.exceptions.RayTaskError as exc:
+                cause = getattr(exc, "cause", None)
+                if isinstance(cause, Exception):
+                    raise cause from None
+                raise
+            job = next(todo, None)
+            if job is not None:
+                pending[actor.run.remote(fn, job)] = actor
+            yield item
     finally:
-        bar.close()
-    by_strategy = {s: tuple(r for r in records if r.strategy == s) for s in names}
-    present = set(spec.all_subgoals)
-    return TaskResult(task=spec.name, seed=seed, trials=n, max_steps=steps,
-                      headline=spec.headline, no_task_action=spec.no_task_action,
-                      strategies=names, records=by_strategy,
-                      subgoals=tuple(s for s in table.subgoals if s in present),
-                      rewards=table.name)
+        for actor in actors:
+            ray.kill(actor)
+        if started:
+            ray.shutdown()
 
 
 # ------------------------------------------------------------------------------- results

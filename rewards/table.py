@@ -332,7 +332,15 @@ class RewardTable:
         Weights are ``d^-p`` on the ``k`` nearest prototypes (all prototypes tied with the
         k-th nearest included, so ties never depend on sort order) and 0 elsewhere.
         """
-        arr = np.asarray(y, dtype=float)
+        try:
+            arr = np.asarray(y)
+            # complex values would lose their imaginary part in the cast
+            arr = None if np.iscomplexobj(arr) else np.asarray(arr, dtype=float)
+        except (TypeError, ValueError):  # strings, ragged lists, None
+            arr = None
+        if arr is None:
+            raise InvalidInputError(f"y must be a real array of shape (6,) or (n, 6); got "
+                                    f"{type(y).__name__} {y!r:.60}")
         single = arr.ndim == 1
         if arr.ndim not in (1, 2) or arr.shape[-1] != N_PROPERTIES:
             raise InvalidInputError(f"y must have shape (6,) or (n, 6) over {PROPERTIES}; "
@@ -344,9 +352,18 @@ class RewardTable:
         # Squared distances, one property at a time: faster than an (n, K, 6) temporary, and
         # exact (unlike |y|^2 - 2 y.P + |P|^2), which the exact-match test below relies on.
         d2 = np.zeros((arr.shape[0], len(self.categories)))
-        for j in range(N_PROPERTIES):
-            diff = arr[:, j, None] - self.prototypes[None, :, j]
-            d2 += diff * diff
+        with np.errstate(over="ignore"):
+            for j in range(N_PROPERTIES):
+                diff = arr[:, j, None] - self.prototypes[None, :, j]
+                d2 += diff * diff
+        far = ~np.isfinite(d2).all(axis=1)
+        if far.any():
+            # points so far out (|y| ~ 1e154) that squared distances overflow: only their
+            # ratios matter below, so measure them in units of the largest coordinate
+            scale = np.maximum(np.abs(arr[far]).max(axis=1), np.abs(self.prototypes).max())
+            rel = arr[far, None, :] / scale[:, None, None] - (
+                self.prototypes[None] / scale[:, None, None])
+            d2[far] = np.einsum("nkj,nkj->nk", rel, rel)
         # weights relative to the nearest prototype, (d_min / d)^p in (0, 1]: the same
         # normalized weights as d^-p, without overflow near a prototype or underflow far away
         d2_min = d2.min(axis=1, keepdims=True)

@@ -32,6 +32,13 @@ from beliefplan.sim.arm import (
     JointTrajectory,
     search_path,
 )
+from beliefplan.sim.faults import (
+    Faults,
+    apply_sensor_faults,
+    draw_slips,
+    fault_generator,
+    object_generator,
+)
 from beliefplan.sim.food.catalog import FoodObject, sample_object, top_height
 from beliefplan.sim.manipulation import Outcome
 from beliefplan.sim.material import FORK, AxialContact, BendHinge, CohesiveLink, knife_geometry
@@ -56,18 +63,24 @@ class Kitchen:
         bit-identical recordings.
     gui : bool
         Open PyBullet's GUI instead of the DIRECT (headless) client.
+    faults : Faults or mapping, optional
+        Fault injection (:class:`beliefplan.sim.faults.Faults`: channel dropout, noise
+        bursts, tool slip); also settable later as ``kitchen.faults``. Default: none, and
+        then nothing differs from a kitchen without fault injection.
 
     Notes
     -----
     Each instance owns its own physics client, so kitchens can live side by side.
     """
 
-    def __init__(self, seed: int = 0, gui: bool = False):
+    def __init__(self, seed: int = 0, gui: bool = False, faults: Faults | None = None):
         if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
             raise InvalidInputError(f"seed must be a non-negative integer; got {seed!r}")
         self.seed = int(seed)
+        self.faults = faults
         seq = np.random.SeedSequence(self.seed)
         sensor_seq, object_seq, probe_seq = seq.spawn(3)
+        self._fault_seq = seq.spawn(1)[0]  # a 4th child: the first three stay as they were
         self.rng = np.random.default_rng(object_seq)
         self._probe_rng = np.random.default_rng(probe_seq)
         self.client = p.connect(p.GUI if gui else p.DIRECT)
@@ -138,6 +151,15 @@ class Kitchen:
     def __exit__(self, *exc) -> None:
         self.close()
 
+    @property
+    def faults(self) -> Faults:
+        """The fault injection in force (:class:`~beliefplan.sim.faults.Faults`)."""
+        return self._faults
+
+    @faults.setter
+    def faults(self, value) -> None:
+        self._faults = Faults.coerce(value)
+
     # -- objects ---------------------------------------------------------------------
     def sample_object(self, category: str, rng: np.random.Generator | None = None) -> FoodObject:
         """Draw an instance of a food category.
@@ -195,14 +217,16 @@ class Kitchen:
         action : str
             One of ``beliefplan.sim.actions.INFO_ACTIONS``.
         rng : numpy.random.Generator, optional
-            Sensor noise; defaults to the kitchen's probe stream.
+            Sensor noise; defaults to the kitchen's probe stream. With :attr:`faults`
+            active, the faults are drawn from a child of it (it is not advanced).
         **params
             The action's parameters (speed, depth, ...), checked against safe ranges.
 
         Returns
         -------
         HapticRecording
-            ``meta["sim_steps"]`` holds the number of physics steps taken.
+            ``meta["sim_steps"]`` holds the number of physics steps taken; with
+            :attr:`faults` active, ``meta["faults"]`` lists the fault events.
 
         Raises
         ------
@@ -215,6 +239,7 @@ class Kitchen:
         prm = resolve_params(action, params)
         plan = plan_action(action, obj, prm)
         noise_rng = self._probe_rng if rng is None else rng
+        fault_rng = fault_generator(noise_rng) if self._faults.active else None
         centre, yaw = self._place(obj)
         n_steps = int(math.ceil(plan.duration / DT)) + 1
         times, poses = sample_timeline(plan, KNOT_DT)
@@ -238,7 +263,12 @@ class Kitchen:
         contacts = _contacts(obj, spec, plan)
         link = CohesiveLink(obj, plan.gauge) if action == "split" else None
         hinge = BendHinge(obj) if action == "bend" else None
-        raw = self._run(action, obj, plan, trajs, tips, contacts, link, hinge, spec, n_steps)
+        slips = ()
+        if fault_rng is not None:
+            slips = draw_slips(self._faults, fault_rng, [a for a in ARMS if a in tips],
+                               n_steps, DT)
+        raw = self._run(action, obj, plan, trajs, tips, contacts, link, hinge, spec, n_steps,
+                        slips=slips)
         for contact in contacts.values():
             contact.commit(obj)
         for model in (link, hinge):
@@ -247,7 +277,10 @@ class Kitchen:
         raw_rec = {arm: sensors.arm_signals(*raw[arm], self._pads[arm]) for arm in spec.recorded}
         meta = {"kitchen_seed": self.seed, "sim_steps": n_steps, "category": obj.category,
                 "instance_id": obj.instance_id, "depth_used": plan.depth}
-        return sensors.sample(raw_rec, noise_rng, action, prm, meta)
+        rec = sensors.sample(raw_rec, noise_rng, action, prm, meta)
+        if fault_rng is not None:
+            rec = apply_sensor_faults(rec, self._faults, fault_rng, _slip_events(slips))
+        return rec
 
     # -- task actions ----------------------------------------------------------------
     def execute(self, obj: FoodObject, action: str) -> Outcome:
@@ -276,7 +309,9 @@ class Kitchen:
         """Press the knife straight down through the object to the board in PyBullet.
 
         Returns the peak blade force (N) and whether the cut reached the board. The
-        object's state is not changed (the task action's outcome decides).
+        object's state is not changed (the task action's outcome decides). With a
+        :attr:`faults` ``tool_slip``, the tools may slip (drawn from the kitchen's fault
+        stream keyed by the object, so the press stays deterministic in the object).
         """
         spec = ActionSpec("press", {"right": "knife", **({"left": "fork"} if steady else {})},
                           ("right",), {}, "task knife press")
@@ -304,10 +339,15 @@ class Kitchen:
         contacts = _contacts(obj, spec, plan)
         blade = manipulation._PeakForce(contacts["right"])
         contacts["right"] = blade
+        slips = ()
+        if self._faults.tool_slip > 0.0:
+            slips = draw_slips(self._faults, object_generator(
+                self._fault_seq, obj, f"press steady={steady}"), [a for a in ARMS if a in tips],
+                n_steps, DT)
         try:
             # the press leans on the board, whose soft contact gives a few millimetres
             self._run("cut", obj, plan, trajs, tips, contacts, None, None, spec, n_steps,
-                      floor_z=BOARD_TOP - 0.006)
+                      floor_z=BOARD_TOP - 0.006, slips=slips)
         finally:
             obj.state = state
         # at the board the crushed layer under the edge severs
@@ -319,11 +359,12 @@ class Kitchen:
         return tools[0] if arm == "right" or len(tools) == 1 else tools[1]
 
     def _run(self, action, obj, plan, trajs, tips, contacts, link, hinge, spec, n_steps,
-             floor_z=BOARD_TOP - 0.002):
+             floor_z=BOARD_TOP - 0.002, slips=()):
         """The physics loop: control, contact forces, sensing. Returns raw per-step signals.
 
         Plain Python floats and lists throughout: at 14 joints and a handful of forces,
-        numpy's per-call overhead costs more than the arithmetic.
+        numpy's per-call overhead costs more than the arithmetic. ``slips``
+        (:class:`~beliefplan.sim.faults.Slip`) slide held tools into the gripper.
         """
         c = self.client
         robots = [self.arms[n].robot for n in ARMS]
@@ -370,7 +411,19 @@ class Kitchen:
             p.getConstraintState
         matrix, step = p.getMatrixFromQuaternion, p.stepSimulation
         forces = {i: [0.0, 0.0, 0.0] for i in work}
+        # physics step -> (arm index, slid distance, tip length): the holding constraint's
+        # child pivot moves up the tool axis, and the tip the contact model sees with it
+        slide = {}
+        for slip in slips:
+            i = ARMS.index(slip.arm)
+            for k, d in slip.offsets():
+                slide.setdefault(k, []).append((i, d, tips[slip.arm] - d))
         for k in range(n_steps):
+            if slide and k in slide:
+                for i, d, length in slide[k]:
+                    p.changeConstraint(cons[i], jointChildPivot=[0.0, 0.0, d],
+                                       physicsClientId=c)
+                    tip_len[i] = length
             states = get_states(robots[0], joints, physicsClientId=c) + get_states(
                 robots[1], joints, physicsClientId=c)
             ff, qk, qdk = tau_ff[k], q_des[k], qd_des[k]
@@ -469,6 +522,11 @@ class Kitchen:
             out[ARMS[i]] = (poses[:, :3], poses[:, 3:], e1_arr[:, sl], e2_arr[:, sl],
                             np.array(wrench_log[i]), np.array(load_log[i]))
         return out
+
+
+def _slip_events(slips) -> list[dict]:
+    return [{"kind": "slip", "arm": s.arm, "step": s.start, "distance": s.distance}
+            for s in slips]
 
 
 def _food_visual(obj: FoodObject, client: int) -> int:

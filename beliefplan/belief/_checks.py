@@ -61,10 +61,16 @@ def _check_observation(obs) -> tuple[np.ndarray, np.ndarray]:
             f"like an Observation; got {type(obs).__name__}"
         ) from None
     try:
-        mean = np.array(mean, dtype=float)
-        cov = np.array(cov, dtype=float)
+        mean, cov = np.asarray(mean), np.asarray(cov)
+        # a cast of complex values would silently drop the imaginary part
+        real = not (np.iscomplexobj(mean) or np.iscomplexobj(cov))
+        if real:
+            mean = np.array(mean, dtype=float)
+            cov = np.array(cov, dtype=float)
     except (TypeError, ValueError):
         raise InvalidInputError("obs.mean and obs.cov must be numeric arrays") from None
+    if not real:
+        raise InvalidInputError("obs.mean and obs.cov must be real; got complex values")
     if mean.shape != (N_PROPERTIES,):
         raise InvalidInputError(
             f"obs.mean must have shape ({N_PROPERTIES},); got shape {mean.shape}"

@@ -1,0 +1,353 @@
+"""``beliefplan/FoodProbe-v0``: probe a food object, then commit to a task action.
+
+One episode is one object and one subgoal, as one trial of :func:`beliefplan.run_task`:
+each step performs an information-gathering action in the PyBullet kitchen (the recording
+is perceived by the fitted nu-SVRs and integrated into the mixture belief) or a task action,
+which the kitchen executes and which ends the episode.
+
+Spaces
+------
+``action_space = Discrete(n)``: the table's info actions that the perceiver observes, then
+the task actions of every subgoal an episode may draw, in reward-table order
+(:attr:`FoodProbeEnv.actions`). ``info["action_mask"]`` (and :meth:`FoodProbeEnv.action_masks`)
+marks the actions that serve the episode's subgoal (the info actions and its task actions).
+
+``observation_space = Box(low, high, (d,), float32)``, the concatenation of
+(:attr:`FoodProbeEnv.observation_layout` gives each block's slice):
+
+``features``
+    The latest probe's spectral features (:func:`beliefplan.features.recording_features`)
+    of the right arm's channels of ``feature_inputs`` (default E3, D1, D2: effort deviation,
+    wrist force and torque; every action records the right arm): 9 ``log10`` band powers
+    per channel, clipped to [-12, 12] (-12 = ``log10(EPS)``, no power; a sensor's full
+    scale stays below 8). Before the first probe, all -12.
+``last_probe``
+    One-hot of the info action that produced ``features`` (all zero before the first).
+``weights``
+    The mixture belief's K component weights, in [0, 1].
+``mean``, ``std``
+    The belief's mean and per-property standard deviation (mixture moments), clipped to
+    [0, 1] (the property space's range; a Kalman update can step slightly outside it).
+``subgoal``
+    One-hot of the episode's subgoal.
+``progress``
+    Steps taken over ``max_steps``, in [0, 1].
+
+Rewards
+-------
+An info action earns ``info_reward``: ``"table"`` (default) gives the reward table's value
+for that action at the object's true properties (the paper's reward for gathering
+information); a number gives that constant instead (e.g. ``-0.05``, a cost per probe). A
+task action of the episode's subgoal is executed by the kitchen: if it succeeds, the reward
+is the table's value for it at the object's true properties; if the kitchen says it failed,
+``failure_penalty`` (default -1, the table's "failed and ruined"). A task action of another
+subgoal is not executed and earns ``failure_penalty``. Either task action terminates the
+episode; an episode without one is truncated after ``max_steps`` steps (no further reward).
+With the expert table's info rewards (0.4 to 0.68 per probe) an undiscounted return favours
+probing until truncation over acting; use a cost (``info_reward=-0.05``) or a discount to
+train agents that act.
+
+Seeding
+-------
+``reset(seed=s)`` seeds the episode stream: the object (category and instance), the
+subgoal and the sensor noise of each step come from it, so the same seed and the same
+actions give the same observations and rewards, in any environment instance.
+"""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Mapping, Sequence
+from typing import ClassVar
+
+import numpy as np
+
+try:
+    import gymnasium as gym
+    from gymnasium import spaces
+except ModuleNotFoundError as exc:  # pragma: no cover - exercised without the extra
+    raise ModuleNotFoundError(
+        "beliefplan.envs needs gymnasium: pip install 'beliefplan[gym]'") from exc
+
+from beliefplan.errors import InvalidInputError, UnknownNameError
+from beliefplan.features import EPS, FEATURES_PER_INPUT, recording_features
+from beliefplan.properties import N_PROPERTIES
+from beliefplan.recording import INPUTS
+
+__all__ = ["FEATURE_HIGH", "FEATURE_LOW", "FoodProbeEnv"]
+
+#: Feature clipping range: ``log10(EPS)`` and a bound above every sensor's full scale.
+FEATURE_LOW = float(np.log10(EPS))
+FEATURE_HIGH = 12.0
+#: The arm whose channels give the features (every info action records it).
+FEATURE_ARM = "right"
+DEFAULT_INPUTS = ("E3", "D1", "D2")
+
+
+def _names(value, what: str, known: Sequence[str]) -> tuple[str, ...]:
+    items = (value,) if isinstance(value, str) else tuple(value)
+    if not items:
+        raise InvalidInputError(f"{what} is empty; give at least one of {', '.join(known)}")
+    for v in items:
+        if v not in known:
+            raise UnknownNameError(what, v, known)
+    if len(set(items)) != len(items):
+        raise InvalidInputError(f"{what} names one twice: {', '.join(items)}")
+    return items
+
+
+class FoodProbeEnv(gym.Env):
+    """Probe an unknown food object, then commit to a task action (see the module docstring).
+
+    Parameters
+    ----------
+    subgoal : str or sequence of str, optional
+        The subgoal of every episode (a name), or the subgoals to draw from uniformly per
+        episode (a sequence). Default: every subgoal of the reward table.
+    categories : sequence of str, optional
+        Food categories to draw the object from, uniformly per episode. Default: every
+        catalog category, tofu (never in the training data) included.
+    rewards : str, path or RewardTable
+        The reward table (default ``"expert"``).
+    models : FittedModels, optional
+        The perceiver and haptic categories (:func:`beliefplan.runner.fit_models`). Default:
+        fitted (or read from the cache) with ``dataset``, ``perception`` and
+        ``category_settings``.
+    dataset : DatasetConfig, optional
+        Training data set when ``models`` is not given (default: the paper-sized one).
+    perception, category_settings : mapping, optional
+        :func:`~beliefplan.runner.fit_models` settings (its ``perception`` and
+        ``categories``).
+    cache_dir : path, optional
+        Cache of the data set and models.
+    max_steps : int
+        Steps per episode before truncation (>= 2; default 6, as the salad task).
+    rule : {"bayes", "paper"}
+        Belief update rule.
+    prior : {"uniform", "counts"}
+        Prior weights over the haptic categories.
+    info_reward : "table" or float
+        Reward of an info action (see the module docstring).
+    failure_penalty : float
+        Reward of a failed or wrong-subgoal task action (default -1).
+    feature_inputs : sequence of str
+        Table I input codes whose right-arm channels make the features (default
+        ``("E3", "D1", "D2")``, 7 channels, 63 features).
+    faults : Faults or mapping, optional
+        Fault injection in the kitchen (:class:`beliefplan.sim.faults.Faults`).
+    workers : int, optional
+        Processes for fitting the models when they are not cached.
+
+    Attributes
+    ----------
+    actions : tuple of str
+        Action name of each discrete action.
+    subgoals : tuple of str
+        The subgoals episodes draw from.
+    observation_layout : dict of str to slice
+        Where each block of the observation lies.
+    """
+
+    metadata: ClassVar[dict] = {"render_modes": []}
+
+    def __init__(self, subgoal=None, categories=None, rewards="expert", models=None, *,
+                 dataset=None, perception: Mapping | None = None,
+                 category_settings: Mapping | None = None, cache_dir=None, max_steps: int = 6,
+                 rule: str = "bayes", prior: str = "uniform", info_reward="table",
+                 failure_penalty: float = -1.0, feature_inputs: Sequence[str] = DEFAULT_INPUTS,
+                 faults=None, workers: int | None = None):
+        from beliefplan.belief import MixtureBelief
+        from beliefplan.rewards import RewardTable
+        from beliefplan.runner import FittedModels, _observable_table, fit_models
+        from beliefplan.sim import Kitchen
+        from beliefplan.sim.faults import Faults
+        from beliefplan.sim.food.catalog import category_names
+
+        self._kitchen = None  # close() works whatever fails below
+        if (not isinstance(max_steps, numbers.Integral) or isinstance(max_steps, bool)
+                or max_steps < 2):
+            raise InvalidInputError(f"max_steps must be an integer >= 2; got {max_steps!r}")
+        self.max_steps = int(max_steps)
+        if isinstance(info_reward, str):
+            if info_reward != "table":
+                raise UnknownNameError("info_reward", info_reward, ("table",))
+        elif (isinstance(info_reward, bool) or not isinstance(info_reward, numbers.Real)
+              or not np.isfinite(info_reward)):
+            raise InvalidInputError(f"info_reward must be 'table' or a finite number; got "
+                                    f"{info_reward!r}")
+        self.info_reward = info_reward if isinstance(info_reward, str) else float(info_reward)
+        if (isinstance(failure_penalty, bool) or not isinstance(failure_penalty, numbers.Real)
+                or not np.isfinite(failure_penalty)):
+            raise InvalidInputError(f"failure_penalty must be a finite number; got "
+                                    f"{failure_penalty!r}")
+        self.failure_penalty = float(failure_penalty)
+        table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
+        self.subgoals = _names(table.subgoals if subgoal is None else subgoal, "subgoal",
+                               table.subgoals)
+        self.categories = _names(category_names() if categories is None else categories,
+                                 "food category", category_names())
+        inputs = _names(feature_inputs, "Table I input", tuple(INPUTS))
+        self._channels = tuple(f"{FEATURE_ARM}.{code}.{comp}" for code in inputs
+                               for comp in INPUTS[code])
+        fault_cfg = Faults.coerce(faults)
+        if models is None:
+            models = fit_models(dataset, perception=perception, categories=category_settings,
+                                cache_dir=cache_dir, workers=workers, progress=False)
+        elif not isinstance(models, FittedModels):
+            raise InvalidInputError(f"models must be FittedModels; got {type(models).__name__}")
+        self.models = models
+        self.table = _observable_table(table, models.perceiver.actions_)
+        self._prior = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
+        info = self.table.info_actions
+        task = tuple(a for a in self.table.task_actions
+                     if self.table.action_subgoals[self.table.action_index(a)] in self.subgoals)
+        self.actions = info + task
+        self._n_info = len(info)
+        k = self._prior.n_components
+        sizes = {"features": len(self._channels) * FEATURES_PER_INPUT, "last_probe": len(info),
+                 "weights": k, "mean": N_PROPERTIES, "std": N_PROPERTIES,
+                 "subgoal": len(self.subgoals), "progress": 1}
+        self.observation_layout, start = {}, 0
+        for name, n in sizes.items():
+            self.observation_layout[name] = slice(start, start + n)
+            start += n
+        low = np.zeros(start, dtype=np.float32)
+        high = np.ones(start, dtype=np.float32)
+        low[self.observation_layout["features"]] = FEATURE_LOW
+        high[self.observation_layout["features"]] = FEATURE_HIGH
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.action_space = spaces.Discrete(len(self.actions))
+        self._low, self._high = low, high
+        self._kitchen = Kitchen(seed=models.kitchen_seed, faults=fault_cfg)
+        self._episode = None
+
+    # -- the episode ------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode: draw an object and a subgoal; the belief is the prior.
+
+        Parameters
+        ----------
+        seed : int, optional
+            Seeds the environment's generator (then every episode after it follows).
+        options : dict, optional
+            ``{"subgoal": name}`` and / or ``{"category": name}`` fix this episode's draw
+            (the draws are made anyway, so the rest of the episode does not change).
+
+        Returns
+        -------
+        observation : numpy.ndarray, shape (d,), float32
+        info : dict
+            ``category``, ``subgoal``, ``properties`` (the object's true properties, for
+            evaluation only), ``action_mask``.
+        """
+        super().reset(seed=seed)
+        if self._kitchen is None:
+            raise InvalidInputError("the environment is closed")
+        rng = self.np_random
+        cat = self.categories[int(rng.integers(len(self.categories)))]
+        sub = self.subgoals[int(rng.integers(len(self.subgoals)))]
+        episode_seq = np.random.SeedSequence(int(rng.integers(2**63)))
+        opts = {} if options is None else options
+        if not isinstance(opts, Mapping):
+            raise InvalidInputError(f"options must be a dict; got {type(opts).__name__}")
+        for key in opts:
+            if key not in ("subgoal", "category"):
+                raise UnknownNameError("reset option", key, ("subgoal", "category"))
+        if "subgoal" in opts:
+            sub = _names(opts["subgoal"], "subgoal", self.subgoals)[0]
+        if "category" in opts:
+            cat = _names(opts["category"], "food category", self.categories)[0]
+        object_seq, probe_seq = episode_seq.spawn(2)
+        obj = self._kitchen.sample_object(cat, rng=np.random.default_rng(object_seq))
+        obj.instance_id = 0  # the kitchen's draw counter would differ between instances
+        served = self.table.actions_for(sub)
+        mask = np.array([i < self._n_info or a in served for i, a in enumerate(self.actions)],
+                        dtype=np.int8)
+        self._episode = {
+            "object": obj, "subgoal": sub, "belief": self._prior, "steps": 0, "done": False,
+            "probe_rngs": [np.random.default_rng(s) for s in probe_seq.spawn(self.max_steps)],
+            "features": np.full(len(self._channels) * FEATURES_PER_INPUT, FEATURE_LOW),
+            "last": None, "mask": mask,
+        }
+        return self._observation(), {"category": cat, "subgoal": sub,
+                                     "properties": np.array(obj.properties),
+                                     "action_mask": mask.copy()}
+
+    def step(self, action):
+        """Perform one action.
+
+        Returns
+        -------
+        observation, reward, terminated, truncated, info
+            ``info``: ``action`` (its name), ``kind`` (``"info"`` or ``"task"``),
+            ``subgoal``, ``category``, ``action_mask``; for a task action also ``success``
+            and ``reason`` (the kitchen's, or why it was not executed).
+        """
+        ep = self._episode
+        if ep is None:
+            raise InvalidInputError("call reset() before step()")
+        if ep["done"]:
+            raise InvalidInputError("the episode has ended; call reset()")
+        if not self.action_space.contains(action):
+            raise InvalidInputError(f"action must be an integer in [0, {len(self.actions)}); "
+                                    f"got {action!r}")
+        name = self.actions[int(action)]
+        obj, sub = ep["object"], ep["subgoal"]
+        step = ep["steps"]
+        ep["steps"] = step + 1
+        info = {"action": name, "subgoal": sub, "category": obj.category,
+                "action_mask": ep["mask"].copy()}
+        if int(action) < self._n_info:
+            rec = self._kitchen.probe(obj, name, rng=ep["probe_rngs"][step])
+            ep["belief"] = ep["belief"].update(self.models.perceiver.observe(rec))
+            ep["features"] = recording_features(rec, self._channels).reshape(-1)
+            ep["last"] = int(action)
+            reward = (float(self.table.reward(name, obj.properties))
+                      if self.info_reward == "table" else self.info_reward)
+            terminated = False
+            info["kind"] = "info"
+        else:
+            info["kind"] = "task"
+            terminated = True
+            if not ep["mask"][int(action)]:
+                served = self.table.action_subgoals[self.table.action_index(name)]
+                reward, success = self.failure_penalty, False
+                reason = f"{name!r} serves the subgoal {served!r}, not {sub!r}; not executed"
+            else:
+                outcome = self._kitchen.execute(obj, name)
+                success, reason = bool(outcome.success), str(outcome.reason)
+                reward = (float(self.table.reward(name, obj.properties)) if success
+                          else self.failure_penalty)
+            info["success"], info["reason"] = success, reason
+        truncated = not terminated and ep["steps"] >= self.max_steps
+        ep["done"] = terminated or truncated
+        return self._observation(), reward, terminated, truncated, info
+
+    def action_masks(self) -> np.ndarray:
+        """Which actions serve the current episode's subgoal, shape (n,), bool."""
+        if self._episode is None:
+            raise InvalidInputError("call reset() first")
+        return self._episode["mask"].astype(bool)
+
+    def _observation(self) -> np.ndarray:
+        ep = self._episode
+        lay = self.observation_layout
+        out = np.zeros(self.observation_space.shape, dtype=np.float64)
+        out[lay["features"]] = np.clip(ep["features"], FEATURE_LOW, FEATURE_HIGH)
+        if ep["last"] is not None:
+            out[lay["last_probe"].start + ep["last"]] = 1.0
+        belief = ep["belief"]
+        out[lay["weights"]] = belief.weights
+        out[lay["mean"]] = belief.mean()
+        out[lay["std"]] = np.sqrt(np.clip(np.diag(belief.cov()), 0.0, None))
+        out[lay["subgoal"].start + self.subgoals.index(ep["subgoal"])] = 1.0
+        out[lay["progress"]] = ep["steps"] / self.max_steps
+        # the belief is finite by construction; clipping keeps float32 rounding in the box
+        return np.clip(out.astype(np.float32), self._low, self._high)
+
+    def close(self) -> None:
+        """Disconnect the kitchen (idempotent)."""
+        if self._kitchen is not None:
+            self._kitchen.close()
+        self._kitchen = None
+        self._episode = None

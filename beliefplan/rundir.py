@@ -1,0 +1,607 @@
+"""Run directories: the configuration, one checksummed record per trial, the summary.
+
+A run directory lets a run outlive its process: :func:`beliefplan.runner.run_task` with
+``out`` (``beliefplan run``) writes one, and :func:`beliefplan.runner.resume_run`
+(``beliefplan run --resume DIR``) continues it after an interruption, even a ``SIGKILL``.
+
+Format 1
+--------
+``DIR/config.json``
+    ``{"format": 1, "task", "seed", "trials", "strategies": [...], "rewards": name or path,
+    "max_steps", "options": {...}, "versions": {"beliefplan", "python", "numpy", "scipy",
+    "scikit-learn", "pybullet"}, "created": ISO-8601 time, "properties": [the 6 names],
+    "components": {"means": K x 6, "covs": K x 6 x 6, "weights": K, "actions": [the info
+    action each component came from]}, "reward_table": the reward table's to_dict()}``.
+    ``options`` holds what else decides the trials: ``task_source`` (a built-in name or a
+    file's absolute path), ``task_spec`` (the task in its file format), ``rule``, ``prior``,
+    ``planner_options`` (per strategy, defaults included), ``dataset``, ``perception`` and
+    ``categories`` (the fit settings; ``null`` when the models were given to ``run_task``),
+    ``models_key`` and ``kitchen_seed``. Written once, atomically, before the first trial.
+``DIR/trials.jsonl``
+    One JSON object per line per completed (strategy, trial), appended, flushed and synced
+    (``os.fsync``) as each trial completes, in completion order: ``{"strategy", "trial",
+    "category", "subgoal", "instance_id", "actions": [...], "kinds": [...], "observations":
+    [null or {"action", "mean": [6], "cov": 6x6}] one per action, "beliefs": [{"weights":
+    [K], "means": K x 6, "covs": K x 6 x 6}] of length len(actions) + 1 (the prior first,
+    then after each step), "result", "reason", "best": [...], "details": {...}, "sha256"}``
+    where ``sha256`` is the hex digest of the canonical JSON (:func:`canonical`: sorted keys,
+    separators ``(",", ":")``) of the record without the ``"sha256"`` key. The writer writes
+    each line in that canonical form.
+``DIR/summary.json``
+    ``TaskResult.to_dict()`` (indented by 2, newline-terminated), written atomically when the
+    run completes; it is computed from the records in canonical order (strategy order, trial
+    index), so completion order never changes it.
+
+Reading ``trials.jsonl`` (:meth:`TrialLog.load`, :func:`read_trials`): a record whose JSON
+or checksum is bad is refused with a :class:`RunDirError` naming the file and the line,
+unless it is the last line -- the trace of a process killed while writing it: that line is
+dropped with a warning (and cut off the file when repairing), and its trial runs again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import numbers
+import os
+import re
+import warnings
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from beliefplan.errors import InvalidInputError
+
+__all__ = [
+    "CONFIG_FILE",
+    "FORMAT",
+    "SUMMARY_FILE",
+    "TRIALS_FILE",
+    "RunDirError",
+    "TrialLog",
+    "canonical",
+    "check_new_run_dir",
+    "decode_record",
+    "default_run_dir",
+    "encode_record",
+    "read_config",
+    "read_trials",
+    "record_from_dict",
+    "record_to_dict",
+]
+
+FORMAT = 1
+CONFIG_FILE, TRIALS_FILE, SUMMARY_FILE = "config.json", "trials.jsonl", "summary.json"
+
+_CONFIG_KEYS = ("format", "task", "seed", "trials", "strategies", "rewards", "max_steps",
+                "options", "versions", "created", "properties", "components", "reward_table")
+_RECORD_KEYS = ("strategy", "trial", "category", "subgoal", "instance_id", "actions", "kinds",
+                "observations", "beliefs", "result", "reason", "best", "details")
+
+
+class RunDirError(InvalidInputError):
+    """A run directory is missing, malformed, damaged or belongs to another run.
+
+    Parameters
+    ----------
+    path : str
+        The file (or directory) concerned.
+    where : int, str or None
+        The line number (1-based) in ``trials.jsonl``, or the dotted field of
+        ``config.json``.
+    message : str
+        What is wrong.
+    """
+
+    def __init__(self, path: str, where: int | str | None, message: str):
+        self.path, self.where, self.message = str(path), where, message
+        if isinstance(where, int):
+            loc = f"{self.path} line {where}"
+        elif where:
+            loc = f"{self.path} field {where!r}"
+        else:
+            loc = self.path
+        super().__init__(f"{loc}: {message}")
+
+    def __reduce__(self):
+        return (type(self), (self.path, self.where, self.message))
+
+
+# ------------------------------------------------------------------------------ records
+def canonical(obj) -> str:
+    """The canonical JSON text of plain data: sorted keys, no spaces.
+
+    Parameters
+    ----------
+    obj : plain JSON data (dict, list, str, int, float, bool, None)
+
+    Returns
+    -------
+    str
+    """
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"))
+
+
+def _sha256(obj) -> str:
+    return hashlib.sha256(canonical(obj).encode()).hexdigest()
+
+
+def _plain(value):
+    """NumPy values as plain Python ones (arrays as nested lists), recursively."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        return float(value)
+    return value
+
+
+def record_to_dict(rec) -> dict:
+    """A :class:`~beliefplan.runner.TrialRecord` as plain data (without ``sha256``).
+
+    Parameters
+    ----------
+    rec : TrialRecord
+
+    Returns
+    -------
+    dict
+        The keys of the ``trials.jsonl`` format but ``sha256``.
+    """
+    return {
+        "strategy": rec.strategy,
+        "trial": int(rec.index),
+        "category": rec.category,
+        "subgoal": rec.subgoal,
+        "instance_id": None if rec.instance_id is None else int(rec.instance_id),
+        "actions": list(rec.actions),
+        "kinds": list(rec.kinds),
+        "observations": [None if o is None else
+                         {"action": o.action, "mean": o.mean.tolist(), "cov": o.cov.tolist()}
+                         for o in rec.observations],
+        "beliefs": [{"weights": b.weights.tolist(), "means": b.means.tolist(),
+                     "covs": b.covs.tolist()} for b in rec.beliefs],
+        "result": rec.result,
+        "reason": rec.reason,
+        "best": list(rec.best),
+        "details": _plain(dict(rec.details)),
+    }
+
+
+def encode_record(rec) -> bytes:
+    """The ``trials.jsonl`` line of a record: canonical JSON with its ``sha256``, and a newline.
+
+    Parameters
+    ----------
+    rec : TrialRecord
+
+    Returns
+    -------
+    bytes
+    """
+    data = record_to_dict(rec)
+    data["sha256"] = _sha256(data)
+    return canonical(data).encode() + b"\n"
+
+
+def record_from_dict(data: dict, where: str = "<record>"):
+    """Rebuild a :class:`~beliefplan.runner.TrialRecord` from :func:`record_to_dict` data.
+
+    Parameters
+    ----------
+    data : dict
+        The record's keys (a ``sha256`` key is ignored; check it with :func:`decode_record`).
+    where : str
+        Named in errors.
+
+    Returns
+    -------
+    TrialRecord
+
+    Raises
+    ------
+    InvalidInputError
+        For missing keys or values of the wrong type or shape.
+    """
+    from beliefplan.runner import BeliefSummary, ObservationSummary, TrialRecord
+
+    if not isinstance(data, dict):
+        raise InvalidInputError(f"{where}: a record must be a JSON object; got "
+                                f"{type(data).__name__}")
+    missing = [k for k in _RECORD_KEYS if k not in data]
+    if missing:
+        raise InvalidInputError(f"{where}: the record lacks {', '.join(missing)}")
+    strs = {k: data[k] for k in ("strategy", "category", "subgoal", "result", "reason")}
+    for k, v in strs.items():
+        if not isinstance(v, str):
+            raise InvalidInputError(f"{where}: {k} must be a string; got {v!r}")
+    for k in ("trial", "instance_id"):
+        v = data[k]
+        if not (isinstance(v, int) and not isinstance(v, bool)) and not (
+                k == "instance_id" and v is None):
+            raise InvalidInputError(f"{where}: {k} must be an integer; got {v!r}")
+    for k in ("actions", "kinds", "best", "observations", "beliefs"):
+        if not isinstance(data[k], list):
+            raise InvalidInputError(f"{where}: {k} must be a list; got {data[k]!r}")
+    if not isinstance(data["details"], dict):
+        raise InvalidInputError(f"{where}: details must be an object")
+    n = len(data["actions"])
+    if len(data["kinds"]) != n or len(data["observations"]) != n or (
+            len(data["beliefs"]) != n + 1):
+        raise InvalidInputError(f"{where}: {n} actions need {n} kinds, {n} observations and "
+                                f"{n + 1} beliefs; got {len(data['kinds'])}, "
+                                f"{len(data['observations'])} and {len(data['beliefs'])}")
+    try:
+        obs = tuple(None if o is None else ObservationSummary(o["action"], o["mean"], o["cov"])
+                    for o in data["observations"])
+        beliefs = tuple(BeliefSummary(b["weights"], b["means"], b["covs"])
+                        for b in data["beliefs"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{where}: malformed observations or beliefs ({exc})") from exc
+    return TrialRecord(strs["strategy"], data["trial"], strs["category"], strs["subgoal"],
+                       data["instance_id"], tuple(data["actions"]), tuple(data["kinds"]),
+                       strs["result"], strs["reason"], tuple(data["best"]),
+                       dict(data["details"]), obs, beliefs)
+
+
+def decode_record(line: bytes | str, where: str = "<record>"):
+    """Verify a ``trials.jsonl`` line and rebuild its record.
+
+    Parameters
+    ----------
+    line : bytes or str
+        One line (a trailing newline is allowed).
+    where : str
+        Named in errors.
+
+    Returns
+    -------
+    TrialRecord
+
+    Raises
+    ------
+    InvalidInputError
+        For invalid JSON, a missing or wrong ``sha256``, or a malformed record.
+    """
+    try:
+        text = line.decode("utf-8") if isinstance(line, bytes) else line
+        data = json.loads(text)
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise InvalidInputError(f"{where}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("sha256"), str):
+        raise InvalidInputError(f"{where}: not a record with a sha256")
+    digest = data.pop("sha256")
+    if _sha256(data) != digest:
+        raise InvalidInputError(f"{where}: the sha256 does not match the record (damaged)")
+    return record_from_dict(data, where)
+
+
+# ----------------------------------------------------------------------------- the files
+def _write_json_atomic(path: Path, obj, indent: int | None = 2) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write(json.dumps(obj, indent=indent) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)  # a reader never sees half a file
+
+
+def check_new_run_dir(path: str | os.PathLike) -> Path:
+    """Check that a run directory can be written at ``path`` (new, or without a run).
+
+    Parameters
+    ----------
+    path : path
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    RunDirError
+        When ``path`` is a file, or a directory that already holds a run.
+    """
+    root = Path(path)
+    if root.exists() and not root.is_dir():
+        raise RunDirError(str(root), None, "exists and is not a directory")
+    for name in (CONFIG_FILE, TRIALS_FILE, SUMMARY_FILE):
+        if (root / name).exists():
+            raise RunDirError(str(root), None, f"already holds a run ({name}); continue it "
+                              "with --resume (resume_run) or choose another directory")
+    return root
+
+
+def default_run_dir(task, seed: int, root: str | os.PathLike = ".",
+                    now: datetime | None = None) -> Path:
+    """A fresh ``beliefplan-runs/<task>-seed<S>-<UTC timestamp>`` directory path.
+
+    Parameters
+    ----------
+    task : str or path
+        The task's name; a spec file's stem is used for a path.
+    seed : int
+    root : path
+        Where ``beliefplan-runs`` lies (default: the current directory).
+    now : datetime, optional
+        The time to stamp (default: now, UTC).
+
+    Returns
+    -------
+    pathlib.Path
+        A path that does not exist yet (``-2``, ``-3``, ... appended when one does).
+    """
+    name = os.fspath(task)
+    if name.endswith(".json") or "/" in name or os.sep in name:
+        name = Path(name).stem
+    name = re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("._") or "task"
+    stamp = (now or datetime.now(timezone.utc)).strftime("%Y%m%dT%H%M%SZ")
+    base = Path(root) / "beliefplan-runs" / f"{name}-seed{seed}-{stamp}"
+    path, k = base, 1
+    while path.exists():
+        k += 1
+        path = base.with_name(f"{base.name}-{k}")
+    return path
+
+
+def read_config(path: str | os.PathLike) -> dict:
+    """The ``config.json`` of a run directory, checked for its format and keys.
+
+    Parameters
+    ----------
+    path : path
+        The run directory.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    RunDirError
+        For a missing, unreadable or malformed file, or another format.
+    """
+    file = Path(path) / CONFIG_FILE
+    if not Path(path).is_dir():
+        raise RunDirError(str(path), None, "is not a run directory (no such directory)")
+    try:
+        text = file.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise RunDirError(str(file), None, f"cannot be read ({exc.strerror or exc}); is "
+                          f"{path} a run directory?") from None
+    try:
+        cfg = json.loads(text)
+    except ValueError as exc:
+        raise RunDirError(str(file), None, f"is not valid JSON ({exc})") from None
+    if not isinstance(cfg, dict):
+        raise RunDirError(str(file), None, "must hold a JSON object")
+    if cfg.get("format") != FORMAT:
+        raise RunDirError(str(file), "format", f"expected {FORMAT}; got "
+                          f"{cfg.get('format')!r}")
+    for key in _CONFIG_KEYS:
+        if key not in cfg:
+            raise RunDirError(str(file), key, "missing")
+    if not isinstance(cfg["options"], dict):
+        raise RunDirError(str(file), "options", "must be an object")
+    for key in ("task_spec", "rule", "prior", "planner_options"):
+        if key not in cfg["options"]:
+            raise RunDirError(str(file), f"options.{key}", "missing")
+    return cfg
+
+
+def _lock(f) -> None:
+    """An exclusive advisory lock (POSIX), released when the file closes or the process dies."""
+    try:
+        import fcntl
+    except ImportError:  # no advisory locks here: a second writer is not detected
+        return
+    try:
+        fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        f.close()
+        raise RunDirError(str(f.name), None, "another process is writing this run") from None
+
+
+class TrialLog:
+    """The writer of a run directory: ``trials.jsonl`` appended record by record.
+
+    Build it with :meth:`create` (a new run) or :meth:`open` (a run to continue); either
+    takes an exclusive lock on ``trials.jsonl``, so two processes never write one run.
+
+    Attributes
+    ----------
+    root : pathlib.Path
+        The run directory.
+    path : pathlib.Path
+        Its ``trials.jsonl``.
+    line_of : dict of (str, int) to int
+        After :meth:`load`: the line of each (strategy, trial) record.
+    """
+
+    def __init__(self, root: Path, file):
+        self.root, self.path, self._f = root, root / TRIALS_FILE, file
+        self.line_of: dict[tuple[str, int], int] = {}
+        self._needs_newline = False
+
+    @classmethod
+    def create(cls, path: str | os.PathLike, config: dict) -> TrialLog:
+        """Make the directory, write ``config.json`` and an empty ``trials.jsonl``.
+
+        Parameters
+        ----------
+        path : path
+            A new directory or one without a run (:func:`check_new_run_dir`).
+        config : dict
+            The ``config.json`` content.
+
+        Returns
+        -------
+        TrialLog
+        """
+        root = check_new_run_dir(path)
+        try:
+            root.mkdir(parents=True, exist_ok=True)
+            _write_json_atomic(root / CONFIG_FILE, config)
+            f = open(root / TRIALS_FILE, "ab")  # kept open for the run
+        except OSError as exc:
+            raise RunDirError(str(root), None, f"cannot be written ({exc})") from None
+        _lock(f)
+        return cls(root, f)
+
+    @classmethod
+    def open(cls, path: str | os.PathLike) -> TrialLog:
+        """Open an existing run's ``trials.jsonl`` for appending (created when absent).
+
+        Parameters
+        ----------
+        path : path
+            The run directory.
+
+        Returns
+        -------
+        TrialLog
+        """
+        root = Path(path)
+        try:
+            f = open(root / TRIALS_FILE, "r+b")  # kept open for the run
+        except FileNotFoundError:
+            f = open(root / TRIALS_FILE, "w+b")  # killed before any trial
+        except OSError as exc:
+            raise RunDirError(str(root / TRIALS_FILE), None, f"cannot be opened ({exc})"
+                              ) from None
+        _lock(f)
+        return cls(root, f)
+
+    def load(self, repair: bool = True) -> list:
+        """Read and verify the records written so far.
+
+        Parameters
+        ----------
+        repair : bool
+            Cut a damaged last line off the file (so appends continue after the last good
+            record), and end a complete last record that lacks its newline.
+
+        Returns
+        -------
+        list of TrialRecord
+            In file order.
+
+        Raises
+        ------
+        RunDirError
+            For a damaged record that is not the last line, or a (strategy, trial) recorded
+            twice.
+
+        Warns
+        -----
+        UserWarning
+            When the last line is damaged or truncated and is dropped.
+        """
+        self._f.seek(0)
+        data = self._f.read()
+        records, cut = _parse_trials(data, self.path, self.line_of)
+        if repair:
+            if cut is not None:
+                self._f.truncate(cut)
+                os.fsync(self._f.fileno())
+            elif data and not data.endswith(b"\n"):
+                self._needs_newline = True
+        self._f.seek(0, os.SEEK_END)
+        return records
+
+    def append(self, line: bytes) -> None:
+        """Append one encoded record (:func:`encode_record`), flushed and synced to disk."""
+        if self._needs_newline:
+            line = b"\n" + line
+            self._needs_newline = False
+        self._f.write(line)
+        self._f.flush()
+        os.fsync(self._f.fileno())
+
+    def write_summary(self, summary: dict) -> None:
+        """Write ``summary.json`` atomically (``TaskResult.to_dict()``)."""
+        _write_json_atomic(self.root / SUMMARY_FILE, summary)
+
+    def close(self) -> None:
+        """Close ``trials.jsonl`` (and release its lock)."""
+        if not self._f.closed:
+            self._f.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _parse_trials(data: bytes, path: Path, line_of: dict) -> tuple[list, int | None]:
+    """Records of a ``trials.jsonl`` content, and the byte offset to cut a bad last line at."""
+    lines = data.split(b"\n")
+    if lines and lines[-1] == b"":
+        lines.pop()  # the newline that ends the last record
+    records, offset, cut = [], 0, None
+    line_of.clear()
+    for i, raw in enumerate(lines):
+        number = i + 1
+        try:
+            rec = decode_record(raw, f"{path} line {number}")
+        except InvalidInputError as exc:
+            if i < len(lines) - 1:
+                raise RunDirError(str(path), number, f"damaged record in the middle of the "
+                                  f"file ({_reason(exc)}); it cannot be redone safely: "
+                                  "restore the line or start a new run") from None
+            warnings.warn(f"{path} line {number}: damaged or truncated last record "
+                          f"({_reason(exc)}); dropping it and running that trial again",
+                          stacklevel=4)
+            cut = offset
+            break
+        key = (rec.strategy, rec.index)
+        if key in line_of:
+            raise RunDirError(str(path), number, f"({rec.strategy!r}, trial {rec.index}) "
+                              f"was already recorded on line {line_of[key]}")
+        line_of[key] = number
+        records.append(rec)
+        offset += len(raw) + 1
+    return records, cut
+
+
+def _reason(exc: InvalidInputError) -> str:
+    # the message without the "<file> line N: " it was given for context
+    text = str(exc)
+    return text.split(": ", 1)[1] if ": " in text else text
+
+
+def read_trials(path: str | os.PathLike) -> list:
+    """The verified records of a run directory, without changing it (e.g. for a report).
+
+    Parameters
+    ----------
+    path : path
+        The run directory.
+
+    Returns
+    -------
+    list of TrialRecord
+        In file (completion) order; a damaged last line is left out with a warning.
+
+    Raises
+    ------
+    RunDirError
+        For a missing ``trials.jsonl``, a damaged record that is not the last line, or a
+        (strategy, trial) recorded twice.
+    """
+    file = Path(path) / TRIALS_FILE
+    try:
+        data = file.read_bytes()
+    except OSError as exc:
+        raise RunDirError(str(file), None, f"cannot be read ({exc.strerror or exc})") from None
+    records, _ = _parse_trials(data, file, {})
+    return records

@@ -1,0 +1,80 @@
+"""``backend="ray"``: trials on Ray actors give the local result; Ray is imported only then.
+
+The Ray test starts a local Ray instance with two CPUs and is skipped when ray is absent
+(``pip install 'beliefplan[ray]'``).
+"""
+
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from beliefplan.cli import main
+from beliefplan.dataset import DatasetConfig
+from beliefplan.errors import UnknownNameError
+from beliefplan.rundir import CONFIG_FILE, SUMMARY_FILE, TRIALS_FILE, read_trials
+from beliefplan.runner import fit_models, run_task
+
+TINY = DatasetConfig(n_probes=24, n_instances=12, categories=("apple", "bread", "tomato"),
+                     actions=("split", "bend"), seed=5)
+FIT = {"perception": {"nu_grid": [0.5], "C_grid": [0.1], "cv": 2}}
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    # one cache for the run-directory test modules of a session: the models are fitted once
+    path = tmp_path_factory.getbasetemp() / "tiny-models"
+    path.mkdir(exist_ok=True)
+    fit_models(TINY, cache_dir=path, workers=2, progress=False, **FIT)
+    return path
+
+
+def test_a_local_run_never_imports_ray(cache, tmp_path):
+    code = (
+        "import sys\n"
+        "from beliefplan.cli import main\n"
+        "from beliefplan.dataset import DatasetConfig\n"
+        "from beliefplan.runner import run_task\n"
+        f"TINY = {TINY!r}\n"
+        f"run_task('salad', strategies='random', trials=1, dataset=TINY, cache_dir={str(cache)!r},"
+        f" workers=1, progress=False, out={str(tmp_path / 'run')!r}, **{FIT!r})\n"
+        "main(['run', 'nothing'])\n"
+        "assert 'ray' not in sys.modules, 'ray was imported'\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+
+
+def test_unknown_backend_lists_the_known_ones(cache):
+    with pytest.raises(UnknownNameError, match=r"backend 'spark'.*local.*ray"):
+        run_task("salad", backend="spark", dataset=TINY, cache_dir=cache, **FIT)
+
+
+@pytest.mark.slow
+def test_ray_gives_the_local_result(cache, tmp_path):
+    ray = pytest.importorskip("ray")
+    kw = dict(strategies="greedy,random", trials=3, seed=2, dataset=TINY, cache_dir=cache,
+              progress=False, **FIT)
+    local = run_task("salad", workers=1, out=tmp_path / "local", **kw)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        remote = run_task("salad", backend="ray", out=tmp_path / "ray", **kw)
+        assert remote.to_dict() == local.to_dict()
+        assert remote.records == local.records
+        # the command line reaches the same backend (and uses the running instance): resume
+        # the local run's first half on Ray actors
+        part = tmp_path / "part"
+        part.mkdir()
+        shutil.copy(tmp_path / "local" / CONFIG_FILE, part)
+        lines = (tmp_path / "local" / TRIALS_FILE).read_bytes().splitlines(keepends=True)
+        (part / TRIALS_FILE).write_bytes(b"".join(lines[:3]))
+        assert main(["run", "--resume", str(part), "--backend", "ray", "--cache-dir",
+                     str(cache), "--json"]) == 0
+    finally:
+        ray.shutdown()
+    for out in ("ray", "part"):
+        assert ((tmp_path / out / SUMMARY_FILE).read_bytes()
+                == (tmp_path / "local" / SUMMARY_FILE).read_bytes())
+        assert len(read_trials(tmp_path / out)) == 6
