@@ -1061,7 +1061,12 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
     elif not isinstance(models, FittedModels):
         raise InvalidInputError(f"models must be FittedModels; got {type(models).__name__}")
     table = _observable_table(given_table, models.perceiver.actions_)
-    planners = {s: make(s, table, **opts.get(s, {})) for s in names}
+    build = {s: dict(opts.get(s, {})) for s in names}
+    if "mc" in build and "obs_covs" not in build["mc"]:
+        # the lookahead simulates the perceiver's own out-of-fold errors (derived from the
+        # models, so the run directory's options need not hold them)
+        build["mc"]["obs_covs"] = {a: models.perceiver.cov_[a] for a in table.info_actions}
+    planners = {s: make(s, table, **build[s]) for s in names}
     prior_belief = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
 
     default_n = len(spec.base_trials(models.test_instances))
