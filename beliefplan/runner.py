@@ -363,9 +363,15 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     kw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in perc.items()
           if k != "feature_sets"}
     n_jobs = (os.cpu_count() or 1) if workers is None else int(workers)
+    # two stages, seconds each: the per-action regressors (with their grouped
+    # cross-validation), then the Dirichlet-process categories over their estimates
+    bar = tqdm(total=2, desc="training", unit="stage", disable=not progress)
     perceiver = SVRPerceiver(feature_sets=fs, n_jobs=n_jobs, **kw).fit(
         train.recordings, train.y, train.groups)
+    bar.update(1)
     cats = discover_categories(perceiver.oof_, **cats_kw)
+    bar.update(1)
+    bar.close()
     models = FittedModels(perceiver, cats, _test_instances(ds), int(cfg.seed), key)
     try:
         _save_models(models, path)
