@@ -88,9 +88,13 @@ def calibrate_rewards(table="expert", *, threshold: float = 0.2, margin: float =
         ``.save(path)`` writes a file that ``beliefplan run --rewards`` accepts.
     """
     from beliefplan.rewards import RewardTable
-    from beliefplan.rewards.calibrate import calibrate
+    from beliefplan.rewards.calibrate import _check_unit, calibrate
     from beliefplan.runner import fit_models
 
+    # bad settings fail before the (long) training
+    _check_unit("threshold", threshold, 0.0, 1.0 - 1e-9)
+    _check_unit("margin", margin, 0.0, 2.0)
+    _check_unit("closeness", closeness, 0.0, np.inf)
     if not isinstance(table, RewardTable):
         table = RewardTable.load(table)
     models = fit_models(dataset, cache_dir=cache_dir, workers=workers, progress=False)

@@ -78,6 +78,33 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _calibrate(args: argparse.Namespace) -> int:
+    from beliefplan.calibration import calibrate_rewards
+
+    cal = calibrate_rewards(args.rewards, threshold=args.threshold, margin=args.margin,
+                            strict=args.strict, cache_dir=args.cache_dir, workers=args.workers)
+    path = cal.save(args.out)
+    info = {"out": str(path), "probe_needed_share": float(cal.probe_needed.mean()),
+            "agreement_before": cal.agreement_before, "agreement": cal.agreement,
+            "max_slack": cal.max_slack}
+    if args.json:
+        print(json.dumps(info))
+    else:
+        print(f"wrote {path}: greedy probes when it should on {cal.agreement:.1%} of the "
+              f"calibration beliefs and subgoals (before: {cal.agreement_before:.1%}; "
+              f"{info['probe_needed_share']:.1%} need a probe; largest margin shortfall "
+              f"{cal.max_slack:.3f}); use it with --rewards {path}")
+    return 0
+
+
+def _unit(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number; got {text!r}") from None
+    return value
+
+
 def _strategy_list(text: str) -> list[str]:
     names = [s.strip() for s in text.split(",")]
     if not all(names):
@@ -167,6 +194,24 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", default=None,
                      help="where to write the report (default: DIR/report)")
     rep.set_defaults(func=_report)
+
+    cal = sub.add_parser(
+        "calibrate",
+        help="fit the info rewards by a quadratic program so that greedy probes exactly "
+             "when acting now risks failure; writes a table for --rewards")
+    cal.add_argument("--out", required=True, help="the reward table file to write (JSON)")
+    cal.add_argument("--rewards", default="expert",
+                     help="the starting table: a built-in name (expert) or a JSON file")
+    cal.add_argument("--threshold", type=_unit, default=0.2,
+                     help="failure risk above which the robot must probe first (0-1)")
+    cal.add_argument("--margin", type=_unit, default=0.05,
+                     help="required gap between info and task rewards")
+    cal.add_argument("--strict", action="store_true",
+                     help="no slack: fail, naming the condition, when one cannot hold")
+    cal.add_argument("--json", action="store_true", help="print the figures as JSON only")
+    cal.add_argument("--workers", type=_positive_int, default=None)
+    cal.add_argument("--cache-dir", default=None)
+    cal.set_defaults(func=_calibrate)
     return parser
 
 

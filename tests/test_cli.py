@@ -29,3 +29,16 @@ def test_bad_input_prints_one_line_and_fails(tmp_path):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "n_probes" in lines[0] and "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("argv", [
+    ["calibrate", "--out", "x.json", "--threshold", "3"],
+    ["calibrate", "--out", "x.json", "--margin", "-1"],
+    ["calibrate", "--out", "x.json", "--rewards", "no-such-table"],
+])
+def test_calibrate_bad_settings_fail_fast_with_one_line(argv, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("beliefplan: error:")
+    assert not (tmp_path / "x.json").exists()
