@@ -1,0 +1,164 @@
+"""POUCT on Tiger: our array-backed search against pomdp_py's POUCT, in one run.
+
+Both planners get the same budget (simulations per decision), depth, exploration constant
+(50, as in pomdp_py's Tiger example), discount 0.95 and uniform random rollouts, on the
+repeated Tiger (pomdp_py's form: the tiger is placed anew after a door opens).
+
+* Speed: simulations per second of a fresh search from b = 0.5, at depth 3, 10 and 20.
+* Value: mean discounted return over seeded 20-step episodes; ours keeps a particle
+  belief (1000 particles, POMCP's posterior with rejection top-up), pomdp_py an exact
+  histogram belief; both keep the subtree of the real action and observation.
+
+    python benchmarks/bench_tiger.py [--sims 2000] [--repeats 5] [--episodes 20]
+        [--episode-sims 500]
+
+pomdp_py is installed only for this benchmark (``pip install pomdp-py``), not a project
+dependency; without it the table shows ours only. pomdp_py draws from the global
+``random`` module, so it is seeded here (our planner takes numpy Generators only).
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import time
+
+import numpy as np
+
+from beliefplan.planning.pomcp import POUCT, TigerModel, UniformStream
+
+DEPTHS = (3, 10, 20)
+EXPLORATION, GAMMA, STEPS = 50.0, 0.95, 20
+
+try:
+    import pomdp_py
+    from pomdp_py.problems.tiger.tiger_problem import (
+        TigerObservation,
+        make_tiger,
+    )
+except ImportError as err:  # the comparison is optional
+    pomdp_py, POMDP_PY_ERROR = None, err
+else:
+    POMDP_PY_ERROR = None
+
+ACTION_NAMES = ("listen", "open-left", "open-right")
+STATE_NAMES = ("tiger-left", "tiger-right")
+
+
+# -- ours -----------------------------------------------------------------------------
+
+
+def ours_speed(depth: int, sims: int, repeats: int) -> float:
+    model = TigerModel(episodic=False)
+    belief = model.particles(0.5, 1000)
+    planner = POUCT(model, simulations=sims, depth=depth, exploration=EXPLORATION)
+    rng = np.random.default_rng(0)
+    planner.search(belief, rng)  # warm up
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        planner.search(belief, rng)
+    return sims * repeats / (time.perf_counter() - t0)
+
+
+def ours_value(depth: int, sims: int, episodes: int, seed: int) -> float:
+    model = TigerModel(episodic=False)
+    planner = POUCT(model, simulations=sims, depth=depth, exploration=EXPLORATION)
+    rng, env_rng = np.random.default_rng(seed), np.random.default_rng(seed + 1)
+    env = UniformStream(env_rng)
+    total = 0.0
+    for _ in range(episodes):
+        state, belief, ret, g = env.integers(2), model.particles(0.5, 1000), 0.0, 1.0
+        kept = False
+        for _ in range(STEPS):
+            action = planner.search(belief, rng, keep_tree=kept).action
+            state_next, obs, reward, _ = model.step(state, action, env)
+            ret += g * reward
+            g *= GAMMA
+            belief = planner.posterior(action, obs, 1000, rng, belief=belief)
+            kept = planner.advance(action, obs)  # reuse the subtree, as pomdp_py does
+            state = state_next
+        total += ret
+    return total / episodes
+
+
+# -- pomdp_py -------------------------------------------------------------------------
+
+
+def _pomdp_planner(depth: int, sims: int, agent):
+    return pomdp_py.POUCT(max_depth=depth, discount_factor=GAMMA, num_sims=sims,
+                          exploration_const=EXPLORATION, rollout_policy=agent.policy_model)
+
+
+def theirs_speed(depth: int, sims: int, repeats: int) -> float:
+    random.seed(0)
+    tiger = make_tiger()
+    planner = _pomdp_planner(depth, sims, tiger.agent)
+    tiger.agent.tree = None
+    planner.plan(tiger.agent)  # warm up
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        tiger.agent.tree = None  # a fresh search each time, as ours
+        planner.plan(tiger.agent)
+    return sims * repeats / (time.perf_counter() - t0)
+
+
+def theirs_value(depth: int, sims: int, episodes: int, seed: int) -> float:
+    random.seed(seed)
+    model = TigerModel(episodic=False)  # the environment, with its own generator
+    env = UniformStream(np.random.default_rng(seed + 1))
+    total = 0.0
+    for _ in range(episodes):
+        state = env.integers(2)
+        tiger = make_tiger(init_state=STATE_NAMES[state])
+        agent = tiger.agent
+        planner = _pomdp_planner(depth, sims, agent)
+        ret, g = 0.0, 1.0
+        for _ in range(STEPS):
+            action = planner.plan(agent)
+            a = ACTION_NAMES.index(action.name)
+            state, obs, reward, _ = model.step(state, a, env)
+            ret += g * reward
+            g *= GAMMA
+            observation = TigerObservation(STATE_NAMES[obs])
+            agent.update_history(action, observation)
+            planner.update(agent, action, observation)
+            agent.set_belief(pomdp_py.update_histogram_belief(
+                agent.cur_belief, action, observation, agent.observation_model,
+                agent.transition_model))
+        total += ret
+    return total / episodes
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sims", type=int, default=2000, help="simulations per timed search")
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--episode-sims", type=int, default=500)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    if pomdp_py is None:
+        print(f"pomdp_py unavailable ({POMDP_PY_ERROR}); reporting ours only")
+
+    print(f"Tiger (repeated), exploration {EXPLORATION}, random rollouts; speed at "
+          f"{args.sims} sims x {args.repeats}; value: {args.episodes} episodes x {STEPS} "
+          f"steps at {args.episode_sims} sims/decision (finite-horizon optimum 11.88)")
+    head = f"{'depth':>5} | {'ours sims/s':>12} | {'pomdp_py sims/s':>15} | {'ratio':>6} | " \
+           f"{'ours value':>10} | {'pomdp_py value':>14}"
+    print(head)
+    print("-" * len(head))
+    for depth in DEPTHS:
+        ours = ours_speed(depth, args.sims, args.repeats)
+        v_ours = ours_value(depth, args.episode_sims, args.episodes, args.seed)
+        if pomdp_py is not None:
+            theirs = theirs_speed(depth, args.sims, args.repeats)
+            v_theirs = theirs_value(depth, args.episode_sims, args.episodes, args.seed)
+            print(f"{depth:>5} | {ours:>12,.0f} | {theirs:>15,.0f} | {ours / theirs:>6.1f} | "
+                  f"{v_ours:>10.2f} | {v_theirs:>14.2f}", flush=True)
+        else:
+            print(f"{depth:>5} | {ours:>12,.0f} | {'-':>15} | {'-':>6} | {v_ours:>10.2f} | "
+                  f"{'-':>14}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
