@@ -82,7 +82,7 @@ SPLIT_GAUGE = 0.03  # m between the two forks of a split
 
 def get_action(name: str) -> ActionSpec:
     """Look an action up; unknown names list the known ones."""
-    if name not in ACTIONS:
+    if not isinstance(name, str) or name not in ACTIONS:
         raise UnknownNameError("action", name, ACTIONS)
     return ACTIONS[name]
 

@@ -232,9 +232,7 @@ class Kitchen:
         ------
         UnknownNameError, ParameterRangeError, SimulationError
         """
-        if not isinstance(obj, FoodObject):
-            raise InvalidInputError(
-                f"probe needs a FoodObject (see Kitchen.sample_object); got {type(obj).__name__}")
+        manipulation.check_object(obj, "probe")
         spec = get_action(action)
         prm = resolve_params(action, params)
         plan = plan_action(action, obj, prm)
@@ -313,6 +311,9 @@ class Kitchen:
         :attr:`faults` ``tool_slip``, the tools may slip (drawn from the kitchen's fault
         stream keyed by the object, so the press stays deterministic in the object).
         """
+        manipulation.check_object(obj, "press_knife")
+        if not isinstance(steady, bool | np.bool_):
+            raise InvalidInputError(f"steady must be True or False; got {steady!r}")
         spec = ActionSpec("press", {"right": "knife", **({"left": "fork"} if steady else {})},
                           ("right",), {}, "task knife press")
         plan = manipulation.press_plan(obj, steady)

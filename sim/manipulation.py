@@ -21,6 +21,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.sim.food.catalog import FoodObject, get_category
 from beliefplan.sim.material import Material
@@ -114,7 +116,7 @@ TASK_ACTIONS: dict[str, TaskActionSpec] = {s.name: s for s in (
 
 def get_task_action(name: str) -> TaskActionSpec:
     """Look a task action up; unknown names list the known ones."""
-    if name not in TASK_ACTIONS:
+    if not isinstance(name, str) or name not in TASK_ACTIONS:
         raise UnknownNameError("task action", name, TASK_ACTIONS)
     return TASK_ACTIONS[name]
 
@@ -319,10 +321,36 @@ def judge(action: str, steps: list[tuple[str, dict]]) -> Outcome:
     return Outcome(action, True, f"done (largest demand/capacity {worst:.2f})", details)
 
 
-def check_object(obj) -> FoodObject:
+def check_object(obj, what: str = "execute") -> FoodObject:
+    """Check that ``obj`` is a FoodObject with physical numbers (a NaN property could
+    otherwise slip through every demand/capacity comparison as a success)."""
+    from beliefplan.sim.food.catalog import SHAPES
+
     if not isinstance(obj, FoodObject):
         raise InvalidInputError(
-            f"execute needs a FoodObject (see Kitchen.sample_object); got {type(obj).__name__}")
+            f"{what} needs a FoodObject (see Kitchen.sample_object); got {type(obj).__name__}")
+    try:
+        props = np.asarray(obj.properties, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{what}: the object's properties are not numeric") from None
+    if props.shape != (6,) or not np.all(np.isfinite(props)):
+        raise InvalidInputError(f"{what}: the object's properties must be 6 finite numbers; "
+                                f"got {obj.properties!r}")
+    if np.any(props < 0.0) or np.any(props > 1.0):
+        raise InvalidInputError(f"{what}: the object's properties must lie in [0, 1]; "
+                                f"got {props.round(3).tolist()}")
+    if obj.shape not in SHAPES:
+        raise InvalidInputError(f"{what}: the object's shape {obj.shape!r} is not one of "
+                                f"{SHAPES}")
+    mass = obj.mass
+    dims = np.asarray(obj.dims, dtype=float) if isinstance(obj.dims, tuple | list) else None
+    if (isinstance(mass, bool) or not isinstance(mass, int | float | np.floating)
+            or not np.isfinite(mass) or mass <= 0):
+        raise InvalidInputError(f"{what}: the object's mass must be a positive number of kg; "
+                                f"got {mass!r}")
+    if dims is None or not np.all(np.isfinite(dims)) or np.any(dims <= 0):
+        raise InvalidInputError(f"{what}: the object's dims must be positive numbers of metres; "
+                                f"got {obj.dims!r}")
     return obj
 
 

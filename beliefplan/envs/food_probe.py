@@ -240,6 +240,17 @@ class FoodProbeEnv(gym.Env):
             ``category``, ``subgoal``, ``properties`` (the object's true properties, for
             evaluation only), ``action_mask``.
         """
+        # options are checked before anything is drawn, so a rejected reset neither moves
+        # the generator on nor leaves a half-reset episode behind
+        opts = {} if options is None else options
+        if not isinstance(opts, Mapping):
+            raise InvalidInputError(f"options must be a dict; got {type(opts).__name__}")
+        for key in opts:
+            if key not in ("subgoal", "category"):
+                raise UnknownNameError("reset option", key, ("subgoal", "category"))
+        for key, known in (("subgoal", self.subgoals), ("category", self.categories)):
+            if key in opts and (not isinstance(opts[key], str) or opts[key] not in known):
+                raise UnknownNameError(f"reset option {key!r} (one name)", opts[key], known)
         super().reset(seed=seed)
         if self._kitchen is None:
             raise InvalidInputError("the environment is closed")
@@ -247,16 +258,8 @@ class FoodProbeEnv(gym.Env):
         cat = self.categories[int(rng.integers(len(self.categories)))]
         sub = self.subgoals[int(rng.integers(len(self.subgoals)))]
         episode_seq = np.random.SeedSequence(int(rng.integers(2**63)))
-        opts = {} if options is None else options
-        if not isinstance(opts, Mapping):
-            raise InvalidInputError(f"options must be a dict; got {type(opts).__name__}")
-        for key in opts:
-            if key not in ("subgoal", "category"):
-                raise UnknownNameError("reset option", key, ("subgoal", "category"))
-        if "subgoal" in opts:
-            sub = _names(opts["subgoal"], "subgoal", self.subgoals)[0]
-        if "category" in opts:
-            cat = _names(opts["category"], "food category", self.categories)[0]
+        sub = opts.get("subgoal", sub)
+        cat = opts.get("category", cat)
         object_seq, probe_seq = episode_seq.spawn(2)
         obj = self._kitchen.sample_object(cat, rng=np.random.default_rng(object_seq))
         obj.instance_id = 0  # the kitchen's draw counter would differ between instances

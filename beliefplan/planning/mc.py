@@ -194,6 +194,8 @@ class MCPlanner(Planner):
 
 
 def _check_real(name, value, low, high, low_open=False) -> float:
+    if isinstance(value, bool | str | bytes):
+        raise InvalidInputError(f"{name} must be a number; got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError):

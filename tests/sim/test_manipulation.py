@@ -86,6 +86,33 @@ def test_bad_input_is_named(kitchen):
         kitchen.execute("apple", "move_gripper")
 
 
+@pytest.mark.parametrize(("field", "value", "words"), [
+    ("properties", np.array([0.5, 0.5, np.nan, 0.5, 0.5, 0.5]), "finite"),
+    ("properties", np.array([0.5, 0.5, 0.5, 0.5, 0.5, -1.0]), r"\[0, 1\]"),
+    ("properties", np.full(5, 0.5), "6 finite"),
+    ("mass", 0.0, "mass"),
+    ("shape", "torus", "shape"),
+])
+def test_unphysical_objects_are_refused_before_any_physics(kitchen, field, value, words):
+    obj = prototype_object("cheddar")
+    setattr(obj, field, value)
+    for call in (lambda: kitchen.execute(obj, "move_gripper"),
+                 lambda: kitchen.probe(obj, "pierce"),
+                 lambda: kitchen.press_knife(obj, True)):
+        with pytest.raises(InvalidInputError, match=words):
+            call()
+
+
+def test_non_string_actions_are_unknown_names(kitchen):
+    obj = prototype_object("cheddar")
+    with pytest.raises(UnknownNameError):
+        kitchen.execute(obj, ["cut_saw"])
+    with pytest.raises(UnknownNameError):
+        kitchen.probe(obj, {})
+    with pytest.raises(InvalidInputError, match="steady"):
+        kitchen.press_knife(obj, "no")
+
+
 def test_an_object_already_in_pieces_counts_as_split(kitchen):
     obj = prototype_object("apple")
     obj.state.pieces = 2
