@@ -15,10 +15,19 @@ from beliefplan.errors import InvalidInputError
 __all__ = ["calibrate_rewards", "calibration_samples"]
 
 
+def _check_counts(max_probes, n_samples, seed) -> None:
+    for name, value, low in (("max_probes", max_probes, 0), ("n_samples", n_samples, 1),
+                             ("seed", seed, 0)):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+            raise InvalidInputError(f"{name} must be an integer >= {low}; got {value!r}")
+
+
 def calibration_samples(models, dataset_config=None, *, max_probes: int = 2,
                         n_samples: int = 200, seed: int = 0, cache_dir=None,
                         workers=None, rule: str = "bayes", prior: str = "uniform") -> list:
-    """Samples (n_samples, 6) of each training instance's belief after 0..max_probes probes.
+    """Samples (n_samples, 6) of the prior belief (once) and of each training instance's
+    belief after each of its first 1..max_probes probes (probes without an out-of-fold
+    estimate are skipped).
 
     Parameters
     ----------
@@ -41,8 +50,7 @@ def calibration_samples(models, dataset_config=None, *, max_probes: int = 2,
     from beliefplan.dataset import DatasetConfig, load_or_generate
     from beliefplan.perception import Observation
 
-    if not isinstance(max_probes, int) or max_probes < 0:
-        raise InvalidInputError(f"max_probes must be an integer >= 0; got {max_probes!r}")
+    _check_counts(max_probes, n_samples, seed)
     ds = load_or_generate(dataset_config or DatasetConfig(), cache_dir=cache_dir,
                           workers=workers, progress=False)
     train = ds.subset(ds.train)
@@ -92,6 +100,7 @@ def calibrate_rewards(table="expert", *, threshold: float = 0.2, margin: float =
     from beliefplan.runner import fit_models
 
     # bad settings fail before the (long) training
+    _check_counts(max_probes, n_samples, seed)
     _check_unit("threshold", threshold, 0.0, 1.0 - 1e-9)
     _check_unit("margin", margin, 0.0, 2.0)
     _check_unit("closeness", closeness, 0.0, np.inf)

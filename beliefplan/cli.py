@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 import warnings
+from pathlib import Path
 
 from beliefplan.errors import BeliefplanError
 
@@ -57,7 +58,8 @@ def _run(args: argparse.Namespace) -> int:
                               seed=seed, rewards=args.rewards, out=out, **common)
     except KeyboardInterrupt:
         if (Path(out) / "config.json").exists():
-            print(f"beliefplan: continue with: beliefplan run --resume {out}", file=sys.stderr)
+            raise _Interrupted(f"interrupted; continue with: beliefplan run --resume {out}"
+                               ) from None
         raise
     if args.json:
         print(json.dumps(result.to_dict()))
@@ -80,6 +82,11 @@ def _report(args: argparse.Namespace) -> int:
 
 def _calibrate(args: argparse.Namespace) -> int:
     from beliefplan.calibration import calibrate_rewards
+    from beliefplan.errors import InvalidInputError
+
+    out = Path(args.out)
+    if out.is_dir() or not out.parent.is_dir():
+        raise InvalidInputError(f"--out {out}: need a file path in an existing directory")
 
     cal = calibrate_rewards(args.rewards, threshold=args.threshold, margin=args.margin,
                             strict=args.strict, cache_dir=args.cache_dir, workers=args.workers)
@@ -215,6 +222,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Interrupted(KeyboardInterrupt):
+    """An interrupted run, with the line to print."""
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     args = build_parser().parse_args(argv)
@@ -226,8 +237,9 @@ def main(argv: list[str] | None = None) -> int:
     except BeliefplanError as exc:
         print(f"beliefplan: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("beliefplan: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        msg = str(exc) if isinstance(exc, _Interrupted) else "interrupted"
+        print(f"beliefplan: {msg}", file=sys.stderr)
         return 130
 
 

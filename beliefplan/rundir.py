@@ -371,7 +371,8 @@ def read_config(path: str | os.PathLike) -> dict:
     """
     file = Path(path) / CONFIG_FILE
     if not Path(path).is_dir():
-        raise RunDirError(str(path), None, "is not a run directory (no such directory)")
+        why = "a file, not a directory" if Path(path).exists() else "no such directory"
+        raise RunDirError(str(path), None, f"is not a run directory ({why})")
     try:
         text = file.read_text(encoding="utf-8")
     except OSError as exc:

@@ -576,6 +576,15 @@ def best_task_actions(table, subgoal: str, category: str, properties) -> tuple[s
 _CTX = None  # per process: (kitchen, perceiver, prior, table, planners, max_steps, undecided)
 
 
+def _init_worker(*args) -> None:
+    """A pool worker: Ctrl-C is the parent's to handle (one line, not a traceback per
+    worker); then the same context as a serial run."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _init_context(*args)
+
+
 def _init_context(kitchen_seed, perceiver, prior, table, planners, max_steps, no_act,
                   faults=None):
     global _CTX
@@ -891,17 +900,34 @@ def resume_run(path: str | os.PathLike, *, workers: int | None = None, progress:
                               "the run used models given to run_task(models=...), which the "
                               "run directory cannot rebuild; pass them: "
                               "resume_run(path, models=...)")
+        if not isinstance(opts["dataset"], dict):
+            raise RunDirError(where, "options.dataset", "must be an object of data-set "
+                              f"settings; got {opts['dataset']!r}")
         ds = {k: (tuple(v) if isinstance(v, list) else v) for k, v in opts["dataset"].items()}
         try:
             dataset = DatasetConfig(**ds)
         except TypeError as exc:
             raise RunDirError(where, "options.dataset", str(exc)) from exc
-    run = _prepare(spec, strategies=cfg["strategies"], trials=cfg["trials"], seed=cfg["seed"],
-                   rewards=table, workers=workers, progress=progress, cache_dir=cache_dir,
-                   dataset=dataset, perception=opts.get("perception"),
-                   categories=opts.get("categories"), rule=opts["rule"], prior=opts["prior"],
-                   planner_options=opts["planner_options"], max_steps=cfg["max_steps"],
-                   models=models, rewards_label=cfg["rewards"], faults=opts.get("faults"))
+    if not isinstance(cfg["strategies"], list) or not all(
+            isinstance(x, str) for x in cfg["strategies"]):
+        raise RunDirError(where, "strategies", f"must be a list of planner names; got "
+                          f"{cfg['strategies']!r}")
+    try:
+        run = _prepare(spec, strategies=cfg["strategies"], trials=cfg["trials"],
+                       seed=cfg["seed"], rewards=table, workers=workers, progress=progress,
+                       cache_dir=cache_dir, dataset=dataset, perception=opts.get("perception"),
+                       categories=opts.get("categories"), rule=opts["rule"],
+                       prior=opts["prior"], planner_options=opts["planner_options"],
+                       max_steps=cfg["max_steps"], models=models, rewards_label=cfg["rewards"],
+                       faults=opts.get("faults"))
+    except InvalidInputError as exc:  # a setting of the recorded run is wrong
+        if isinstance(exc, RunDirError):
+            raise
+        raise RunDirError(where, None, f"the recorded run's settings are invalid: {exc}"
+                          ) from exc
+    except (TypeError, ValueError, AttributeError, KeyError) as exc:  # a hand-edited file
+        raise RunDirError(where, None, f"the recorded run's settings are malformed ({exc})"
+                          ) from exc
     # what decides the trials must be what the run recorded
     fresh = run.config
     checks = [(k, fresh[k], cfg[k]) for k in ("task", "seed", "trials", "strategies",
@@ -1212,7 +1238,7 @@ def _map_jobs(fn, jobs, ctx_args, workers, backend):
         return
     # fork: the fitted models reach the workers without pickling; one kitchen each
     method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-    with mp.get_context(method).Pool(n_workers, initializer=_init_context,
+    with mp.get_context(method).Pool(n_workers, initializer=_init_worker,
                                      initargs=ctx_args) as pool:
         # a trial costs 0.1-1 s against microseconds of messaging: one at a time balances
         # the load best; unordered, so a finished trial is written at once

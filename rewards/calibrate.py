@@ -140,7 +140,8 @@ def calibrate(table, samples: Sequence[np.ndarray], *, threshold: float = 0.2,
         For a parameter out of range.
     InvalidInputError
         For malformed samples, or (``strict``) conditions that cannot all hold: the
-        message names the belief, the subgoal and the condition.
+        message names the belief, the subgoal and the condition where a single one cannot
+        hold, and otherwise says that probe and act cases conflict.
     """
     import cvxpy as cp
 
@@ -208,5 +209,5 @@ def _why_infeasible(table, best, probe, weights, margin, lo, hi) -> str:
                     f"{table.subgoals[g]!r}, but no information reward >= {lo} stays below "
                     f"its best task action ({best[n, g]:.3f}) by the margin {margin}")
     return ("infeasible calibration: beliefs that must probe and beliefs that must act have "
-            "interpolation weights too alike for any information rewards to separate them; "
-            "lower the margin or the threshold, or use strict=False")
+            "interpolation weights too alike for any information rewards to separate them "
+            "(even with no margin); change the threshold, or calibrate without strict")

@@ -284,7 +284,11 @@ class RewardTable:
                       lambda m: "[" + ", ".join(x.strip() for x in m.group(1).split(",")) + "]",
                       text)
         path = Path(path)
-        path.write_text(text + "\n", encoding="utf-8")
+        try:
+            path.write_text(text + "\n", encoding="utf-8")
+        except OSError as exc:
+            raise InvalidInputError(f"cannot write the reward table to {path}: "
+                                    f"{exc.strerror or exc}") from None
         return path
 
     # ----------------------------------------------------------------------------- lookup

@@ -42,3 +42,17 @@ def test_calibrate_bad_settings_fail_fast_with_one_line(argv, tmp_path, capsys, 
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("beliefplan: error:")
     assert not (tmp_path / "x.json").exists()
+
+
+def test_calibrate_refuses_an_unwritable_output_before_any_work(tmp_path, capsys):
+    for out in (tmp_path, tmp_path / "missing" / "x.json"):
+        assert main(["calibrate", "--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--out" in err[0]
+
+
+def test_resume_on_a_file_says_it_is_a_file(tmp_path, capsys):
+    f = tmp_path / "afile"
+    f.write_text("x")
+    assert main(["run", "--resume", str(f)]) == 2
+    assert "a file, not a directory" in capsys.readouterr().err

@@ -192,8 +192,11 @@ def make(name: str, table: RewardTable, **kwargs) -> Planner:
             accepted = [p for p in list(sig.parameters)[1:]
                         if sig.parameters[p].kind not in (inspect.Parameter.VAR_POSITIONAL,
                                                           inspect.Parameter.VAR_KEYWORD)]
+            takes_any = any(p.kind == inspect.Parameter.VAR_KEYWORD
+                            for p in sig.parameters.values())
+            rejected = sorted(set(merged) - set(accepted)) if not takes_any else []
             raise InvalidInputError(
-                f"planner {name!r} does not accept the arguments {sorted(merged)}; "
+                f"planner {name!r} does not accept the arguments {rejected or sorted(merged)}; "
                 f"it accepts: {', '.join(accepted) or 'none besides the table'}"
             ) from None
     planner = factory(table, **merged)

@@ -324,3 +324,11 @@ def test_register_rejects_bad_entry_points(table):
         for name in ("test-missing", "test-not-planner"):
             if name in planner_names():
                 unregister(name)
+
+
+def test_an_unknown_planner_argument_is_named_alone(table):
+    from beliefplan.errors import InvalidInputError
+    from beliefplan.planning import make
+
+    with pytest.raises(InvalidInputError, match=r"arguments \['bogus'\]"):
+        make("greedy", table, bogus=1, max_info_uses=1)
