@@ -49,6 +49,9 @@ BOARD_TOP = 0.015
 FOOD_XY = (0.5, 0.0)
 ARM_BASES = {"left": (0.0, 0.32, 0.0), "right": (0.0, -0.32, 0.0)}
 ARMS = ("left", "right")
+#: How far the middle of a tilted blade may stay above the board while its edge meets it,
+#: m (half a 10 cm blade at about 7 degrees of wrist tilt).
+TILT_ALLOWANCE = 0.006
 MAX_FORCE = 400.0  # N; beyond this the contact state has exploded
 
 
@@ -345,14 +348,25 @@ class Kitchen:
             slips = draw_slips(self._faults, object_generator(
                 self._fault_seq, obj, f"press steady={steady}"), [a for a in ARMS if a in tips],
                 n_steps, DT)
+        knife, touched = self._tool_for("right", "knife"), [False]
+
+        def watch(k):  # the blade's edge meeting the board, checked every few steps
+            if not touched[0] and k % 4 == 0 and p.getContactPoints(
+                    bodyA=knife, bodyB=self.board, physicsClientId=self.client):
+                touched[0] = True
+
         try:
             # the press leans on the board, whose soft contact gives a few millimetres
             self._run("cut", obj, plan, trajs, tips, contacts, None, None, spec, n_steps,
-                      floor_z=BOARD_TOP - 0.006, slips=slips)
+                      floor_z=BOARD_TOP - 0.006, slips=slips, on_step=watch)
         finally:
             obj.state = state
-        # at the board the crushed layer under the edge severs
-        reached = blade.deepest >= blade.contact.thickness - 0.002
+        # at the board the crushed layer under the edge severs. The compliant wrist tilts a
+        # loaded blade by several degrees, so its edge can meet the board while the point
+        # the one-axis contact model follows (the blade's middle) is still a few
+        # millimetres up: the edge at the board counts when the middle is that close.
+        depth, thick = blade.deepest, blade.contact.thickness
+        reached = depth >= thick - 0.002 or (touched[0] and depth >= thick - TILT_ALLOWANCE)
         return blade.peak, bool(reached)
 
     def _tool_for(self, arm: str, kind: str) -> int:
@@ -360,7 +374,7 @@ class Kitchen:
         return tools[0] if arm == "right" or len(tools) == 1 else tools[1]
 
     def _run(self, action, obj, plan, trajs, tips, contacts, link, hinge, spec, n_steps,
-             floor_z=BOARD_TOP - 0.002, slips=()):
+             floor_z=BOARD_TOP - 0.002, slips=(), on_step=None):
         """The physics loop: control, contact forces, sensing. Returns raw per-step signals.
 
         Plain Python floats and lists throughout: at 14 joints and a handful of forces,
@@ -509,6 +523,8 @@ class Kitchen:
                     push(tool_ids[i], -1, f, tip_w[i], world, physicsClientId=c)
                     push(food, -1, [-f[0], -f[1], -f[2]], tip_w[i], world, physicsClientId=c)
             step(physicsClientId=c)
+            if on_step is not None:
+                on_step(k)
             # reaction forces exist only after a step: a reading before the first one would
             # be left over from the previous probe
             for i in rec:
