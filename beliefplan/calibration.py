@@ -95,9 +95,9 @@ def calibrate_rewards(table="expert", *, threshold: float = 0.2, margin: float =
     Calibration
         ``.save(path)`` writes a file that ``beliefplan run --rewards`` accepts.
     """
+    from beliefplan.models import fit_models
     from beliefplan.rewards import RewardTable
     from beliefplan.rewards.calibrate import _check_unit, calibrate
-    from beliefplan.runner import fit_models
 
     # bad settings fail before the (long) training
     _check_counts(max_probes, n_samples, seed)

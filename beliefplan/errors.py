@@ -71,6 +71,38 @@ class ParameterRangeError(InvalidInputError):
         return (type(self), (self.name, self.value, self.low, self.high, self.context))
 
 
+class FileFieldError(InvalidInputError):
+    """A data file (or dict) is malformed; names the file, line and dotted field.
+
+    Subclasses set :attr:`kind` (e.g. ``"reward table"``), which starts the message.
+
+    Parameters
+    ----------
+    source : str
+        The file (or ``"<dict>"``) that was read.
+    field : str or None
+        Dotted path of the offending field, e.g. ``"actions.cut_saw.rewards"``.
+    message : str
+        What was expected and what came.
+    line : int, optional
+        Line number, for JSON syntax errors.
+    """
+
+    kind = "file"
+
+    def __init__(self, source: str, field: str | None, message: str, line: int | None = None):
+        self.source, self.field, self.message, self.line = source, field, message, line
+        where = str(source)
+        if line is not None:
+            where += f", line {line}"
+        if field is not None:
+            where += f", field {field!r}"
+        super().__init__(f"{self.kind} {where}: {message}")
+
+    def __reduce__(self):
+        return (type(self), (self.source, self.field, self.message, self.line))
+
+
 class RecordingError(InvalidInputError):
     """A haptic recording is malformed (names the channel where one is at fault)."""
 

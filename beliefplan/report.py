@@ -234,7 +234,7 @@ def _read_records(root: Path, cfg: dict, k: int) -> tuple[list, list[str]]:
 
 def _recomputed_summary(cfg: dict, records: list) -> dict:
     """TaskResult.to_dict() of the records present (a run without summary.json)."""
-    from beliefplan.runner import TaskResult
+    from beliefplan.results import TaskResult
 
     spec = cfg.get("options", {}).get("task_spec")
     spec = spec if isinstance(spec, dict) else {}
@@ -406,7 +406,7 @@ def _save(fig, path: Path) -> None:
 
 # ------------------------------------------------------------------------------ figures
 def _fig_strategies(run: RunDirectory, path: Path) -> str:
-    from beliefplan.runner import wilson_interval
+    from beliefplan.results import wilson_interval
 
     summ = run.summary
     names = list(run.config["strategies"])

@@ -211,7 +211,7 @@ def record_from_dict(data: dict, where: str = "<record>"):
     InvalidInputError
         For missing keys or values of the wrong type or shape.
     """
-    from beliefplan.runner import BeliefSummary, ObservationSummary, TrialRecord
+    from beliefplan.results import BeliefSummary, ObservationSummary, TrialRecord
 
     if not isinstance(data, dict):
         raise InvalidInputError(f"{where}: a record must be a JSON object; got "

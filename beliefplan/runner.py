@@ -5,13 +5,16 @@
 
 1. the haptic data set (:func:`beliefplan.dataset.load_or_generate`) trains the per-action
    nu-SVR regressors, whose out-of-fold estimates give the haptic categories
-   (:func:`fit_models`; both cached on disk next to the data set);
+   (:func:`~beliefplan.models.fit_models`; both cached on disk next to the data set);
 2. every trial meets a fresh object in the kitchen and starts from the prior belief over the
    categories; at each step the strategy's planner names an action: an info action is probed
    (``kitchen.probe``), perceived (``perceiver.observe``) and integrated
    (``belief.update``); a task action is executed (``kitchen.execute``) and ends the trial;
 3. the trials are scored by the task's rules (:class:`beliefplan.tasks.TaskSpec`) into a
-   :class:`TaskResult`.
+   :class:`~beliefplan.results.TaskResult`.
+
+The fitted models live in :mod:`beliefplan.models`, the records and results in
+:mod:`beliefplan.results`; their public names are importable from here too.
 
 With ``out``, the run is written to a run directory as it goes (:mod:`beliefplan.rundir`:
 the configuration, one checksummed record per completed trial, the summary), and
@@ -28,18 +31,13 @@ or on an interruption and resume.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
-import math
 import multiprocessing as mp
 import numbers
 import os
-import pickle
 import sys
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
-from importlib import resources
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -47,10 +45,27 @@ from tqdm.auto import tqdm
 
 from beliefplan import __version__
 from beliefplan.errors import (
-    CacheError,
     InvalidInputError,
     SimulationError,
     UnknownNameError,
+)
+from beliefplan.models import (
+    _CATEGORY_KEYS,
+    _DEFAULT_CATEGORIES,
+    _PERCEPTION_KEYS,
+    DEFAULT_FEATURE_SETS,
+    FittedModels,
+    HeldOutInstance,
+    _jsonable,
+    _settings,
+    fit_models,
+)
+from beliefplan.results import (
+    BeliefSummary,
+    ObservationSummary,
+    TaskResult,
+    TrialRecord,
+    wilson_interval,
 )
 
 __all__ = [
@@ -72,11 +87,6 @@ __all__ = [
 #: Strategies compared when none are given: the paper's planner and its two baselines.
 DEFAULT_STRATEGIES = ("greedy", "svr-nn", "random")
 
-#: Feature set per info action: the best sets of ``beliefplan perception`` on the default
-#: data set (README, Table II). Fixed, because searching all seven sets per action costs
-#: about seven times the fit (some 45 s instead of 7 s on 2 cores).
-DEFAULT_FEATURE_SETS = {"bend": "C+E+D", "cut": "C+E+D", "pierce": "C+D", "split": "E+D"}
-
 #: Planner settings the runner uses unless ``planner_options`` says otherwise. Greedy performs
 #: each info action at most once per object (then only task actions remain), as the paper's
 #: robot gathers information with different actions and SVR-NN draws a new one: a repeated
@@ -89,295 +99,8 @@ DEFAULT_FEATURE_SETS = {"bend": "C+E+D", "cut": "C+E+D", "pierce": "C+D", "split
 #: own default.
 DEFAULT_PLANNER_OPTIONS = {"greedy": {"max_info_uses": 1}}
 
-#: z of a two-sided 95 % normal interval.
-Z95 = 1.959963984540054
-
-MODEL_FORMAT = 1
-
 # Stream ids under the run seed: object instances, per-trial noise and decisions.
 _OBJECT_STREAM, _TRIAL_STREAM = 1, 2
-
-_PERCEPTION_KEYS = ("feature_sets", "nu_grid", "C_grid", "cv")
-_CATEGORY_KEYS = ("concentration", "max_components", "reg_covar", "random_state")
-_DEFAULT_CATEGORIES = {"concentration": 1.0, "max_components": 10, "reg_covar": 1e-3,
-                       "random_state": 0}
-
-#: Trial results.
-RESULTS = ("success", "failure", "undecided")
-#: Step kinds: an info action, the best task action for the object's true category,
-#: another task action.
-STEP_KINDS = ("info", "best", "other")
-
-
-# ----------------------------------------------------------------------------- statistics
-def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion.
-
-    Parameters
-    ----------
-    successes : int
-        Events counted, ``0 <= successes <= n``.
-    n : int
-        Trials (>= 0).
-    z : float
-        Normal quantile (default: 95 % two-sided).
-
-    Returns
-    -------
-    (float, float)
-        Lower and upper bound in [0, 1]; ``(0.0, 1.0)`` when ``n == 0``.
-
-    Raises
-    ------
-    InvalidInputError
-        For counts that are not integers with ``0 <= successes <= n``.
-    """
-    for name, v in (("successes", successes), ("n", n)):
-        if not isinstance(v, numbers.Integral) or isinstance(v, bool):
-            raise InvalidInputError(f"{name} must be an integer; got {v!r}")
-    if not 0 <= successes <= n:
-        raise InvalidInputError(f"need 0 <= successes <= n; got successes={successes}, n={n}")
-    if n == 0:
-        return 0.0, 1.0
-    p = successes / n
-    z2 = z * z
-    denom = 1.0 + z2 / n
-    centre = (p + z2 / (2 * n)) / denom
-    half = z * math.sqrt(p * (1.0 - p) / n + z2 / (4 * n * n)) / denom
-    # the exact ends: 0 and n events give a bound at 0 and 1 (no round-off outside)
-    lo = 0.0 if successes == 0 else max(0.0, centre - half)
-    hi = 1.0 if successes == n else min(1.0, centre + half)
-    return lo, hi
-
-
-# ------------------------------------------------------------------------- fitted models
-@dataclass(frozen=True)
-class HeldOutInstance:
-    """A held-out object instance of the data set, regenerable from its seed.
-
-    Parameters
-    ----------
-    instance_id : int
-    category : str
-    seed : int
-        ``kitchen.sample_object(category, rng=numpy.random.default_rng(seed))`` rebuilds
-        the instance the data set probed (before any probe).
-    """
-
-    instance_id: int
-    category: str
-    seed: int
-
-
-@dataclass
-class FittedModels:
-    """What the trials need from training.
-
-    Attributes
-    ----------
-    perceiver : SVRPerceiver
-        Fitted on the data set's training split.
-    categories : HapticCategories
-        Discovered from the perceiver's out-of-fold estimates.
-    test_instances : tuple of HeldOutInstance
-        The data set's held-out instances, by instance id.
-    kitchen_seed : int
-        The seed of the kitchen that recorded the data set: trials run in a kitchen with the
-        same seed, so the fingertip sensors have the same gains as in training.
-    key : str
-        The cache key.
-    """
-
-    perceiver: object
-    categories: object
-    test_instances: tuple
-    kitchen_seed: int
-    key: str = ""
-
-
-def _jsonable(value, name: str):
-    """Settings as plain JSON values (tuples -> lists), or an error naming the setting."""
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v, f"{name}.{k}") for k, v in sorted(value.items())}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v, name) for v in value]
-    if isinstance(value, bool | str) or value is None:
-        return value
-    if isinstance(value, numbers.Integral):
-        return int(value)
-    if isinstance(value, numbers.Real):
-        return float(value)
-    raise InvalidInputError(f"{name} must be built of numbers, strings, lists and dicts; "
-                            f"got a {type(value).__name__}")
-
-
-def _settings(given, defaults: dict, allowed: tuple, what: str) -> dict:
-    if given is None:
-        given = {}
-    if not isinstance(given, Mapping):
-        raise InvalidInputError(f"{what} must be a mapping of settings; got "
-                                f"{type(given).__name__}")
-    for k in given:
-        if k not in allowed:
-            raise UnknownNameError(f"{what} setting", k, allowed)
-    return _jsonable({**defaults, **given}, what)
-
-
-def _code_fingerprint() -> str:
-    """Hash of the modules that shape the fitted models (features, perception, categories)."""
-    digest = hashlib.sha256()
-    here = resources.files("beliefplan")
-    for rel in ("features.py", "perception/svr.py", "perception/base.py",
-                "belief/categories.py"):
-        f = here.joinpath(*rel.split("/"))
-        digest.update(rel.encode())
-        digest.update(f.read_bytes())
-    return digest.hexdigest()
-
-
-def _models_key(cfg, perception: dict, categories: dict) -> str:
-    import sklearn
-
-    blob = json.dumps({"dataset": cfg.key(), "perception": perception,
-                       "categories": categories, "version": __version__,
-                       "sklearn": sklearn.__version__, "format": MODEL_FORMAT,
-                       "code": _code_fingerprint()}, sort_keys=True)
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
-
-
-def _save_models(models: FittedModels, path: Path) -> None:
-    """A JSON header line (format, key, checksum) followed by the pickled models."""
-    payload = pickle.dumps(models, protocol=pickle.HIGHEST_PROTOCOL)
-    header = json.dumps({"format": MODEL_FORMAT, "key": models.key,
-                         "sha256": hashlib.sha256(payload).hexdigest()})
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(header.encode() + b"\n" + payload)
-    os.replace(tmp, path)  # a reader never sees half a file
-
-
-def _load_models(path: Path, key: str) -> FittedModels:
-    """Read :func:`_save_models`' file; CacheError when it is damaged or not ours.
-
-    The pickle is only unpickled after its checksum matched (the cache is the user's own
-    directory; this guards against partial or corrupted files, not against tampering).
-    """
-    try:
-        blob = path.read_bytes()
-    except OSError as exc:
-        raise CacheError(f"cannot read cached models {path}: {exc}") from exc
-    head, sep, payload = blob.partition(b"\n")
-    try:
-        header = json.loads(head.decode())
-    except (UnicodeDecodeError, ValueError):
-        header = None
-    if not sep or not isinstance(header, dict) or header.get("format") != MODEL_FORMAT:
-        raise CacheError(f"cached models {path} have no valid header (damaged or foreign)")
-    if header.get("key") != key or hashlib.sha256(payload).hexdigest() != header.get("sha256"):
-        raise CacheError(f"cached models {path} fail their checksum (damaged or partial)")
-    try:
-        models = pickle.loads(payload)
-    except Exception as exc:  # any unpickling failure means: rebuild
-        raise CacheError(f"cached models {path} cannot be unpickled: {exc}") from exc
-    if not isinstance(models, FittedModels):
-        raise CacheError(f"cached models {path} hold a {type(models).__name__}")
-    return models
-
-
-def _test_instances(ds) -> tuple[HeldOutInstance, ...]:
-    from beliefplan.dataset import _schedule
-
-    # the data set draws every instance from its own seed; its schedule gives the seeds
-    seeds = {job[0]: (job[1], job[2]) for job in _schedule(ds.config.resolved())}
-    ids = np.unique(ds.groups[~ds.train])
-    out = []
-    for i in ids.tolist():
-        cat, seed = seeds[int(i)]
-        out.append(HeldOutInstance(int(i), cat, int(seed)))
-    return tuple(out)
-
-
-def fit_models(dataset=None, *, perception: Mapping | None = None,
-               categories: Mapping | None = None, cache_dir: str | os.PathLike | None = None,
-               workers: int | None = None, progress: bool = True) -> FittedModels:
-    """The perceiver and haptic categories for a data set, from the cache or fitted now.
-
-    Parameters
-    ----------
-    dataset : DatasetConfig, optional
-        Default: :class:`~beliefplan.dataset.DatasetConfig` ``()`` (941 probes).
-    perception : mapping, optional
-        :class:`~beliefplan.perception.SVRPerceiver` settings (``feature_sets``, ``nu_grid``,
-        ``C_grid``, ``cv``) over the defaults (``feature_sets`` =
-        :data:`DEFAULT_FEATURE_SETS`).
-    categories : mapping, optional
-        :func:`~beliefplan.belief.discover_categories` settings (``concentration``,
-        ``max_components``, ``reg_covar``, ``random_state``).
-    cache_dir : path, optional
-        Default: :func:`beliefplan.dataset.default_cache_dir`.
-    workers : int, optional
-        Processes for probing and fitting (default: all cores).
-    progress : bool
-        Progress bars while the data set is generated.
-
-    Returns
-    -------
-    FittedModels
-
-    Notes
-    -----
-    The models are cached as ``models-<key>.pkl`` in ``cache_dir``; the key hashes the data
-    set's key (its configuration, the simulator's code), these settings, the package and
-    scikit-learn versions and the code of the perception and category modules. A damaged
-    file is reported with a warning and rebuilt. With the models cached, the data set is not
-    loaded at all.
-    """
-    from beliefplan.dataset import DatasetConfig, default_cache_dir, load_or_generate
-
-    if dataset is None:
-        dataset = DatasetConfig()
-    if not isinstance(dataset, DatasetConfig):
-        raise InvalidInputError(f"dataset must be a DatasetConfig; got {type(dataset).__name__}")
-    cfg = dataset.resolved()
-    perc = _settings(perception, {"feature_sets": DEFAULT_FEATURE_SETS}, _PERCEPTION_KEYS,
-                     "perception")
-    cats_kw = _settings(categories, _DEFAULT_CATEGORIES, _CATEGORY_KEYS, "categories")
-    key = _models_key(cfg, perc, cats_kw)
-    path = Path(cache_dir or default_cache_dir()) / f"models-{key}.pkl"
-    if path.exists():
-        try:
-            return _load_models(path, key)
-        except CacheError as exc:
-            warnings.warn(f"{exc}; rebuilding it", stacklevel=2)
-
-    from beliefplan.belief import discover_categories
-    from beliefplan.perception import SVRPerceiver
-
-    ds = load_or_generate(cfg, cache_dir=cache_dir, workers=workers, progress=progress)
-    train = ds.subset(ds.train)
-    fs = perc["feature_sets"]
-    if isinstance(fs, Mapping):
-        # the mapping may name actions the data set does not probe
-        present = set(cfg.actions)
-        fs = {a: s for a, s in fs.items() if a in present}
-    kw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in perc.items()
-          if k != "feature_sets"}
-    n_jobs = (os.cpu_count() or 1) if workers is None else int(workers)
-    # two stages, seconds each: the per-action regressors (with their grouped
-    # cross-validation), then the Dirichlet-process categories over their estimates
-    bar = tqdm(total=2, desc="training", unit="stage", disable=not progress)
-    perceiver = SVRPerceiver(feature_sets=fs, n_jobs=n_jobs, **kw).fit(
-        train.recordings, train.y, train.groups)
-    bar.update(1)
-    cats = discover_categories(perceiver.oof_, **cats_kw)
-    bar.update(1)
-    bar.close()
-    models = FittedModels(perceiver, cats, _test_instances(ds), int(cfg.seed), key)
-    try:
-        _save_models(models, path)
-    except OSError as exc:
-        warnings.warn(f"could not cache the fitted models at {path}: {exc}", stacklevel=2)
-    return models
 
 
 # --------------------------------------------------------------------------- the trials
@@ -388,161 +111,6 @@ class _Trial:
     subgoal: str
     object_seed: int
     instance_id: int | None  # a data-set test instance, or None for a fresh one
-
-
-def _frozen_array(value, shape: tuple, name: str) -> np.ndarray:
-    """A read-only float copy of ``value`` with the given shape (``None``: any length)."""
-    arr = np.array(value, dtype=float)
-    if arr.ndim != len(shape) or any(n is not None and a != n
-                                     for a, n in zip(arr.shape, shape, strict=True)):
-        want = "(" + ", ".join("K" if n is None else str(n) for n in shape) + ")"
-        raise InvalidInputError(f"{name} must have shape {want}; got shape {arr.shape}")
-    arr.setflags(write=False)
-    return arr
-
-
-class _ArrayRecord:
-    """Equality by exact array contents, and read-only arrays again after unpickling."""
-
-    _arrays: tuple = ()
-
-    def __eq__(self, other):
-        if type(other) is not type(self):
-            return NotImplemented
-        for name in self.__dataclass_fields__:
-            a, b = getattr(self, name), getattr(other, name)
-            if name in self._arrays:
-                if not np.array_equal(a, b):
-                    return False
-            elif a != b:
-                return False
-        return True
-
-    __hash__ = None
-
-    def __setstate__(self, state: dict) -> None:
-        for name, value in state.items():
-            if isinstance(value, np.ndarray):
-                value.setflags(write=False)
-            object.__setattr__(self, name, value)
-
-
-@dataclass(frozen=True, eq=False, repr=False)
-class ObservationSummary(_ArrayRecord):
-    """What perception returned for one info action of a trial.
-
-    Parameters
-    ----------
-    action : str
-    mean : numpy.ndarray, shape (6,)
-        The estimate in property space.
-    cov : numpy.ndarray, shape (6, 6)
-        Its error covariance.
-    """
-
-    action: str
-    mean: np.ndarray
-    cov: np.ndarray
-    _arrays = ("mean", "cov")
-
-    def __post_init__(self):
-        object.__setattr__(self, "mean", _frozen_array(self.mean, (6,), "mean"))
-        object.__setattr__(self, "cov", _frozen_array(self.cov, (6, 6), "cov"))
-
-    def __repr__(self) -> str:
-        mean = np.array2string(self.mean, precision=3, separator=", ")
-        return f"ObservationSummary({self.action!r}, mean={mean})"
-
-    @classmethod
-    def of(cls, obs) -> ObservationSummary:
-        """The summary of an :class:`~beliefplan.perception.Observation`."""
-        return cls(obs.action, obs.mean, obs.cov)
-
-
-@dataclass(frozen=True, eq=False, repr=False)
-class BeliefSummary(_ArrayRecord):
-    """A Gaussian-mixture belief's components at one step of a trial.
-
-    Parameters
-    ----------
-    weights : numpy.ndarray, shape (K,)
-    means : numpy.ndarray, shape (K, 6)
-    covs : numpy.ndarray, shape (K, 6, 6)
-    """
-
-    weights: np.ndarray
-    means: np.ndarray
-    covs: np.ndarray
-    _arrays = ("weights", "means", "covs")
-
-    def __post_init__(self):
-        w = _frozen_array(self.weights, (None,), "weights")
-        k = w.shape[0]
-        object.__setattr__(self, "weights", w)
-        object.__setattr__(self, "means", _frozen_array(self.means, (k, 6), "means"))
-        object.__setattr__(self, "covs", _frozen_array(self.covs, (k, 6, 6), "covs"))
-
-    def __repr__(self) -> str:
-        return f"BeliefSummary(K={self.weights.shape[0]}, max weight={self.weights.max():.3f})"
-
-    @classmethod
-    def of(cls, belief) -> BeliefSummary:
-        """The summary of a :class:`~beliefplan.belief.MixtureBelief`."""
-        return cls(belief.weights, belief.means, belief.covs)
-
-
-@dataclass(frozen=True)
-class TrialRecord:
-    """One trial of one strategy.
-
-    Attributes
-    ----------
-    strategy : str
-    index : int
-        The trial number (the same object for every strategy).
-    category : str
-        The object's true category.
-    subgoal : str
-    instance_id : int or None
-        The data set's instance id when the object is one of its test instances.
-    actions : tuple of str
-        The actions performed, in order.
-    kinds : tuple of str
-        Per action: ``"info"``, ``"best"`` (a best task action for the true category) or
-        ``"other"`` (another task action).
-    result : {"success", "failure", "undecided"}
-    reason : str
-        The kitchen's reason, or why no task action was performed.
-    best : tuple of str
-        The best task actions for the true category and the subgoal.
-    details : dict of str to float
-        The kitchen's outcome details (empty without a task action).
-    observations : tuple of (ObservationSummary or None)
-        Per action, what perception returned for an info action; ``None`` for the task
-        action. Empty for records built without them.
-    beliefs : tuple of BeliefSummary
-        The prior belief, then the belief after every action (length ``len(actions) + 1``;
-        a task action leaves it unchanged). Empty for records built without them.
-    """
-
-    strategy: str
-    index: int
-    category: str
-    subgoal: str
-    instance_id: int | None
-    actions: tuple
-    kinds: tuple
-    result: str
-    reason: str
-    best: tuple
-    details: dict = field(default_factory=dict)
-    observations: tuple = ()
-    beliefs: tuple = ()
-
-    @property
-    def acted(self) -> bool:
-        """Whether a task action was performed."""
-        return bool(self.kinds) and self.kinds[-1] != "info"
 
 
 def best_task_actions(table, subgoal: str, category: str, properties) -> tuple[str, ...]:
@@ -1293,182 +861,3 @@ def _ray_map(fn, jobs, ctx_args, workers):
             ray.kill(actor)
         if started:
             ray.shutdown()
-
-
-# ------------------------------------------------------------------------------- results
-@dataclass(frozen=True)
-class TaskResult:
-    """The trials of a task run, per strategy, and the paper-like tables they make.
-
-    Attributes
-    ----------
-    task : str
-    seed : int
-    trials : int
-        Trials per strategy.
-    max_steps : int
-    headline : {"success", "failure"}
-        The rate ``ci95`` bounds (the task's headline: salad success, food failure).
-    no_task_action : {"failure", "undecided"}
-        How a trial without a task action counted.
-    strategies : tuple of str
-    records : dict of str to tuple of TrialRecord
-        Per strategy, its trials in order.
-    subgoals : tuple of str
-        The task's subgoals, in the reward table's order.
-    rewards : str
-        The reward table's name.
-
-    Notes
-    -----
-    ``steps`` shares are cumulative, as in the paper's Figs. 10 and 11: at step ``s`` a trial
-    is ``"info"`` while its ``s``-th action is an info action, and ``"best"`` / ``"other"``
-    from the step of its task action on (a best task action for the object's true category
-    by the reward table, or another). Every step's shares sum to 1; a trial that never acts
-    is ``"info"`` at every step.
-    """
-
-    task: str
-    seed: int
-    trials: int
-    max_steps: int
-    headline: str
-    no_task_action: str
-    strategies: tuple
-    records: dict
-    subgoals: tuple
-    rewards: str = "expert"
-
-    # -- per strategy -----------------------------------------------------------------
-    def _recs(self, strategy: str) -> tuple:
-        if strategy not in self.records:
-            raise UnknownNameError("strategy", strategy, self.strategies)
-        return self.records[strategy]
-
-    def counts(self, strategy: str, subgoal: str | None = None) -> dict[str, int]:
-        """Trials and results of a strategy (optionally of one subgoal).
-
-        Returns
-        -------
-        dict
-            ``{"trials", "success", "failure", "undecided"}``.
-        """
-        recs = [r for r in self._recs(strategy) if subgoal is None or r.subgoal == subgoal]
-        out = {"trials": len(recs)}
-        for res in RESULTS:
-            out[res] = sum(r.result == res for r in recs)
-        return out
-
-    def steps(self, strategy: str) -> list[dict[str, float]]:
-        """Per step, the shares of trials gathering information / done best / done other.
-
-        Returns
-        -------
-        list of dict, length max_steps
-            ``{"info", "best", "other"}`` shares summing to 1 (see the class notes).
-        """
-        recs = self._recs(strategy)
-        out = []
-        for s in range(self.max_steps):
-            tally = dict.fromkeys(STEP_KINDS, 0)
-            for r in recs:
-                # a trial that acted before step s keeps its task action's kind
-                kind = r.kinds[s] if s < len(r.kinds) else r.kinds[-1]
-                tally[kind] += 1
-            n = max(len(recs), 1)
-            out.append({k: tally[k] / n for k in STEP_KINDS})
-        return out
-
-    def summary(self, strategy: str) -> dict:
-        """The JSON summary of one strategy (see :meth:`to_dict`)."""
-        c = self.counts(strategy)
-        n = c["trials"]
-        ci = {res: list(wilson_interval(c[res], n)) for res in ("success", "failure")}
-        recs = self._recs(strategy)
-        return {
-            "success_rate": c["success"] / n if n else 0.0,
-            "failure_rate": c["failure"] / n if n else 0.0,
-            "ci95": ci[self.headline],
-            "ci95_of": f"{self.headline}_rate",
-            "undecided_rate": c["undecided"] / n if n else 0.0,
-            "successes": c["success"],
-            "failures": c["failure"],
-            "undecided": c["undecided"],
-            "ci95_success": ci["success"],
-            "ci95_failure": ci["failure"],
-            "best_rate": sum(r.kinds[-1] == "best" for r in recs) / n if n else 0.0,
-            "mean_steps": float(np.mean([len(r.actions) for r in recs])) if n else 0.0,
-            "per_subgoal": {sg: self.counts(strategy, sg) for sg in self.subgoals},
-            "steps": self.steps(strategy),
-        }
-
-    def to_dict(self) -> dict:
-        """The result as plain JSON-ready data.
-
-        Returns
-        -------
-        dict
-            ``{"task", "seed", "trials", "strategies": {name: {"success_rate",
-            "failure_rate", "ci95": [lo, hi], "per_subgoal": {subgoal: {"trials", "success",
-            "failure"}}, "steps": [{"info", "best", "other"}, ...]}}}``, plus
-            ``"max_steps"``, ``"headline"``, ``"no_task_action"``, ``"rewards"`` and, per
-            strategy, ``"ci95_of"`` (which rate ``ci95`` bounds: the task's headline,
-            ``"success_rate"`` for salad, ``"failure_rate"`` for food), ``"ci95_success"``,
-            ``"ci95_failure"``, ``"undecided_rate"``, the counts, ``"best_rate"`` (share of
-            trials whose task action was a best one) and ``"mean_steps"``; per subgoal also
-            ``"undecided"``. Rates are shares in [0, 1]; intervals are Wilson 95 %.
-        """
-        return {
-            "task": self.task,
-            "seed": self.seed,
-            "trials": self.trials,
-            "max_steps": self.max_steps,
-            "headline": self.headline,
-            "no_task_action": self.no_task_action,
-            "rewards": self.rewards,
-            "strategies": {s: self.summary(s) for s in self.strategies},
-        }
-
-    def __str__(self) -> str:
-        lines = []
-        undecided = ("a trial without a task action failed" if self.no_task_action == "failure"
-                     else "a trial without a task action is undecided (neither)")
-        lines.append(f"task {self.task!r}: {self.trials} trials per strategy, at most "
-                     f"{self.max_steps} steps, seed {self.seed}, reward table {self.rewards!r}")
-        lines.append(f"success = the task action reached the subgoal in the kitchen; {undecided}")
-        lines.append("")
-        w = max(8, *(len(s) for s in self.strategies))
-        hl = self.headline
-        head = (f"{'strategy':<{w}}  {'success':>14}  {'failure':>14}  {'undecided':>14}  "
-                f"95% CI of {hl} rate")
-        lines.append(head)
-        for s in self.strategies:
-            c = self.counts(s)
-            n = c["trials"]
-
-            def cell(k, c=c, n=n):
-                return f"{c[k]:>3}/{n:<3} {100 * c[k] / max(n, 1):5.1f}%"
-
-            lo, hi = wilson_interval(c[hl], n)
-            lines.append(f"{s:<{w}}  {cell('success')}  {cell('failure')}  "
-                         f"{cell('undecided')}  [{100 * lo:.1f}, {100 * hi:.1f}] %")
-        lines.append("")
-        lines.append("per subgoal: success / failure / trials (cf. the paper's Table III)")
-        cols = [*self.subgoals, "all"]
-        lines.append(f"{'strategy':<{w}}  " + "  ".join(f"{c:>11}" for c in cols))
-        for s in self.strategies:
-            cells = []
-            for sg in cols:
-                c = self.counts(s, None if sg == "all" else sg)
-                cells.append(f"{c['success']}/{c['failure']}/{c['trials']}")
-            lines.append(f"{s:<{w}}  " + "  ".join(f"{c:>11}" for c in cells))
-        lines.append("")
-        lines.append("per step: % of trials still gathering information / done with the best "
-                     "task action / done with another (cf. Figs. 10, 11)")
-        lines.append(f"{'strategy':<{w}}  " + "  ".join(
-            f"{'step ' + str(k + 1):>11}" for k in range(self.max_steps)))
-        for s in self.strategies:
-            cells = [f"{100 * d['info']:.0f}/{100 * d['best']:.0f}/{100 * d['other']:.0f}"
-                     for d in self.steps(s)]
-            lines.append(f"{s:<{w}}  " + "  ".join(f"{c:>11}" for c in cells))
-        return "\n".join(lines)

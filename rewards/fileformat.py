@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from beliefplan.errors import InvalidInputError
+from beliefplan.errors import FileFieldError
+from beliefplan.jsonfile import is_comment as _ignored
 from beliefplan.properties import N_PROPERTIES, PROPERTIES
 
 #: Action kinds: information gathering or task-oriented.
@@ -28,55 +29,10 @@ _ACTION_KEYS = ("kind", "subgoal", "rewards")
 _INTERP_KEYS = ("k", "power")
 
 
-class RewardFileError(InvalidInputError):
-    """A reward-table file (or dict) is malformed.
+class RewardFileError(FileFieldError):
+    """A reward-table file (or dict) is malformed (see :class:`FileFieldError`)."""
 
-    Parameters
-    ----------
-    source : str
-        The file (or ``"<dict>"``) that was read.
-    field : str or None
-        Dotted path of the offending field, e.g. ``"actions.cut_saw.rewards"``.
-    message : str
-        What was expected and what came.
-    line : int, optional
-        Line number, for JSON syntax errors.
-    """
-
-    def __init__(self, source: str, field: str | None, message: str, line: int | None = None):
-        self.source, self.field, self.message, self.line = source, field, message, line
-        where = str(source)
-        if line is not None:
-            where += f", line {line}"
-        if field is not None:
-            where += f", field {field!r}"
-        super().__init__(f"reward table {where}: {message}")
-
-    def __reduce__(self):
-        return (type(self), (self.source, self.field, self.message, self.line))
-
-
-class _PairsDict(dict):
-    """A JSON object that remembers keys given more than once (json keeps the last)."""
-
-    duplicates: tuple[str, ...] = ()
-
-
-def _pairs_hook(pairs):
-    d = _PairsDict(pairs)
-    if len(d) != len(pairs):
-        seen, dup = set(), []
-        for key, _ in pairs:
-            if key in seen and key not in dup:
-                dup.append(key)
-            seen.add(key)
-        d.duplicates = tuple(dup)
-    return d
-
-
-def _ignored(key: str) -> bool:
-    # Comments for humans: "notes" and anything starting with "_".
-    return key == "notes" or key.startswith("_")
+    kind = "reward table"
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:

@@ -29,6 +29,7 @@ from types import MappingProxyType
 import numpy as np
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
+from beliefplan.jsonfile import pairs_hook as _pairs_hook
 from beliefplan.properties import N_PROPERTIES, PROPERTIES
 from beliefplan.rewards.fileformat import (
     _EXACT_ATOL,
@@ -36,7 +37,6 @@ from beliefplan.rewards.fileformat import (
     DEFAULT_POWER,
     KINDS,
     RewardFileError,
-    _pairs_hook,
     _parse,
     _readonly,
 )

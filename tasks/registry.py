@@ -51,7 +51,9 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from beliefplan.errors import InvalidInputError, UnknownNameError
+from beliefplan.errors import FileFieldError, InvalidInputError, UnknownNameError
+from beliefplan.jsonfile import is_comment as _ignored
+from beliefplan.jsonfile import pairs_hook as _pairs_hook
 
 __all__ = ["DATASET_TEST", "TaskSpec", "TaskSpecError", "load_task", "task_names"]
 
@@ -67,32 +69,10 @@ _TOP_KEYS = ("name", "description", "max_steps", "headline", "no_task_action", "
 _TRIAL_KEYS = ("category", "subgoal")
 
 
-class TaskSpecError(InvalidInputError):
-    """A task specification file (or dict) is malformed.
+class TaskSpecError(FileFieldError):
+    """A task specification file (or dict) is malformed (see :class:`FileFieldError`)."""
 
-    Parameters
-    ----------
-    source : str
-        The file (or ``"<dict>"``) that was read.
-    field : str or None
-        Dotted path of the offending field, e.g. ``"trials[3].category"``.
-    message : str
-        What was expected and what came.
-    line : int, optional
-        Line number, for JSON syntax errors.
-    """
-
-    def __init__(self, source: str, field: str | None, message: str, line: int | None = None):
-        self.source, self.field, self.message, self.line = source, field, message, line
-        where = str(source)
-        if line is not None:
-            where += f", line {line}"
-        if field is not None:
-            where += f", field {field!r}"
-        super().__init__(f"task spec {where}: {message}")
-
-    def __reduce__(self):
-        return (type(self), (self.source, self.field, self.message, self.line))
+    kind = "task spec"
 
 
 @dataclass(frozen=True)
@@ -172,22 +152,6 @@ class TaskSpec:
 
 
 # ------------------------------------------------------------------------------ parsing
-class _PairsDict(dict):
-    duplicates: tuple[str, ...] = ()
-
-
-def _pairs_hook(pairs):
-    d = _PairsDict(pairs)
-    if len(d) != len(pairs):
-        seen, dup = set(), []
-        for key, _ in pairs:
-            if key in seen and key not in dup:
-                dup.append(key)
-            seen.add(key)
-        d.duplicates = tuple(dup)
-    return d
-
-
 def _show(value) -> str:
     """A value as JSON for a message (repr for what JSON cannot write), kept short."""
     try:
@@ -195,10 +159,6 @@ def _show(value) -> str:
     except (TypeError, ValueError):
         text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
-
-
-def _ignored(key) -> bool:
-    return isinstance(key, str) and (key == "notes" or key.startswith("_"))
 
 
 def _parse(raw, source: str) -> TaskSpec:

@@ -1,0 +1,271 @@
+"""Fitted perception models for the trials: the per-action nu-SVR regressors and the
+haptic categories discovered from their out-of-fold estimates, fitted on a data set's
+training split and cached on disk next to it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import numbers
+import os
+import pickle
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from beliefplan import __version__
+from beliefplan.errors import (
+    CacheError,
+    InvalidInputError,
+    UnknownNameError,
+)
+
+__all__ = ["DEFAULT_FEATURE_SETS", "FittedModels", "HeldOutInstance", "fit_models"]
+
+#: Feature set per info action: the best sets of ``beliefplan perception`` on the default
+#: data set (README, Table II). Fixed, because searching all seven sets per action costs
+#: about seven times the fit (some 45 s instead of 7 s on 2 cores).
+DEFAULT_FEATURE_SETS = {"bend": "C+E+D", "cut": "C+E+D", "pierce": "C+D", "split": "E+D"}
+
+MODEL_FORMAT = 1
+
+_PERCEPTION_KEYS = ("feature_sets", "nu_grid", "C_grid", "cv")
+_CATEGORY_KEYS = ("concentration", "max_components", "reg_covar", "random_state")
+_DEFAULT_CATEGORIES = {"concentration": 1.0, "max_components": 10, "reg_covar": 1e-3,
+                       "random_state": 0}
+
+
+# ------------------------------------------------------------------------- fitted models
+@dataclass(frozen=True)
+class HeldOutInstance:
+    """A held-out object instance of the data set, regenerable from its seed.
+
+    Parameters
+    ----------
+    instance_id : int
+    category : str
+    seed : int
+        ``kitchen.sample_object(category, rng=numpy.random.default_rng(seed))`` rebuilds
+        the instance the data set probed (before any probe).
+    """
+
+    instance_id: int
+    category: str
+    seed: int
+
+
+@dataclass
+class FittedModels:
+    """What the trials need from training.
+
+    Attributes
+    ----------
+    perceiver : SVRPerceiver
+        Fitted on the data set's training split.
+    categories : HapticCategories
+        Discovered from the perceiver's out-of-fold estimates.
+    test_instances : tuple of HeldOutInstance
+        The data set's held-out instances, by instance id.
+    kitchen_seed : int
+        The seed of the kitchen that recorded the data set: trials run in a kitchen with the
+        same seed, so the fingertip sensors have the same gains as in training.
+    key : str
+        The cache key.
+    """
+
+    perceiver: object
+    categories: object
+    test_instances: tuple
+    kitchen_seed: int
+    key: str = ""
+
+
+def _jsonable(value, name: str):
+    """Settings as plain JSON values (tuples -> lists), or an error naming the setting."""
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v, f"{name}.{k}") for k, v in sorted(value.items())}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v, name) for v in value]
+    if isinstance(value, bool | str) or value is None:
+        return value
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        return float(value)
+    raise InvalidInputError(f"{name} must be built of numbers, strings, lists and dicts; "
+                            f"got a {type(value).__name__}")
+
+
+def _settings(given, defaults: dict, allowed: tuple, what: str) -> dict:
+    if given is None:
+        given = {}
+    if not isinstance(given, Mapping):
+        raise InvalidInputError(f"{what} must be a mapping of settings; got "
+                                f"{type(given).__name__}")
+    for k in given:
+        if k not in allowed:
+            raise UnknownNameError(f"{what} setting", k, allowed)
+    return _jsonable({**defaults, **given}, what)
+
+
+def _code_fingerprint() -> str:
+    """Hash of the modules that shape the fitted models (features, perception, categories)."""
+    digest = hashlib.sha256()
+    here = resources.files("beliefplan")
+    for rel in ("features.py", "perception/svr.py", "perception/base.py",
+                "belief/categories.py"):
+        f = here.joinpath(*rel.split("/"))
+        digest.update(rel.encode())
+        digest.update(f.read_bytes())
+    return digest.hexdigest()
+
+
+def _models_key(cfg, perception: dict, categories: dict) -> str:
+    import sklearn
+
+    blob = json.dumps({"dataset": cfg.key(), "perception": perception,
+                       "categories": categories, "version": __version__,
+                       "sklearn": sklearn.__version__, "format": MODEL_FORMAT,
+                       "code": _code_fingerprint()}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _save_models(models: FittedModels, path: Path) -> None:
+    """A JSON header line (format, key, checksum) followed by the pickled models."""
+    payload = pickle.dumps(models, protocol=pickle.HIGHEST_PROTOCOL)
+    header = json.dumps({"format": MODEL_FORMAT, "key": models.key,
+                         "sha256": hashlib.sha256(payload).hexdigest()})
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_bytes(header.encode() + b"\n" + payload)
+    os.replace(tmp, path)  # a reader never sees half a file
+
+
+def _load_models(path: Path, key: str) -> FittedModels:
+    """Read :func:`_save_models`' file; CacheError when it is damaged or not ours.
+
+    The pickle is only unpickled after its checksum matched (the cache is the user's own
+    directory; this guards against partial or corrupted files, not against tampering).
+    """
+    try:
+        blob = path.read_bytes()
+    except OSError as exc:
+        raise CacheError(f"cannot read cached models {path}: {exc}") from exc
+    head, sep, payload = blob.partition(b"\n")
+    try:
+        header = json.loads(head.decode())
+    except (UnicodeDecodeError, ValueError):
+        header = None
+    if not sep or not isinstance(header, dict) or header.get("format") != MODEL_FORMAT:
+        raise CacheError(f"cached models {path} have no valid header (damaged or foreign)")
+    if header.get("key") != key or hashlib.sha256(payload).hexdigest() != header.get("sha256"):
+        raise CacheError(f"cached models {path} fail their checksum (damaged or partial)")
+    try:
+        models = pickle.loads(payload)
+    except Exception as exc:  # any unpickling failure means: rebuild
+        raise CacheError(f"cached models {path} cannot be unpickled: {exc}") from exc
+    if not isinstance(models, FittedModels):
+        raise CacheError(f"cached models {path} hold a {type(models).__name__}")
+    return models
+
+
+def _test_instances(ds) -> tuple[HeldOutInstance, ...]:
+    from beliefplan.dataset import _schedule
+
+    # the data set draws every instance from its own seed; its schedule gives the seeds
+    seeds = {job[0]: (job[1], job[2]) for job in _schedule(ds.config.resolved())}
+    ids = np.unique(ds.groups[~ds.train])
+    out = []
+    for i in ids.tolist():
+        cat, seed = seeds[int(i)]
+        out.append(HeldOutInstance(int(i), cat, int(seed)))
+    return tuple(out)
+
+
+def fit_models(dataset=None, *, perception: Mapping | None = None,
+               categories: Mapping | None = None, cache_dir: str | os.PathLike | None = None,
+               workers: int | None = None, progress: bool = True) -> FittedModels:
+    """The perceiver and haptic categories for a data set, from the cache or fitted now.
+
+    Parameters
+    ----------
+    dataset : DatasetConfig, optional
+        Default: :class:`~beliefplan.dataset.DatasetConfig` ``()`` (941 probes).
+    perception : mapping, optional
+        :class:`~beliefplan.perception.SVRPerceiver` settings (``feature_sets``, ``nu_grid``,
+        ``C_grid``, ``cv``) over the defaults (``feature_sets`` =
+        :data:`DEFAULT_FEATURE_SETS`).
+    categories : mapping, optional
+        :func:`~beliefplan.belief.discover_categories` settings (``concentration``,
+        ``max_components``, ``reg_covar``, ``random_state``).
+    cache_dir : path, optional
+        Default: :func:`beliefplan.dataset.default_cache_dir`.
+    workers : int, optional
+        Processes for probing and fitting (default: all cores).
+    progress : bool
+        Progress bars while the data set is generated.
+
+    Returns
+    -------
+    FittedModels
+
+    Notes
+    -----
+    The models are cached as ``models-<key>.pkl`` in ``cache_dir``; the key hashes the data
+    set's key (its configuration, the simulator's code), these settings, the package and
+    scikit-learn versions and the code of the perception and category modules. A damaged
+    file is reported with a warning and rebuilt. With the models cached, the data set is not
+    loaded at all.
+    """
+    from beliefplan.dataset import DatasetConfig, default_cache_dir, load_or_generate
+
+    if dataset is None:
+        dataset = DatasetConfig()
+    if not isinstance(dataset, DatasetConfig):
+        raise InvalidInputError(f"dataset must be a DatasetConfig; got {type(dataset).__name__}")
+    cfg = dataset.resolved()
+    perc = _settings(perception, {"feature_sets": DEFAULT_FEATURE_SETS}, _PERCEPTION_KEYS,
+                     "perception")
+    cats_kw = _settings(categories, _DEFAULT_CATEGORIES, _CATEGORY_KEYS, "categories")
+    key = _models_key(cfg, perc, cats_kw)
+    path = Path(cache_dir or default_cache_dir()) / f"models-{key}.pkl"
+    if path.exists():
+        try:
+            return _load_models(path, key)
+        except CacheError as exc:
+            warnings.warn(f"{exc}; rebuilding it", stacklevel=2)
+
+    from beliefplan.belief import discover_categories
+    from beliefplan.perception import SVRPerceiver
+
+    ds = load_or_generate(cfg, cache_dir=cache_dir, workers=workers, progress=progress)
+    train = ds.subset(ds.train)
+    fs = perc["feature_sets"]
+    if isinstance(fs, Mapping):
+        # the mapping may name actions the data set does not probe
+        present = set(cfg.actions)
+        fs = {a: s for a, s in fs.items() if a in present}
+    kw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in perc.items()
+          if k != "feature_sets"}
+    n_jobs = (os.cpu_count() or 1) if workers is None else int(workers)
+    # two stages, seconds each: the per-action regressors (with their grouped
+    # cross-validation), then the Dirichlet-process categories over their estimates
+    bar = tqdm(total=2, desc="training", unit="stage", disable=not progress)
+    perceiver = SVRPerceiver(feature_sets=fs, n_jobs=n_jobs, **kw).fit(
+        train.recordings, train.y, train.groups)
+    bar.update(1)
+    cats = discover_categories(perceiver.oof_, **cats_kw)
+    bar.update(1)
+    bar.close()
+    models = FittedModels(perceiver, cats, _test_instances(ds), int(cfg.seed), key)
+    try:
+        _save_models(models, path)
+    except OSError as exc:
+        warnings.warn(f"could not cache the fitted models at {path}: {exc}", stacklevel=2)
+    return models
