@@ -25,7 +25,8 @@ import time
 
 import numpy as np
 
-from beliefplan.planning.pomcp import POUCT, TigerModel, UniformStream
+from beliefplan.planning.pomcp import POUCT, UniformStream
+from beliefplan.planning.tiger import TigerModel
 
 DEPTHS = (3, 10, 20)
 EXPLORATION, GAMMA, STEPS = 50.0, 0.95, 20

@@ -25,8 +25,7 @@ import numpy as np
 
 from beliefplan.errors import InvalidInputError, ParameterRangeError
 
-__all__ = ["POUCT", "GenerativeModel", "ParticleBelief", "SearchResult", "TigerModel",
-           "UniformStream"]
+__all__ = ["POUCT", "GenerativeModel", "ParticleBelief", "SearchResult", "UniformStream"]
 
 #: Deepest horizon accepted (a simulation's cost is linear in it).
 MAX_DEPTH = 1000
@@ -468,51 +467,3 @@ class POUCT:
                 break
             g *= gamma
         return ret
-
-
-# -- Tiger --------------------------------------------------------------------------------
-
-#: Tiger's actions and states (state 0: tiger behind the left door; observation 0: heard left).
-LISTEN, OPEN_LEFT, OPEN_RIGHT = 0, 1, 2
-TIGER_LEFT, TIGER_RIGHT = 0, 1
-
-
-class TigerModel(GenerativeModel):
-    """The classic Tiger POMDP as a generative model (integer states and observations).
-
-    Parameters
-    ----------
-    accuracy : float
-        Probability of hearing the tiger on its side.
-    listen_cost, penalty, prize : float
-    discount : float
-    episodic : bool
-        True: the episode ends when a door opens. False (the repeated form): the tiger is
-        placed anew and the observation after opening is uniform noise.
-    """
-
-    n_actions = 3
-    actions = ("listen", "open-left", "open-right")
-
-    def __init__(self, accuracy: float = 0.85, listen_cost: float = 1.0,
-                 penalty: float = 100.0, prize: float = 10.0, discount: float = 0.95,
-                 episodic: bool = True):
-        self.accuracy = _check_float("accuracy", accuracy, 0.0, 1.0)
-        self.listen_cost, self.penalty, self.prize = listen_cost, penalty, prize
-        self.discount = _check_float("discount", discount, 0.0, 1.0, open_low=True)
-        self.episodic = bool(episodic)
-
-    def step(self, state, action, rng):
-        if action == LISTEN:
-            obs = state if rng.random() < self.accuracy else 1 - state
-            return state, obs, -self.listen_cost, False
-        # open-left (1) is right when the tiger is right (state 1), and vice versa
-        reward = self.prize if (action == OPEN_LEFT) == (state == TIGER_RIGHT) else -self.penalty
-        if self.episodic:
-            return state, 0, reward, True
-        return int(rng.random() * 2), int(rng.random() * 2), reward, False
-
-    def particles(self, p_left: float, n: int) -> ParticleBelief:
-        """``n`` particles with a fraction ``p_left`` of them tiger-left (deterministic)."""
-        k = int(round(_check_float("p_left", p_left, 0.0, 1.0) * n))
-        return ParticleBelief(np.r_[np.zeros(k, dtype=np.int64), np.ones(n - k, dtype=np.int64)])

@@ -4,6 +4,10 @@ A tiger is behind the left or the right door. Listening costs 1 and hears the ti
 correct side with probability 0.85; opening the tiger's door costs 100, the other door pays
 10. The belief is the probability that the tiger is on the left. In the repeated form the
 tiger is placed anew after a door opens; in the episodic form the episode ends.
+
+Two forms of the same problem: :class:`TigerProblem` for the exact lookahead
+(:mod:`beliefplan.planning.lookahead`), :class:`TigerModel` as a generative model for the
+tree search (:mod:`beliefplan.planning.pomcp`).
 """
 
 from __future__ import annotations
@@ -11,8 +15,11 @@ from __future__ import annotations
 import numpy as np
 
 from beliefplan.planning.lookahead import BeliefProblem
+from beliefplan.planning.pomcp import GenerativeModel, ParticleBelief, _check_float
 
+#: Actions; states (0: tiger behind the left door) and observations (0: heard left).
 LISTEN, OPEN_LEFT, OPEN_RIGHT = 0, 1, 2
+TIGER_LEFT, TIGER_RIGHT = 0, 1
 
 
 class TigerProblem(BeliefProblem):
@@ -58,3 +65,44 @@ class TigerProblem(BeliefProblem):
 
     def continuation(self, belief) -> float:
         return self._continuation
+
+
+class TigerModel(GenerativeModel):
+    """The classic Tiger POMDP as a generative model (integer states and observations).
+
+    Parameters
+    ----------
+    accuracy : float
+        Probability of hearing the tiger on its side.
+    listen_cost, penalty, prize : float
+    discount : float
+    episodic : bool
+        True: the episode ends when a door opens. False (the repeated form): the tiger is
+        placed anew and the observation after opening is uniform noise.
+    """
+
+    n_actions = 3
+    actions = ("listen", "open-left", "open-right")
+
+    def __init__(self, accuracy: float = 0.85, listen_cost: float = 1.0,
+                 penalty: float = 100.0, prize: float = 10.0, discount: float = 0.95,
+                 episodic: bool = True):
+        self.accuracy = _check_float("accuracy", accuracy, 0.0, 1.0)
+        self.listen_cost, self.penalty, self.prize = listen_cost, penalty, prize
+        self.discount = _check_float("discount", discount, 0.0, 1.0, open_low=True)
+        self.episodic = bool(episodic)
+
+    def step(self, state, action, rng):
+        if action == LISTEN:
+            obs = state if rng.random() < self.accuracy else 1 - state
+            return state, obs, -self.listen_cost, False
+        # open-left (1) is right when the tiger is right (state 1), and vice versa
+        reward = self.prize if (action == OPEN_LEFT) == (state == TIGER_RIGHT) else -self.penalty
+        if self.episodic:
+            return state, 0, reward, True
+        return int(rng.random() * 2), int(rng.random() * 2), reward, False
+
+    def particles(self, p_left: float, n: int) -> ParticleBelief:
+        """``n`` particles with a fraction ``p_left`` of them tiger-left (deterministic)."""
+        k = int(round(_check_float("p_left", p_left, 0.0, 1.0) * n))
+        return ParticleBelief(np.r_[np.zeros(k, dtype=np.int64), np.ones(n - k, dtype=np.int64)])

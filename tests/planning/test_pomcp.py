@@ -4,14 +4,8 @@ import numpy as np
 import pytest
 
 from beliefplan.errors import InvalidInputError, ParameterRangeError
-from beliefplan.planning.pomcp import (
-    LISTEN,
-    OPEN_LEFT,
-    OPEN_RIGHT,
-    POUCT,
-    ParticleBelief,
-    TigerModel,
-)
+from beliefplan.planning.pomcp import POUCT, ParticleBelief
+from beliefplan.planning.tiger import LISTEN, OPEN_LEFT, OPEN_RIGHT, TigerModel
 
 GAMMA, ACC = 0.95, 0.85
 
