@@ -241,26 +241,7 @@ class Kitchen:
         plan = plan_action(action, obj, prm)
         noise_rng = self._probe_rng if rng is None else rng
         fault_rng = fault_generator(noise_rng) if self._faults.active else None
-        centre, yaw = self._place(obj)
-        n_steps = int(math.ceil(plan.duration / DT)) + 1
-        times, poses = sample_timeline(plan, KNOT_DT)
-        trajs, tips = {}, {}
-        for name, arm in self.arms.items():
-            kind = spec.tools.get(name)
-            if kind is None:
-                arm.detach()
-                trajs[name] = _hold(arm, n_steps)
-                continue
-            tips[name] = SPECS[kind].tip
-            hand_pos, hand_orn = _hand_path(poses[name], centre, yaw, tips[name])
-            trajs[name] = arm.plan(times, hand_pos, hand_orn, DT, n_steps, action)
-        for name, arm in self.arms.items():
-            arm.reset(trajs[name].q[0])
-            if name in spec.tools:
-                kind = spec.tools[name]
-                tool = self._tool_for(name, kind)
-                p.changeDynamics(tool, -1, mass=SPECS[kind].mass, physicsClientId=self.client)
-                arm.attach(tool)
+        trajs, tips, n_steps = self._stage(obj, spec, plan, action)
         contacts = _contacts(obj, spec, plan)
         link = CohesiveLink(obj, plan.gauge) if action == "split" else None
         hinge = BendHinge(obj) if action == "bend" else None
@@ -320,25 +301,7 @@ class Kitchen:
         spec = ActionSpec("press", {"right": "knife", **({"left": "fork"} if steady else {})},
                           ("right",), {}, "task knife press")
         plan = manipulation.press_plan(obj, steady)
-        centre, yaw = self._place(obj)
-        n_steps = int(math.ceil(plan.duration / DT)) + 1
-        times, poses = sample_timeline(plan, KNOT_DT)
-        trajs, tips = {}, {}
-        for name, arm in self.arms.items():
-            kind = spec.tools.get(name)
-            if kind is None:
-                trajs[name] = _hold(arm, n_steps)
-                continue
-            tips[name] = SPECS[kind].tip
-            hand_pos, hand_orn = _hand_path(poses[name], centre, yaw, tips[name])
-            trajs[name] = arm.plan(times, hand_pos, hand_orn, DT, n_steps, "cut")
-        for name, arm in self.arms.items():
-            arm.reset(trajs[name].q[0])
-            if name in spec.tools:
-                kind = spec.tools[name]
-                tool = self._tool_for(name, kind)
-                p.changeDynamics(tool, -1, mass=SPECS[kind].mass, physicsClientId=self.client)
-                arm.attach(tool)
+        trajs, tips, n_steps = self._stage(obj, spec, plan, "cut")
         state = copy.deepcopy(obj.state)  # the contact models write holes into it
         contacts = _contacts(obj, spec, plan)
         blade = manipulation._PeakForce(contacts["right"])
@@ -368,6 +331,34 @@ class Kitchen:
         depth, thick = blade.deepest, blade.contact.thickness
         reached = depth >= thick - 0.002 or (touched[0] and depth >= thick - TILT_ALLOWANCE)
         return blade.peak, bool(reached)
+
+    def _stage(self, obj: FoodObject, spec, plan, ik_action: str):
+        """Place the object, plan every arm's joint trajectory along the plan (the idle arm
+        holds its rest pose), put the arms at their start and hand them their tools.
+
+        Returns the trajectories, the tool-tip lengths of the working arms and the number
+        of physics steps. ``ik_action`` selects the IK settings (see :meth:`Arm.plan`).
+        """
+        centre, yaw = self._place(obj)  # also lets go of every tool
+        n_steps = int(math.ceil(plan.duration / DT)) + 1
+        times, poses = sample_timeline(plan, KNOT_DT)
+        trajs, tips = {}, {}
+        for name, arm in self.arms.items():
+            kind = spec.tools.get(name)
+            if kind is None:
+                trajs[name] = _hold(arm, n_steps)
+                continue
+            tips[name] = SPECS[kind].tip
+            hand_pos, hand_orn = _hand_path(poses[name], centre, yaw, tips[name])
+            trajs[name] = arm.plan(times, hand_pos, hand_orn, DT, n_steps, ik_action)
+        for name, arm in self.arms.items():
+            arm.reset(trajs[name].q[0])
+            if name in spec.tools:
+                kind = spec.tools[name]
+                tool = self._tool_for(name, kind)
+                p.changeDynamics(tool, -1, mass=SPECS[kind].mass, physicsClientId=self.client)
+                arm.attach(tool)
+        return trajs, tips, n_steps
 
     def _tool_for(self, arm: str, kind: str) -> int:
         tools = self.tools[kind]
