@@ -43,8 +43,6 @@ BLADE_BAND = 0.01
 SLICE_PUSH = 2.5
 #: Downward force of light sawing strokes, N.
 SAW_FORCE = 10.0
-#: Board friction coefficient of food without tack (wood, wet produce ~0.4-0.6).
-BOARD_FRICTION = 0.5
 #: Tack stress at full adhesiveness, Pa: soft cheese on steel or wood peels at ~0.5 kPa.
 TACK_STRESS = 0.6e3
 #: Accelerations a carried or turned object must follow, m/s^2.
