@@ -9,13 +9,20 @@ import warnings
 from pathlib import Path
 
 from beliefplan.errors import BeliefplanError
+from beliefplan.models import BACKENDS
 
 
 def _perception(args: argparse.Namespace) -> int:
     from beliefplan.dataset import DatasetConfig, load_or_generate
+    from beliefplan.models import LATENT_PROBES_PER_INSTANCE
     from beliefplan.perception.evaluate import format_table, perception_table
 
-    cfg = DatasetConfig(n_probes=args.probes, n_instances=args.instances, seed=args.seed)
+    probes = args.probes
+    if probes is None:  # the backend's default data set, for this many instances
+        probes = 941 if args.backend == "svr" else LATENT_PROBES_PER_INSTANCE * args.instances
+    cfg = DatasetConfig(n_probes=probes, n_instances=args.instances, seed=args.seed)
+    if args.backend != "svr":
+        return _latent_perception(args, cfg)
     quiet = args.json
     if args.no_cache:
         from beliefplan.dataset import generate
@@ -35,6 +42,19 @@ def _perception(args: argparse.Namespace) -> int:
     return 0
 
 
+def _latent_perception(args: argparse.Namespace, cfg) -> int:
+    from beliefplan.errors import InvalidInputError
+    from beliefplan.latent_report import format_report, latent_report
+
+    if args.no_cache:
+        raise InvalidInputError("--no-cache applies to the svr backend only (latent models are "
+                     "trained once and cached)")
+    rep = latent_report(args.backend, dataset=cfg, cache_dir=args.cache_dir,
+                        workers=args.workers, progress=not args.json)
+    print(json.dumps(rep) if args.json else format_report(rep))
+    return 0
+
+
 def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -44,6 +64,11 @@ def _run(args: argparse.Namespace) -> int:
 
     common = dict(workers=args.workers, progress=not args.json, cache_dir=args.cache_dir,
                   backend=args.backend)
+    if args.perception is not None:
+        if args.resume is not None:
+            raise InvalidInputError("--perception cannot change a recorded run; drop it "
+                                    "with --resume")
+        common["perception"] = args.perception
     if args.resume is None and args.task is None:
         raise InvalidInputError("run needs a task (food, salad or a spec file) or --resume DIR")
     seed = 0 if args.seed is None and args.resume is None else args.seed
@@ -152,7 +177,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="probe food in the simulated kitchen and print Table II (NRMSE of nu-SVR "
              "property regression per action and feature set)")
     perc.add_argument("--json", action="store_true", help="print the table as JSON only")
-    perc.add_argument("--probes", type=_positive_int, default=941, help="probes in the data set")
+    perc.add_argument("--backend", choices=BACKENDS, default="svr",
+                      help="svr: Table II of the nu-SVR; group-vae, latent-filter: the latent "
+                           "content's property MSE and spread probe by probe (trains and "
+                           "caches the model, minutes on the CPU)")
+    perc.add_argument("--probes", type=_positive_int, default=None,
+                      help="probes in the data set (default: 941 for svr, 4 per instance "
+                           "for the latent backends)")
     perc.add_argument("--instances", type=_positive_int, default=355, help="object instances")
     perc.add_argument("--seed", type=int, default=0)
     perc.add_argument("--workers", type=_positive_int, default=None,
@@ -190,6 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--resume", metavar="DIR", default=None,
                        help="continue the interrupted run in DIR (its config decides the "
                             "task and options; the summary equals an uninterrupted run's)")
+    run.add_argument("--perception", choices=BACKENDS, default=None,
+                     help="perception backend (default: svr, the paper's nu-SVR)")
     run.add_argument("--backend", choices=("local", "ray"), default="local",
                      help="trials on local processes or on Ray (extra: beliefplan[ray])")
     run.set_defaults(func=_run)

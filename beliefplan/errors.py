@@ -141,3 +141,7 @@ class SimulationError(BeliefplanError, RuntimeError):
 
 class CacheError(BeliefplanError, OSError):
     """A cached artefact could not be read or written."""
+
+
+class CheckpointError(BeliefplanError, ValueError):
+    """A saved model does not match the model it is loaded into (or is not one)."""

@@ -26,7 +26,15 @@ from beliefplan.errors import (
     UnknownNameError,
 )
 
-__all__ = ["DEFAULT_FEATURE_SETS", "FittedModels", "HeldOutInstance", "fit_models"]
+__all__ = ["BACKENDS", "DEFAULT_FEATURE_SETS", "FittedModels", "HeldOutInstance",
+           "default_dataset", "fit_models", "perception_settings"]
+
+#: Perception backends: the paper's nu-SVR and the two latent models (issue-named).
+BACKENDS = ("svr", "group-vae", "latent-filter")
+
+#: Probes per instance the latent backends' default data set holds: one per info action,
+#: so that every object offers the four-probe sequences the models train and report on.
+LATENT_PROBES_PER_INSTANCE = 4
 
 #: Feature set per info action: the best sets of ``beliefplan perception`` on the default
 #: data set (README, Table II). Fixed, because searching all seven sets per action costs
@@ -114,12 +122,20 @@ def _settings(given, defaults: dict, allowed: tuple, what: str) -> dict:
     return _jsonable({**defaults, **given}, what)
 
 
-def _code_fingerprint() -> str:
+_LATENT_MODULES = ("perception/latent.py", "perception/group_vae.py",
+                   "perception/latent_filter.py", "perception/nets.py",
+                   "perception/heads.py", "perception/kalman.py", "perception/signals.py",
+                   "perception/sequences.py", "perception/training.py")
+
+
+def _code_fingerprint(backend: str = "svr") -> str:
     """Hash of the modules that shape the fitted models (features, perception, categories)."""
     digest = hashlib.sha256()
     here = resources.files("beliefplan")
-    for rel in ("features.py", "perception/svr.py", "perception/base.py",
-                "belief/categories.py"):
+    mods = ("features.py", "perception/svr.py", "perception/base.py", "belief/categories.py")
+    if backend != "svr":
+        mods = ("perception/base.py", "belief/categories.py", *_LATENT_MODULES)
+    for rel in mods:
         f = here.joinpath(*rel.split("/"))
         digest.update(rel.encode())
         digest.update(f.read_bytes())
@@ -129,11 +145,80 @@ def _code_fingerprint() -> str:
 def _models_key(cfg, perception: dict, categories: dict) -> str:
     import sklearn
 
+    backend = perception.get("backend", "svr")
+    versions = {"sklearn": sklearn.__version__}
+    if backend != "svr":
+        import torch
+
+        versions["torch"] = torch.__version__
     blob = json.dumps({"dataset": cfg.key(), "perception": perception,
                        "categories": categories, "version": __version__,
-                       "sklearn": sklearn.__version__, "format": MODEL_FORMAT,
-                       "code": _code_fingerprint()}, sort_keys=True)
+                       **versions, "format": MODEL_FORMAT,
+                       "code": _code_fingerprint(backend)}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def perception_settings(perception) -> dict:
+    """The perception backend and its settings, filled with the defaults.
+
+    Parameters
+    ----------
+    perception : None, str or mapping
+        None: the nu-SVR; a backend name (:data:`BACKENDS`); or a mapping of settings,
+        with ``"backend"`` naming a latent backend (without it: nu-SVR settings
+        ``feature_sets``, ``nu_grid``, ``C_grid``, ``cv``).
+
+    Returns
+    -------
+    dict
+        Plain JSON values. For the nu-SVR, its settings (no ``"backend"`` key, so keys of
+        earlier runs stay valid); for a latent backend, ``"backend"`` and the perceiver's
+        constructor parameters.
+
+    Raises
+    ------
+    UnknownNameError
+        For an unknown backend or setting.
+    """
+    if isinstance(perception, str):
+        perception = {"backend": perception}
+    if perception is not None and not isinstance(perception, Mapping):
+        raise InvalidInputError(f"perception must be a backend name or a mapping of "
+                                f"settings; got {type(perception).__name__}")
+    given = dict(perception or {})
+    backend = given.pop("backend", "svr")
+    if backend not in BACKENDS:
+        raise UnknownNameError("perception backend", backend, BACKENDS)
+    if backend == "svr":
+        return _settings(given, {"feature_sets": DEFAULT_FEATURE_SETS}, _PERCEPTION_KEYS,
+                         "perception")
+    cls = _latent_class(backend)
+    defaults = {k: v for k, v in cls().get_params().items() if k != "progress"}
+    out = _settings(given, defaults, tuple(defaults), f"perception ({backend})")
+    return {"backend": backend, **out}
+
+
+def _latent_class(backend: str):
+    from beliefplan.perception.latent import GroupVAEPerceiver, LatentFilterPerceiver
+
+    return {"group-vae": GroupVAEPerceiver, "latent-filter": LatentFilterPerceiver}[backend]
+
+
+def default_dataset(perception=None):
+    """The data set a backend trains on by default.
+
+    The nu-SVR: the paper-sized :class:`~beliefplan.dataset.DatasetConfig` ``()`` (941
+    probes). The latent backends: the same 355 instances (the same objects, split and test
+    instances) with every instance probed once by each info action, so that sequences of
+    four probes exist.
+    """
+    from beliefplan.dataset import DatasetConfig
+
+    backend = perception_settings(perception).get("backend", "svr")
+    if backend == "svr":
+        return DatasetConfig()
+    base = DatasetConfig()
+    return DatasetConfig(n_probes=LATENT_PROBES_PER_INSTANCE * base.n_instances)
 
 
 def _save_models(models: FittedModels, path: Path) -> None:
@@ -196,11 +281,15 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     Parameters
     ----------
     dataset : DatasetConfig, optional
-        Default: :class:`~beliefplan.dataset.DatasetConfig` ``()`` (941 probes).
-    perception : mapping, optional
+        Default: :func:`default_dataset` of the backend.
+    perception : str or mapping, optional
+        The backend (:data:`BACKENDS`, default ``"svr"``) and its settings
+        (:func:`perception_settings`): for the nu-SVR,
         :class:`~beliefplan.perception.SVRPerceiver` settings (``feature_sets``, ``nu_grid``,
         ``C_grid``, ``cv``) over the defaults (``feature_sets`` =
-        :data:`DEFAULT_FEATURE_SETS`).
+        :data:`DEFAULT_FEATURE_SETS`); for ``"group-vae"`` and ``"latent-filter"`` the
+        constructor parameters of :class:`~beliefplan.perception.GroupVAEPerceiver` and
+        :class:`~beliefplan.perception.LatentFilterPerceiver`.
     categories : mapping, optional
         :func:`~beliefplan.belief.discover_categories` settings (``concentration``,
         ``max_components``, ``reg_covar``, ``random_state``).
@@ -225,13 +314,12 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     """
     from beliefplan.dataset import DatasetConfig, default_cache_dir, load_or_generate
 
+    perc = perception_settings(perception)
     if dataset is None:
-        dataset = DatasetConfig()
+        dataset = default_dataset(perc)
     if not isinstance(dataset, DatasetConfig):
         raise InvalidInputError(f"dataset must be a DatasetConfig; got {type(dataset).__name__}")
     cfg = dataset.resolved()
-    perc = _settings(perception, {"feature_sets": DEFAULT_FEATURE_SETS}, _PERCEPTION_KEYS,
-                     "perception")
     cats_kw = _settings(categories, _DEFAULT_CATEGORIES, _CATEGORY_KEYS, "categories")
     key = _models_key(cfg, perc, cats_kw)
     path = Path(cache_dir or default_cache_dir()) / f"models-{key}.pkl"
@@ -246,6 +334,12 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
 
     ds = load_or_generate(cfg, cache_dir=cache_dir, workers=workers, progress=progress)
     train = ds.subset(ds.train)
+    if "backend" in perc:
+        perceiver = _fit_latent(perc, train, progress)
+        cats = discover_categories(perceiver.oof_, **cats_kw)
+        models = FittedModels(perceiver, cats, _test_instances(ds), int(cfg.seed), key)
+        _cache(models, path)
+        return models
     fs = perc["feature_sets"]
     if isinstance(fs, Mapping):
         # the mapping may name actions the data set does not probe
@@ -264,8 +358,18 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     bar.update(1)
     bar.close()
     models = FittedModels(perceiver, cats, _test_instances(ds), int(cfg.seed), key)
+    _cache(models, path)
+    return models
+
+
+def _fit_latent(perc: dict, train, progress: bool):
+    settings = {k: v for k, v in perc.items() if k != "backend"}
+    perceiver = _latent_class(perc["backend"])(progress=progress, **settings)
+    return perceiver.fit(train.recordings, train.y, train.groups)
+
+
+def _cache(models: FittedModels, path: Path) -> None:
     try:
         _save_models(models, path)
     except OSError as exc:
-        warnings.warn(f"could not cache the fitted models at {path}: {exc}", stacklevel=2)
-    return models
+        warnings.warn(f"could not cache the fitted models at {path}: {exc}", stacklevel=3)

@@ -52,13 +52,14 @@ from beliefplan.errors import (
 from beliefplan.models import (
     _CATEGORY_KEYS,
     _DEFAULT_CATEGORIES,
-    _PERCEPTION_KEYS,
     DEFAULT_FEATURE_SETS,
     FittedModels,
     HeldOutInstance,
     _jsonable,
     _settings,
+    default_dataset,
     fit_models,
+    perception_settings,
 )
 from beliefplan.results import (
     BeliefSummary,
@@ -148,8 +149,12 @@ def _init_worker(*args) -> None:
     """A pool worker: Ctrl-C is the parent's to handle (one line, not a traceback per
     worker); then the same context as a serial run."""
     import signal
+    import sys
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if "torch" in sys.modules:  # a latent perceiver: one thread per worker process, so
+        # that N workers on N cores do not fight over them
+        sys.modules["torch"].set_num_threads(1)
     _init_context(*args)
 
 
@@ -188,15 +193,22 @@ def _run_job(job) -> TrialRecord:
     probe_rngs, rng = _trial_streams(seed, trial.index, max_steps)
     belief, history, actions, kinds = prior, [], [], []
     observations, beliefs = [], [BeliefSummary.of(prior)]
-    outcome = None
+    outcome, last_obs = None, None
+    sequential = getattr(perceiver, "sequential", False)
     try:
         for step in range(max_steps):
             action = planner.choose(belief, trial.subgoal, rng, history)
             actions.append(action)
             if table.kinds[table.action_index(action)] == "info":
                 rec = kitchen.probe(obj, action, rng=probe_rngs[step])
-                obs = perceiver.observe(rec)
-                belief = belief.update(obs)
+                if sequential:
+                    # the observation already holds this object's earlier probes: the
+                    # belief takes it once, from the prior, not on top of them
+                    obs = last_obs = perceiver.observe(rec, context=last_obs)
+                    belief = prior.update(obs)
+                else:
+                    obs = perceiver.observe(rec)
+                    belief = belief.update(obs)
                 history.append((action, obs))
                 kinds.append("info")
                 observations.append(ObservationSummary.of(obs))
@@ -295,7 +307,7 @@ def _observable_table(table, observable: Sequence[str]):
 def run_task(name, *, strategies=None, trials: int | None = None, seed: int = 0,
              rewards=None, workers: int | None = None, progress: bool = True,
              cache_dir: str | os.PathLike | None = None, dataset=None,
-             perception: Mapping | None = None, categories: Mapping | None = None,
+             perception: str | Mapping | None = None, categories: Mapping | None = None,
              rule: str = "bayes", prior: str = "uniform",
              planner_options: Mapping | None = None, max_steps: int | None = None,
              models: FittedModels | None = None, out: str | os.PathLike | None = None,
@@ -329,9 +341,17 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int = 0,
         Cache of the data set and the fitted models (default:
         :func:`beliefplan.dataset.default_cache_dir`).
     dataset : DatasetConfig, optional
-        The training data set (default: the paper-sized one).
-    perception, categories : mapping, optional
-        Settings of the regressors and of the haptic categories (see :func:`fit_models`).
+        The training data set (default: :func:`~beliefplan.models.default_dataset` of the
+        backend: the paper-sized one for the nu-SVR; the same instances with four probes
+        each for the latent backends).
+    perception : str or mapping, optional
+        The perception backend, ``"svr"`` (default), ``"group-vae"`` or
+        ``"latent-filter"``, or a mapping of its settings (with ``"backend"`` for a latent
+        one; see :func:`~beliefplan.models.fit_models`). A latent backend accumulates an
+        object's probes itself, so the belief is the prior updated with its newest
+        observation.
+    categories : mapping, optional
+        Settings of the haptic categories (see :func:`fit_models`).
     rule : {"bayes", "paper"}
         Belief update rule (:class:`~beliefplan.belief.MixtureBelief`).
     prior : {"uniform", "counts"}
@@ -647,15 +667,12 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
 
     fit_settings = {"dataset": None, "perception": None, "categories": None}
     if models is None:
-        from beliefplan.dataset import DatasetConfig
-
         models = fit_models(dataset, perception=perception, categories=categories,
                             cache_dir=cache_dir, workers=workers, progress=progress)
-        cfg = (DatasetConfig() if dataset is None else dataset).resolved()
+        cfg = (default_dataset(perception) if dataset is None else dataset).resolved()
         fit_settings = {
             "dataset": _jsonable(dataclasses.asdict(cfg), "dataset"),
-            "perception": _settings(perception, {"feature_sets": DEFAULT_FEATURE_SETS},
-                                    _PERCEPTION_KEYS, "perception"),
+            "perception": perception_settings(perception),
             "categories": _settings(categories, _DEFAULT_CATEGORIES, _CATEGORY_KEYS,
                                     "categories")}
     elif not isinstance(models, FittedModels):

@@ -33,6 +33,10 @@ class Observation:
         Its error covariance, symmetric positive definite.
     latent : numpy.ndarray, optional
         The raw latent code of models that have one (any shape, finite).
+    state : object, optional
+        The filter state of a sequential perceiver (one whose ``sequential`` is true):
+        pass this observation as ``context`` to its next ``observe`` on the same object.
+        Opaque; not validated.
 
     Raises
     ------
@@ -44,6 +48,7 @@ class Observation:
     mean: np.ndarray
     cov: np.ndarray
     latent: np.ndarray | None = None
+    state: object = None
 
     def __post_init__(self):
         if not isinstance(self.action, str) or not self.action:
@@ -147,7 +152,14 @@ class Perceiver(ABC):
     ``__init__`` only stores parameters; :meth:`fit` learns attributes whose names end
     in ``_`` and returns ``self``; :meth:`observe` before :meth:`fit` raises
     :class:`~beliefplan.errors.NotFittedError`.
+
+    A perceiver whose ``sequential`` is true accumulates evidence itself:
+    ``observe(recording, context=previous_observation)`` returns an estimate from all the
+    object's probes so far, so a belief takes only its newest observation.
     """
+
+    #: Whether observations accumulate the object's earlier probes (through ``context``).
+    sequential = False
 
     @abstractmethod
     def fit(self, recordings: Sequence[HapticRecording], y, groups=None) -> Perceiver:

@@ -1,0 +1,548 @@
+"""Latent perceivers: the Sequential Group VAE and the Latent Filter as :class:`Perceiver`s.
+
+Both learn a latent code from the haptic signals themselves (no labels), accumulating an
+object's probes one by one; a small regression head maps the accumulated content to the six
+properties. An observation's covariance is the head's spread over draws from the latent
+posterior plus the head's out-of-fold residual covariance after as many probes. Fitted
+models save to and load from checkpoints (state dicts, configuration, package version).
+"""
+
+from __future__ import annotations
+
+import warnings
+from abc import abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from beliefplan import __version__
+from beliefplan.errors import CheckpointError, InvalidInputError, ParameterRangeError
+from beliefplan.perception.base import (
+    Observation,
+    Perceiver,
+    check_fit_inputs,
+    check_is_fitted,
+)
+from beliefplan.perception.group_vae import SequentialGroupVAE
+from beliefplan.perception.heads import PropertyHead, out_of_fold
+from beliefplan.perception.kalman import accumulate, kalman_update
+from beliefplan.perception.latent_filter import LatentFilter
+from beliefplan.perception.nets import conv_lengths, seeded
+from beliefplan.perception.sequences import evaluation_sequences
+from beliefplan.perception.signals import SignalShaper
+from beliefplan.perception.training import train_sequences
+from beliefplan.properties import N_PROPERTIES
+from beliefplan.recording import HapticRecording
+
+CHECKPOINT_FORMAT = 1
+
+#: Added to each residual covariance's diagonal (a standard deviation of 0.01).
+COV_JITTER = 1e-4
+
+#: The shortest signal the supplement's four convolutions accept.
+MIN_LENGTH = next(t for t in range(1, 1000) if conv_lengths(t)[-1] >= 1)
+
+#: Sequences encoded at once (bounds the memory of inference over a whole data set).
+_CHUNK = 128
+
+
+@dataclass(frozen=True, eq=False)
+class LatentState:
+    """Where a sequential perceiver stands on one object after some probes.
+
+    Attributes
+    ----------
+    backend : str
+    steps : int
+        Probes folded in.
+    arrays : tuple of numpy.ndarray
+        The backend's filter state.
+    """
+
+    backend: str
+    steps: int
+    arrays: tuple
+
+
+def _check_range(name, value, low, high=None, integer=True):
+    ok_type = isinstance(value, int | np.integer) and not isinstance(value, bool) if integer \
+        else isinstance(value, int | float | np.number) and not isinstance(value, bool)
+    if not ok_type or value < low or (high is not None and value > high):
+        raise ParameterRangeError(name, value, low, high if high is not None else float("inf"))
+
+
+class LatentPerceiver(Perceiver):
+    """Shared fit, observe and checkpoint logic; subclasses supply the network.
+
+    Parameters
+    ----------
+    length : int
+        Samples per probe after resampling.
+    epochs, batch_size : int
+    lr : float
+        Adam's learning rate.
+    max_len : int
+        Longest training sequence (probes of one object).
+    n_samples : int
+        Latent draws for the covariance of an observation.
+    cv : int
+        Grouped folds for the head's out-of-fold residuals.
+    seed : int
+    progress : bool
+        A progress bar while training.
+    """
+
+    sequential = True
+    backend = ""
+
+    def __init__(self, length=256, epochs=20, batch_size=32, lr=1e-3, max_len=4,
+                 n_samples=64, cv=5, seed=0, progress=False):
+        self.length, self.epochs, self.batch_size, self.lr = length, epochs, batch_size, lr
+        self.max_len, self.n_samples, self.cv, self.seed = max_len, n_samples, cv, seed
+        self.progress = progress
+
+    # ------------------------------------------------------------------ per backend
+    @abstractmethod
+    def _make_model(self, n_channels: int, length: int, action_dim: int,
+                    n_labels: int) -> torch.nn.Module:
+        """The untrained network."""
+
+    @abstractmethod
+    def _encode(self, x: torch.Tensor, a: torch.Tensor, mask: torch.Tensor) -> tuple:
+        """Content and style (mean, variance) after each probe, each ``B x L x d``."""
+
+    @abstractmethod
+    def _initial(self) -> tuple:
+        """The filter state before any probe (numpy arrays)."""
+
+    @abstractmethod
+    def _step(self, arrays: tuple, x: torch.Tensor, a: torch.Tensor) -> tuple:
+        """One probe: ``(new arrays, content mean (d,), content variance (d,))``."""
+
+    def _uses_labels(self) -> bool:
+        return False
+
+    # ------------------------------------------------------------------ fitting
+    def _check_params(self):
+        _check_range("length", self.length, MIN_LENGTH)
+        for name in ("epochs", "batch_size", "n_samples"):
+            _check_range(name, getattr(self, name), 1 if name != "batch_size" else 2)
+        _check_range("max_len", self.max_len, 1)
+        _check_range("cv", self.cv, 2)
+        _check_range("lr", self.lr, 1e-8, 1.0, integer=False)
+
+    def fit(self, recordings: Sequence[HapticRecording], y, groups=None,
+            labels=None) -> LatentPerceiver:
+        """Learn the latent model from sequences of probes of the same objects, then the
+        property head on the accumulated content.
+
+        Parameters
+        ----------
+        recordings : sequence of HapticRecording, length n
+            From any source; probes of one object share a ``groups`` id.
+        y : array_like, shape (n, 6)
+            Property labels (only the head uses them).
+        groups : array_like, shape (n,), optional
+            Object id of each recording; sequences are drawn within an object. Default:
+            every recording its own object (no accumulation to learn).
+        labels : array_like, shape (n,), optional
+            Class labels for a learned prior (the Latent Filter's); default: the distinct
+            rows of ``y`` (categories, when ``y`` holds category labels).
+
+        Returns
+        -------
+        self
+        """
+        self._check_params()
+        recs, y, groups = check_fit_inputs(recordings, y, groups)
+        if labels is None:
+            _, labels = np.unique(np.round(y, 9), axis=0, return_inverse=True)
+        else:
+            labels = np.asarray(labels)
+            if labels.shape != (len(recs),):
+                raise InvalidInputError(f"labels must have shape ({len(recs)},); got shape "
+                                        f"{labels.shape}")
+            _, labels = np.unique(labels, return_inverse=True)
+        labels = labels.reshape(-1).astype(np.int64)
+        n_groups = len(np.unique(groups))
+        if n_groups < self.cv:
+            raise InvalidInputError(f"need at least cv={self.cv} objects (distinct groups); "
+                                    f"got {n_groups}")
+        self.shaper_ = SignalShaper(self.length).fit(recs)
+        x = self.shaper_.signals(recs)
+        a = self.shaper_.action_codes(recs)
+        acts = np.array([r.action for r in recs])
+        self.actions_ = self.shaper_.actions_
+        self.dims_ = (x.shape[2], x.shape[1], a.shape[1], int(labels.max()) + 1)
+        with seeded(self.seed):
+            self.model_ = self._make_model(*self.dims_)
+        self.loss_history_ = train_sequences(
+            self.model_, x, a, groups, acts, epochs=self.epochs, batch_size=self.batch_size,
+            lr=self.lr, seed=self.seed, max_len=self.max_len,
+            labels=labels if self._uses_labels() else None,
+            present=self.shaper_.present(recs), progress=self.progress,
+            desc=f"training {self.backend}")
+        self._fit_head(x, a, y, groups, acts)
+        return self
+
+    def _fit_head(self, x, a, y, groups, acts):
+        rng = np.random.default_rng(np.random.SeedSequence([self.seed, 12]))
+        n = len(x)
+        # every probe alone, then each object's probes accumulated in random orders
+        single = np.arange(n)[:, None]
+        idx, mask = evaluation_sequences(groups, acts, rng, per_object=3, length=self.max_len)
+        c1, _, _, _ = self.encode(x[single], a[single], np.ones((n, 1), dtype=bool))
+        cs, _, _, _ = self.encode(x[idx], a[idx], mask)
+        steps = np.broadcast_to(np.arange(1, self.max_len + 1), mask.shape)
+        keep = mask & (steps >= 2)
+        z = np.concatenate([c1[:, 0], cs[keep]])
+        rows = np.concatenate([np.arange(n), idx[keep]])
+        k = np.concatenate([np.ones(n, dtype=int), steps[keep]])
+        target, grp = y[rows], groups[rows]
+        self.head_ = PropertyHead(seed=self.seed).fit(z, target)
+        oof = out_of_fold(z, target, grp, self.cv, seed=self.seed)
+        resid = oof - target
+        eye = COV_JITTER * np.eye(N_PROPERTIES)
+        self.resid_cov_ = np.stack([resid[k == s].T @ resid[k == s] / max((k == s).sum(), 1)
+                                    + eye for s in range(1, self.max_len + 1)])
+        self.cov_, self.oof_, self.oof_index_ = {}, {}, {}
+        for act in self.actions_:
+            sel = np.flatnonzero(acts == act)
+            r = resid[sel]
+            self.cov_[act] = r.T @ r / len(sel) + eye
+            self.oof_[act] = oof[sel]
+            self.oof_index_[act] = sel
+        d = c1.shape[-1]
+        self.eps_ = np.random.default_rng(np.random.SeedSequence([self.seed, 13])) \
+            .standard_normal((self.n_samples, d))
+
+    # ------------------------------------------------------------------ inference
+    def encode(self, x: np.ndarray, a: np.ndarray, mask: np.ndarray) -> tuple:
+        """Content and style posteriors after each probe of each sequence.
+
+        Parameters
+        ----------
+        x : numpy.ndarray, shape (B, L, T, C)
+            Shaped signals (``shaper_.signals``).
+        a : numpy.ndarray, shape (B, L, action_dim)
+        mask : numpy.ndarray of bool, shape (B, L)
+
+        Returns
+        -------
+        content_mean, content_var : numpy.ndarray, shape (B, L, d_content)
+            After probes 1..t.
+        style_mean, style_var : numpy.ndarray, shape (B, L, d_style)
+            Of probe t (the Latent Filter: the filtered z).
+        """
+        outs = []
+        self.model_.eval()
+        with torch.no_grad():
+            for s in range(0, len(x), _CHUNK):
+                res = self._encode(torch.as_tensor(x[s:s + _CHUNK]),
+                                   torch.as_tensor(a[s:s + _CHUNK]),
+                                   torch.as_tensor(mask[s:s + _CHUNK]))
+                outs.append([np.asarray(v, dtype=float) for v in res])
+        return tuple(np.concatenate([o[i] for o in outs]) for i in range(4))
+
+    def observe(self, recording: HapticRecording, context: Observation | None = None
+                ) -> Observation:
+        """Perceive one probe, folding in the earlier probes of the same object.
+
+        Parameters
+        ----------
+        recording : HapticRecording
+        context : Observation, optional
+            This perceiver's previous observation of the same object (none: the first).
+
+        Returns
+        -------
+        Observation
+            ``mean`` the head's estimate from the accumulated content (in [0, 1]^6),
+            ``cov`` the spread of the head over latent draws (clipped to [0, 1]) plus the
+            residual covariance after as many probes; ``latent`` the content
+            mean and variance, shape (2, d); ``state`` the context for the next probe.
+
+        Raises
+        ------
+        NotFittedError
+            Before :meth:`fit`.
+        UnknownNameError
+            For an action that was not fitted.
+        InvalidInputError
+            For a context that is not one of this backend's observations.
+        """
+        check_is_fitted(self, ["head_"])
+        if context is None:
+            state = LatentState(self.backend, 0, self._initial())
+        else:
+            state = getattr(context, "state", None)
+            if not isinstance(state, LatentState) or state.backend != self.backend:
+                raise InvalidInputError(
+                    f"context must be an Observation returned by this {self.backend} "
+                    f"perceiver; got {type(context).__name__}")
+        x = torch.as_tensor(self.shaper_.signals([recording]))
+        a = torch.as_tensor(self.shaper_.action_codes([recording]))
+        self.model_.eval()
+        with torch.no_grad():
+            arrays, mean, var = self._step(state.arrays, x, a)
+        steps = state.steps + 1
+        # properties live in [0, 1]: far-out latent draws must not extrapolate the head
+        est = np.clip(self.head_.predict(mean), 0.0, 1.0)
+        draws = np.clip(self.head_.predict(mean + np.sqrt(var) * self.eps_), 0.0, 1.0)
+        spread = np.cov(draws, rowvar=False) if len(draws) > 1 else 0.0
+        cov = spread + self.resid_cov_[min(steps, len(self.resid_cov_)) - 1]
+        return Observation(recording.action, est, cov, latent=np.stack([mean, var]),
+                           state=LatentState(self.backend, steps, arrays))
+
+    def observe_sequence(self, recordings: Sequence[HapticRecording]) -> list[Observation]:
+        """Observations after each probe of one object's probes, in order."""
+        out, ctx = [], None
+        for r in recordings:
+            ctx = self.observe(r, context=ctx)
+            out.append(ctx)
+        return out
+
+    def predict_content(self, content_mean: np.ndarray) -> np.ndarray:
+        """The head's property estimates, shape ``(..., 6)``, for content ``(..., d)``."""
+        check_is_fitted(self, ["head_"])
+        return self.head_.predict(content_mean)
+
+    # ------------------------------------------------------------------ checkpoints
+    def _checkpoint(self) -> dict:
+        check_is_fitted(self, ["head_"])
+        t = lambda v: torch.as_tensor(np.asarray(v, dtype=float))  # noqa: E731
+        return {
+            "format": CHECKPOINT_FORMAT, "package": "beliefplan", "version": __version__,
+            "backend": self.backend, "params": self.get_params(), "dims": list(self.dims_),
+            "model": self.model_.state_dict(), "head": self.head_.state(),
+            "shaper": self.shaper_.state(), "loss_history": list(self.loss_history_),
+            "arrays": {"resid_cov": t(self.resid_cov_), "eps": t(self.eps_),
+                       "cov": {k: t(v) for k, v in self.cov_.items()},
+                       "oof": {k: t(v) for k, v in self.oof_.items()},
+                       "oof_index": {k: torch.as_tensor(v) for k, v in self.oof_index_.items()}},
+        }
+
+    def _restore(self, ck: dict, source: str) -> None:
+        self.dims_ = tuple(int(v) for v in ck["dims"])
+        with seeded(self.seed):
+            self.model_ = self._make_model(*self.dims_)
+        try:
+            self.model_.load_state_dict(ck["model"])
+        except RuntimeError as exc:
+            first = str(exc).strip().splitlines()
+            raise CheckpointError(f"checkpoint {source} does not match the {self.backend} "
+                                  f"model built from its parameters: "
+                                  f"{' '.join(s.strip() for s in first[:3])}") from None
+        self.model_.eval()
+        self.head_ = PropertyHead.from_state(ck["head"])
+        self.shaper_ = SignalShaper.from_state(ck["shaper"])
+        self.actions_ = self.shaper_.actions_
+        self.loss_history_ = list(ck["loss_history"])
+        arr = ck["arrays"]
+        self.resid_cov_ = arr["resid_cov"].numpy()
+        self.eps_ = arr["eps"].numpy()
+        self.cov_ = {k: v.numpy() for k, v in arr["cov"].items()}
+        self.oof_ = {k: v.numpy() for k, v in arr["oof"].items()}
+        self.oof_index_ = {k: v.numpy() for k, v in arr["oof_index"].items()}
+
+    def save(self, path) -> None:
+        """Write a checkpoint (``torch.save`` of state dicts, parameters and version)."""
+        torch.save(self._checkpoint(), Path(path))
+
+    @classmethod
+    def load(cls, path) -> LatentPerceiver:
+        """A fitted perceiver from :meth:`save`'s checkpoint.
+
+        Raises
+        ------
+        CheckpointError
+            When the file is not a beliefplan checkpoint, holds another backend, or its
+            weights do not fit the model its parameters describe.
+        """
+        path = Path(path)
+        try:
+            ck = torch.load(path, weights_only=True)
+        except FileNotFoundError:
+            raise CheckpointError(f"checkpoint {path} does not exist") from None
+        except Exception as exc:  # any unreadable file: one clear message
+            raise CheckpointError(f"checkpoint {path} cannot be read: {exc}") from None
+        return cls._from_checkpoint(ck, str(path))
+
+    @classmethod
+    def _from_checkpoint(cls, ck, source: str) -> LatentPerceiver:
+        if not isinstance(ck, dict) or ck.get("package") != "beliefplan":
+            raise CheckpointError(f"checkpoint {source} is not a beliefplan checkpoint")
+        if ck.get("format") != CHECKPOINT_FORMAT:
+            raise CheckpointError(f"checkpoint {source} has format {ck.get('format')!r}; "
+                                  f"this version reads format {CHECKPOINT_FORMAT}")
+        backend = ck.get("backend")
+        target = cls if cls.backend else _BACKENDS.get(backend)
+        if target is None or target.backend != backend:
+            raise CheckpointError(f"checkpoint {source} holds a {backend!r} model; expected "
+                                  f"{cls.backend or 'a latent backend'!r}")
+        if ck.get("version") != __version__:
+            warnings.warn(f"checkpoint {source} was written by beliefplan {ck.get('version')}"
+                          f"; this is {__version__}", stacklevel=3)
+        try:
+            obj = target(**ck["params"])
+        except TypeError as exc:
+            raise CheckpointError(f"checkpoint {source} has parameters this "
+                                  f"{backend} model does not take: {exc}") from None
+        obj._restore(ck, source)
+        return obj
+
+    # pickling (model caches, worker processes) goes through the checkpoint
+    def __getstate__(self):
+        if not hasattr(self, "head_"):
+            return {"params": self.get_params()}
+        return {"checkpoint": self._checkpoint()}
+
+    def __setstate__(self, state):
+        if "checkpoint" not in state:
+            self.__init__(**state["params"])
+            return
+        ck = state["checkpoint"]
+        self.__init__(**ck["params"])
+        self._restore(ck, "(pickled)")
+
+
+class GroupVAEPerceiver(LatentPerceiver):
+    """The Sequential Group VAE with a property head on its content.
+
+    Parameters
+    ----------
+    content_dim, style_dim : int
+        Latent sizes (the supplement: 10 and 10; ``style_dim=0``: the standard sequential
+        VAE with one latent space).
+    beta_c, beta_s, beta_nll : float
+        The supplement's 0.0033, 0.0165 and 0.5.
+    accumulate : {"context", "kalman"}
+        How probes accumulate: the learned context update, or a Kalman filter over a static
+        latent state fed with each probe's context-free encoding (filterpy).
+    length, epochs, batch_size, lr, max_len, n_samples, cv, seed, progress
+        See :class:`LatentPerceiver`.
+    """
+
+    backend = "group-vae"
+
+    def __init__(self, content_dim=10, style_dim=10, beta_c=0.0033, beta_s=0.0165,
+                 beta_nll=0.5, accumulate="context", length=256, epochs=20, batch_size=32,
+                 lr=1e-3, max_len=4, n_samples=64, cv=5, seed=0, progress=False):
+        super().__init__(length, epochs, batch_size, lr, max_len, n_samples, cv, seed,
+                         progress)
+        self.content_dim, self.style_dim = content_dim, style_dim
+        self.beta_c, self.beta_s, self.beta_nll = beta_c, beta_s, beta_nll
+        self.accumulate = accumulate
+
+    def _check_params(self):
+        super()._check_params()
+        _check_range("content_dim", self.content_dim, 1)
+        _check_range("style_dim", self.style_dim, 0)
+        if self.accumulate not in ("context", "kalman"):
+            raise InvalidInputError(f"accumulate must be 'context' or 'kalman'; got "
+                                    f"{self.accumulate!r}")
+
+    def _make_model(self, n_channels, length, action_dim, n_labels):
+        return SequentialGroupVAE(n_channels, length, action_dim, self.content_dim,
+                                  self.style_dim, beta_c=self.beta_c, beta_s=self.beta_s,
+                                  beta_nll=self.beta_nll)
+
+    def _encode(self, x, a, mask):
+        if self.accumulate == "context":
+            c_mu, c_lv, s_mu, s_lv = self.model_.infer(x, mask)
+            return c_mu, c_lv.exp(), s_mu, s_lv.exp()
+        b, n = x.shape[:2]
+        one = torch.ones(b * n, 1, dtype=torch.bool)
+        c_mu, c_lv, s_mu, s_lv = self.model_.infer(x.reshape(b * n, 1, *x.shape[2:]), one)
+        shape = (b, n, -1)
+        m, v = accumulate(c_mu.reshape(shape).numpy().astype(float),
+                          c_lv.exp().reshape(shape).numpy().astype(float), mask.numpy())
+        return m, v, s_mu.reshape(shape), s_lv.exp().reshape(shape)
+
+    def _initial(self):
+        d = self.content_dim
+        if self.accumulate == "kalman":
+            return (np.zeros(d), np.eye(d))
+        return (np.zeros(d), np.zeros(d))  # mean and log-variance of N(0, I)
+
+    def _step(self, arrays, x, a):
+        feats = self.model_.conv(x)
+        if self.accumulate == "kalman":
+            zero = torch.zeros(1, self.content_dim)
+            (m, lv), _ = self.model_.step(feats, zero, zero)
+            mean, cov = kalman_update(arrays[0], arrays[1], m[0].double().numpy(),
+                                      lv[0].exp().double().numpy())
+            return (mean, cov), mean, np.diag(cov).copy()
+        prev_m = torch.as_tensor(arrays[0], dtype=torch.float32)[None]
+        prev_lv = torch.as_tensor(arrays[1], dtype=torch.float32)[None]
+        (m, lv), _ = self.model_.step(feats, prev_m, prev_lv)
+        m, lv = m[0].double().numpy(), lv[0].double().numpy()
+        return (m, lv), m, np.exp(lv)
+
+
+class LatentFilterPerceiver(LatentPerceiver):
+    """The Latent Filter with a property head on its indirectly observable y.
+
+    Parameters
+    ----------
+    y_dim, z_dim : int
+        Sizes of the indirectly and directly observable latents.
+    hierarchical_prior : bool
+        Learn p(y | a, label) from ``fit``'s labels (training only).
+    beta_start, beta_end, beta_nll : float
+        The annealed KL weight (the paper: 5e-3 to 1e-1) and the likelihood's beta.
+    length, epochs, batch_size, lr, max_len, n_samples, cv, seed, progress
+        See :class:`LatentPerceiver`.
+    """
+
+    backend = "latent-filter"
+
+    def __init__(self, y_dim=10, z_dim=10, hierarchical_prior=True, beta_start=5e-3,
+                 beta_end=1e-1, beta_nll=0.5, length=256, epochs=20, batch_size=32,
+                 lr=1e-3, max_len=4, n_samples=64, cv=5, seed=0, progress=False):
+        super().__init__(length, epochs, batch_size, lr, max_len, n_samples, cv, seed,
+                         progress)
+        self.y_dim, self.z_dim = y_dim, z_dim
+        self.hierarchical_prior = hierarchical_prior
+        self.beta_start, self.beta_end, self.beta_nll = beta_start, beta_end, beta_nll
+
+    def _check_params(self):
+        super()._check_params()
+        _check_range("y_dim", self.y_dim, 1)
+        _check_range("z_dim", self.z_dim, 1)
+
+    def _uses_labels(self):
+        return bool(self.hierarchical_prior)
+
+    def _make_model(self, n_channels, length, action_dim, n_labels):
+        return LatentFilter(n_channels, length, action_dim, self.y_dim, self.z_dim,
+                            n_labels=n_labels if self.hierarchical_prior else 0,
+                            beta_start=self.beta_start, beta_end=self.beta_end,
+                            beta_nll=self.beta_nll)
+
+    def _encode(self, x, a, mask):
+        y_mu, y_lv, z_mu, z_lv = self.model_.infer(x, a, mask)
+        return y_mu, y_lv.exp(), z_mu, z_lv.exp()
+
+    def _initial(self):
+        h, c, z, a = self.model_.initial_state(1)
+        return tuple(v.numpy() for v in (h, c, z, a))
+
+    def _step(self, arrays, x, a):
+        state = tuple(torch.as_tensor(v) for v in arrays)
+        meas = self.model_.measurement(x)
+        *_, new = self.model_.filter_step(state, meas, a, stochastic=False)
+        y_mu, y_lv = self.model_.content(new)
+        return (tuple(v.numpy().copy() for v in new), y_mu[0].double().numpy(),
+                y_lv[0].exp().double().numpy())
+
+
+_BACKENDS = {c.backend: c for c in (GroupVAEPerceiver, LatentFilterPerceiver)}
+
+
+def load_perceiver(path) -> LatentPerceiver:
+    """A fitted latent perceiver of whichever backend the checkpoint holds."""
+    return LatentPerceiver.load(path)

@@ -1,0 +1,273 @@
+"""The latent perceivers on recordings built by hand (any source, not only the kitchen):
+shapes, batch-equals-stacked, seeded determinism, checkpoints, errors, accumulation."""
+
+import pickle
+
+import numpy as np
+import pytest
+import torch
+
+from beliefplan.errors import (
+    CheckpointError,
+    InvalidInputError,
+    NotFittedError,
+    ParameterRangeError,
+    RecordingError,
+    UnknownNameError,
+)
+from beliefplan.perception import GroupVAEPerceiver, LatentFilterPerceiver, load_perceiver
+from beliefplan.perception.base import Observation
+from beliefplan.perception.group_vae import SequentialGroupVAE
+from beliefplan.perception.kalman import accumulate, kalman_update
+from beliefplan.perception.latent import MIN_LENGTH
+from beliefplan.perception.latent_filter import LatentFilter
+from beliefplan.perception.nets import ConvDecoder, ConvEncoder, product_of_gaussians, seeded
+from beliefplan.perception.sequences import evaluation_sequences, training_sequences
+from beliefplan.perception.signals import SignalShaper, resample
+from beliefplan.recording import HapticRecording
+
+CHANNELS = ("right.D1.fx", "right.D1.fy", "right.D1.fz", "right.C1.z")
+TINY = dict(length=MIN_LENGTH, epochs=2, batch_size=16, n_samples=16, cv=3)
+
+
+def _recording(rng, props, action, n=None):
+    """A press (action 'press') or a slide ('slide'): force rises with the hardness, rings
+    at a frequency set by the elasticity; the slide adds friction from the adhesiveness."""
+    n = n or int(rng.integers(200, 320))
+    t = np.linspace(0.0, 1.0, n)
+    hard, elast, adh = props[0], props[2], props[5]
+    fz = hard * t + 0.05 * np.sin(2 * np.pi * (3 + 10 * elast) * t)
+    fx = (adh * t if action == "slide" else 0.01 * t) + 0.0 * t
+    data = np.stack([fx, 0.02 * np.sin(5 * t), fz, -0.02 * t], axis=1)
+    data = data + 0.01 * rng.standard_normal(data.shape)
+    speed = 0.02 * (1 + 0.05 * rng.uniform(-1, 1))
+    return HapticRecording(data, CHANNELS, 100.0, action, {"speed": speed})
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    """30 objects of 3 classes, each probed by both actions, as a user's own data."""
+    rng = np.random.default_rng(7)
+    protos = np.array([[0.2, 0.5, 0.8, 0.4, 0.3, 0.1], [0.8, 0.2, 0.3, 0.6, 0.7, 0.2],
+                       [0.5, 0.7, 0.5, 0.2, 0.1, 0.9]])
+    recs, y, groups = [], [], []
+    for obj in range(30):
+        p = protos[obj % 3]
+        for action in ("press", "slide"):
+            recs.append(_recording(rng, np.clip(p + 0.03 * rng.standard_normal(6), 0, 1),
+                                   action))
+            y.append(p)
+            groups.append(obj)
+    return recs, np.array(y), np.array(groups)
+
+
+@pytest.fixture(scope="module")
+def fitted(synthetic):
+    recs, y, groups = synthetic
+    return {
+        "group-vae": GroupVAEPerceiver(**TINY).fit(recs, y, groups),
+        "kalman": GroupVAEPerceiver(accumulate="kalman", **TINY).fit(recs, y, groups),
+        "latent-filter": LatentFilterPerceiver(**TINY).fit(recs, y, groups),
+    }
+
+
+# ---------------------------------------------------------------------- signals, sequences
+def test_resample_keeps_the_ends_and_the_shape():
+    data = np.arange(10.0)[:, None] * np.array([1.0, -2.0])
+    out = resample(data, 37)
+    assert out.shape == (37, 2)
+    np.testing.assert_allclose(out[[0, -1]], data[[0, -1]])
+    np.testing.assert_allclose(np.diff(out[:, 0]), 9 / 36)
+
+
+def test_shaper_standardizes_and_zero_fills_missing_channels(synthetic):
+    recs = synthetic[0]
+    sh = SignalShaper(64).fit(recs)
+    x = sh.signals(recs)
+    assert x.shape == (len(recs), 64, len(CHANNELS)) and x.dtype == np.float32
+    np.testing.assert_allclose(x.reshape(-1, 4).mean(0), 0.0, atol=1e-5)
+    # a recording with only two of the channels reads zero (the mean) on the other two
+    part = HapticRecording(recs[0].data[:, :2], CHANNELS[:2], 100.0, "press", {})
+    z = sh.signals([part])[0]
+    assert np.all(z[:, 2:] == 0.0) and np.allclose(z[:, :2], x[0, :, :2], atol=1e-5)
+    codes = sh.action_codes(recs[:2])
+    assert codes.shape == (2, 3)  # press, slide one-hot + speed
+    np.testing.assert_array_equal(codes[:, :2], [[1, 0], [0, 1]])
+
+
+def test_shaper_errors_name_the_problem(synthetic):
+    sh = SignalShaper(64).fit(synthetic[0])
+    other = HapticRecording(np.zeros((20, 1)), ("left.D1.fx",), 100.0, "press", {})
+    with pytest.raises(RecordingError, match="none of the 4 channels"):
+        sh.signals([other])
+    unknown = HapticRecording(np.zeros((20, 4)), CHANNELS, 100.0, "shake", {})
+    with pytest.raises(UnknownNameError, match="shake"):
+        sh.action_codes([unknown])
+
+
+def test_training_sequences_follow_algorithm_1():
+    groups = np.repeat(np.arange(5), 4)
+    actions = np.tile(np.array(["a", "b", "c", "d"]), 5)
+    idx, mask = training_sequences(groups, actions, np.random.default_rng(0))
+    assert idx.shape == (20, 4) and mask.all()
+    assert sorted(idx[:, 0].tolist()) == list(range(20))  # every probe starts one sequence
+    for row in idx:
+        assert len(set(groups[row])) == 1  # one object
+        assert len(set(actions[row])) == 4  # one probe per action
+    # an object with two actions gives a masked row of two
+    idx, mask = training_sequences(np.array([0, 0, 1]), np.array(["a", "b", "a"]),
+                                   np.random.default_rng(0))
+    assert mask.sum(1).tolist() in ([2, 2, 1], [2, 1, 2], [1, 2, 2])
+
+
+def test_evaluation_sequences_shapes():
+    groups = np.repeat(np.arange(3), 2)
+    actions = np.tile(np.array(["a", "b"]), 3)
+    idx, mask = evaluation_sequences(groups, actions, np.random.default_rng(1), per_object=4,
+                                     length=4)
+    assert idx.shape == (12, 4) and mask.sum(1).tolist() == [2] * 12
+
+
+# ---------------------------------------------------------------------- torch modules
+def test_conv_encoder_decoder_batch_shapes():
+    with seeded(0):
+        enc = ConvEncoder(3, 256).eval()
+        dec = ConvDecoder(5, 3, 256).eval()
+    x = torch.randn(2, 4, 256, 3, generator=torch.Generator().manual_seed(0))
+    assert enc(x).shape == (2, 4, enc.out_dim)
+    mean, logvar = dec(torch.randn(2, 4, 5))
+    assert mean.shape == logvar.shape == (2, 4, 256, 3)
+
+
+@pytest.mark.parametrize("kind", ["group-vae", "latent-filter"])
+def test_a_batch_equals_the_stacked_single_items(kind):
+    gen = torch.Generator().manual_seed(3)
+    x = torch.randn(5, 3, MIN_LENGTH, 4, generator=gen)
+    a = torch.randn(5, 3, 2, generator=gen)
+    with seeded(1):
+        model = (SequentialGroupVAE(4, MIN_LENGTH, 2) if kind == "group-vae"
+                 else LatentFilter(4, MIN_LENGTH, 2)).eval()
+    with torch.no_grad():
+        args = (x, None) if kind == "group-vae" else (x, a)
+        batch = model.infer(*args)
+        for i in range(5):
+            one = model.infer(x[i:i + 1], None) if kind == "group-vae" else \
+                model.infer(x[i:i + 1], a[i:i + 1])
+            for b, o in zip(batch, one, strict=True):
+                torch.testing.assert_close(b[i:i + 1], o, rtol=1e-5, atol=1e-5)
+
+
+def test_losses_are_finite_and_differentiable():
+    gen = torch.Generator().manual_seed(4)
+    x = torch.randn(3, 2, MIN_LENGTH, 4, generator=gen)
+    a = torch.randn(3, 2, 2, generator=gen)
+    mask = torch.tensor([[True, True], [True, False], [True, True]])
+    for model in (SequentialGroupVAE(4, MIN_LENGTH, 2), SequentialGroupVAE(4, MIN_LENGTH, 2,
+                  style_dim=0), LatentFilter(4, MIN_LENGTH, 2, n_labels=2)):
+        loss = model.sequence_loss(x, a, mask, gen, labels=torch.tensor([0, 1, 0]))
+        assert torch.isfinite(loss)
+        loss.backward()
+        assert all(p.grad is not None for p in model.decoder.parameters())
+
+
+def test_kalman_accumulation_is_the_product_of_gaussians():
+    rng = np.random.default_rng(5)
+    means, var = rng.normal(size=(2, 3, 4)), rng.uniform(0.1, 2.0, size=(2, 3, 4))
+    m, v = accumulate(means, var)
+    # filterpy, one measurement at a time, gives the same posterior
+    for i in range(2):
+        mean, cov = np.zeros(4), np.eye(4)
+        for t in range(3):
+            mean, cov = kalman_update(mean, cov, means[i, t], var[i, t])
+            np.testing.assert_allclose(m[i, t], mean, rtol=1e-10)
+            np.testing.assert_allclose(v[i, t], np.diag(cov), rtol=1e-10)
+    assert np.all(np.diff(v, axis=1) < 0)  # every probe shrinks the variance
+    pm, plv = product_of_gaussians(*(torch.as_tensor(z) for z in (
+        np.zeros(4), np.zeros(4), means[0, 0], np.log(var[0, 0]))))
+    np.testing.assert_allclose(pm.numpy(), m[0, 0], rtol=1e-6)
+    np.testing.assert_allclose(np.exp(plv.numpy()), v[0, 0], rtol=1e-6)
+    # a masked step keeps the state
+    m2, _ = accumulate(means, var, np.array([[True, False, True], [True, True, True]]))
+    np.testing.assert_array_equal(m2[0, 1], m2[0, 0])
+
+
+# ---------------------------------------------------------------------- perceivers
+@pytest.mark.parametrize("kind", ["group-vae", "kalman", "latent-filter"])
+def test_observe_accumulates_and_matches_sequence_encoding(fitted, synthetic, kind):
+    model = fitted[kind]
+    recs = synthetic[0][:2]  # one object's press and slide
+    first = model.observe(recs[0])
+    second = model.observe(recs[1], context=first)
+    assert isinstance(second, Observation) and second.state.steps == 2
+    assert first.mean.shape == (6,) and np.all((first.mean >= 0) & (first.mean <= 1))
+    np.linalg.cholesky(second.cov)
+    # one probe at a time equals the batched sequence encoding
+    x = model.shaper_.signals(recs)[None]
+    a = model.shaper_.action_codes(recs)[None]
+    c_mu, c_var, _, _ = model.encode(x, a, np.ones((1, 2), dtype=bool))
+    np.testing.assert_allclose(second.latent[0], c_mu[0, 1], rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(second.latent[1], c_var[0, 1], rtol=1e-5, atol=1e-6)
+    assert set(model.cov_) == set(model.oof_) == {"press", "slide"}
+    assert model.oof_["press"].shape == (30, 6)
+
+
+def test_kalman_variance_falls_with_probes(fitted, synthetic):
+    model = fitted["kalman"]
+    obs = model.observe_sequence(synthetic[0][:2])
+    assert np.all(obs[1].latent[1] < obs[0].latent[1])
+
+
+@pytest.mark.parametrize("cls", [GroupVAEPerceiver, LatentFilterPerceiver])
+def test_the_same_seed_gives_bit_identical_models(synthetic, cls):
+    recs, y, groups = synthetic
+    a = cls(**TINY).fit(recs[:24], y[:24], groups[:24])
+    b = cls(**TINY).fit(recs[:24], y[:24], groups[:24])
+    assert a.loss_history_ == b.loss_history_
+    oa, ob = a.observe(recs[0]), b.observe(recs[0])
+    np.testing.assert_array_equal(oa.mean, ob.mean)
+    np.testing.assert_array_equal(oa.cov, ob.cov)
+
+
+@pytest.mark.parametrize("kind", ["group-vae", "latent-filter"])
+def test_checkpoint_and_pickle_round_trips(fitted, synthetic, kind, tmp_path):
+    model = fitted[kind]
+    path = tmp_path / "model.pt"
+    model.save(path)
+    for other in (load_perceiver(path), type(model).load(path),
+                  pickle.loads(pickle.dumps(model))):
+        assert type(other) is type(model) and other.get_params() == model.get_params()
+        for r in synthetic[0][:2]:
+            np.testing.assert_array_equal(other.observe(r).mean, model.observe(r).mean)
+
+
+def test_checkpoint_mismatches_raise_clear_errors(fitted, tmp_path):
+    path = tmp_path / "lf.pt"
+    fitted["latent-filter"].save(path)
+    with pytest.raises(CheckpointError, match="holds a 'latent-filter' model"):
+        GroupVAEPerceiver.load(path)
+    ck = torch.load(path, weights_only=True)
+    ck["params"]["z_dim"] = 7  # weights no longer fit the model the parameters describe
+    torch.save(ck, path)
+    with pytest.raises(CheckpointError, match="does not match"):
+        load_perceiver(path)
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="cannot be read"):
+        load_perceiver(tmp_path / "junk.pt")
+    with pytest.raises(CheckpointError, match="does not exist"):
+        load_perceiver(tmp_path / "missing.pt")
+
+
+def test_errors_name_the_parameter_or_the_context(fitted, synthetic):
+    recs, y, groups = synthetic
+    with pytest.raises(NotFittedError):
+        GroupVAEPerceiver().observe(recs[0])
+    with pytest.raises(ParameterRangeError, match="length"):
+        GroupVAEPerceiver(length=MIN_LENGTH - 1).fit(recs, y, groups)
+    with pytest.raises(ParameterRangeError, match="epochs"):
+        LatentFilterPerceiver(epochs=0).fit(recs, y, groups)
+    with pytest.raises(InvalidInputError, match="accumulate"):
+        GroupVAEPerceiver(accumulate="mean").fit(recs, y, groups)
+    with pytest.raises(InvalidInputError, match="context must be"):
+        fitted["group-vae"].observe(recs[1], context=fitted["latent-filter"].observe(recs[0]))
+    with pytest.raises(InvalidInputError, match="objects"):
+        GroupVAEPerceiver(**TINY).fit(recs[:4], y[:4], groups[:4])

@@ -1,0 +1,97 @@
+"""Scenario: the latent backends end to end on a small kitchen data set: trained and cached
+through ``fit_models``, used by a seeded salad run (the belief takes each accumulated
+observation once), and reported by ``beliefplan perception --backend``."""
+
+import json
+
+import numpy as np
+import pytest
+
+from beliefplan.cli import main
+from beliefplan.dataset import DatasetConfig
+from beliefplan.errors import UnknownNameError
+from beliefplan.latent_report import latent_report
+from beliefplan.models import default_dataset, perception_settings
+from beliefplan.runner import fit_models, run_task
+
+# 40 instances probed by all four actions; tiny training
+SMALL = DatasetConfig(n_probes=160, n_instances=40, seed=3)
+TINY = {"length": 186, "epochs": 1, "n_samples": 8, "cv": 3}
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("cache")
+
+
+@pytest.fixture(scope="module")
+def vae_models(cache):
+    return fit_models(SMALL, perception={"backend": "group-vae", **TINY}, cache_dir=cache,
+                      workers=2, progress=False)
+
+
+def test_settings_name_the_backend_and_fill_the_defaults():
+    s = perception_settings("latent-filter")
+    assert s["backend"] == "latent-filter" and s["y_dim"] == 10 and "progress" not in s
+    assert "backend" not in perception_settings(None)  # the nu-SVR's keys stay as they were
+    with pytest.raises(UnknownNameError, match="perception backend"):
+        perception_settings("pca")
+    with pytest.raises(UnknownNameError, match="style_dim"):
+        perception_settings({"backend": "latent-filter", "style_dim": 3})
+    assert default_dataset("group-vae").n_probes == 4 * default_dataset().n_instances
+
+
+def test_models_are_cached_and_reloaded(vae_models, cache):
+    again = fit_models(SMALL, perception={"backend": "group-vae", **TINY}, cache_dir=cache,
+                       workers=2, progress=False)
+    assert again.key == vae_models.key
+    rec = None
+    from beliefplan.dataset import load_or_generate
+
+    ds = load_or_generate(SMALL.resolved(), cache_dir=cache, progress=False)
+    rec = ds.recordings[0]
+    np.testing.assert_array_equal(again.perceiver.observe(rec).cov,
+                                  vae_models.perceiver.observe(rec).cov)
+    assert set(vae_models.perceiver.oof_) == {"bend", "cut", "pierce", "split"}
+
+
+def test_a_salad_run_with_a_latent_backend(vae_models):
+    res = run_task("salad", trials=6, seed=0, models=vae_models, strategies=["greedy"],
+                   workers=1, progress=False)
+    again = run_task("salad", trials=6, seed=0, models=vae_models, strategies=["greedy"],
+                     workers=2, progress=False)
+    assert res.to_dict() == again.to_dict()  # seeded, independent of the workers
+    for r in res.records["greedy"]:
+        assert r.result in ("success", "failure")
+        n_info = sum(k == "info" for k in r.kinds)
+        # the belief after each probe is the prior updated once with the accumulated estimate
+        assert len(r.beliefs) == len(r.actions) + 1 and n_info == sum(
+            o is not None for o in r.observations)
+
+
+def test_latent_filter_run_task_by_name(cache):
+    res = run_task("salad", trials=3, seed=1, strategies=["greedy"], dataset=SMALL,
+                   perception={"backend": "latent-filter", **TINY}, cache_dir=cache,
+                   workers=1, progress=False)
+    assert len(res.records["greedy"]) == 3
+
+
+def test_the_latent_report(cache):
+    rep = latent_report("group-vae", perception=TINY, dataset=SMALL, cache_dir=cache,
+                        workers=2, progress=False, per_object=2)
+    assert rep["backend"] == "group-vae" and [r["probe"] for r in rep["iterations"]] == \
+        [1, 2, 3, 4]
+    for row in rep["iterations"]:
+        for key in ("content_mse", "style_mse", "plain_vae_mse", "content_std", "style_std",
+                    "kalman_content_mse"):
+            assert np.isfinite(row[key]) and row[key] >= 0
+    assert 0.0 <= rep["classification_accuracy"] <= 1.0
+    assert -1.0 <= rep["silhouette"] <= 1.0 and rep["svr_nrmse"] > 0
+    json.dumps(rep)
+
+
+def test_cli_rejects_no_cache_for_a_latent_backend(capsys):
+    code = main(["perception", "--backend", "group-vae", "--no-cache", "--json"])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--no-cache" in err[0]
