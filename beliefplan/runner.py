@@ -61,6 +61,7 @@ from beliefplan.models import (
     fit_models,
     perception_settings,
 )
+from beliefplan.perception.base import integrate
 from beliefplan.results import (
     BeliefSummary,
     ObservationSummary,
@@ -194,21 +195,14 @@ def _run_job(job) -> TrialRecord:
     belief, history, actions, kinds = prior, [], [], []
     observations, beliefs = [], [BeliefSummary.of(prior)]
     outcome, last_obs = None, None
-    sequential = getattr(perceiver, "sequential", False)
     try:
         for step in range(max_steps):
             action = planner.choose(belief, trial.subgoal, rng, history)
             actions.append(action)
             if table.kinds[table.action_index(action)] == "info":
                 rec = kitchen.probe(obj, action, rng=probe_rngs[step])
-                if sequential:
-                    # the observation already holds this object's earlier probes: the
-                    # belief takes it once, from the prior, not on top of them
-                    obs = last_obs = perceiver.observe(rec, context=last_obs)
-                    belief = prior.update(obs)
-                else:
-                    obs = perceiver.observe(rec)
-                    belief = belief.update(obs)
+                obs, belief = integrate(perceiver, rec, belief, prior, last_obs)
+                last_obs = obs
                 history.append((action, obs))
                 kinds.append("info")
                 observations.append(ObservationSummary.of(obs))

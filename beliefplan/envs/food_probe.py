@@ -71,6 +71,7 @@ except ModuleNotFoundError as exc:  # pragma: no cover - exercised without the e
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.features import EPS, FEATURES_PER_INPUT, recording_features
+from beliefplan.perception.base import integrate
 from beliefplan.properties import N_PROPERTIES
 from beliefplan.recording import INPUTS
 
@@ -302,7 +303,8 @@ class FoodProbeEnv(gym.Env):
                 "action_mask": ep["mask"].copy()}
         if int(action) < self._n_info:
             rec = self._kitchen.probe(obj, name, rng=ep["probe_rngs"][step])
-            ep["belief"] = ep["belief"].update(self.models.perceiver.observe(rec))
+            ep["obs"], ep["belief"] = integrate(self.models.perceiver, rec, ep["belief"],
+                                                self._prior, ep.get("obs"))
             ep["features"] = recording_features(rec, self._channels).reshape(-1)
             ep["last"] = int(action)
             reward = (float(self.table.reward(name, obj.properties))

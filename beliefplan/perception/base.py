@@ -200,3 +200,33 @@ class Perceiver(ABC):
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
         return f"{type(self).__name__}({args})"
+
+
+def integrate(perceiver: Perceiver, recording: HapticRecording, belief, prior,
+              last: Observation | None = None):
+    """Perceive one probe and fold it into a belief.
+
+    A plain perceiver's observation is one more piece of evidence: ``belief.update(obs)``. A
+    sequential one's already holds the object's earlier probes (``last`` is its previous
+    observation of this object), so it updates the ``prior`` once: stacking it on the
+    belief would count the earlier probes again.
+
+    Parameters
+    ----------
+    perceiver : Perceiver
+    recording : HapticRecording
+    belief, prior : MixtureBelief
+        The current belief and the one before any probe of this object.
+    last : Observation, optional
+        The perceiver's previous observation of this object.
+
+    Returns
+    -------
+    obs : Observation
+    belief : MixtureBelief
+    """
+    if getattr(perceiver, "sequential", False):
+        obs = perceiver.observe(recording, context=last)
+        return obs, prior.update(obs)
+    obs = perceiver.observe(recording)
+    return obs, belief.update(obs)

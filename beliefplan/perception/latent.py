@@ -30,7 +30,7 @@ from beliefplan.perception.group_vae import SequentialGroupVAE
 from beliefplan.perception.heads import PropertyHead, out_of_fold
 from beliefplan.perception.kalman import accumulate, kalman_update
 from beliefplan.perception.latent_filter import LatentFilter
-from beliefplan.perception.nets import conv_lengths, seeded
+from beliefplan.perception.nets import conv_lengths, flush_denormals, seeded
 from beliefplan.perception.sequences import evaluation_sequences
 from beliefplan.perception.signals import SignalShaper
 from beliefplan.perception.training import train_sequences
@@ -239,7 +239,7 @@ class LatentPerceiver(Perceiver):
         """
         outs = []
         self.model_.eval()
-        with torch.no_grad():
+        with torch.no_grad(), flush_denormals():
             for s in range(0, len(x), _CHUNK):
                 res = self._encode(torch.as_tensor(x[s:s + _CHUNK]),
                                    torch.as_tensor(a[s:s + _CHUNK]),
@@ -286,7 +286,7 @@ class LatentPerceiver(Perceiver):
         x = torch.as_tensor(self.shaper_.signals([recording]))
         a = torch.as_tensor(self.shaper_.action_codes([recording]))
         self.model_.eval()
-        with torch.no_grad():
+        with torch.no_grad(), flush_denormals():
             arrays, mean, var = self._step(state.arrays, x, a)
         steps = state.steps + 1
         # properties live in [0, 1]: far-out latent draws must not extrapolate the head

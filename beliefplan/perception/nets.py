@@ -43,6 +43,22 @@ def seeded(seed: int):
         yield
 
 
+@contextlib.contextmanager
+def flush_denormals():
+    """Run a block with subnormal floats flushed to zero on the CPU, then back to the default.
+
+    Small KL-regularized weights and activations drift into the subnormal range during
+    training; CPUs compute on those up to twenty times slower (an epoch of the Latent Filter
+    measured 5 s flushed, 14-130 s not). Torch offers no getter, so the default (off) is
+    restored.
+    """
+    torch.set_flush_denormal(True)
+    try:
+        yield
+    finally:
+        torch.set_flush_denormal(False)
+
+
 def conv_lengths(length: int, kernels=CONV_KERNELS, strides=CONV_STRIDES) -> list[int]:
     """Sequence lengths after each convolution (the input's first).
 

@@ -10,9 +10,11 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from beliefplan.perception.nets import flush_denormals
 from beliefplan.perception.sequences import training_sequences
 
 
+@flush_denormals()
 def train_sequences(model: torch.nn.Module, x: np.ndarray, a: np.ndarray, groups: np.ndarray,
                     actions: np.ndarray, *, epochs: int, batch_size: int, lr: float,
                     seed: int, max_len: int | None = None, labels: np.ndarray | None = None,
