@@ -125,7 +125,8 @@ def _settings(given, defaults: dict, allowed: tuple, what: str) -> dict:
 _LATENT_MODULES = ("perception/latent.py", "perception/group_vae.py",
                    "perception/latent_filter.py", "perception/nets.py",
                    "perception/heads.py", "perception/kalman.py", "perception/signals.py",
-                   "perception/sequences.py", "perception/training.py")
+                   "perception/sequences.py", "perception/training.py", "models.py",
+                   "recording.py")
 
 
 def _code_fingerprint(backend: str = "svr") -> str:

@@ -22,6 +22,7 @@ from beliefplan.perception.nets import (
     beta_nll,
     kl_normal,
     sample,
+    valid_only,
 )
 
 
@@ -143,7 +144,7 @@ class SequentialGroupVAE(nn.Module):
         torch.Tensor, scalar
         """
         b, n = x.shape[:2]
-        feats = self.conv(x)
+        feats = valid_only(self.conv, x, mask, self.conv.out_dim)
         maskf = mask.to(x.dtype)
         c_mu, c_lv = self.prior((b,), self.content_dim, x)
         s_mu, s_lv = self.prior((b, n), self.style_dim, x)  # unseen probes: the prior

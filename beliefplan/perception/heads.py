@@ -72,8 +72,9 @@ class PropertyHead:
             return self.net_(zt).double().numpy()
 
     def state(self) -> dict:
-        return {"params": {"hidden": self.hidden, "steps": self.steps, "lr": self.lr,
-                           "weight_decay": self.weight_decay, "seed": self.seed},
+        return {"params": {"hidden": int(self.hidden), "steps": int(self.steps),
+                           "lr": float(self.lr), "weight_decay": float(self.weight_decay),
+                           "seed": int(self.seed)},
                 "center": self.center_.tolist(), "scale": self.scale_.tolist(),
                 "net": self.net_.state_dict(),
                 "dims": [self.net_[0].in_features, self.net_[2].out_features]}

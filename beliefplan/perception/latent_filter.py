@@ -25,6 +25,7 @@ from beliefplan.perception.nets import (
     kl_normal,
     product_of_gaussians,
     sample,
+    valid_only,
 )
 
 
@@ -47,6 +48,11 @@ class LatentFilter(nn.Module):
         The KL weight, annealed linearly over training (the paper: 5e-3 to 1e-1).
     beta_nll : float
         Exponent of the beta-NLL likelihood.
+    transition_z : bool
+        Whether the transition sees the previous z (the paper's p(z | z_prev, y, a)). Its
+        time steps are windows of one interaction, where z_prev predicts z well; between
+        probes of different actions, leaving it out (p(z | y, a)) makes y the only carrier
+        of what earlier probes revealed.
 
     Shapes
     ------
@@ -55,8 +61,10 @@ class LatentFilter(nn.Module):
 
     def __init__(self, n_channels: int, length: int, action_dim: int, y_dim: int = 10,
                  z_dim: int = 10, hidden: int = 100, n_labels: int = 0,
-                 beta_start: float = 5e-3, beta_end: float = 1e-1, beta_nll: float = 0.5):
+                 beta_start: float = 5e-3, beta_end: float = 1e-1, beta_nll: float = 0.5,
+                 transition_z: bool = True):
         super().__init__()
+        self.transition_z = transition_z
         self.y_dim, self.z_dim, self.action_dim = y_dim, z_dim, action_dim
         self.beta_start, self.beta_end, self.beta_nll = beta_start, beta_end, beta_nll
         self.conv = ConvEncoder(n_channels, length)
@@ -64,7 +72,8 @@ class LatentFilter(nn.Module):
         self.measure_head = GaussianHead(hidden, z_dim)
         self.lstm = nn.LSTMCell(z_dim + action_dim, hidden)
         self.y_head = GaussianHead(hidden, y_dim)
-        self.transition = nn.Sequential(nn.Linear(z_dim + y_dim + action_dim, hidden),
+        z_in = z_dim if transition_z else 0
+        self.transition = nn.Sequential(nn.Linear(z_in + y_dim + action_dim, hidden),
                                         nn.LeakyReLU())
         self.transition_head = GaussianHead(hidden, z_dim)
         self.decoder = ConvDecoder(z_dim + action_dim, n_channels, length, hidden)
@@ -111,7 +120,8 @@ class LatentFilter(nn.Module):
         y_mu, y_lv = self.y_head(h)
         y = sample(y_mu, y_lv, generator) if stochastic else y_mu
         p_mu, p_lv = self.transition_head(
-            self.transition(torch.cat([z_prev, y, a_t], dim=-1)))
+            self.transition(torch.cat([z_prev, y, a_t] if self.transition_z else [y, a_t],
+                                      dim=-1)))
         f_mu, f_lv = product_of_gaussians(meas[0], meas[1], p_mu, p_lv)
         z = sample(f_mu, f_lv, generator) if stochastic else f_mu
         return (y_mu, y_lv), (p_mu, p_lv), (f_mu, f_lv), z, (h, c, z, a_t)
@@ -180,7 +190,9 @@ class LatentFilter(nn.Module):
         b, n = x.shape[:2]
         beta = self.beta(progress)
         maskf = mask.to(x.dtype)
-        meas_mu, meas_lv = self.measurement(x)
+        both = valid_only(lambda v: torch.cat(self.measurement(v), dim=-1), x, mask,
+                          2 * self.z_dim)
+        meas_mu, meas_lv = both[..., :self.z_dim], both[..., self.z_dim:]
         state = self.initial_state(b, x.device)
         total = x.new_zeros(())
         use_prior = self.n_labels and labels is not None

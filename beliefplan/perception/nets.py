@@ -39,7 +39,7 @@ def seeded(seed: int):
     it keeps the package free of global random state while results stay seed-determined.
     """
     with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(int(seed))
+        torch.default_generator.manual_seed(int(seed))  # the CPU generator only
         yield
 
 
@@ -186,6 +186,16 @@ class GaussianHead(nn.Module):
 
     def forward(self, h):
         return self.mean(h), bound_logvar(self.logvar(h))
+
+
+def valid_only(fn, x: torch.Tensor, mask: torch.Tensor, out_dim: int) -> torch.Tensor:
+    """``fn`` applied to the unmasked items of ``x`` (``B x L x ...``) only, zeros elsewhere.
+
+    In training, padded slots must not enter batch normalization's statistics.
+    """
+    out = x.new_zeros(*mask.shape, out_dim)
+    out[mask] = fn(x[mask])
+    return out
 
 
 def beta_nll(x, mean, logvar, beta: float) -> torch.Tensor:

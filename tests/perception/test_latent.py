@@ -163,7 +163,8 @@ def test_losses_are_finite_and_differentiable():
     a = torch.randn(3, 2, 2, generator=gen)
     mask = torch.tensor([[True, True], [True, False], [True, True]])
     for model in (SequentialGroupVAE(4, MIN_LENGTH, 2), SequentialGroupVAE(4, MIN_LENGTH, 2,
-                  style_dim=0), LatentFilter(4, MIN_LENGTH, 2, n_labels=2)):
+                  style_dim=0), LatentFilter(4, MIN_LENGTH, 2, n_labels=2),
+                  LatentFilter(4, MIN_LENGTH, 2, transition_z=False)):
         loss = model.sequence_loss(x, a, mask, gen, labels=torch.tensor([0, 1, 0]))
         assert torch.isfinite(loss)
         loss.backward()
@@ -271,3 +272,42 @@ def test_errors_name_the_parameter_or_the_context(fitted, synthetic):
         fitted["group-vae"].observe(recs[1], context=fitted["latent-filter"].observe(recs[0]))
     with pytest.raises(InvalidInputError, match="objects"):
         GroupVAEPerceiver(**TINY).fit(recs[:4], y[:4], groups[:4])
+
+
+def test_steps_no_sequence_reaches_keep_the_last_residual_covariance(fitted):
+    # two actions: no sequence has a third or fourth probe
+    model = fitted["group-vae"]
+    assert len(model.resid_cov_) == 4
+    np.testing.assert_array_equal(model.resid_cov_[2], model.resid_cov_[1])
+    np.testing.assert_array_equal(model.resid_cov_[3], model.resid_cov_[1])
+
+
+def test_a_context_from_another_model_or_accumulation_is_refused(fitted, synthetic):
+    rec = synthetic[0][0]
+    with pytest.raises(InvalidInputError, match="same fitted model"):
+        fitted["group-vae"].observe(rec, context=fitted["kalman"].observe(rec))
+
+
+def test_damaged_checkpoints_and_numpy_parameters(fitted, synthetic, tmp_path):
+    recs, y, groups = synthetic
+    model = GroupVAEPerceiver(seed=np.int64(3), **TINY).fit(recs, y, groups)
+    path = tmp_path / "np.pt"
+    model.save(path)  # numpy-typed parameters still load with weights_only
+    assert load_perceiver(path).get_params()["seed"] == 3
+    ck = torch.load(path, weights_only=True)
+    del ck["head"]
+    torch.save(ck, path)
+    with pytest.raises(CheckpointError, match="incomplete or damaged"):
+        load_perceiver(path)
+    fitted["group-vae"].save(path)
+    ck = torch.load(path, weights_only=True)
+    ck["params"]["beta_nll"] = -1.0
+    torch.save(ck, path)
+    with pytest.raises(CheckpointError, match="beta_nll"):
+        load_perceiver(path)
+
+
+def test_non_finite_weights_are_refused(synthetic):
+    recs, y, groups = synthetic
+    with pytest.raises(ParameterRangeError, match="beta_end"):
+        LatentFilterPerceiver(beta_end=float("nan"), **TINY).fit(recs, y, groups)
