@@ -551,9 +551,9 @@ class LatentFilterPerceiver(LatentPerceiver):
         1e-1 on observations of 1,800 values; a probe here has 26,112 (256 x 102), so the
         same beta would weigh the KL some 15 times less against the likelihood. The
         defaults, 0.05 to 1 (the plain ELBO at the end), keep the paper's ratio of start to
-        end; on the default data set they gave a lower content MSE after four probes than the
-        paper's values (0.017 against 0.031) and a higher category accuracy (86 % against
-        82 %).
+        end; on the default data set (with a label prior of free variance) they gave a lower
+        content MSE after four probes than the paper's values (0.017 against 0.031) and a
+        higher category accuracy (86 % against 82 %).
     transition_z : bool
         Whether the transition sees the previous z (see
         :class:`~beliefplan.perception.latent_filter.LatentFilter`).

@@ -8,7 +8,8 @@ gives p(z_t | z_{t-1}, y_t, a_t); the measurement model q(z_t | o_t) (the convol
 encoder) is fused with it by a product of Gaussians into the filtered q(z_t); the decoder
 reconstructs o_t from z_t and a_t. ELBO with an annealed beta (their Eq. 11); the KL of y
 is taken against a learned hierarchical prior p(y | a, label) when labels are given (used
-only in training), else against N(0, I). The action a includes the probe's continuous
+only in training; a learned mean per label and action with unit variance), else against
+N(0, I). The action a includes the probe's continuous
 parameters. After probe t, the content is y_{t+1}: what the LSTM has gathered.
 """
 
@@ -209,7 +210,10 @@ class LatentFilter(nn.Module):
             kl_z = kl_normal(f_mu, f_lv, p_mu, p_lv)
             if use_prior:
                 q_mu, q_lv = self.prior_head(self.prior_net(torch.cat([emb, a[:, t]], -1)))
-                kl_y = kl_normal(y_mu, y_lv, q_mu, q_lv)
+                # unit variance: the learned prior places each label's mean; free to widen,
+                # it met an uninformative y halfway (report, four probes: content MSE .0170
+                # against .0159, category accuracy 85.8 % against 88.7 %)
+                kl_y = kl_normal(y_mu, y_lv, q_mu, torch.zeros_like(q_lv))
             else:
                 kl_y = kl_normal(y_mu, y_lv)
             total = total + ((nll + beta * (kl_z + kl_y)) * maskf[:, t]).sum()
