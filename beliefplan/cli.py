@@ -19,7 +19,8 @@ def _perception(args: argparse.Namespace) -> int:
 
     probes = args.probes
     if probes is None:  # the backend's default data set, for this many instances
-        probes = 941 if args.backend == "svr" else LATENT_PROBES_PER_INSTANCE * args.instances
+        probes = (DatasetConfig().n_probes if args.backend == "svr"
+                  else LATENT_PROBES_PER_INSTANCE * args.instances)
     cfg = DatasetConfig(n_probes=probes, n_instances=args.instances, seed=args.seed)
     if args.backend != "svr":
         return _latent_perception(args, cfg)

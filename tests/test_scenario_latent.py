@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from beliefplan.cli import main
-from beliefplan.dataset import DatasetConfig
+from beliefplan.dataset import DatasetConfig, load_or_generate
 from beliefplan.errors import UnknownNameError
 from beliefplan.latent_report import latent_report
 from beliefplan.models import default_dataset, perception_settings
@@ -45,9 +45,6 @@ def test_models_are_cached_and_reloaded(vae_models, cache):
     again = fit_models(SMALL, perception={"backend": "group-vae", **TINY}, cache_dir=cache,
                        workers=2, progress=False)
     assert again.key == vae_models.key
-    rec = None
-    from beliefplan.dataset import load_or_generate
-
     ds = load_or_generate(SMALL.resolved(), cache_dir=cache, progress=False)
     rec = ds.recordings[0]
     np.testing.assert_array_equal(again.perceiver.observe(rec).cov,
