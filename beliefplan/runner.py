@@ -194,10 +194,13 @@ def _run_job(job) -> TrialRecord:
     probe_rngs, rng = _trial_streams(seed, trial.index, max_steps)
     belief, history, actions, kinds = prior, [], [], []
     observations, beliefs = [], [BeliefSummary.of(prior)]
-    outcome, last_obs = None, None
+    outcome, last_obs, stopped = None, None, False
     try:
         for step in range(max_steps):
             action = planner.choose(belief, trial.subgoal, rng, history)
+            if action is None:  # the planner stops: no task action beats not acting
+                stopped = True
+                break
             actions.append(action)
             if table.kinds[table.action_index(action)] == "info":
                 rec = kitchen.probe(obj, action, rng=probe_rngs[step])
@@ -219,7 +222,10 @@ def _run_job(job) -> TrialRecord:
             f"{exc.message}", exc.action, exc.step) from exc
     if outcome is None:
         result = "failure" if no_act == "failure" else "undecided"
-        reason, details = f"no task action in {max_steps} steps", {}
+        probes = f"{len(actions)} probe" + ("" if len(actions) == 1 else "s")
+        reason = (f"stopped after {probes}: no task action expected to beat not acting"
+                  if stopped else f"no task action in {max_steps} steps")
+        details = {}
     else:
         result = "success" if outcome.success else "failure"
         reason, details = str(outcome.reason), dict(outcome.details)
@@ -677,6 +683,12 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
         # the lookahead simulates the perceiver's own out-of-fold errors (derived from the
         # models, so the run directory's options need not hold them)
         build["mc"]["obs_covs"] = {a: models.perceiver.cov_[a] for a in table.info_actions}
+    if "mc" in build:
+        # the lookahead plans to the task's own horizon and knows what not acting is worth
+        # there (undecided: nothing gained or lost; failure: the robot must act)
+        build["mc"].setdefault("max_steps", steps)
+        build["mc"].setdefault("no_act_value", 0.0 if spec.no_task_action == "undecided"
+                                    else None)
     planners = {s: make(s, table, **build[s]) for s in names}
     prior_belief = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
 

@@ -5,11 +5,13 @@ Both planners get the same budget (simulations per decision), depth, exploration
 repeated Tiger (pomdp_py's form: the tiger is placed anew after a door opens).
 
 * Speed: simulations per second of a fresh search from b = 0.5, at depth 3, 10 and 20.
-* Value: mean discounted return over seeded 20-step episodes; ours keeps a particle
+* Value: mean discounted return over seeded 20-step episodes, with its standard error
+  (a 20-step Tiger return has a spread of about 35, so telling two planners apart takes
+  hundreds of episodes); ours keeps a particle
   belief (1000 particles, POMCP's posterior with rejection top-up), pomdp_py an exact
   histogram belief; both keep the subtree of the real action and observation.
 
-    python benchmarks/bench_tiger.py [--sims 2000] [--repeats 5] [--episodes 20]
+    python benchmarks/bench_tiger.py [--sims 2000] [--repeats 5] [--episodes 300]
         [--episode-sims 500]
 
 pomdp_py is installed only for this benchmark (``pip install pomdp-py``), not a project
@@ -61,12 +63,17 @@ def ours_speed(depth: int, sims: int, repeats: int) -> float:
     return sims * repeats / (time.perf_counter() - t0)
 
 
-def ours_value(depth: int, sims: int, episodes: int, seed: int) -> float:
+def _mean_se(returns: list) -> tuple[float, float]:
+    r = np.asarray(returns, dtype=float)
+    return float(r.mean()), float(r.std(ddof=1) / np.sqrt(len(r))) if len(r) > 1 else np.nan
+
+
+def ours_value(depth: int, sims: int, episodes: int, seed: int) -> tuple[float, float]:
     model = TigerModel(episodic=False)
     planner = POUCT(model, simulations=sims, depth=depth, exploration=EXPLORATION)
     rng, env_rng = np.random.default_rng(seed), np.random.default_rng(seed + 1)
     env = UniformStream(env_rng)
-    total = 0.0
+    returns = []
     for _ in range(episodes):
         state, belief, ret, g = env.integers(2), model.particles(0.5, 1000), 0.0, 1.0
         kept = False
@@ -78,8 +85,8 @@ def ours_value(depth: int, sims: int, episodes: int, seed: int) -> float:
             belief = planner.posterior(action, obs, 1000, rng, belief=belief)
             kept = planner.advance(action, obs)  # reuse the subtree, as pomdp_py does
             state = state_next
-        total += ret
-    return total / episodes
+        returns.append(ret)
+    return _mean_se(returns)
 
 
 # -- pomdp_py -------------------------------------------------------------------------
@@ -103,11 +110,11 @@ def theirs_speed(depth: int, sims: int, repeats: int) -> float:
     return sims * repeats / (time.perf_counter() - t0)
 
 
-def theirs_value(depth: int, sims: int, episodes: int, seed: int) -> float:
+def theirs_value(depth: int, sims: int, episodes: int, seed: int) -> tuple[float, float]:
     random.seed(seed)
     model = TigerModel(episodic=False)  # the environment, with its own generator
     env = UniformStream(np.random.default_rng(seed + 1))
-    total = 0.0
+    returns = []
     for _ in range(episodes):
         state = env.integers(2)
         tiger = make_tiger(init_state=STATE_NAMES[state])
@@ -126,15 +133,15 @@ def theirs_value(depth: int, sims: int, episodes: int, seed: int) -> float:
             agent.set_belief(pomdp_py.update_histogram_belief(
                 agent.cur_belief, action, observation, agent.observation_model,
                 agent.transition_model))
-        total += ret
-    return total / episodes
+        returns.append(ret)
+    return _mean_se(returns)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sims", type=int, default=2000, help="simulations per timed search")
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--episode-sims", type=int, default=500)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
@@ -145,19 +152,21 @@ def main() -> None:
           f"{args.sims} sims x {args.repeats}; value: {args.episodes} episodes x {STEPS} "
           f"steps at {args.episode_sims} sims/decision (finite-horizon optimum 11.88)")
     head = f"{'depth':>5} | {'ours sims/s':>12} | {'pomdp_py sims/s':>15} | {'ratio':>6} | " \
-           f"{'ours value':>10} | {'pomdp_py value':>14}"
+           f"{'ours value':>13} | {'pomdp_py value':>14}"
     print(head)
     print("-" * len(head))
     for depth in DEPTHS:
         ours = ours_speed(depth, args.sims, args.repeats)
-        v_ours = ours_value(depth, args.episode_sims, args.episodes, args.seed)
+        v_ours = "{:.2f} ± {:.2f}".format(*ours_value(depth, args.episode_sims, args.episodes,
+                                                       args.seed))
         if pomdp_py is not None:
             theirs = theirs_speed(depth, args.sims, args.repeats)
-            v_theirs = theirs_value(depth, args.episode_sims, args.episodes, args.seed)
+            v_theirs = "{:.2f} ± {:.2f}".format(*theirs_value(
+                depth, args.episode_sims, args.episodes, args.seed))
             print(f"{depth:>5} | {ours:>12,.0f} | {theirs:>15,.0f} | {ours / theirs:>6.1f} | "
-                  f"{v_ours:>10.2f} | {v_theirs:>14.2f}", flush=True)
+                  f"{v_ours:>13} | {v_theirs:>14}", flush=True)
         else:
-            print(f"{depth:>5} | {ours:>12,.0f} | {'-':>15} | {'-':>6} | {v_ours:>10.2f} | "
+            print(f"{depth:>5} | {ours:>12,.0f} | {'-':>15} | {'-':>6} | {v_ours:>13} | "
                   f"{'-':>14}", flush=True)
 
 

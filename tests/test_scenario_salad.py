@@ -97,6 +97,20 @@ def test_small_food_run_counts_undecided_apart(models):
         assert d["success_rate"] + d["failure_rate"] + d["undecided_rate"] == pytest.approx(1)
 
 
+def test_a_planner_that_stops_ends_the_trial_without_a_task_action(models):
+    # not acting worth more than any reward: the lookahead stops at once; food counts that
+    # apart as undecided, salad as a failure
+    opts = {"mc": {"no_act_value": 5.0, "n_samples": 50, "n_obs": 2}}
+    food = run_task("food", strategies=["mc"], trials=4, seed=0, models=models,
+                    planner_options=opts, workers=1, progress=False)
+    for r in food.records["mc"]:
+        assert r.actions == () and r.result == "undecided"
+        assert r.reason.startswith("stopped after 0 probes")
+    salad = run_task("salad", strategies=["mc"], trials=2, seed=0, models=models,
+                     planner_options=opts, workers=1, progress=False)
+    assert [r.result for r in salad.records["mc"]] == ["failure"] * 2
+
+
 def test_calibration_on_training_beliefs_writes_a_table_the_runner_accepts(models, cache,
                                                                             tmp_path):
     from beliefplan.calibration import calibration_samples

@@ -230,7 +230,7 @@ class Planner(ABC):
 
     @abstractmethod
     def choose(self, belief, subgoal: str, rng: np.random.Generator,
-               history: Sequence = ()) -> str:
+               history: Sequence = ()) -> str | None:
         """The next action on the current object.
 
         Parameters
@@ -247,8 +247,9 @@ class Planner(ABC):
 
         Returns
         -------
-        str
-            One of :meth:`allowed_actions` ``(subgoal)``.
+        str or None
+            One of :meth:`allowed_actions` ``(subgoal)``; a planner that may end a trial
+            without a task action (``mc`` with ``no_act_value``) returns None to stop.
 
         Raises
         ------

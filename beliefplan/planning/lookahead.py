@@ -5,13 +5,15 @@ actions end the episode (task actions, opening a door), and which beliefs an inf
 action can lead to with what probability (enumerated for discrete observations, sampled
 otherwise). :func:`q_values` then computes, to a depth ``d``::
 
-    V_0(b)    = max over terminal a of  r(b, a)             (the robot must act)
+    V_0(b)    = max(stop(b), max over terminal a of r(b, a))   (act, or stop)
     Q_d(b, a) = r(b, a)                                     (a terminal)
     Q_d(b, a) = r(b, a) + gamma * sum_o p(o | b, a) V_{d-1}(b'_o)   (a informative)
-    V_d(b)    = max over allowed a of Q_d(b, a)
+    V_d(b)    = max(stop(b), max over allowed a of Q_d(b, a))
 
-so the value of information is ``max_info Q_d - max_terminal Q_d``, explicit in
-:class:`Lookahead`. With ``n`` sampled observations per informative action the cost grows as
+where ``stop(b)`` is the value of ending the episode with no terminal action at all
+(``-inf`` unless the problem allows it: then the robot must act). The value of information
+is ``Q_d(b, probe) - max(stop(b), max_terminal Q_d)``, explicit in :class:`Lookahead`.
+With ``n`` sampled observations per informative action the cost grows as
 ``(A_info * n) ** d``; it is written by hand because no maintained library plans over
 arbitrary belief objects (pomdp_py needs explicit state/observation models and a global
 random module).
@@ -73,6 +75,10 @@ class BeliefProblem(ABC):
         """Value that follows a terminal action (0: the episode ends)."""
         return 0.0
 
+    def stop_value(self, belief) -> float:
+        """Value of ending the episode without a terminal action (``-inf``: not allowed)."""
+        return -np.inf
+
 
 def _check_depth(depth) -> int:
     if not isinstance(depth, int | np.integer) or isinstance(depth, bool):
@@ -83,7 +89,8 @@ def _check_depth(depth) -> int:
 
 
 def _value(problem: BeliefProblem, belief, depth: int, used: int, n: int, rng) -> float:
-    return float(np.max(q_values(problem, belief, depth, n, rng, _used=used)))
+    return max(float(np.max(q_values(problem, belief, depth, n, rng, _used=used))),
+               float(problem.stop_value(belief)))
 
 
 def q_values(problem: BeliefProblem, belief, depth: int, n: int,
@@ -115,9 +122,10 @@ def q_values(problem: BeliefProblem, belief, depth: int, n: int,
             v = sum(float(p) * _value(problem, child, depth - 1, _used + 1, n, rng)
                     for p, child in zip(probs, children, strict=True))
             q[a] = r[a] + problem.discount * v
-    if not np.any(np.isfinite(q)):
+    if not np.any(np.isfinite(q)) and not np.isfinite(problem.stop_value(belief)):
         raise InvalidInputError("no action is allowed at this point of the lookahead "
-                                "(a problem must allow a terminal action at depth 0)")
+                                "(a problem must allow a terminal action or stopping at "
+                                "depth 0)")
     return q
 
 
@@ -127,35 +135,47 @@ class Lookahead:
 
     Attributes
     ----------
-    action : str
+    action : str or None
+        None: stopping (ending the episode with no terminal action) is worth the most.
     q : dict of str to float
         Every allowed action's value.
     act_now : float
         The best terminal action's value (acting without more information).
     value_of_information : dict of str to float
-        Per informative action, its value minus ``act_now`` (positive: probing pays).
+        Per informative action, its value minus the best of ``act_now`` and ``stop``
+        (positive: probing pays).
+    stop : float
+        The value of stopping (``-inf`` where the problem does not allow it).
     """
 
-    action: str
+    action: str | None
     q: dict
     act_now: float
     value_of_information: dict
+    stop: float = -np.inf
 
 
 def decide(problem: BeliefProblem, belief, depth: int, n: int,
            rng: np.random.Generator) -> Lookahead:
-    """The best action and its lookahead values (ties go to the earlier action)."""
+    """The best action and its lookahead values (ties go to the earlier action, and an
+    action to stopping)."""
     depth = _check_depth(depth)
     q = q_values(problem, belief, depth, n, rng)
+    stop = float(problem.stop_value(belief))
     finite = np.isfinite(q)
-    best = int(np.flatnonzero(finite)[np.argmax(q[finite])])
+    action = None
+    if finite.any():
+        best = int(np.flatnonzero(finite)[np.argmax(q[finite])])
+        if q[best] >= stop:
+            action = problem.actions[best]
     term = finite & problem.terminal
     act_now = float(q[term].max()) if term.any() else -np.inf
-    voi = {problem.actions[a]: float(q[a] - act_now)
+    base = max(act_now, stop)
+    voi = {problem.actions[a]: float(q[a] - base)
            for a in np.flatnonzero(finite & ~problem.terminal)}
-    return Lookahead(problem.actions[best],
+    return Lookahead(action,
                      {problem.actions[a]: float(q[a]) for a in np.flatnonzero(finite)},
-                     act_now, voi)
+                     act_now, voi, stop)
 
 
 def stationary_continuation(make_problem, reset_belief, depth: int, n: int = 0,

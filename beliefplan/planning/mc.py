@@ -58,10 +58,13 @@ class FoodProblem(BeliefProblem):
         Uses of one information action allowed along a path (counting ``used``).
     used : Counter
         Uses on the object before this decision.
+    no_act_value : float or None
+        Value of ending the trial with no task action (None: the robot must act).
     """
 
     def __init__(self, table, rows, particles, obs_covs, info_rewards="cost",
-                 info_cost=0.02, discount=1.0, max_info_uses=None, used=None):
+                 info_cost=0.02, discount=1.0, max_info_uses=None, used=None,
+                 no_act_value=None):
         self.rows = np.asarray(rows, dtype=np.intp)
         self.actions = tuple(table.actions[j] for j in self.rows)
         kinds = [table.kinds[j] for j in self.rows]
@@ -83,6 +86,7 @@ class FoodProblem(BeliefProblem):
             self._prec[a] = np.linalg.inv(cov)
         start = used or Counter()
         self.root_uses = tuple(int(start.get(a, 0)) for a in self.actions)
+        self.no_act_value = -np.inf if no_act_value is None else float(no_act_value)
 
     def root(self) -> tuple:
         m = len(self.particles)
@@ -90,6 +94,9 @@ class FoodProblem(BeliefProblem):
 
     def rewards(self, belief) -> np.ndarray:
         return belief[0] @ self.r
+
+    def stop_value(self, belief) -> float:
+        return self.no_act_value
 
     def allowed(self, belief, depth_used):
         if self.max_info_uses is None:
@@ -139,6 +146,17 @@ class MCPlanner(Planner):
     max_info_uses : int or None
         Uses of one information action per object (on the object and along lookahead
         paths); ``None``: unlimited.
+    max_steps : int or None
+        Actions a trial allows on one object (the task's step limit): the lookahead never
+        plans a probe for which no step would be left to act (its depth shrinks to the
+        steps left minus one). ``None``: no limit.
+    no_act_value : float or None
+        Value of a trial that ends with no task action, on the table's reward scale:
+        where it beats every task action's expected reward (and probing cannot change
+        that), :meth:`choose` returns None, i.e. stop. ``None`` (default): the robot
+        must act (as on ``salad``, where a trial without a task action has failed).
+        ``0.0`` fits a task that counts such a trial apart as undecided (``food``): a
+        task action the table rates below zero is expected to do worse than not acting.
 
     Raises
     ------
@@ -149,7 +167,8 @@ class MCPlanner(Planner):
     def __init__(self, table, depth: int = 2, n_samples: int = 400, n_obs: int = 8,
                  obs_covs: Mapping | None = None, info_rewards: str = "cost",
                  info_cost: float = 0.02, discount: float = 1.0,
-                 max_info_uses: int | None = 1):
+                 max_info_uses: int | None = 1, max_steps: int | None = None,
+                 no_act_value: float | None = None):
         super().__init__(table)
         self.depth = _check_depth(depth)
         self.n_samples = _check_samples("n_samples", n_samples)
@@ -165,6 +184,13 @@ class MCPlanner(Planner):
             raise InvalidInputError(
                 f"max_info_uses must be None or an integer >= 0; got {max_info_uses!r}")
         self.max_info_uses = max_info_uses
+        if max_steps is not None and (not isinstance(max_steps, numbers.Integral)
+                                      or isinstance(max_steps, bool) or max_steps < 1):
+            raise InvalidInputError(
+                f"max_steps must be None or an integer >= 1; got {max_steps!r}")
+        self.max_steps = None if max_steps is None else int(max_steps)
+        self.no_act_value = (None if no_act_value is None else
+                             _check_real("no_act_value", no_act_value, -np.inf, np.inf))
         self.obs_covs = _check_covs(obs_covs, [table.actions[j] for j in self.info_indices()])
 
     def problem(self, belief, subgoal: str, rng: np.random.Generator,
@@ -174,22 +200,36 @@ class MCPlanner(Planner):
         used = Counter(action for action, _ in normalize_history(history))
         particles = _draw(belief, self.n_samples, rng)
         return FoodProblem(self.table, rows, particles, self.obs_covs, self.info_rewards,
-                           self.info_cost, self.discount, self.max_info_uses, used)
+                           self.info_cost, self.discount, self.max_info_uses, used,
+                           self.no_act_value)
+
+    def plan_depth(self, history: Sequence = ()) -> int:
+        """The lookahead depth of a decision after ``history`` (the step limit's share)."""
+        if self.max_steps is None:
+            return self.depth
+        left = self.max_steps - len(normalize_history(history))
+        if left < 1:
+            raise InvalidInputError(f"history holds {self.max_steps - left} actions; "
+                                    f"max_steps is {self.max_steps}")
+        return min(self.depth, left - 1)
 
     def plan(self, belief, subgoal: str, rng: np.random.Generator,
              history: Sequence = ()) -> Lookahead:
         """The decision with every action's value and each probe's value of information."""
         check_generator(rng)
+        depth = self.plan_depth(history)
         prob = self.problem(belief, subgoal, rng, history)
-        out = decide(prob, prob.root(), self.depth, self.n_obs, rng)
-        if not np.isfinite(out.q[out.action]):
+        out = decide(prob, prob.root(), depth, self.n_obs, rng)
+        value = out.stop if out.action is None else out.q[out.action]
+        if not np.isfinite(value):
             raise InvalidInputError("lookahead values are not finite; the belief or the "
                                     "table is broken")
         return out
 
     def choose(self, belief, subgoal: str, rng: np.random.Generator,
-               history: Sequence = ()) -> str:
-        """The allowed action of highest lookahead value (see :meth:`plan`)."""
+               history: Sequence = ()) -> str | None:
+        """The allowed action of highest lookahead value, or None to stop (see
+        :meth:`plan`; only with ``no_act_value`` set)."""
         return self.plan(belief, subgoal, rng, history).action
 
 

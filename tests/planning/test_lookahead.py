@@ -140,6 +140,36 @@ def test_mc_acts_on_a_point_belief(cost_only):
     assert max(out.value_of_information.values()) < 0  # probing costs and changes nothing
 
 
+def test_mc_stops_where_every_task_action_is_rated_below_not_acting(expert):
+    # cream cheese: the table rates both flips below zero, so with not acting worth 0 the
+    # robot does not flip it, and where it must act it takes the lesser evil
+    k = expert.category_index("cream_cheese")
+    w = np.full(len(expert.categories), 1e-9)
+    w[k] = 1.0
+    point = _belief(expert, w / w.sum(), 1e-5)
+    stopper = MCPlanner(expert, depth=1, n_samples=200, n_obs=4, no_act_value=0.0)
+    out = stopper.plan(point, "flip", np.random.default_rng(0))
+    assert out.action is None and out.stop == 0.0 and out.act_now < 0
+    assert all(v < 0 for v in out.value_of_information.values())  # against stopping
+    assert stopper.choose(point, "cut", np.random.default_rng(0)) == "cut_knife_fork"
+    must = MCPlanner(expert, depth=1, n_samples=200, n_obs=4)
+    assert must.plan(point, "flip", np.random.default_rng(0)).stop == -np.inf
+    assert must.choose(point, "flip", np.random.default_rng(0)) == "flip_gripper"
+
+
+def test_mc_never_plans_a_probe_past_the_step_limit(cost_only):
+    k = len(cost_only.categories)
+    flat = _belief(cost_only, np.full(k, 1.0 / k), 1e-3)
+    mc = MCPlanner(cost_only, depth=2, n_samples=200, n_obs=4, max_steps=3)
+    assert [mc.plan_depth(h) for h in ([], ["cut"], ["cut", "bend"])] == [2, 1, 0]
+    kinds = {cost_only.kinds[cost_only.action_index(mc.choose(flat, s, np.random.default_rng(0),
+                                                              ["cut", "bend"]))]
+             for s in cost_only.subgoals}
+    assert kinds == {"task"}  # the last step: act, since a probe would leave no step to act
+    with pytest.raises(InvalidInputError, match="max_steps"):
+        mc.plan_depth(["cut", "bend", "split"])
+
+
 def test_mc_is_deterministic_in_its_generator(expert):
     k = len(expert.categories)
     flat = _belief(expert, np.full(k, 1.0 / k), 1e-3)
@@ -153,6 +183,8 @@ def test_mc_is_deterministic_in_its_generator(expert):
     ({"depth": 9}, "depth"), ({"depth": -1}, "depth"), ({"n_obs": 0}, "n_obs"),
     ({"n_samples": 0}, "n_samples"), ({"discount": 1.5}, "discount"),
     ({"info_cost": -1.0}, "info_cost"), ({"obs_covs": {"pierce": np.eye(6)}}, "obs_covs"),
+    ({"max_steps": 0}, "max_steps"), ({"max_steps": 2.5}, "max_steps"),
+    ({"no_act_value": float("nan")}, "no_act_value"), ({"no_act_value": "0"}, "no_act_value"),
 ])
 def test_bad_parameters_are_named(expert, kwargs, name):
     with pytest.raises((InvalidInputError, ParameterRangeError), match=name):
