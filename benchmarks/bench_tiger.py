@@ -16,7 +16,9 @@ repeated Tiger (pomdp_py's form: the tiger is placed anew after a door opens).
 
 pomdp_py is installed only for this benchmark (``pip install pomdp-py``), not a project
 dependency; without it the table shows ours only. pomdp_py draws from the global
-``random`` module, so it is seeded here (our planner takes numpy Generators only).
+``random`` module, so it is seeded here (our planner takes numpy Generators only); its Tiger
+also orders its actions by Python's string hashing, so its figures repeat only under a fixed
+``PYTHONHASHSEED``.
 """
 
 from __future__ import annotations
