@@ -15,14 +15,17 @@ from beliefplan.errors import (
     UnknownNameError,
 )
 
-__all__ = ["RESULTS", "STEP_KINDS", "BeliefSummary", "ObservationSummary", "TaskResult",
-           "TrialRecord", "wilson_interval"]
+__all__ = ["BY_PROBE_REASON", "RESULTS", "STEP_KINDS", "BeliefSummary", "ObservationSummary",
+           "TaskResult", "TrialRecord", "wilson_interval"]
 
 #: z of a two-sided 95 % normal interval.
 Z95 = 1.959963984540054
 
 #: Trial results.
 RESULTS = ("success", "failure", "undecided")
+#: The kitchen's reason for a cut or split that an earlier probe already did (the object
+#: was in pieces before the task action); such successes are counted apart as well.
+BY_PROBE_REASON = "already in pieces from an earlier probe"
 #: Step kinds: an info action, the best task action for the object's true category,
 #: another task action.
 STEP_KINDS = ("info", "best", "other")
@@ -325,6 +328,8 @@ class TaskResult:
             "undecided": c["undecided"],
             "ci95_success": ci["success"],
             "ci95_failure": ci["failure"],
+            "successes_by_probe": sum(r.result == "success" and r.reason == BY_PROBE_REASON
+                                      for r in recs),
             "best_rate": sum(r.kinds[-1] == "best" for r in recs) / n if n else 0.0,
             "mean_steps": float(np.mean([len(r.actions) for r in recs])) if n else 0.0,
             "per_subgoal": {sg: self.counts(strategy, sg) for sg in self.subgoals},
@@ -343,8 +348,10 @@ class TaskResult:
             ``"max_steps"``, ``"headline"``, ``"no_task_action"``, ``"rewards"`` and, per
             strategy, ``"ci95_of"`` (which rate ``ci95`` bounds: the task's headline,
             ``"success_rate"`` for salad, ``"failure_rate"`` for food), ``"ci95_success"``,
-            ``"ci95_failure"``, ``"undecided_rate"``, the counts, ``"best_rate"`` (share of
-            trials whose task action was a best one) and ``"mean_steps"``; per subgoal also
+            ``"ci95_failure"``, ``"undecided_rate"``, the counts, ``"successes_by_probe"``
+            (successes where a probe had already left the object in pieces), ``"best_rate"``
+            (share of trials whose task action was a best one) and ``"mean_steps"``; per
+            subgoal also
             ``"undecided"``. Rates are shares in [0, 1]; intervals are Wilson 95 %.
         """
         return {
@@ -381,6 +388,10 @@ class TaskResult:
             lo, hi = wilson_interval(c[hl], n)
             lines.append(f"{s:<{w}}  {cell('success')}  {cell('failure')}  "
                          f"{cell('undecided')}  [{100 * lo:.1f}, {100 * hi:.1f}] %")
+        made = {s: self.summary(s)["successes_by_probe"] for s in self.strategies}
+        if any(made.values()):
+            lines.append("successes a probe made (the object was in pieces before the task "
+                         "action): " + ", ".join(f"{s} {k}" for s, k in made.items()))
         lines.append("")
         lines.append("per subgoal: success / failure / trials (cf. the paper's Table III)")
         cols = [*self.subgoals, "all"]

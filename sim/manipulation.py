@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
+from beliefplan.results import BY_PROBE_REASON
 from beliefplan.sim.food.catalog import FoodObject, get_category
 from beliefplan.sim.material import Material
 
@@ -409,7 +410,7 @@ def execute(kitchen, obj: FoodObject, action: str) -> Outcome:
     get_task_action(action)
     mech = Mechanics(obj)
     if obj.state.pieces > 1 and TASK_ACTIONS[action].subgoal in ("cut", "split"):
-        return Outcome(action, True, "already in pieces from an earlier probe", {})
+        return Outcome(action, True, BY_PROBE_REASON, {})
     press = None
     if action in ("cut_knife_fork", "cut_knife_gripper"):
         peak, reached = kitchen.press_knife(obj, steady=action == "cut_knife_fork")

@@ -4,6 +4,7 @@ The kitchen's task actions are replaced here by a fast stand-in (success iff the
 best one for the object's true category); the scenario tests use the real ones.
 """
 
+import dataclasses
 import json
 import warnings
 
@@ -16,6 +17,7 @@ from beliefplan.cli import main
 from beliefplan.dataset import DatasetConfig, load_or_generate
 from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.perception import SVRPerceiver
+from beliefplan.results import BY_PROBE_REASON
 from beliefplan.rewards import RewardTable
 from beliefplan.runner import (
     FittedModels,
@@ -114,6 +116,17 @@ def test_step_shares_are_cumulative_and_sum_to_one():
         for d in res.steps(s):
             assert sum(d.values()) == pytest.approx(1.0)
     assert res.steps("random")[2] == {"info": 0.0, "best": 0.25, "other": 0.75}
+
+
+def test_successes_a_probe_made_are_counted_apart():
+    res = _result()
+    made = dataclasses.replace(res.records["greedy"][0], reason=BY_PROBE_REASON)
+    res.records["greedy"] = (made, *res.records["greedy"][1:])
+    assert res.summary("greedy")["successes_by_probe"] == 1
+    assert res.summary("random")["successes_by_probe"] == 0
+    assert res.summary("greedy")["successes"] == 2  # still successes
+    assert "successes a probe made" in str(res) and "greedy 1, random 0" in str(res)
+    assert "successes a probe made" not in str(_result())
 
 
 def test_to_dict_has_the_documented_keys_and_is_json():
