@@ -557,9 +557,6 @@ class LatentFilterPerceiver(LatentPerceiver):
     transition_z : bool
         Whether the transition sees the previous z (see
         :class:`~beliefplan.perception.latent_filter.LatentFilter`).
-    y_accumulate : {"lstm", "product"}
-        Whether the LSTM gives q(y) itself or each probe's evidence, multiplied into
-        N(0, I) (see :mod:`~beliefplan.perception.latent_filter`).
     length, epochs, batch_size, lr, max_len, n_samples, cv, seed, progress
         See :class:`LatentPerceiver`.
     """
@@ -567,16 +564,15 @@ class LatentFilterPerceiver(LatentPerceiver):
     backend = "latent-filter"
 
     def __init__(self, y_dim=10, z_dim=10, hierarchical_prior=True, beta_start=0.05,
-                 beta_end=1.0, beta_nll=0.5, transition_z=True, y_accumulate="lstm",
-                 length=256, epochs=20, batch_size=32, lr=1e-3, max_len=4, n_samples=64,
-                 cv=5, seed=0, progress=False):
+                 beta_end=1.0, beta_nll=0.5, transition_z=True, length=256, epochs=20,
+                 batch_size=32, lr=1e-3, max_len=4, n_samples=64, cv=5, seed=0,
+                 progress=False):
         super().__init__(length, epochs, batch_size, lr, max_len, n_samples, cv, seed,
                          progress)
         self.y_dim, self.z_dim = y_dim, z_dim
         self.hierarchical_prior = hierarchical_prior
         self.beta_start, self.beta_end, self.beta_nll = beta_start, beta_end, beta_nll
         self.transition_z = transition_z
-        self.y_accumulate = y_accumulate
 
     def _check_params(self):
         super()._check_params()
@@ -588,9 +584,6 @@ class LatentFilterPerceiver(LatentPerceiver):
         if not isinstance(self.hierarchical_prior, bool | np.bool_):
             raise InvalidInputError(f"hierarchical_prior must be True or False; got "
                                     f"{self.hierarchical_prior!r}")
-        if self.y_accumulate not in ("lstm", "product"):
-            raise InvalidInputError(f"y_accumulate must be 'lstm' or 'product'; got "
-                                    f"{self.y_accumulate!r}")
 
     def _uses_labels(self):
         return bool(self.hierarchical_prior)
@@ -599,15 +592,15 @@ class LatentFilterPerceiver(LatentPerceiver):
         return LatentFilter(n_channels, length, action_dim, self.y_dim, self.z_dim,
                             n_labels=n_labels if self.hierarchical_prior else 0,
                             beta_start=self.beta_start, beta_end=self.beta_end,
-                            beta_nll=self.beta_nll, transition_z=bool(self.transition_z),
-                            y_accumulate=self.y_accumulate)
+                            beta_nll=self.beta_nll, transition_z=bool(self.transition_z))
 
     def _encode(self, x, a, mask):
         y_mu, y_lv, z_mu, z_lv = self.model_.infer(x, a, mask)
         return y_mu, y_lv.exp(), z_mu, z_lv.exp()
 
     def _initial(self):
-        return tuple(v.numpy() for v in self.model_.initial_state(1))
+        h, c, z, a = self.model_.initial_state(1)
+        return tuple(v.numpy() for v in (h, c, z, a))
 
     def _step(self, arrays, x, a):
         state = tuple(torch.as_tensor(v) for v in arrays)

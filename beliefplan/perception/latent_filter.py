@@ -11,14 +11,6 @@ is taken against a learned hierarchical prior p(y | a, label) when labels are gi
 only in training; a learned mean per label and action with unit variance), else against
 N(0, I). The action a includes the probe's continuous
 parameters. After probe t, the content is y_{t+1}: what the LSTM has gathered.
-
-With ``y_accumulate="product"`` the LSTM's Gaussian is not q(y) itself but the evidence
-the newest probe adds to it, given the earlier ones; q(y) is the product of N(0, I) and
-every probe's evidence (precisions add), the Kalman view of the Multi-Level VAE applied to
-y. A learned posterior (``"lstm"``) has nothing that narrows it as probes come in: against
-a prior of unit variance its best variance is the prior's whatever the evidence, and it
-stayed there (std .99 after every probe), so the property head's spread over y draws
-never fell. Precision that can only grow lets the evidence of each probe show.
 """
 
 from __future__ import annotations
@@ -62,8 +54,6 @@ class LatentFilter(nn.Module):
         time steps are windows of one interaction, where z_prev predicts z well; between
         probes of different actions, leaving it out (p(z | y, a)) makes y the only carrier
         of what earlier probes revealed.
-    y_accumulate : {"lstm", "product"}
-        How q(y) gathers the probes (see the module notes).
 
     Shapes
     ------
@@ -73,12 +63,9 @@ class LatentFilter(nn.Module):
     def __init__(self, n_channels: int, length: int, action_dim: int, y_dim: int = 10,
                  z_dim: int = 10, hidden: int = 100, n_labels: int = 0,
                  beta_start: float = 5e-3, beta_end: float = 1e-1, beta_nll: float = 0.5,
-                 transition_z: bool = True, y_accumulate: str = "lstm"):
+                 transition_z: bool = True):
         super().__init__()
-        if y_accumulate not in ("lstm", "product"):
-            raise ValueError(f"y_accumulate must be 'lstm' or 'product'; got {y_accumulate!r}")
         self.transition_z = transition_z
-        self.y_accumulate = y_accumulate
         self.y_dim, self.z_dim, self.action_dim = y_dim, z_dim, action_dim
         self.beta_start, self.beta_end, self.beta_nll = beta_start, beta_end, beta_nll
         self.conv = ConvEncoder(n_channels, length)
@@ -99,30 +86,10 @@ class LatentFilter(nn.Module):
             self.prior_head = GaussianHead(hidden, y_dim)
 
     def initial_state(self, batch: int, device=None):
-        """The filter before any probe: LSTM state, previous z and previous action (and,
-        for ``y_accumulate="product"``, the evidence of y so far: its precision sum, its
-        precision-weighted mean sum and whether a probe has been seen)."""
+        """The filter before any probe: LSTM state, previous z and previous action."""
         h = torch.zeros(batch, self.lstm.hidden_size, device=device)
-        state = (h, h.clone(), torch.zeros(batch, self.z_dim, device=device),
-                 torch.zeros(batch, self.action_dim, device=device))
-        if self.y_accumulate == "product":
-            y0 = torch.zeros(batch, self.y_dim, device=device)
-            state = (*state, y0, y0.clone(), torch.zeros(batch, 1, device=device))
-        return state
-
-    def _content(self, state):
-        """q(y) once the LSTM has taken the previous probe: its mean and logvar, the new
-        LSTM state and (product mode) the evidence sums with that probe's share."""
-        h, c, z_prev, a_prev = state[:4]
-        h, c = self.lstm(torch.cat([z_prev, a_prev], dim=-1), (h, c))
-        mu, lv = self.y_head(h)
-        if self.y_accumulate == "lstm":
-            return (mu, lv), (h, c), ()
-        prec_sum, wsum, seen = state[4:]
-        prec = torch.exp(-lv) * seen  # before the first probe there is no evidence
-        prec_sum, wsum = prec_sum + prec, wsum + prec * mu
-        post = 1.0 + prec_sum  # N(0, I) times the evidence
-        return (wsum / post, -torch.log(post)), (h, c), (prec_sum, wsum)
+        return (h, h.clone(), torch.zeros(batch, self.z_dim, device=device),
+                torch.zeros(batch, self.action_dim, device=device))
 
     def measurement(self, x):
         """q(z | o) for signals ``... x T x C``; mean and logvar ``... x z_dim``."""
@@ -149,22 +116,22 @@ class LatentFilter(nn.Module):
         z : torch.Tensor, the z passed on
         new_state : tuple
         """
-        z_prev = state[2]
-        (y_mu, y_lv), (h, c), evidence = self._content(state)
+        h, c, z_prev, a_prev = state
+        h, c = self.lstm(torch.cat([z_prev, a_prev], dim=-1), (h, c))
+        y_mu, y_lv = self.y_head(h)
         y = sample(y_mu, y_lv, generator) if stochastic else y_mu
         p_mu, p_lv = self.transition_head(
             self.transition(torch.cat([z_prev, y, a_t] if self.transition_z else [y, a_t],
                                       dim=-1)))
         f_mu, f_lv = product_of_gaussians(meas[0], meas[1], p_mu, p_lv)
         z = sample(f_mu, f_lv, generator) if stochastic else f_mu
-        new = (h, c, z, a_t)
-        if evidence:
-            new = (*new, *evidence, torch.ones_like(state[6]))
-        return (y_mu, y_lv), (p_mu, p_lv), (f_mu, f_lv), z, new
+        return (y_mu, y_lv), (p_mu, p_lv), (f_mu, f_lv), z, (h, c, z, a_t)
 
     def content(self, state):
         """q(y) after the probes so far (the LSTM's next step, without its transition)."""
-        return self._content(state)[0]
+        h, c, z_prev, a_prev = state
+        h, _ = self.lstm(torch.cat([z_prev, a_prev], dim=-1), (h, c))
+        return self.y_head(h)
 
     def infer(self, x, a, mask=None):
         """Content y and filtered z after each probe (means passed on, no sampling).

@@ -139,15 +139,14 @@ def test_conv_encoder_decoder_batch_shapes():
     assert mean.shape == logvar.shape == (2, 4, 256, 3)
 
 
-@pytest.mark.parametrize("kind", ["group-vae", "latent-filter", "lf-product"])
+@pytest.mark.parametrize("kind", ["group-vae", "latent-filter"])
 def test_a_batch_equals_the_stacked_single_items(kind):
     gen = torch.Generator().manual_seed(3)
     x = torch.randn(5, 3, MIN_LENGTH, 4, generator=gen)
     a = torch.randn(5, 3, 2, generator=gen)
     with seeded(1):
         model = (SequentialGroupVAE(4, MIN_LENGTH, 2) if kind == "group-vae"
-                 else LatentFilter(4, MIN_LENGTH, 2, y_accumulate="product"
-                                   if kind == "lf-product" else "lstm")).eval()
+                 else LatentFilter(4, MIN_LENGTH, 2)).eval()
     with torch.no_grad():
         args = (x, None) if kind == "group-vae" else (x, a)
         batch = model.infer(*args)
@@ -165,8 +164,7 @@ def test_losses_are_finite_and_differentiable():
     mask = torch.tensor([[True, True], [True, False], [True, True]])
     for model in (SequentialGroupVAE(4, MIN_LENGTH, 2), SequentialGroupVAE(4, MIN_LENGTH, 2,
                   style_dim=0), LatentFilter(4, MIN_LENGTH, 2, n_labels=2),
-                  LatentFilter(4, MIN_LENGTH, 2, transition_z=False),
-                  LatentFilter(4, MIN_LENGTH, 2, n_labels=2, y_accumulate="product")):
+                  LatentFilter(4, MIN_LENGTH, 2, transition_z=False)):
         loss = model.sequence_loss(x, a, mask, gen, labels=torch.tensor([0, 1, 0]))
         assert torch.isfinite(loss)
         loss.backward()
@@ -218,23 +216,6 @@ def test_kalman_variance_falls_with_probes(fitted, synthetic):
     model = fitted["kalman"]
     obs = model.observe_sequence(synthetic[0][:2])
     assert np.all(obs[1].latent[1] < obs[0].latent[1])
-
-
-def test_latent_filter_evidence_product_narrows_y_with_every_probe(synthetic, tmp_path):
-    recs, y, groups = synthetic
-    model = LatentFilterPerceiver(y_accumulate="product", **TINY).fit(recs, y, groups)
-    obs = model.observe_sequence(recs[:2])
-    assert np.all(obs[0].latent[1] < 1.0) and np.all(obs[1].latent[1] < obs[0].latent[1])
-    x = model.shaper_.signals(recs[:2])[None]
-    a = model.shaper_.action_codes(recs[:2])[None]
-    c_mu, c_var, _, _ = model.encode(x, a, np.ones((1, 2), dtype=bool))
-    np.testing.assert_allclose(obs[1].latent[0], c_mu[0, 1], rtol=1e-5, atol=1e-6)
-    model.save(tmp_path / "lf.pt")
-    back = load_perceiver(tmp_path / "lf.pt")
-    assert back.y_accumulate == "product"
-    np.testing.assert_array_equal(back.observe(recs[0]).mean, obs[0].mean)
-    with pytest.raises(InvalidInputError, match="y_accumulate"):
-        LatentFilterPerceiver(y_accumulate="sum", **TINY).fit(recs, y, groups)
 
 
 @pytest.mark.parametrize("cls", [GroupVAEPerceiver, LatentFilterPerceiver])
