@@ -8,6 +8,7 @@ actions in PyBullet.
 import numpy as np
 import pytest
 
+from beliefplan.ceiling import task_ceiling
 from beliefplan.dataset import DatasetConfig
 from beliefplan.rewards import RewardTable
 from beliefplan.runner import fit_models, run_task
@@ -109,6 +110,19 @@ def test_a_planner_that_stops_ends_the_trial_without_a_task_action(models):
     salad = run_task("salad", strategies=["mc"], trials=2, seed=0, models=models,
                      planner_options=opts, workers=1, progress=False)
     assert [r.result for r in salad.records["mc"]] == ["failure"] * 2
+
+
+def test_the_ceiling_tries_every_task_action_on_the_runs_objects(models):
+    ceiling = task_ceiling("salad", trials=3, models=models, progress=False)
+    run = run_task("salad", strategies=["greedy"], trials=3, seed=0, models=models,
+                   workers=1, progress=False)
+    assert ceiling.trials == 3 and 0 <= ceiling.best_success <= ceiling.any_success <= 3
+    table = RewardTable.load("expert")
+    for row, rec in zip(ceiling.per_trial, run.records["greedy"], strict=True):
+        assert (row["category"], row["subgoal"]) == (rec.category, rec.subgoal)
+        assert row["best"] == rec.best  # the same objects as the run
+        assert set(row["works"]) <= set(table.actions_for(row["subgoal"]))
+    assert "undamaged objects" in str(ceiling)
 
 
 def test_calibration_on_training_beliefs_writes_a_table_the_runner_accepts(models, cache,

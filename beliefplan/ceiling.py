@@ -1,0 +1,117 @@
+"""What a task allows at best: every task action tried on undamaged copies of its objects.
+
+A planner's success rate on a task is bounded by the kitchen: some instances sit past a
+physical margin for every action (a tofu stuck to the board, a bread that tears the
+steadying fork out). :func:`task_ceiling` meets the same objects as
+:func:`~beliefplan.run_task` with the same seed and, for each trial, executes every task
+action of its subgoal on a fresh, unprobed copy of the object. It reports how often the
+table's best action for the object's true category succeeds (a perfect perceiver acting at
+once) and how often some action does (an oracle that knows the instance). A planner can
+still pass the second figure, only through successes a probe made (an object a probe left in
+pieces counts as cut or split; see ``successes_by_probe`` in the results).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+from tqdm.auto import tqdm
+
+__all__ = ["Ceiling", "task_ceiling"]
+
+
+@dataclass(frozen=True)
+class Ceiling:
+    """The kitchen's bound on a task.
+
+    Attributes
+    ----------
+    task : str
+    seed : int
+    trials : int
+    best_success : int
+        Trials where one of the table's best actions for the true category succeeds.
+    any_success : int
+        Trials where some task action of the subgoal succeeds.
+    per_trial : tuple of dict
+        ``{"trial", "category", "subgoal", "best", "works"}``: the best actions and those
+        that succeed, per trial.
+    """
+
+    task: str
+    seed: int
+    trials: int
+    best_success: int
+    any_success: int
+    per_trial: tuple
+
+    def __str__(self) -> str:
+        n = max(self.trials, 1)
+        return (f"task {self.task!r}, seed {self.seed}, {self.trials} trials on undamaged "
+                f"objects: the true category's best action succeeds on "
+                f"{self.best_success}/{self.trials} ({100 * self.best_success / n:.1f} %), "
+                f"some task action on {self.any_success}/{self.trials} "
+                f"({100 * self.any_success / n:.1f} %)")
+
+
+def task_ceiling(name, *, trials: int | None = None, seed: int = 0, rewards=None,
+                 models=None, dataset=None, cache_dir: str | os.PathLike | None = None,
+                 progress: bool = True) -> Ceiling:
+    """Execute every task action on fresh copies of a task's objects.
+
+    Parameters
+    ----------
+    name : str, path or TaskSpec
+        As :func:`~beliefplan.run_task`.
+    trials, seed : int
+        As :func:`~beliefplan.run_task` (the same seed meets the same objects).
+    rewards : str, path or RewardTable, optional
+        The table whose best actions are scored (default ``"expert"``).
+    models : FittedModels, optional
+        Only their held-out test objects and kitchen seed are used (fitted or read from
+        the cache when not given).
+    dataset, cache_dir, progress
+        As :func:`~beliefplan.run_task`.
+
+    Returns
+    -------
+    Ceiling
+    """
+    from beliefplan.rewards import RewardTable
+    from beliefplan.runner import _check_int, _make_trials, best_task_actions, fit_models
+    from beliefplan.sim import Kitchen
+    from beliefplan.tasks import load_task
+
+    spec = load_task(name)
+    seed = _check_int("seed", seed, 0)
+    table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(
+        rewards or "expert")
+    if models is None:
+        models = fit_models(dataset, cache_dir=cache_dir, progress=progress)
+    n = (len(spec.base_trials(models.test_instances)) if trials is None
+         else _check_int("trials", trials, 1))
+    kitchen = Kitchen(seed=models.kitchen_seed)
+    rows = []
+    try:
+        for t in tqdm(_make_trials(spec, n, seed, models.test_instances),
+                      desc=f"{spec.name} ceiling", unit="trial", disable=not progress):
+            def fresh(t=t):
+                obj = kitchen.sample_object(t.category,
+                                            rng=np.random.default_rng(t.object_seed))
+                if t.instance_id is not None:
+                    obj.instance_id = t.instance_id
+                return obj
+
+            obj = fresh()
+            best = best_task_actions(table, t.subgoal, obj.category, obj.properties)
+            works = tuple(a for a in table.actions_for(t.subgoal)
+                          if kitchen.execute(fresh(), a).success)
+            rows.append({"trial": t.index, "category": t.category, "subgoal": t.subgoal,
+                         "best": best, "works": works})
+    finally:
+        kitchen.close()
+    return Ceiling(spec.name, seed, n,
+                   sum(any(a in r["works"] for a in r["best"]) for r in rows),
+                   sum(bool(r["works"]) for r in rows), tuple(rows))
