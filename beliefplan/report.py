@@ -200,9 +200,10 @@ def _check_record(rec, cfg: dict, k: int, file: Path, line: int) -> None:
     if rec.strategy not in cfg["strategies"]:
         fail(f"strategy {rec.strategy!r} is not one of config.json's strategies "
              f"({', '.join(cfg['strategies'])})")
-    if not rec.actions or len(rec.actions) > cfg["max_steps"]:
-        fail(f"a trial takes 1 to max_steps = {cfg['max_steps']} actions; this one "
-             f"{len(rec.actions)}")
+    # a trial that stopped without acting (mc's no_act_value) may hold no action at all
+    if (not rec.actions and rec.result == "success") or len(rec.actions) > cfg["max_steps"]:
+        fail(f"a trial takes 0 (if it did not succeed) to max_steps = {cfg['max_steps']} "
+             f"actions; this one {len(rec.actions)}")
     bad = [kd for kd in rec.kinds if kd not in _KINDS]
     if bad:
         fail(f"kinds must be {', '.join(_KINDS)}; got {bad[0]!r}")
@@ -729,6 +730,8 @@ def _kitchen_choice(run: RunDirectory) -> tuple[str, str, object]:
 
     cats = category_names()
     for r in run.records:
+        if not r.actions:
+            continue
         act = r.actions[-1]
         if act in _KNIFE_PRESSES and r.kinds[-1] != "info" and r.category in cats:
             return r.category, act, r

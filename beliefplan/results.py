@@ -305,7 +305,8 @@ class TaskResult:
             tally = dict.fromkeys(STEP_KINDS, 0)
             for r in recs:
                 # a trial that acted before step s keeps its task action's kind
-                kind = r.kinds[s] if s < len(r.kinds) else r.kinds[-1]
+                # (a planner that stopped without acting is still "info")
+                kind = r.kinds[s] if s < len(r.kinds) else (r.kinds[-1] if r.kinds else "info")
                 tally[kind] += 1
             n = max(len(recs), 1)
             out.append({k: tally[k] / n for k in STEP_KINDS})
@@ -330,7 +331,8 @@ class TaskResult:
             "ci95_failure": ci["failure"],
             "successes_by_probe": sum(r.result == "success" and r.reason == BY_PROBE_REASON
                                       for r in recs),
-            "best_rate": sum(r.kinds[-1] == "best" for r in recs) / n if n else 0.0,
+            "best_rate": sum(bool(r.kinds) and r.kinds[-1] == "best" for r in recs) / n
+            if n else 0.0,
             "mean_steps": float(np.mean([len(r.actions) for r in recs])) if n else 0.0,
             "per_subgoal": {sg: self.counts(strategy, sg) for sg in self.subgoals},
             "steps": self.steps(strategy),

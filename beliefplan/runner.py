@@ -520,9 +520,9 @@ def resume_run(path: str | os.PathLike, *, workers: int | None = None, progress:
     fresh = run.config
     checks = [(k, fresh[k], cfg[k]) for k in ("task", "seed", "trials", "strategies",
                                               "max_steps", "reward_table", "components")]
-    checks += [(f"options.{k}", fresh["options"][k], opts.get(k))
+    checks += [(f"options.{k}", fresh["options"].get(k), opts.get(k))
                for k in ("task_spec", "rule", "prior", "planner_options", "kitchen_seed",
-                         "models_key")]
+                         "models_key", "derived_planner_options")]
     for key, now, then in checks:
         if now != then:
             hint = (" (the models differ from the run's: another cache, data set or "
@@ -689,6 +689,9 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
         build["mc"].setdefault("max_steps", steps)
         build["mc"].setdefault("no_act_value", 0.0 if spec.no_task_action == "undecided"
                                     else None)
+    # recorded, so that a resumed run made before these settings existed is refused
+    derived = ({"mc": {k: build["mc"][k] for k in ("max_steps", "no_act_value")}}
+               if "mc" in build else {})
     planners = {s: make(s, table, **build[s]) for s in names}
     prior_belief = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
 
@@ -715,6 +718,8 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
             "rule": rule,
             "prior": prior,
             "planner_options": plain_opts,
+            **({"derived_planner_options": _jsonable(derived, "planner_options")}
+               if derived else {}),
             **fit_settings,
             "models_key": models.key,
             "kitchen_seed": int(models.kitchen_seed),

@@ -5,11 +5,14 @@ categories once for the module; the trials then probe, update beliefs and execut
 actions in PyBullet.
 """
 
+import json
+
 import numpy as np
 import pytest
 
 from beliefplan.ceiling import task_ceiling
 from beliefplan.dataset import DatasetConfig
+from beliefplan.report import load_run
 from beliefplan.rewards import RewardTable
 from beliefplan.runner import fit_models, run_task
 
@@ -98,15 +101,24 @@ def test_small_food_run_counts_undecided_apart(models):
         assert d["success_rate"] + d["failure_rate"] + d["undecided_rate"] == pytest.approx(1)
 
 
-def test_a_planner_that_stops_ends_the_trial_without_a_task_action(models):
+def test_a_planner_that_stops_ends_the_trial_without_a_task_action(models, tmp_path):
     # not acting worth more than any reward: the lookahead stops at once; food counts that
     # apart as undecided, salad as a failure
     opts = {"mc": {"no_act_value": 5.0, "n_samples": 50, "n_obs": 2}}
     food = run_task("food", strategies=["mc"], trials=4, seed=0, models=models,
-                    planner_options=opts, workers=1, progress=False)
+                    planner_options=opts, workers=1, progress=False, out=tmp_path / "run")
     for r in food.records["mc"]:
         assert r.actions == () and r.result == "undecided"
         assert r.reason.startswith("stopped after 0 probes")
+    d = food.to_dict()["strategies"]["mc"]
+    assert d["undecided_rate"] == 1.0 and d["best_rate"] == 0.0
+    assert food.steps("mc") == [{"info": 1.0, "best": 0.0, "other": 0.0}] * 3
+    assert "undecided" in str(food)
+    run = load_run(tmp_path / "run")  # the run directory reads back, stops included
+    assert [r.actions for r in run.records] == [()] * 4
+    cfg = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert cfg["options"]["derived_planner_options"] == {
+        "mc": {"max_steps": 3, "no_act_value": 5.0}}
     salad = run_task("salad", strategies=["mc"], trials=2, seed=0, models=models,
                      planner_options=opts, workers=1, progress=False)
     assert [r.result for r in salad.records["mc"]] == ["failure"] * 2

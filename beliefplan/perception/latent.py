@@ -2,8 +2,15 @@
 
 Both learn a latent code from the haptic signals themselves (no labels), accumulating an
 object's probes one by one; a small regression head maps the accumulated content to the six
-properties. An observation's covariance is the head's spread over draws from the latent
-posterior plus the head's out-of-fold residual covariance after as many probes. Fitted
+properties. An observation's covariance is the head's out-of-fold residual covariance
+R_k after as many probes, widened where the head's spread over draws from the latent
+posterior exceeds its training average at that step::
+
+    cov(x) = R_k * (1 + max(0, tr S(x) - mean tr S_k) / tr R_k)
+
+The plain sum S(x) + R_k counted the latent uncertainty twice (the residuals already hold
+it); for the Latent Filter, whose y keeps about the prior's spread, it made the covariance's
+trace 1.2 against squared errors of 0.08 to 0.2, so a belief fed with it never settled. Fitted
 models save to and load from checkpoints (state dicts, configuration, package version).
 """
 
@@ -39,7 +46,7 @@ from beliefplan.perception.training import train_sequences
 from beliefplan.properties import N_PROPERTIES
 from beliefplan.recording import HapticRecording
 
-CHECKPOINT_FORMAT = 1
+CHECKPOINT_FORMAT = 2  # 2: spread_mean_ (the covariance widening)
 
 #: Added to each residual covariance's diagonal (a standard deviation of 0.01).
 COV_JITTER = 1e-4
@@ -212,11 +219,12 @@ class LatentPerceiver(Perceiver):
         # every probe alone, then each object's probes accumulated in random orders
         single = np.arange(n)[:, None]
         idx, mask = evaluation_sequences(groups, acts, rng, per_object=3, length=self.max_len)
-        c1, _, _, _ = self.encode(x[single], a[single], np.ones((n, 1), dtype=bool))
-        cs, _, _, _ = self.encode(x[idx], a[idx], mask)
+        c1, v1, _, _ = self.encode(x[single], a[single], np.ones((n, 1), dtype=bool))
+        cs, vs, _, _ = self.encode(x[idx], a[idx], mask)
         steps = np.broadcast_to(np.arange(1, self.max_len + 1), mask.shape)
         keep = mask & (steps >= 2)
         z = np.concatenate([c1[:, 0], cs[keep]])
+        z_var = np.concatenate([v1[:, 0], vs[keep]])
         rows = np.concatenate([np.arange(n), idx[keep]])
         k = np.concatenate([np.ones(n, dtype=int), steps[keep]])
         target, grp = y[rows], groups[rows]
@@ -224,16 +232,22 @@ class LatentPerceiver(Perceiver):
         oof = out_of_fold(z, target, grp, self.cv, seed=self.seed)
         resid = oof - target
         eye = COV_JITTER * np.eye(N_PROPERTIES)
-        covs = []
+        self.eps_ = np.random.default_rng(np.random.SeedSequence([self.seed, 13])) \
+            .standard_normal((self.n_samples, z.shape[-1]))
+        spread = self._spread_trace(z, z_var)
+        covs, scales = [], []
         for s in range(1, self.max_len + 1):
             r = resid[k == s]
             # a step that too few sequences reach (objects probed by fewer actions) keeps
             # the previous step's covariance rather than a near-zero one
             if len(r) >= _MIN_ROWS or not covs:
                 covs.append(r.T @ r / max(len(r), 1) + eye)
+                scales.append(float(spread[k == s].mean()) if len(r) else 0.0)
             else:
                 covs.append(covs[-1])
+                scales.append(scales[-1])
         self.resid_cov_ = np.stack(covs)
+        self.spread_mean_ = np.array(scales)
         self.cov_, self.oof_, self.oof_index_ = {}, {}, {}
         for act in self.actions_:
             sel = np.flatnonzero(acts == act)
@@ -241,9 +255,27 @@ class LatentPerceiver(Perceiver):
             self.cov_[act] = r.T @ r / len(sel) + eye
             self.oof_[act] = oof[sel]
             self.oof_index_[act] = sel
-        d = c1.shape[-1]
-        self.eps_ = np.random.default_rng(np.random.SeedSequence([self.seed, 13])) \
-            .standard_normal((self.n_samples, d))
+
+    def _draws(self, mean: np.ndarray, var: np.ndarray) -> np.ndarray:
+        """The head at the latent draws ``mean + sqrt(var) * eps_``, clipped to [0, 1]:
+        shape (..., n_samples, 6) for latents of shape (..., d)."""
+        lat = mean[..., None, :] + np.sqrt(var)[..., None, :] * self.eps_
+        out = self.head_.predict(lat.reshape(-1, lat.shape[-1]))
+        # properties live in [0, 1]: far-out latent draws must not extrapolate the head
+        return np.clip(out, 0.0, 1.0).reshape(*lat.shape[:-1], N_PROPERTIES)
+
+    def _spread_trace(self, mean: np.ndarray, var: np.ndarray) -> np.ndarray:
+        """Trace of the head's covariance over latent draws, shape (R,) for (R, d)."""
+        if self.n_samples < 2:
+            return np.zeros(len(mean))
+        return self._draws(mean, var).var(axis=1, ddof=1).sum(axis=-1)
+
+    def _covariance(self, spread_trace: float, steps: int) -> np.ndarray:
+        """The observation covariance after ``steps`` probes (see the module notes)."""
+        k = min(steps, len(self.resid_cov_)) - 1
+        r = self.resid_cov_[k]
+        excess = max(0.0, float(spread_trace) - float(self.spread_mean_[k]))
+        return r * (1.0 + excess / float(np.trace(r)))
 
     # ------------------------------------------------------------------ inference
     def encode(self, x: np.ndarray, a: np.ndarray, mask: np.ndarray) -> tuple:
@@ -297,8 +329,9 @@ class LatentPerceiver(Perceiver):
         -------
         Observation
             ``mean`` the head's estimate from the accumulated content (in [0, 1]^6),
-            ``cov`` the spread of the head over latent draws (clipped to [0, 1]) plus the
-            residual covariance after as many probes; ``latent`` the content
+            ``cov`` the residual covariance after as many probes, widened where the
+            head's spread over latent draws exceeds its training average (see the
+            module notes); ``latent`` the content
             mean and variance, shape (2, d); ``state`` the context for the next probe.
 
         Raises
@@ -328,11 +361,8 @@ class LatentPerceiver(Perceiver):
         with torch.no_grad(), flush_denormals():
             arrays, mean, var = self._step(state.arrays, x, a)
         steps = state.steps + 1
-        # properties live in [0, 1]: far-out latent draws must not extrapolate the head
         est = np.clip(self.head_.predict(mean), 0.0, 1.0)
-        draws = np.clip(self.head_.predict(mean + np.sqrt(var) * self.eps_), 0.0, 1.0)
-        spread = np.cov(draws, rowvar=False) if len(draws) > 1 else 0.0
-        cov = spread + self.resid_cov_[min(steps, len(self.resid_cov_)) - 1]
+        cov = self._covariance(self._spread_trace(mean[None], var[None])[0], steps)
         return Observation(recording.action, est, cov, latent=np.stack([mean, var]),
                            state=LatentState(self.backend, steps, arrays, state.token))
 
@@ -359,7 +389,8 @@ class LatentPerceiver(Perceiver):
             "dims": list(self.dims_),
             "model": self.model_.state_dict(), "head": self.head_.state(),
             "shaper": self.shaper_.state(), "loss_history": list(self.loss_history_),
-            "arrays": {"resid_cov": t(self.resid_cov_), "eps": t(self.eps_),
+            "arrays": {"resid_cov": t(self.resid_cov_), "spread_mean": t(self.spread_mean_),
+                       "eps": t(self.eps_),
                        "cov": {k: t(v) for k, v in self.cov_.items()},
                        "oof": {k: t(v) for k, v in self.oof_.items()},
                        "oof_index": {k: torch.as_tensor(v) for k, v in self.oof_index_.items()}},
@@ -393,6 +424,11 @@ class LatentPerceiver(Perceiver):
         self.loss_history_ = list(ck["loss_history"])
         arr = ck["arrays"]
         self.resid_cov_ = arr["resid_cov"].numpy()
+        self.spread_mean_ = arr["spread_mean"].numpy()
+        if self.spread_mean_.shape != self.resid_cov_.shape[:1]:
+            raise CheckpointError(f"checkpoint {source}: spread_mean has shape "
+                                  f"{self.spread_mean_.shape}; expected "
+                                  f"{self.resid_cov_.shape[:1]}")
         self.eps_ = arr["eps"].numpy()
         self.cov_ = {k: v.numpy() for k, v in arr["cov"].items()}
         self.oof_ = {k: v.numpy() for k, v in arr["oof"].items()}

@@ -212,7 +212,7 @@ def stationary_continuation(make_problem, reset_belief, depth: int, n: int = 0,
     c = 0.0
     for _ in range(max_iter):
         gen = np.random.default_rng(0) if rng is None else rng
-        v = float(np.max(q_values(make_problem(c), reset_belief, depth, n, gen)))
+        v = _value(make_problem(c), reset_belief, depth, 0, n, gen)
         if not np.isfinite(v):
             break
         if abs(v - c) <= tol * max(1.0, abs(v)):

@@ -149,7 +149,7 @@ class MCPlanner(Planner):
     max_steps : int or None
         Actions a trial allows on one object (the task's step limit): the lookahead never
         plans a probe for which no step would be left to act (its depth shrinks to the
-        steps left minus one). ``None``: no limit.
+        steps left minus one; once they are spent, it acts or stops). ``None``: no limit.
     no_act_value : float or None
         Value of a trial that ends with no task action, on the table's reward scale:
         where it beats every task action's expected reward (and probing cannot change
@@ -208,10 +208,7 @@ class MCPlanner(Planner):
         if self.max_steps is None:
             return self.depth
         left = self.max_steps - len(normalize_history(history))
-        if left < 1:
-            raise InvalidInputError(f"history holds {self.max_steps - left} actions; "
-                                    f"max_steps is {self.max_steps}")
-        return min(self.depth, left - 1)
+        return max(0, min(self.depth, left - 1))  # its own budget spent: act (or stop) now
 
     def plan(self, belief, subgoal: str, rng: np.random.Generator,
              history: Sequence = ()) -> Lookahead:

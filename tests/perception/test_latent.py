@@ -212,6 +212,24 @@ def test_observe_accumulates_and_matches_sequence_encoding(fitted, synthetic, ki
     assert model.oof_["press"].shape == (30, 6)
 
 
+@pytest.mark.parametrize("kind", ["group-vae", "latent-filter"])
+def test_covariance_is_the_residual_widened_by_excess_latent_spread(fitted, synthetic, kind):
+    model = fitted[kind]
+    r, mean = model.resid_cov_, model.spread_mean_
+    assert mean.shape == (len(r),) and np.all(mean >= 0)
+    np.testing.assert_array_equal(model._covariance(0.0, 1), r[0])  # never below R_k
+    np.testing.assert_allclose(model._covariance(mean[1] + np.trace(r[1]), 2), 2 * r[1])
+    np.testing.assert_array_equal(model._covariance(0.0, 9), r[-1])  # past max_len
+    obs = model.observe(synthetic[0][0])
+    assert np.trace(obs.cov) >= np.trace(r[0]) - 1e-12
+    # a point latent has no spread; a wider one than in training widens the covariance
+    lat = obs.latent[0][None]
+    assert model._spread_trace(lat, np.zeros_like(lat))[0] == pytest.approx(0.0, abs=1e-12)
+    wide = model._spread_trace(lat, np.full_like(lat, 25.0))[0]
+    np.testing.assert_allclose(model._covariance(wide, 1),
+                               r[0] * (1 + max(0.0, wide - mean[0]) / np.trace(r[0])))
+
+
 def test_kalman_variance_falls_with_probes(fitted, synthetic):
     model = fitted["kalman"]
     obs = model.observe_sequence(synthetic[0][:2])

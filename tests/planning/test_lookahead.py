@@ -166,8 +166,7 @@ def test_mc_never_plans_a_probe_past_the_step_limit(cost_only):
                                                               ["cut", "bend"]))]
              for s in cost_only.subgoals}
     assert kinds == {"task"}  # the last step: act, since a probe would leave no step to act
-    with pytest.raises(InvalidInputError, match="max_steps"):
-        mc.plan_depth(["cut", "bend", "split"])
+    assert mc.plan_depth(["cut", "bend", "split"]) == 0  # its own budget spent: act now
 
 
 def test_mc_is_deterministic_in_its_generator(expert):
