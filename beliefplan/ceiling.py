@@ -8,7 +8,8 @@ action of its subgoal on a fresh, unprobed copy of the object. It reports how of
 table's best action for the object's true category succeeds (a perfect perceiver acting at
 once) and how often some action does (an oracle that knows the instance). A planner can
 still pass the second figure, only through successes a probe made (an object a probe left in
-pieces counts as cut or split; see ``successes_by_probe`` in the results).
+pieces counts as cut or split; see ``successes_by_probe`` in the results). The kitchen runs
+without injected faults.
 """
 
 from __future__ import annotations
