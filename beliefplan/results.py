@@ -291,6 +291,11 @@ class TaskResult:
             out[res] = sum(r.result == res for r in recs)
         return out
 
+    def successes_by_probe(self, strategy: str) -> int:
+        """Successes where a probe had already left the object in pieces."""
+        return sum(r.result == "success" and r.reason == BY_PROBE_REASON
+                   for r in self._recs(strategy))
+
     def steps(self, strategy: str) -> list[dict[str, float]]:
         """Per step, the shares of trials gathering information / done best / done other.
 
@@ -306,7 +311,7 @@ class TaskResult:
             for r in recs:
                 # a trial that acted before step s keeps its task action's kind
                 # (a planner that stopped without acting is still "info")
-                kind = r.kinds[s] if s < len(r.kinds) else (r.kinds[-1] if r.kinds else "info")
+                kind = r.kinds[s] if s < len(r.kinds) else (r.kinds[-1] if r.acted else "info")
                 tally[kind] += 1
             n = max(len(recs), 1)
             out.append({k: tally[k] / n for k in STEP_KINDS})
@@ -329,10 +334,8 @@ class TaskResult:
             "undecided": c["undecided"],
             "ci95_success": ci["success"],
             "ci95_failure": ci["failure"],
-            "successes_by_probe": sum(r.result == "success" and r.reason == BY_PROBE_REASON
-                                      for r in recs),
-            "best_rate": sum(bool(r.kinds) and r.kinds[-1] == "best" for r in recs) / n
-            if n else 0.0,
+            "successes_by_probe": self.successes_by_probe(strategy),
+            "best_rate": sum(r.acted and r.kinds[-1] == "best" for r in recs) / n if n else 0.0,
             "mean_steps": float(np.mean([len(r.actions) for r in recs])) if n else 0.0,
             "per_subgoal": {sg: self.counts(strategy, sg) for sg in self.subgoals},
             "steps": self.steps(strategy),
@@ -390,7 +393,7 @@ class TaskResult:
             lo, hi = wilson_interval(c[hl], n)
             lines.append(f"{s:<{w}}  {cell('success')}  {cell('failure')}  "
                          f"{cell('undecided')}  [{100 * lo:.1f}, {100 * hi:.1f}] %")
-        made = {s: self.summary(s)["successes_by_probe"] for s in self.strategies}
+        made = {s: self.successes_by_probe(s) for s in self.strategies}
         if any(made.values()):
             lines.append("successes a probe made (the object was in pieces before the task "
                          "action): " + ", ".join(f"{s} {k}" for s, k in made.items()))

@@ -194,12 +194,11 @@ def _run_job(job) -> TrialRecord:
     probe_rngs, rng = _trial_streams(seed, trial.index, max_steps)
     belief, history, actions, kinds = prior, [], [], []
     observations, beliefs = [], [BeliefSummary.of(prior)]
-    outcome, last_obs, stopped = None, None, False
+    outcome, last_obs = None, None
     try:
         for step in range(max_steps):
             action = planner.choose(belief, trial.subgoal, rng, history)
             if action is None:  # the planner stops: no task action beats not acting
-                stopped = True
                 break
             actions.append(action)
             if table.kinds[table.action_index(action)] == "info":
@@ -223,8 +222,9 @@ def _run_job(job) -> TrialRecord:
     if outcome is None:
         result = "failure" if no_act == "failure" else "undecided"
         probes = f"{len(actions)} probe" + ("" if len(actions) == 1 else "s")
+        # fewer actions than steps and none of them a task action: the planner stopped
         reason = (f"stopped after {probes}: no task action expected to beat not acting"
-                  if stopped else f"no task action in {max_steps} steps")
+                  if len(actions) < max_steps else f"no task action in {max_steps} steps")
         details = {}
     else:
         result = "success" if outcome.success else "failure"
@@ -679,19 +679,18 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
         raise InvalidInputError(f"models must be FittedModels; got {type(models).__name__}")
     table = _observable_table(given_table, models.perceiver.actions_)
     build = {s: dict(opts.get(s, {})) for s in names}
-    if "mc" in build and "obs_covs" not in build["mc"]:
+    derived = {}
+    if "mc" in build:
+        mc = build["mc"]
         # the lookahead simulates the perceiver's own out-of-fold errors (derived from the
         # models, so the run directory's options need not hold them)
-        build["mc"]["obs_covs"] = {a: models.perceiver.cov_[a] for a in table.info_actions}
-    if "mc" in build:
-        # the lookahead plans to the task's own horizon and knows what not acting is worth
-        # there (undecided: nothing gained or lost; failure: the robot must act)
-        build["mc"].setdefault("max_steps", steps)
-        build["mc"].setdefault("no_act_value", 0.0 if spec.no_task_action == "undecided"
-                                    else None)
-    # recorded, so that a resumed run made before these settings existed is refused
-    derived = ({"mc": {k: build["mc"][k] for k in ("max_steps", "no_act_value")}}
-               if "mc" in build else {})
+        mc.setdefault("obs_covs", {a: models.perceiver.cov_[a] for a in table.info_actions})
+        # it plans to the task's own horizon and knows what not acting is worth there
+        # (undecided: nothing gained or lost; failure: the robot must act)
+        mc.setdefault("max_steps", steps)
+        mc.setdefault("no_act_value", 0.0 if spec.no_task_action == "undecided" else None)
+        # recorded, so that a resumed run made before these settings existed is refused
+        derived = {"mc": {k: mc[k] for k in ("max_steps", "no_act_value")}}
     planners = {s: make(s, table, **build[s]) for s in names}
     prior_belief = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
 

@@ -67,7 +67,8 @@ def ours_speed(depth: int, sims: int, repeats: int) -> float:
 
 def _mean_se(returns: list) -> tuple[float, float]:
     r = np.asarray(returns, dtype=float)
-    return float(r.mean()), float(r.std(ddof=1) / np.sqrt(len(r))) if len(r) > 1 else np.nan
+    se = float(r.std(ddof=1) / np.sqrt(len(r))) if len(r) > 1 else np.nan
+    return float(r.mean()), se
 
 
 def ours_value(depth: int, sims: int, episodes: int, seed: int) -> tuple[float, float]:

@@ -331,8 +331,8 @@ class LatentPerceiver(Perceiver):
             ``mean`` the head's estimate from the accumulated content (in [0, 1]^6),
             ``cov`` the residual covariance after as many probes, widened where the
             head's spread over latent draws exceeds its training average (see the
-            module notes); ``latent`` the content
-            mean and variance, shape (2, d); ``state`` the context for the next probe.
+            module notes); ``latent`` the content mean and variance, shape (2, d);
+            ``state`` the context for the next probe.
 
         Raises
         ------
