@@ -32,7 +32,7 @@ def vae_models(cache):
 
 def test_settings_name_the_backend_and_fill_the_defaults():
     s = perception_settings("latent-filter")
-    assert s["backend"] == "latent-filter" and s["y_dim"] == 10 and "progress" not in s
+    assert s["backend"] == "latent-filter" and s["y_dim"] == 16 and "progress" not in s
     assert "backend" not in perception_settings(None)  # the nu-SVR's keys stay as they were
     with pytest.raises(UnknownNameError, match="perception backend"):
         perception_settings("pca")

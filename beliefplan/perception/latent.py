@@ -23,12 +23,18 @@ from abc import abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import torch
 
 from beliefplan import __version__
-from beliefplan.errors import CheckpointError, InvalidInputError, ParameterRangeError
+from beliefplan.errors import (
+    CheckpointError,
+    InvalidInputError,
+    ParameterRangeError,
+    UnknownNameError,
+)
 from beliefplan.perception.base import (
     Observation,
     Perceiver,
@@ -38,7 +44,7 @@ from beliefplan.perception.base import (
 from beliefplan.perception.group_vae import SequentialGroupVAE
 from beliefplan.perception.heads import PropertyHead, out_of_fold
 from beliefplan.perception.kalman import accumulate, kalman_update
-from beliefplan.perception.latent_filter import LatentFilter
+from beliefplan.perception.latent_filter import Y_EVIDENCE, LatentFilter
 from beliefplan.perception.nets import conv_lengths, flush_denormals, seeded
 from beliefplan.perception.sequences import evaluation_sequences
 from beliefplan.perception.signals import SignalShaper
@@ -114,6 +120,9 @@ class LatentPerceiver(Perceiver):
 
     sequential = True
     backend = ""
+    #: Parameters added since the checkpoint format, with the value a checkpoint that
+    #: lacks them was trained with.
+    added_params: ClassVar[dict] = {}
 
     def __init__(self, length=256, epochs=20, batch_size=32, lr=1e-3, max_len=4,
                  n_samples=64, cv=5, seed=0, progress=False):
@@ -474,7 +483,7 @@ class LatentPerceiver(Perceiver):
             warnings.warn(f"checkpoint {source} was written by beliefplan {ck.get('version')}"
                           f"; this is {__version__}", stacklevel=3)
         try:
-            obj = target(**ck["params"])
+            obj = target(**{**target.added_params, **ck["params"]})
         except TypeError as exc:
             raise CheckpointError(f"checkpoint {source} has parameters this "
                                   f"{backend} model does not take: {exc}") from None
@@ -579,7 +588,9 @@ class LatentFilterPerceiver(LatentPerceiver):
     Parameters
     ----------
     y_dim, z_dim : int
-        Sizes of the indirectly and directly observable latents.
+        Sizes of the indirectly and directly observable latents; y has the paper's 16 (with
+        10, the content MSE after one to four probes was .0435 to .0108 against .0390 to
+        .0091, the category accuracy 96.8 % against 94.5 %).
     hierarchical_prior : bool
         Learn p(y | a, label) from ``fit``'s labels (training only).
     beta_start, beta_end, beta_nll : float
@@ -593,22 +604,29 @@ class LatentFilterPerceiver(LatentPerceiver):
     transition_z : bool
         Whether the transition sees the previous z (see
         :class:`~beliefplan.perception.latent_filter.LatentFilter`).
+    y_evidence : {"current", "prefix"}
+        What y explains in the ELBO: the newest probe (the paper's Eq. 11), or every probe
+        so far (see :class:`~beliefplan.perception.latent_filter.LatentFilter`). On the
+        default data set (report, ``y_dim=10``, four test probes) "prefix" gave a content
+        MSE of .0108 against .0159, a content std falling from .89 to .80 against a flat
+        .99, and a category accuracy of 96.8 % against 88.7 %.
     length, epochs, batch_size, lr, max_len, n_samples, cv, seed, progress
         See :class:`LatentPerceiver`.
     """
 
     backend = "latent-filter"
+    added_params: ClassVar[dict] = {"y_evidence": "current"}
 
-    def __init__(self, y_dim=10, z_dim=10, hierarchical_prior=True, beta_start=0.05,
-                 beta_end=1.0, beta_nll=0.5, transition_z=True, length=256, epochs=20,
-                 batch_size=32, lr=1e-3, max_len=4, n_samples=64, cv=5, seed=0,
-                 progress=False):
+    def __init__(self, y_dim=16, z_dim=10, hierarchical_prior=True, beta_start=0.05,
+                 beta_end=1.0, beta_nll=0.5, transition_z=True, y_evidence="prefix",
+                 length=256, epochs=20, batch_size=32, lr=1e-3, max_len=4, n_samples=64,
+                 cv=5, seed=0, progress=False):
         super().__init__(length, epochs, batch_size, lr, max_len, n_samples, cv, seed,
                          progress)
         self.y_dim, self.z_dim = y_dim, z_dim
         self.hierarchical_prior = hierarchical_prior
         self.beta_start, self.beta_end, self.beta_nll = beta_start, beta_end, beta_nll
-        self.transition_z = transition_z
+        self.transition_z, self.y_evidence = transition_z, y_evidence
 
     def _check_params(self):
         super()._check_params()
@@ -620,6 +638,8 @@ class LatentFilterPerceiver(LatentPerceiver):
         if not isinstance(self.hierarchical_prior, bool | np.bool_):
             raise InvalidInputError(f"hierarchical_prior must be True or False; got "
                                     f"{self.hierarchical_prior!r}")
+        if self.y_evidence not in Y_EVIDENCE:
+            raise UnknownNameError("y_evidence", self.y_evidence, Y_EVIDENCE)
 
     def _uses_labels(self):
         return bool(self.hierarchical_prior)
@@ -628,7 +648,8 @@ class LatentFilterPerceiver(LatentPerceiver):
         return LatentFilter(n_channels, length, action_dim, self.y_dim, self.z_dim,
                             n_labels=n_labels if self.hierarchical_prior else 0,
                             beta_start=self.beta_start, beta_end=self.beta_end,
-                            beta_nll=self.beta_nll, transition_z=bool(self.transition_z))
+                            beta_nll=self.beta_nll, transition_z=bool(self.transition_z),
+                            y_evidence=self.y_evidence)
 
     def _encode(self, x, a, mask):
         y_mu, y_lv, z_mu, z_lv = self.model_.infer(x, a, mask)

@@ -11,6 +11,12 @@ is taken against a learned hierarchical prior p(y | a, label) when labels are gi
 only in training; a learned mean per label and action with unit variance), else against
 N(0, I). The action a includes the probe's continuous
 parameters. After probe t, the content is y_{t+1}: what the LSTM has gathered.
+
+Optionally (``y_evidence="prefix"``) y is scored as the static latent it stands for: y_t
+explains the filtered z of every probe so far, not only the newest one, and the content
+after the last probe is scored too. Against a fixed prior, the KL of a Gaussian q(y) alone
+holds its variance at the prior's, whatever the probes revealed; only the likelihood terms
+it explains can narrow it, so with one term per probe it narrows as probes accumulate.
 """
 
 from __future__ import annotations
@@ -28,6 +34,9 @@ from beliefplan.perception.nets import (
     sample,
     valid_only,
 )
+
+#: What y explains in the ELBO (see :class:`LatentFilter`).
+Y_EVIDENCE = ("current", "prefix")
 
 
 class LatentFilter(nn.Module):
@@ -54,6 +63,10 @@ class LatentFilter(nn.Module):
         time steps are windows of one interaction, where z_prev predicts z well; between
         probes of different actions, leaving it out (p(z | y, a)) makes y the only carrier
         of what earlier probes revealed.
+    y_evidence : {"current", "prefix"}
+        What y_t explains in the ELBO: the newest probe's z (``"current"``, Eq. 11 of the
+        paper) or the z of every probe up to t, with the content after the last probe
+        scored as well (``"prefix"``, the ELBO of each prefix of the sequence).
 
     Shapes
     ------
@@ -63,9 +76,11 @@ class LatentFilter(nn.Module):
     def __init__(self, n_channels: int, length: int, action_dim: int, y_dim: int = 10,
                  z_dim: int = 10, hidden: int = 100, n_labels: int = 0,
                  beta_start: float = 5e-3, beta_end: float = 1e-1, beta_nll: float = 0.5,
-                 transition_z: bool = True):
+                 transition_z: bool = True, y_evidence: str = "current"):
         super().__init__()
-        self.transition_z = transition_z
+        if y_evidence not in Y_EVIDENCE:
+            raise ValueError(f"y_evidence must be one of {Y_EVIDENCE}; got {y_evidence!r}")
+        self.transition_z, self.y_evidence = transition_z, y_evidence
         self.y_dim, self.z_dim, self.action_dim = y_dim, z_dim, action_dim
         self.beta_start, self.beta_end, self.beta_nll = beta_start, beta_end, beta_nll
         self.conv = ConvEncoder(n_channels, length)
@@ -110,7 +125,7 @@ class LatentFilter(nn.Module):
 
         Returns
         -------
-        y : (mean, logvar), the content q(y_t) before this probe
+        y : (mean, logvar, draw), the content q(y_t) before this probe and the y used
         prior : (mean, logvar), p(z_t | z_{t-1}, y_t, a_t)
         filt : (mean, logvar), the filtered q(z_t)
         z : torch.Tensor, the z passed on
@@ -120,12 +135,16 @@ class LatentFilter(nn.Module):
         h, c = self.lstm(torch.cat([z_prev, a_prev], dim=-1), (h, c))
         y_mu, y_lv = self.y_head(h)
         y = sample(y_mu, y_lv, generator) if stochastic else y_mu
-        p_mu, p_lv = self.transition_head(
-            self.transition(torch.cat([z_prev, y, a_t] if self.transition_z else [y, a_t],
-                                      dim=-1)))
+        p_mu, p_lv = self.z_prior(z_prev, y, a_t)
         f_mu, f_lv = product_of_gaussians(meas[0], meas[1], p_mu, p_lv)
         z = sample(f_mu, f_lv, generator) if stochastic else f_mu
-        return (y_mu, y_lv), (p_mu, p_lv), (f_mu, f_lv), z, (h, c, z, a_t)
+        return (y_mu, y_lv, y), (p_mu, p_lv), (f_mu, f_lv), z, (h, c, z, a_t)
+
+    def z_prior(self, z_prev, y, a):
+        """p(z_t | z_{t-1}, y_t, a_t) (without z_{t-1} unless ``transition_z``); inputs
+        ``... x dim``, mean and logvar ``... x z_dim``."""
+        parts = [z_prev, y, a] if self.transition_z else [y, a]
+        return self.transition_head(self.transition(torch.cat(parts, dim=-1)))
 
     def content(self, state):
         """q(y) after the probes so far (the LSTM's next step, without its transition)."""
@@ -197,26 +216,47 @@ class LatentFilter(nn.Module):
         state = self.initial_state(b, x.device)
         total = x.new_zeros(())
         use_prior = self.n_labels and labels is not None
-        if use_prior:
-            emb = self.label_embedding(labels)
+        emb = self.label_embedding(labels) if use_prior else None
+        past = []  # (z_prev, a, filtered z) of the probes so far, for "prefix"
         for t in range(n):
-            (y_mu, y_lv), (p_mu, p_lv), (f_mu, f_lv), z, new = self.filter_step(
+            (y_mu, y_lv, y), (p_mu, p_lv), (f_mu, f_lv), z, new = self.filter_step(
                 state, (meas_mu[:, t], meas_lv[:, t]), a[:, t], generator)
             mean, logvar = self.decoder(torch.cat([z, a[:, t]], dim=-1))
             nll = beta_nll(x[:, t], mean, logvar, self.beta_nll)
             if present is not None:
                 nll = nll * present[:, t, None, :].to(x.dtype)
             nll = nll.sum(dim=(-1, -2))
-            kl_z = kl_normal(f_mu, f_lv, p_mu, p_lv)
-            if use_prior:
-                q_mu, q_lv = self.prior_head(self.prior_net(torch.cat([emb, a[:, t]], -1)))
-                # unit variance: the learned prior places each label's mean; free to widen,
-                # it met an uninformative y halfway (report, four probes: content MSE .0170
-                # against .0159, category accuracy 85.8 % against 88.7 %)
-                kl_y = kl_normal(y_mu, y_lv, q_mu, torch.zeros_like(q_lv))
-            else:
-                kl_y = kl_normal(y_mu, y_lv)
-            total = total + ((nll + beta * (kl_z + kl_y)) * maskf[:, t]).sum()
+            kl = kl_normal(f_mu, f_lv, p_mu, p_lv) + self._kl_y(y_mu, y_lv, emb, a[:, t])
+            if past:
+                kl = kl + self._past_kl(past, y, maskf)
+            total = total + ((nll + beta * kl) * maskf[:, t]).sum()
+            if self.y_evidence == "prefix":
+                past.append((state[2], a[:, t], f_mu.detach(), f_lv.detach()))
             keep = mask[:, t:t + 1]
             state = tuple(torch.where(keep, v, s) for v, s in zip(new, state, strict=True))
+        if self.y_evidence == "prefix":
+            # the content after the last probe: what the perceiver reads at the end
+            y_mu, y_lv = self.content(state)
+            y = sample(y_mu, y_lv, generator)
+            kl = self._kl_y(y_mu, y_lv, emb, state[3]) + self._past_kl(past, y, maskf)
+            total = total + (beta * kl * maskf[:, 0]).sum()
         return total / b
+
+    def _kl_y(self, y_mu, y_lv, emb, a):
+        """KL of q(y) against the label prior p(y | a, label) (``emb``: the labels'
+        embedding) or, without labels, against N(0, I); shape ``B``."""
+        if emb is None:
+            return kl_normal(y_mu, y_lv)
+        q_mu, q_lv = self.prior_head(self.prior_net(torch.cat([emb, a], -1)))
+        # unit variance: the learned prior places each label's mean; free to widen,
+        # it met an uninformative y halfway (report, four probes: content MSE .0170
+        # against .0159, category accuracy 85.8 % against 88.7 %)
+        return kl_normal(y_mu, y_lv, q_mu, torch.zeros_like(q_lv))
+
+    def _past_kl(self, past, y, maskf):
+        """Sum over earlier probes s of KL(q(z_s) || p(z_s | z_{s-1}, y, a_s)): how well
+        one draw of y explains them; shape ``B``."""
+        z_prev, a_s, f_mu, f_lv = (torch.stack(v, dim=1) for v in zip(*past, strict=True))
+        ys = y.unsqueeze(1).expand(-1, len(past), -1)
+        p_mu, p_lv = self.z_prior(z_prev, ys, a_s)
+        return (kl_normal(f_mu, f_lv, p_mu, p_lv) * maskf[:, :len(past)]).sum(-1)

@@ -164,11 +164,39 @@ def test_losses_are_finite_and_differentiable():
     mask = torch.tensor([[True, True], [True, False], [True, True]])
     for model in (SequentialGroupVAE(4, MIN_LENGTH, 2), SequentialGroupVAE(4, MIN_LENGTH, 2,
                   style_dim=0), LatentFilter(4, MIN_LENGTH, 2, n_labels=2),
-                  LatentFilter(4, MIN_LENGTH, 2, transition_z=False)):
+                  LatentFilter(4, MIN_LENGTH, 2, transition_z=False),
+                  LatentFilter(4, MIN_LENGTH, 2, n_labels=2, y_evidence="prefix")):
         loss = model.sequence_loss(x, a, mask, gen, labels=torch.tensor([0, 1, 0]))
         assert torch.isfinite(loss)
         loss.backward()
         assert all(p.grad is not None for p in model.decoder.parameters())
+
+
+@pytest.mark.parametrize("labels", [None, torch.tensor([0, 1, 0])])
+def test_prefix_evidence_adds_the_earlier_probes_and_the_final_content(labels):
+    gen = torch.Generator().manual_seed(6)
+    x = torch.randn(3, 3, MIN_LENGTH, 4, generator=gen)
+    a = torch.randn(3, 3, 2, generator=gen)
+    mask = torch.tensor([[True, True, True], [True, False, False], [True, True, False]])
+    with seeded(2):
+        model = LatentFilter(4, MIN_LENGTH, 2, n_labels=2)
+    loss = {}
+    for kind in ("current", "prefix"):
+        model.y_evidence = kind
+        g = torch.Generator().manual_seed(8)  # the same draws for the shared terms
+        loss[kind] = model.sequence_loss(x, a, mask, g, labels=labels)
+    # the extra terms are KL divergences (never negative), and they are there
+    assert loss["prefix"] > loss["current"]
+    # one probe: the extra terms are those of the content after it
+    one = torch.zeros_like(mask)
+    one[:, 0] = True
+    model.y_evidence = "prefix"
+    single = model.sequence_loss(x, a, one, torch.Generator().manual_seed(8), labels=labels)
+    model.y_evidence = "current"
+    base = model.sequence_loss(x, a, one, torch.Generator().manual_seed(8), labels=labels)
+    assert single > base
+    with pytest.raises(ValueError, match="y_evidence"):
+        LatentFilter(4, MIN_LENGTH, 2, y_evidence="all")
 
 
 def test_kalman_accumulation_is_the_product_of_gaussians():
@@ -265,6 +293,10 @@ def test_checkpoint_mismatches_raise_clear_errors(fitted, tmp_path):
     with pytest.raises(CheckpointError, match="holds a 'latent-filter' model"):
         GroupVAEPerceiver.load(path)
     ck = torch.load(path, weights_only=True)
+    del ck["params"]["y_evidence"]  # written before the option: trained as before it
+    torch.save(ck, path)
+    assert load_perceiver(path).y_evidence == "current"
+    assert fitted["latent-filter"].y_evidence == "prefix"
     ck["params"]["z_dim"] = 7  # weights no longer fit the model the parameters describe
     torch.save(ck, path)
     with pytest.raises(CheckpointError, match="does not match"):
@@ -286,6 +318,8 @@ def test_errors_name_the_parameter_or_the_context(fitted, synthetic):
         LatentFilterPerceiver(epochs=0).fit(recs, y, groups)
     with pytest.raises(InvalidInputError, match="accumulate"):
         GroupVAEPerceiver(accumulate="mean").fit(recs, y, groups)
+    with pytest.raises(UnknownNameError, match="y_evidence"):
+        LatentFilterPerceiver(y_evidence="all").fit(recs, y, groups)
     with pytest.raises(InvalidInputError, match="context must be"):
         fitted["group-vae"].observe(recs[1], context=fitted["latent-filter"].observe(recs[0]))
     with pytest.raises(InvalidInputError, match="objects"):
