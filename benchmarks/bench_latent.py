@@ -27,8 +27,7 @@ from beliefplan.perception.signals import SignalShaper
 from beliefplan.perception.training import train_sequences
 
 
-def epoch_seconds(cls, x, a, present, groups, acts, epochs: int, device: str) -> list:
-    proto = cls()
+def epoch_seconds(proto, x, a, present, groups, acts, epochs: int, device: str) -> list:
     with seeded(0):
         model = proto._make_model(x.shape[2], x.shape[1], a.shape[1], 11).to(device)
     times = []
@@ -59,11 +58,17 @@ def main() -> None:
     devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
     print(f"training on {len(x)} probes of {len(np.unique(train.groups))} objects, "
           f"input {x.shape[1]} x {x.shape[2]}, torch threads {torch.get_num_threads()}")
-    for cls in (GroupVAEPerceiver, LatentFilterPerceiver):
-        for dev in devices:
-            t = epoch_seconds(cls, x, a, present, train.groups, acts, args.epochs, dev)
-            print(f"  {cls.backend:<14} {dev:<5} s/epoch: "
-                  + ", ".join(f"{v:.2f}" for v in t))
+    # the paper's y objective as the baseline of the default's extra terms, in the same run
+    models = (("group-vae", GroupVAEPerceiver()), ("latent-filter", LatentFilterPerceiver()),
+              ("  y_evidence=current", LatentFilterPerceiver(y_evidence="current")))
+    for dev in devices:
+        per = {}
+        for label, proto in models:
+            t = epoch_seconds(proto, x, a, present, train.groups, acts, args.epochs, dev)
+            per[label] = np.median(t)
+            print(f"  {label:<21} {dev:<5} s/epoch: " + ", ".join(f"{v:.2f}" for v in t))
+        print(f"  latent-filter / y_evidence=current {dev}: "
+              f"{per['latent-filter'] / per['  y_evidence=current']:.2f}x")
     # inference: a model with one epoch is as fast as a trained one
     small = ds.subset(np.isin(ds.groups, np.unique(ds.groups)[:40]))
     print(f"inference per probe on the CPU ({args.repeats} calls):")
