@@ -29,12 +29,7 @@ import numpy as np
 import torch
 
 from beliefplan import __version__
-from beliefplan.errors import (
-    CheckpointError,
-    InvalidInputError,
-    ParameterRangeError,
-    UnknownNameError,
-)
+from beliefplan.errors import CheckpointError, InvalidInputError, ParameterRangeError
 from beliefplan.perception.base import (
     Observation,
     Perceiver,
@@ -498,7 +493,7 @@ class LatentPerceiver(Perceiver):
 
     def __setstate__(self, state):
         if "checkpoint" not in state:
-            self.__init__(**state["params"])
+            self.__init__(**{**self.added_params, **state["params"]})
             return
         # the same checks as a checkpoint file
         other = type(self)._from_checkpoint(state["checkpoint"], "(pickled)")
@@ -639,7 +634,8 @@ class LatentFilterPerceiver(LatentPerceiver):
             raise InvalidInputError(f"hierarchical_prior must be True or False; got "
                                     f"{self.hierarchical_prior!r}")
         if self.y_evidence not in Y_EVIDENCE:
-            raise UnknownNameError("y_evidence", self.y_evidence, Y_EVIDENCE)
+            raise InvalidInputError(f"y_evidence must be one of {', '.join(Y_EVIDENCE)}; got "
+                                    f"{self.y_evidence!r}")
 
     def _uses_labels(self):
         return bool(self.hierarchical_prior)

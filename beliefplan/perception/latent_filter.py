@@ -12,11 +12,12 @@ only in training; a learned mean per label and action with unit variance), else 
 N(0, I). The action a includes the probe's continuous
 parameters. After probe t, the content is y_{t+1}: what the LSTM has gathered.
 
-Optionally (``y_evidence="prefix"``) y is scored as the static latent it stands for: y_t
-explains the filtered z of every probe so far, not only the newest one, and the content
-after the last probe is scored too. Against a fixed prior, the KL of a Gaussian q(y) alone
-holds its variance at the prior's, whatever the probes revealed; only the likelihood terms
-it explains can narrow it, so with one term per probe it narrows as probes accumulate.
+With ``y_evidence="prefix"`` (the perceiver's default) y is scored as the static latent: the y
+drawn before probe t explains the filtered z of that probe and of every earlier one, not
+only the newest, and the content after the last probe is scored too. Against a fixed
+prior, the KL of a Gaussian q(y) alone holds its variance at the prior's, whatever the
+probes revealed; only the likelihood terms it explains can narrow it, so with one term per
+probe it narrows as probes accumulate.
 """
 
 from __future__ import annotations
@@ -66,7 +67,9 @@ class LatentFilter(nn.Module):
     y_evidence : {"current", "prefix"}
         What y_t explains in the ELBO: the newest probe's z (``"current"``, Eq. 11 of the
         paper) or the z of every probe up to t, with the content after the last probe
-        scored as well (``"prefix"``, the ELBO of each prefix of the sequence).
+        scored as well (``"prefix"``: for y, the evidence of every prefix of the sequence;
+        the earlier probes' filtered q(z) enter as data, detached, and each probe is
+        reconstructed once).
 
     Shapes
     ------
@@ -190,7 +193,9 @@ class LatentFilter(nn.Module):
 
     def sequence_loss(self, x, a, mask, generator=None, progress: float = 1.0, labels=None,
                       present=None):
-        """Negative ELBO of a batch of sequences, averaged over sequences.
+        """Negative ELBO of a batch of sequences, averaged over sequences; with
+        ``y_evidence="prefix"``, plus the KL terms of each y against the earlier probes'
+        filtered z and those of the content after the last probe.
 
         Parameters
         ----------

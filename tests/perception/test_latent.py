@@ -15,13 +15,24 @@ from beliefplan.errors import (
     RecordingError,
     UnknownNameError,
 )
-from beliefplan.perception import GroupVAEPerceiver, LatentFilterPerceiver, load_perceiver
+from beliefplan.perception import (
+    GroupVAEPerceiver,
+    LatentFilterPerceiver,
+    latent_filter,
+    load_perceiver,
+)
 from beliefplan.perception.base import Observation
 from beliefplan.perception.group_vae import SequentialGroupVAE
 from beliefplan.perception.kalman import accumulate, kalman_update
 from beliefplan.perception.latent import MIN_LENGTH
 from beliefplan.perception.latent_filter import LatentFilter
-from beliefplan.perception.nets import ConvDecoder, ConvEncoder, product_of_gaussians, seeded
+from beliefplan.perception.nets import (
+    ConvDecoder,
+    ConvEncoder,
+    kl_normal,
+    product_of_gaussians,
+    seeded,
+)
 from beliefplan.perception.sequences import evaluation_sequences, training_sequences
 from beliefplan.perception.signals import SignalShaper, resample
 from beliefplan.recording import HapticRecording
@@ -172,29 +183,34 @@ def test_losses_are_finite_and_differentiable():
         assert all(p.grad is not None for p in model.decoder.parameters())
 
 
-@pytest.mark.parametrize("labels", [None, torch.tensor([0, 1, 0])])
-def test_prefix_evidence_adds_the_earlier_probes_and_the_final_content(labels):
+def test_prefix_evidence_is_the_earlier_probes_and_the_final_content(monkeypatch):
+    # with the means for draws, "prefix" adds to "current", per sequence, the KL of every
+    # earlier probe's filtered z under each later y, and the content after the last probe's
+    monkeypatch.setattr(latent_filter, "sample", lambda mu, logvar, generator=None: mu)
     gen = torch.Generator().manual_seed(6)
     x = torch.randn(3, 3, MIN_LENGTH, 4, generator=gen)
     a = torch.randn(3, 3, 2, generator=gen)
     mask = torch.tensor([[True, True, True], [True, False, False], [True, True, False]])
     with seeded(2):
-        model = LatentFilter(4, MIN_LENGTH, 2, n_labels=2)
-    loss = {}
-    for kind in ("current", "prefix"):
-        model.y_evidence = kind
-        g = torch.Generator().manual_seed(8)  # the same draws for the shared terms
-        loss[kind] = model.sequence_loss(x, a, mask, g, labels=labels)
-    # the extra terms are KL divergences (never negative), and they are there
-    assert loss["prefix"] > loss["current"]
-    # one probe: the extra terms are those of the content after it
-    one = torch.zeros_like(mask)
-    one[:, 0] = True
-    model.y_evidence = "prefix"
-    single = model.sequence_loss(x, a, one, torch.Generator().manual_seed(8), labels=labels)
-    model.y_evidence = "current"
-    base = model.sequence_loss(x, a, one, torch.Generator().manual_seed(8), labels=labels)
-    assert single > base
+        model = LatentFilter(4, MIN_LENGTH, 2).eval()  # rows independent of each other
+    with torch.no_grad():
+        loss = {}
+        for kind in ("current", "prefix"):
+            model.y_evidence = kind
+            loss[kind] = model.sequence_loss(x, a, mask) * len(x)
+        expected = 0.0
+        for i, n in enumerate(mask.sum(1).tolist()):  # each sequence without its padding
+            ai = a[i:i + 1, :n]
+            y_mu, y_lv, f_mu, f_lv = model.infer(x[i:i + 1, :n], ai)
+            z_prev = torch.cat([torch.zeros(1, 1, model.z_dim), f_mu[:, :-1]], dim=1)
+            for t in range(1, n + 1):  # y after t probes: before probe t + 1, or the last
+                y = y_mu[:, t - 1, None].expand(-1, t, -1)
+                p_mu, p_lv = model.z_prior(z_prev[:, :t], y, ai[:, :t])
+                expected += kl_normal(f_mu[:, :t], f_lv[:, :t], p_mu, p_lv).sum()
+            expected += kl_normal(y_mu[:, -1], y_lv[:, -1]).sum()
+    torch.testing.assert_close(loss["prefix"] - loss["current"], model.beta(1.0) * expected,
+                               rtol=1e-4, atol=1e-3)
+    assert expected > 0
     with pytest.raises(ValueError, match="y_evidence"):
         LatentFilter(4, MIN_LENGTH, 2, y_evidence="all")
 
@@ -318,7 +334,7 @@ def test_errors_name_the_parameter_or_the_context(fitted, synthetic):
         LatentFilterPerceiver(epochs=0).fit(recs, y, groups)
     with pytest.raises(InvalidInputError, match="accumulate"):
         GroupVAEPerceiver(accumulate="mean").fit(recs, y, groups)
-    with pytest.raises(UnknownNameError, match="y_evidence"):
+    with pytest.raises(InvalidInputError, match="y_evidence"):
         LatentFilterPerceiver(y_evidence="all").fit(recs, y, groups)
     with pytest.raises(InvalidInputError, match="context must be"):
         fitted["group-vae"].observe(recs[1], context=fitted["latent-filter"].observe(recs[0]))
