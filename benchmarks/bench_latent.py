@@ -59,16 +59,16 @@ def main() -> None:
     print(f"training on {len(x)} probes of {len(np.unique(train.groups))} objects, "
           f"input {x.shape[1]} x {x.shape[2]}, torch threads {torch.get_num_threads()}")
     # the paper's y objective as the baseline of the default's extra terms, in the same run
-    models = (("group-vae", GroupVAEPerceiver()), ("latent-filter", LatentFilterPerceiver()),
-              ("  y_evidence=current", LatentFilterPerceiver(y_evidence="current")))
+    models = {"group-vae": GroupVAEPerceiver(), "latent-filter": LatentFilterPerceiver(),
+              "  y_evidence=current": LatentFilterPerceiver(y_evidence="current")}
     for dev in devices:
         per = {}
-        for label, proto in models:
+        for label, proto in models.items():
             t = epoch_seconds(proto, x, a, present, train.groups, acts, args.epochs, dev)
             per[label] = np.median(t)
             print(f"  {label:<21} {dev:<5} s/epoch: " + ", ".join(f"{v:.2f}" for v in t))
-        print(f"  latent-filter / y_evidence=current {dev}: "
-              f"{per['latent-filter'] / per['  y_evidence=current']:.2f}x")
+        base, lf = per["  y_evidence=current"], per["latent-filter"]
+        print(f"  latent-filter / y_evidence=current {dev}: {lf / base:.2f}x")
     # inference: a model with one epoch is as fast as a trained one
     small = ds.subset(np.isin(ds.groups, np.unique(ds.groups)[:40]))
     print(f"inference per probe on the CPU ({args.repeats} calls):")

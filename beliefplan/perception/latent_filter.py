@@ -9,12 +9,12 @@ encoder) is fused with it by a product of Gaussians into the filtered q(z_t); th
 reconstructs o_t from z_t and a_t. ELBO with an annealed beta (their Eq. 11); the KL of y
 is taken against a learned hierarchical prior p(y | a, label) when labels are given (used
 only in training; a learned mean per label and action with unit variance), else against
-N(0, I). The action a includes the probe's continuous
-parameters. After probe t, the content is y_{t+1}: what the LSTM has gathered.
+N(0, I). The action a includes the probe's continuous parameters. After probe t, the
+content is y_{t+1}: what the LSTM has gathered.
 
-With ``y_evidence="prefix"`` (the perceiver's default) y is scored as the static latent: the y
-drawn before probe t explains the filtered z of that probe and of every earlier one, not
-only the newest, and the content after the last probe is scored too. Against a fixed
+With ``y_evidence="prefix"`` (the perceiver's default) y is scored as the static latent:
+the y drawn before probe t explains the filtered z of that probe and of every earlier one,
+not only the newest, and the content after the last probe is scored too. Against a fixed
 prior, the KL of a Gaussian q(y) alone holds its variance at the prior's, whatever the
 probes revealed; only the likelihood terms it explains can narrow it, so with one term per
 probe it narrows as probes accumulate.
@@ -220,8 +220,7 @@ class LatentFilter(nn.Module):
         meas_mu, meas_lv = both[..., :self.z_dim], both[..., self.z_dim:]
         state = self.initial_state(b, x.device)
         total = x.new_zeros(())
-        use_prior = self.n_labels and labels is not None
-        emb = self.label_embedding(labels) if use_prior else None
+        emb = self.label_embedding(labels) if self.n_labels and labels is not None else None
         past = []  # (z_prev, a, filtered z) of the probes so far, for "prefix"
         for t in range(n):
             (y_mu, y_lv, y), (p_mu, p_lv), (f_mu, f_lv), z, new = self.filter_step(
