@@ -26,8 +26,9 @@ from beliefplan.errors import (
     UnknownNameError,
 )
 
-__all__ = ["BACKENDS", "DEFAULT_FEATURE_SETS", "FittedModels", "HeldOutInstance",
-           "default_dataset", "fit_models", "perception_settings"]
+__all__ = ["BACKENDS", "DEFAULT_FEATURE_SETS", "DEFAULT_SVR_SETTINGS", "LINEAR_SVR_SETTINGS",
+           "FittedModels", "HeldOutInstance", "default_dataset", "fit_models",
+           "perception_settings"]
 
 #: Perception backends: the paper's nu-SVR and the two latent models (issue-named).
 BACKENDS = ("svr", "group-vae", "latent-filter")
@@ -36,14 +37,22 @@ BACKENDS = ("svr", "group-vae", "latent-filter")
 #: so that every object offers the four-probe sequences the models train and report on.
 LATENT_PROBES_PER_INSTANCE = 4
 
-#: Feature set per info action: the best sets of ``beliefplan perception`` on the default
-#: data set (README, Table II). Fixed, because searching all seven sets per action costs
-#: about seven times the fit (some 45 s instead of 7 s on 2 cores).
+#: Feature set per info action of the paper's linear configuration: the best sets of the
+#: linear rows of ``beliefplan perception`` on the default data set (chosen on its test
+#: split, seed 0; searching all seven sets per action costs about seven times the fit).
 DEFAULT_FEATURE_SETS = {"bend": "C+E+D", "cut": "C+E+D", "pierce": "C+D", "split": "E+D"}
+#: The nu-SVR's default settings: RBF kernel on the features an extra-trees ranking keeps,
+#: chosen among all channels by grouped cross-validation (``SVRPerceiver``'s defaults).
+DEFAULT_SVR_SETTINGS = {"kernel": "rbf", "feature_sets": "auto"}
+#: The paper's linear nu-SVR, as the default was before the RBF model
+#: (``perception=LINEAR_SVR_SETTINGS``).
+LINEAR_SVR_SETTINGS = {"kernel": "linear", "feature_sets": DEFAULT_FEATURE_SETS,
+                       "uncertainty": "residual"}
 
 MODEL_FORMAT = 1
 
-_PERCEPTION_KEYS = ("feature_sets", "nu_grid", "C_grid", "cv")
+_PERCEPTION_KEYS = ("feature_sets", "kernel", "nu_grid", "C_grid", "n_features_grid", "cv",
+                    "cv_oof", "uncertainty", "n_trees", "random_state")
 _CATEGORY_KEYS = ("concentration", "max_components", "reg_covar", "random_state")
 _DEFAULT_CATEGORIES = {"concentration": 1.0, "max_components": 10, "reg_covar": 1e-3,
                        "random_state": 0}
@@ -166,8 +175,9 @@ def perception_settings(perception) -> dict:
     ----------
     perception : None, str or mapping
         None: the nu-SVR; a backend name (:data:`BACKENDS`); or a mapping of settings,
-        with ``"backend"`` naming a latent backend (without it: nu-SVR settings
-        ``feature_sets``, ``nu_grid``, ``C_grid``, ``cv``).
+        with ``"backend"`` naming a latent backend (without it: nu-SVR settings, any
+        :class:`~beliefplan.perception.SVRPerceiver` parameter but ``n_jobs``;
+        :data:`LINEAR_SVR_SETTINGS` is the paper's linear configuration).
 
     Returns
     -------
@@ -191,8 +201,7 @@ def perception_settings(perception) -> dict:
     if backend not in BACKENDS:
         raise UnknownNameError("perception backend", backend, BACKENDS)
     if backend == "svr":
-        return _settings(given, {"feature_sets": DEFAULT_FEATURE_SETS}, _PERCEPTION_KEYS,
-                         "perception")
+        return _settings(given, DEFAULT_SVR_SETTINGS, _PERCEPTION_KEYS, "perception")
     cls = _latent_class(backend)
     defaults = {k: v for k, v in cls().get_params().items() if k != "progress"}
     out = _settings(given, defaults, tuple(defaults), f"perception ({backend})")
@@ -286,9 +295,9 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     perception : str or mapping, optional
         The backend (:data:`BACKENDS`, default ``"svr"``) and its settings
         (:func:`perception_settings`): for the nu-SVR,
-        :class:`~beliefplan.perception.SVRPerceiver` settings (``feature_sets``, ``nu_grid``,
-        ``C_grid``, ``cv``) over the defaults (``feature_sets`` =
-        :data:`DEFAULT_FEATURE_SETS`); for ``"group-vae"`` and ``"latent-filter"`` the
+        :class:`~beliefplan.perception.SVRPerceiver` settings over
+        :data:`DEFAULT_SVR_SETTINGS` (:data:`LINEAR_SVR_SETTINGS`: the paper's); for
+        ``"group-vae"`` and ``"latent-filter"`` the
         constructor parameters of :class:`~beliefplan.perception.GroupVAEPerceiver` and
         :class:`~beliefplan.perception.LatentFilterPerceiver`.
     categories : mapping, optional

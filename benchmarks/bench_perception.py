@@ -9,7 +9,11 @@ With ``--headroom`` it also prints, per action, what the same spectral features 
 beyond the linear model: a nonlinear regressor (extra trees) on all channels, and the
 linear nu-SVR on the wrist force/torque channels (D1, D2) alone.
 
-    python benchmarks/bench_perception.py [--workers 2] [--headroom]
+With ``--speed`` it prints only the fit time of the default perceiver (RBF) and of the
+paper's linear configuration on the training split, measured in the same run, and the
+median time of one ``observe``.
+
+    python benchmarks/bench_perception.py [--workers 2] [--headroom] [--speed]
 """
 
 from __future__ import annotations
@@ -33,10 +37,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--headroom", action="store_true")
+    parser.add_argument("--speed", action="store_true")
     args = parser.parse_args()
     t0 = time.perf_counter()
     ds = load_or_generate(DatasetConfig(), workers=args.workers, progress=False)
     train, test = ds.subset(ds.train), ds.subset(~ds.train)
+    if args.speed:
+        speed(train, test, args.workers)
+        return
     table = perception_table(train.recordings, train.y, train.groups, test.recordings, test.y,
                              n_jobs=args.workers)
     print(format_table(table))
@@ -45,8 +53,9 @@ def main() -> None:
     for action, best in table["best_set"].items():
         tr = train.subset([r.action == action for r in train.recordings])
         te = test.subset([r.action == action for r in test.recordings])
-        model = SVRPerceiver(feature_sets=best, n_jobs=args.workers).fit(
-            tr.recordings, tr.y, tr.groups)
+        kernel, _, feature_set = best.rpartition(" ")  # rows "C+D" (linear), "rbf C+D"
+        model = SVRPerceiver(feature_sets=feature_set, kernel=kernel or "linear",
+                             n_jobs=args.workers).fit(tr.recordings, tr.y, tr.groups)
         est = model.predict(te.recordings)
         nearest = np.array(names)[np.argmin(
             ((est[:, None, :] - labels[None]) ** 2).sum(-1), axis=1)]
@@ -60,6 +69,25 @@ def main() -> None:
         if args.headroom:
             print("        " + headroom(tr, te, args.workers))
     print(f"({time.perf_counter() - t0:.0f} s)")
+
+
+def speed(train, test, workers: int) -> None:
+    """Fit seconds of the default and the linear perceiver; median observe in ms."""
+    from beliefplan.models import LINEAR_SVR_SETTINGS
+
+    fits = {}
+    for name, kw in (("default (rbf)", {}), ("linear", LINEAR_SVR_SETTINGS)):
+        t = time.perf_counter()
+        model = SVRPerceiver(n_jobs=workers, **kw).fit(train.recordings, train.y, train.groups)
+        fits[name] = time.perf_counter() - t
+        times = []
+        for rec in test.recordings[:100]:
+            t = time.perf_counter()
+            model.observe(rec)
+            times.append(time.perf_counter() - t)
+        print(f"{name:14s} fit {fits[name]:5.1f} s   observe {1e3 * np.median(times):.2f} ms "
+              f"(median of {len(times)})")
+    print(f"fit ratio default / linear: {fits['default (rbf)'] / fits['linear']:.2f}")
 
 
 def headroom(train, test, workers: int) -> str:

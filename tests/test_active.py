@@ -18,12 +18,13 @@ from beliefplan.active import (
 from beliefplan.belief import MixtureBelief
 from beliefplan.dataset import DatasetConfig
 from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
+from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
 from beliefplan.runner import fit_models
 from beliefplan.sim import Kitchen
 from beliefplan.sim.actions import ACTIONS
 
 SMALL = DatasetConfig(n_probes=120, n_instances=60, seed=2)
-FIT = {"perception": {"nu_grid": [0.5], "C_grid": [0.01, 0.1]}}
+FIT = {"perception": {**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1]}}
 BUDGET = {"n_objects": 1, "population": 4, "elite": 2, "iterations": 2, "n_entropy": 256}
 
 

@@ -14,6 +14,7 @@ import beliefplan  # noqa: E402,F401  (registers the environment)
 from beliefplan.belief import discover_categories  # noqa: E402
 from beliefplan.envs import ENV_ID, FoodProbeEnv  # noqa: E402
 from beliefplan.errors import InvalidInputError, UnknownNameError  # noqa: E402
+from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR  # noqa: E402
 from beliefplan.perception import SVRPerceiver  # noqa: E402
 from beliefplan.runner import FittedModels  # noqa: E402
 from beliefplan.sim.faults import Faults  # noqa: E402
@@ -22,7 +23,8 @@ from beliefplan.sim.faults import Faults  # noqa: E402
 @pytest.fixture(scope="module")
 def models(small_dataset):
     train, _ = small_dataset
-    perceiver = SVRPerceiver(feature_sets="C+D", nu_grid=(0.5,), C_grid=(0.01, 0.1)).fit(
+    perceiver = SVRPerceiver(kernel="linear", feature_sets="C+D", nu_grid=(0.5,),
+                             C_grid=(0.01, 0.1)).fit(
         train.recordings, train.y, train.groups)
     return FittedModels(perceiver, discover_categories(perceiver.oof_, random_state=0), (),
                         kitchen_seed=2)
@@ -192,7 +194,7 @@ def test_models_fitted_from_a_data_set_config(tmp_path):
     from beliefplan.dataset import DatasetConfig
 
     env = FoodProbeEnv(dataset=DatasetConfig(n_probes=60, n_instances=30, seed=2),
-                       perception={"nu_grid": [0.5], "C_grid": [0.01, 0.1]},
+                       perception={**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1]},
                        cache_dir=tmp_path, workers=2, subgoal="split")
     try:
         assert env.actions[:4] == ("pierce", "split", "bend", "cut")

@@ -13,12 +13,13 @@ import pytest
 from beliefplan.cli import main
 from beliefplan.dataset import DatasetConfig
 from beliefplan.errors import UnknownNameError
+from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
 from beliefplan.rundir import CONFIG_FILE, SUMMARY_FILE, TRIALS_FILE, read_trials
 from beliefplan.runner import fit_models, run_task
 
 TINY = DatasetConfig(n_probes=24, n_instances=12, categories=("apple", "bread", "tomato"),
                      actions=("split", "bend"), seed=5)
-FIT = {"perception": {"nu_grid": [0.5], "C_grid": [0.1], "cv": 2}}
+FIT = {"perception": {**LINEAR, "nu_grid": [0.5], "C_grid": [0.1], "cv": 2}}
 
 
 @pytest.fixture(scope="module")

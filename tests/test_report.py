@@ -15,6 +15,7 @@ import pytest
 from beliefplan.cli import main
 from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.features import BIN_EDGES, EPS, spectral_features
+from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
 from beliefplan.properties import PROPERTIES
 from beliefplan.report import FIGURES, line_spectrum, load_run, write_report
 from beliefplan.rundir import RunDirError
@@ -308,7 +309,7 @@ def test_report_of_a_real_small_salad_run(tmp_path):
 
     models = fit_models(DatasetConfig(n_probes=120, n_instances=60, seed=2),
                         cache_dir=tmp_path / "cache", workers=2, progress=False,
-                        perception={"nu_grid": [0.5], "C_grid": [0.01, 0.1]})
+                        perception={**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1]})
     out = tmp_path / "run"
     res = run_task("salad", strategies=["greedy", "random"], trials=4, seed=0, models=models,
                    workers=2, progress=False, out=out)

@@ -20,6 +20,7 @@ import pytest
 from beliefplan.belief import HapticCategories
 from beliefplan.cli import main
 from beliefplan.dataset import DatasetConfig
+from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
 from beliefplan.rundir import (
     CONFIG_FILE,
     SUMMARY_FILE,
@@ -32,7 +33,7 @@ from beliefplan.runner import BeliefSummary, fit_models, resume_run, run_task
 
 TINY = DatasetConfig(n_probes=24, n_instances=12, categories=("apple", "bread", "tomato"),
                      actions=("split", "bend"), seed=5)
-FIT = {"perception": {"nu_grid": [0.5], "C_grid": [0.1], "cv": 2}}
+FIT = {"perception": {**LINEAR, "nu_grid": [0.5], "C_grid": [0.1], "cv": 2}}
 RUN = dict(strategies="greedy,random", trials=6, seed=0)
 N_JOBS = 12
 
@@ -111,11 +112,12 @@ _CHILD = """
 import sys
 from beliefplan.dataset import DatasetConfig
 from beliefplan.runner import run_task
+from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
 TINY = DatasetConfig(n_probes=24, n_instances=12, categories=("apple", "bread", "tomato"),
                      actions=("split", "bend"), seed=5)
 run_task("salad", strategies="greedy,random", trials=6, seed=0, dataset=TINY,
          cache_dir=sys.argv[1], workers=1, progress=False, out=sys.argv[2],
-         perception={"nu_grid": [0.5], "C_grid": [0.1], "cv": 2})
+         perception={**LINEAR, "nu_grid": [0.5], "C_grid": [0.1], "cv": 2})
 """
 
 

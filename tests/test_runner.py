@@ -16,6 +16,7 @@ from beliefplan.belief import discover_categories
 from beliefplan.cli import main
 from beliefplan.dataset import DatasetConfig, load_or_generate
 from beliefplan.errors import InvalidInputError, UnknownNameError
+from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
 from beliefplan.perception import SVRPerceiver
 from beliefplan.results import BY_PROBE_REASON
 from beliefplan.rewards import RewardTable
@@ -54,7 +55,8 @@ def stand_in(monkeypatch):
 @pytest.fixture(scope="module")
 def models(small_dataset):
     train, _ = small_dataset
-    perceiver = SVRPerceiver(feature_sets="C+D", nu_grid=(0.5,), C_grid=(0.01, 0.1)).fit(
+    perceiver = SVRPerceiver(kernel="linear", feature_sets="C+D", nu_grid=(0.5,),
+                             C_grid=(0.01, 0.1)).fit(
         train.recordings, train.y, train.groups)
     cats = discover_categories(perceiver.oof_, random_state=0)
     return FittedModels(perceiver, cats, (), kitchen_seed=2)
@@ -234,7 +236,7 @@ def test_lazy_exports():
 # ------------------------------------------------------------------------ model cache
 TINY = DatasetConfig(n_probes=24, n_instances=12, categories=("apple", "bread", "tomato"),
                      actions=("split", "bend"), seed=5)
-TINY_FIT = {"perception": {"nu_grid": [0.5], "C_grid": [0.1], "cv": 2}}
+TINY_FIT = {"perception": {**LINEAR, "nu_grid": [0.5], "C_grid": [0.1], "cv": 2}}
 
 
 def test_model_cache_round_trip_damage_and_test_instances(tmp_path):
@@ -248,7 +250,7 @@ def test_model_cache_round_trip_damage_and_test_instances(tmp_path):
     assert np.array_equal(again.categories.means, first.categories.means)
     # other settings, another key
     other = fit_models(TINY, cache_dir=tmp_path, workers=1, progress=False,
-                       perception={"nu_grid": [0.25], "C_grid": [0.1], "cv": 2})
+                       perception={**LINEAR, "nu_grid": [0.25], "C_grid": [0.1], "cv": 2})
     assert other.key != first.key
     # a damaged file warns and is rebuilt
     blob = bytearray(files[0].read_bytes())

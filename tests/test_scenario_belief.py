@@ -12,7 +12,8 @@ from beliefplan.sim.food.catalog import get_category
 @pytest.fixture(scope="module")
 def fitted(small_dataset):
     train, _ = small_dataset
-    model = SVRPerceiver(feature_sets="C+D", nu_grid=(0.5,), C_grid=(0.01, 0.1)).fit(
+    model = SVRPerceiver(kernel="linear", feature_sets="C+D", nu_grid=(0.5,),
+                             C_grid=(0.01, 0.1)).fit(
         train.recordings, train.y, train.groups)
     cats = discover_categories(model.oof_, concentration=1.0, random_state=0)
     return model, cats

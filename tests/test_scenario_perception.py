@@ -15,7 +15,8 @@ def data(small_dataset):
 def test_regressors_beat_the_mean_predictor(data):
     train, test = data
     table = perception_table(train.recordings, train.y, train.groups, test.recordings, test.y,
-                             feature_sets=("C", "C+D"), nu_grid=(0.5,), C_grid=(0.01, 0.1))
+                             feature_sets=("C", "C+D"), kernels=("linear",), nu_grid=(0.5,),
+                             C_grid=(0.01, 0.1))
     for action in ("split", "bend"):
         best = min(table["actions"][action].values())
         assert best < 0.7 * table["mean_predictor"][action], table
@@ -23,7 +24,8 @@ def test_regressors_beat_the_mean_predictor(data):
 
 def test_observations_in_property_space(data):
     train, test = data
-    model = SVRPerceiver(feature_sets="C+D", nu_grid=(0.5,), C_grid=(0.1,)).fit(
+    # the default configuration (RBF on ranked features), with fewer trees and folds
+    model = SVRPerceiver(n_trees=30, cv_oof=4, n_features_grid=(25, 50)).fit(
         train.recordings, train.y, train.groups)
     obs = [model.observe(r) for r in test.recordings[:10]]
     means = np.array([o.mean for o in obs])
@@ -38,7 +40,7 @@ def test_a_recording_missing_a_channel_is_named(data):
     from beliefplan.recording import HapticRecording
 
     train, test = data
-    model = SVRPerceiver(feature_sets="D", nu_grid=(0.5,), C_grid=(0.1,)).fit(
+    model = SVRPerceiver(kernel="linear", feature_sets="D", nu_grid=(0.5,), C_grid=(0.1,)).fit(
         train.recordings, train.y, train.groups)
     rec = test.recordings[0]
     keep = [c for c in rec.channels if c != "right.D1.fz"]

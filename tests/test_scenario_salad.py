@@ -12,12 +12,13 @@ import pytest
 
 from beliefplan.ceiling import task_ceiling
 from beliefplan.dataset import DatasetConfig
+from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
 from beliefplan.report import load_run
 from beliefplan.rewards import RewardTable
 from beliefplan.runner import fit_models, run_task
 
 SMALL = DatasetConfig(n_probes=120, n_instances=60, seed=2)
-FIT = {"perception": {"nu_grid": [0.5], "C_grid": [0.01, 0.1]}}
+FIT = {"perception": {**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1]}}
 TRIALS = 12
 
 

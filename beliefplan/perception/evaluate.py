@@ -49,6 +49,15 @@ def nrmse(y_true, y_pred) -> float:
     return float(np.sqrt(np.mean((t - p) ** 2)) / PROPERTY_RANGE)
 
 
+#: The row of :func:`perception_table` that is the default perceiver's configuration.
+DEFAULT_ROW = "rbf C+E+D"
+
+
+def row_name(kernel: str, feature_set: str) -> str:
+    """A Table II row: the set's name for the paper's linear kernel, else ``"rbf C+D"``."""
+    return feature_set if kernel == "linear" else f"{kernel} {feature_set}"
+
+
 def perception_table(
     train_recs: Sequence[HapticRecording],
     y_train,
@@ -56,13 +65,14 @@ def perception_table(
     test_recs: Sequence[HapticRecording],
     y_test,
     feature_sets: Sequence[str] = FEATURE_SETS,
+    kernels: Sequence[str] = ("linear", "rbf"),
     **svr_kwargs,
 ) -> dict:
-    """Table II: held-out NRMSE per action and feature set.
+    """Table II: held-out NRMSE per action, kernel and feature set.
 
-    For every feature set one :class:`~beliefplan.perception.svr.SVRPerceiver` is fitted on
-    the training data (grouped cross-validation for its hyperparameters) and scored on the
-    test data, per action.
+    For every kernel and feature set one :class:`~beliefplan.perception.svr.SVRPerceiver`
+    is fitted on the training data (grouped cross-validation for everything it chooses)
+    and scored on the test data, per action; the test data are touched only here.
 
     Parameters
     ----------
@@ -74,20 +84,27 @@ def perception_table(
         Should come from objects not in the training data; every action must be trained.
     y_test : array_like, shape (n_test, 6)
     feature_sets : sequence of str
-        Rows of the table, names from :data:`~beliefplan.features.FEATURE_SETS`.
+        Sets from :data:`~beliefplan.features.FEATURE_SETS`; one row per kernel and set.
+    kernels : sequence of str
+        ``"linear"`` (the paper's rows, named by the set) and/or ``"rbf"`` (rows named
+        ``"rbf <set>"``).
     **svr_kwargs
         Passed to :class:`~beliefplan.perception.svr.SVRPerceiver` (``nu_grid``, ``cv``, ...).
 
     Returns
     -------
     dict
-        ``{"n_train": int, "n_test": int, "actions": {action: {set: nrmse}},
-        "mean_predictor": {action: nrmse}, "best_set": {action: set}}``; plain Python types,
-        so it serialises to JSON. ``mean_predictor`` always predicts the training mean of that
-        action's labels. ``best_set`` is the set with the lowest test NRMSE, a report as in the
-        paper's table; ``SVRPerceiver(feature_sets="best")`` chooses on training data instead.
+        Plain Python types, so it serialises to JSON: ``{"n_train": int, "n_test": int,
+        "actions": {action: {row: nrmse}}, "mean_predictor": {action: nrmse}, "best_set":
+        {action: row}, "coverage": {row: observation_coverage(...)}, "feature_usage":
+        {action: ...}}``. ``mean_predictor`` always predicts the training mean of that
+        action's labels. ``best_set`` is the row with the lowest test NRMSE, a report as in
+        the paper's table (the perceiver itself chooses on training data only).
+        ``coverage`` holds :func:`observation_coverage` of every row's perceiver;
+        ``feature_usage`` is :meth:`~beliefplan.perception.svr.SVRPerceiver.feature_usage`
+        of the :data:`DEFAULT_ROW` perceiver (of the last row when that row is absent).
     """
-    from beliefplan.perception.svr import SVRPerceiver  # svr imports nrmse from here
+    from beliefplan.perception.svr import KERNELS, SVRPerceiver  # svr imports nrmse from here
 
     sets = tuple(feature_sets)
     if not sets:
@@ -95,6 +112,12 @@ def perception_table(
     for s in sets:
         if s not in FEATURE_SETS:
             raise UnknownNameError("feature set", s, FEATURE_SETS)
+    kernels = tuple(kernels)
+    if not kernels:
+        raise InvalidInputError("kernels is empty; give 'linear', 'rbf' or both")
+    for k in kernels:
+        if k not in KERNELS:
+            raise UnknownNameError("kernel", k, KERNELS)
     train, test = list(train_recs), list(test_recs)
     y_train = as_property_array(y_train, "y_train").reshape(-1, 6)
     y_test = as_property_array(y_test, "y_test").reshape(-1, 6)
@@ -107,12 +130,20 @@ def perception_table(
     actions = sorted(set(test_actions.tolist()))
 
     table: dict[str, dict[str, float]] = {a: {} for a in actions}
-    for s in sets:
-        model = SVRPerceiver(feature_sets=s, **svr_kwargs).fit(train, y_train, groups_train)
-        pred = model.predict(test)  # raises UnknownNameError for an untrained action
-        for a in actions:
-            m = test_actions == a
-            table[a][s] = nrmse(y_test[m], pred[m])
+    coverage, usage = {}, None
+    has_default = DEFAULT_ROW in {row_name(k, s) for k in kernels for s in sets}
+    for kernel in kernels:
+        for s in sets:
+            row = row_name(kernel, s)
+            model = SVRPerceiver(feature_sets=s, kernel=kernel, **svr_kwargs).fit(
+                train, y_train, groups_train)
+            pred = model.predict(test)  # raises UnknownNameError for an untrained action
+            for a in actions:
+                m = test_actions == a
+                table[a][row] = nrmse(y_test[m], pred[m])
+            coverage[row] = observation_coverage(model, test, y_test)
+            if row == DEFAULT_ROW or not has_default:
+                usage = model.feature_usage()
 
     mean_predictor = {}
     for a in actions:
@@ -126,7 +157,42 @@ def perception_table(
         "actions": table,
         "mean_predictor": mean_predictor,
         "best_set": best_set,
+        "coverage": coverage,
+        "feature_usage": usage,
     }
+
+
+def observation_coverage(perceiver, recordings: Sequence[HapticRecording], y) -> dict:
+    """How honest an observation's covariance is: labels inside its 50 % and 90 % ellipsoids.
+
+    Parameters
+    ----------
+    perceiver : Perceiver
+        Fitted; ``observe(recording)`` is called once per recording (no context).
+    recordings : sequence of HapticRecording, length n
+    y : array_like, shape (n, 6)
+        The labels.
+
+    Returns
+    -------
+    dict
+        ``{"pooled": {"n", "0.5", "0.9"}, "actions": {action: {"n", "0.5", "0.9"}}}``: the
+        share of labels whose squared Mahalanobis distance from the observation lies within
+        the chi-square quantile with 6 degrees of freedom; calibrated means 0.5 and 0.9.
+    """
+    from beliefplan.perception.uncertainty import coverage_shares, mahalanobis_sq
+
+    recs = list(recordings)
+    y = as_property_array(y, "y").reshape(-1, 6)
+    if len(recs) != len(y) or not recs:
+        raise InvalidInputError(f"need one label row per recording; got {len(y)} rows for "
+                                f"{len(recs)} recordings")
+    obs = [perceiver.observe(r) for r in recs]
+    d2 = mahalanobis_sq(y, np.stack([o.mean for o in obs]), np.stack([o.cov for o in obs]))
+    actions = np.array([r.action for r in recs])
+    per = {a: {"n": int(np.sum(actions == a)), **coverage_shares(d2[actions == a], 6)}
+           for a in sorted(set(actions.tolist()))}
+    return {"pooled": {"n": len(d2), **coverage_shares(d2, 6)}, "actions": per}
 
 
 def format_table(result: dict) -> str:
@@ -162,9 +228,22 @@ def format_table(result: dict) -> str:
         f"(n_train={result['n_train']}, n_test={result['n_test']})"
     )
     rule = "-" * len(line(rows[0]))
-    return "\n".join(
-        [title, line(rows[0]), rule, *map(line, rows[1:-2]), rule, *map(line, rows[-2:])]
-    )
+    out = [title, line(rows[0]), rule, *map(line, rows[1:-2]), rule, *map(line, rows[-2:])]
+    if result.get("coverage"):
+        out += ["", "Test labels inside the observation's 50 % / 90 % ellipsoids (pooled; "
+                    "per action):"]
+        width = max(map(len, result["coverage"]))
+        for row, cov in result["coverage"].items():
+            per = ", ".join(f"{a} {c['0.5']:.2f}/{c['0.9']:.2f}"
+                            for a, c in cov["actions"].items())
+            out.append(f"  {row.ljust(width)}  {cov['pooled']['0.5']:.2f} / "
+                       f"{cov['pooled']['0.9']:.2f}  ({per})")
+    if result.get("feature_usage"):
+        out += ["", "Features the default model reads, share per input (both arms):"]
+        for a, u in result["feature_usage"].items():
+            shares = ", ".join(f"{k} {v:.2f}" for k, v in u["inputs"].items())
+            out.append(f"  {a} ({u['n_features']} features): {shares}")
+    return "\n".join(out)
 
 
 def _fmt(v) -> str:

@@ -1,18 +1,37 @@
-"""Per-action linear nu-SVR from spectral features to properties (Gemici & Saxena, VI-B)."""
+"""Per-action nu-SVR from spectral features to properties (Gemici & Saxena, VI-B).
+
+Two configurations. ``kernel="linear"`` is the paper's: one linear nu-SVR per property on
+every feature of a feature set (hundreds of log band powers). ``kernel="rbf"`` (default)
+keeps the features an extra-trees ranking finds informative and fits RBF nu-SVRs on them:
+with a couple of hundred probes per action, most of the 900 features are noise to a linear
+model (on the default data set its best sets reach .11-.16 NRMSE, the RBF model .05-.08).
+Both choose everything (the set, the number of kept features, C and nu) by grouped
+cross-validation on the training data only.
+"""
 
 from __future__ import annotations
 
+import tempfile
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from joblib import Memory
 from sklearn.base import clone
-from sklearn.model_selection import GridSearchCV, GroupKFold, cross_val_predict
+from sklearn.ensemble import ExtraTreesRegressor
+from sklearn.feature_selection import SelectFromModel
+from sklearn.model_selection import (
+    GridSearchCV,
+    GroupKFold,
+    StratifiedGroupKFold,
+    cross_val_predict,
+)
+from sklearn.multioutput import MultiOutputRegressor
 from sklearn.pipeline import Pipeline
-from sklearn.preprocessing import StandardScaler
+from sklearn.preprocessing import FunctionTransformer, StandardScaler
 from sklearn.svm import NuSVR
 
 from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
-from beliefplan.features import FEATURE_SETS, recording_features, set_mask
+from beliefplan.features import FEATURE_NAMES, FEATURE_SETS, recording_features, set_mask
 from beliefplan.perception.base import (
     Observation,
     Perceiver,
@@ -20,35 +39,144 @@ from beliefplan.perception.base import (
     check_is_fitted,
 )
 from beliefplan.perception.evaluate import nrmse
+from beliefplan.perception.uncertainty import fit_distance_scale, nearest_distance
 from beliefplan.properties import N_PROPERTIES
 from beliefplan.recording import HapticRecording
 
 #: Added to each residual covariance's diagonal so it is never singular
 #: (variance units of the [0, 1] labels: a standard deviation of 0.01).
 COV_JITTER = 1e-4
+#: The kernels of :class:`SVRPerceiver`.
+KERNELS = ("rbf", "linear")
+#: Observation covariances :class:`SVRPerceiver` can report.
+UNCERTAINTIES = ("calibrated", "residual")
+#: Grids used when ``nu_grid`` / ``C_grid`` are None, per kernel.
+_DEFAULT_GRIDS = {
+    "linear": {"nu": (0.25, 0.5, 0.75), "C": (0.001, 0.01, 0.1)},
+    "rbf": {"nu": (0.5,), "C": (1.0, 3.0, 10.0)},
+}
+#: Share of the features each extra-trees split considers: the ranking needs no more, and
+#: it keeps the 100-tree ranking under a second per fold.
+_TREE_MAX_FEATURES = 0.3
 
 
 def _pipeline() -> Pipeline:
     return Pipeline([("scale", StandardScaler()), ("svr", NuSVR(kernel="linear"))])
 
 
+def _freeze_selection(pipe: Pipeline) -> tuple[Pipeline, np.ndarray]:
+    """The fitted RBF pipeline with its selector replaced by the chosen columns.
+
+    ``SelectFromModel.transform`` recomputes the trees' importances on every call (35 ms
+    per observation); a column take costs nothing, and the trees need not be stored.
+    """
+    keep = pipe.named_steps["select"].get_support()
+    cols = np.flatnonzero(keep)
+    take = FunctionTransformer(np.take, kw_args={"indices": cols, "axis": 1})
+    frozen = Pipeline([("scale", pipe.named_steps["scale"]), ("select", take.fit(None)),
+                       ("svr", pipe.named_steps["svr"])])
+    return frozen, keep
+
+
+def _rbf_terms(pipe: Pipeline, X: np.ndarray) -> dict:
+    """The fitted RBF pipeline's arithmetic as plain arrays, for :func:`_rbf_predict`.
+
+    scikit-learn validates its input at every step and property (about 1 ms per NuSVR
+    call on one row); an observation needs only ``sum_i a_i exp(-gamma |x - s_i|^2) + b``.
+    ``gamma`` is what ``gamma="scale"`` computed from the training data ``X``.
+    """
+    scaler, svr = pipe.named_steps["scale"], pipe.named_steps["svr"]
+    cols = pipe.named_steps["select"].kw_args["indices"]
+    Z = scaler.transform(X)[:, cols]
+    return {"mean": scaler.mean_[cols], "scale": scaler.scale_[cols], "cols": cols,
+            "gamma": 1.0 / (Z.shape[1] * Z.var()),
+            "sv": [e.support_vectors_ for e in svr.estimators_],
+            "coef": [e.dual_coef_.ravel() for e in svr.estimators_],
+            "intercept": np.array([float(e.intercept_[0]) for e in svr.estimators_])}
+
+
+def _rbf_predict(terms: dict, X: np.ndarray) -> np.ndarray:
+    """What the pipeline's ``predict`` returns, shape (n, 6), without its validation."""
+    Z = (X[:, terms["cols"]] - terms["mean"]) / terms["scale"]
+    out = np.empty((len(Z), len(terms["sv"])))
+    for p, (sv, coef) in enumerate(zip(terms["sv"], terms["coef"], strict=True)):
+        d2 = (Z**2).sum(1)[:, None] - 2.0 * Z @ sv.T + (sv**2).sum(1)[None, :]
+        out[:, p] = np.exp(-terms["gamma"] * np.maximum(d2, 0.0)) @ coef
+    return out + terms["intercept"]
+
+
+def _folds(n_splits: int, y: np.ndarray, groups: np.ndarray) -> list:
+    """Grouped folds, stratified by label where the labels are categories.
+
+    The test split holds out a share of every category's instances; folds that do the same
+    give out-of-fold errors like the test's (plain ``GroupKFold`` leaves some categories
+    thin in some folds). Continuous labels, or a label on fewer groups than folds, get
+    plain ``GroupKFold``.
+    """
+    _, label = np.unique(y, axis=0, return_inverse=True)
+    label = label.reshape(-1)
+    per_label = [len(np.unique(groups[label == j])) for j in range(label.max() + 1)]
+    X = np.zeros((len(y), 1))
+    if min(per_label) >= n_splits:
+        return list(StratifiedGroupKFold(n_splits=n_splits).split(X, label, groups))
+    return list(GroupKFold(n_splits=n_splits).split(X, y, groups))
+
+
+def _rbf_pipeline(n_trees: int, random_state: int, memory=None) -> Pipeline:
+    """Standardize, keep the ``k`` features extra trees rank highest, RBF nu-SVR per property.
+
+    The trees are fitted on all six properties at once, so one ranking serves every
+    property; ``gamma="scale"`` is ``1 / k`` on the standardized features.
+    """
+    trees = ExtraTreesRegressor(n_estimators=n_trees, max_features=_TREE_MAX_FEATURES,
+                                random_state=random_state)
+    return Pipeline([
+        ("scale", StandardScaler()),
+        ("select", SelectFromModel(trees, threshold=-np.inf, max_features=1)),
+        ("svr", MultiOutputRegressor(NuSVR(kernel="rbf", gamma="scale"))),
+    ], memory=memory)
+
+
 class SVRPerceiver(Perceiver):
-    """One linear nu-SVR per action and property, on the spectral features of a feature set.
+    """One nu-SVR per action and property, on the spectral features of a feature set.
 
     Parameters
     ----------
-    feature_sets : "best", str or mapping of str to str
+    feature_sets : "auto", "best", str or mapping of str to str
         ``"best"``: choose each action's set among :data:`~beliefplan.features.FEATURE_SETS`
         by grouped cross-validation on the training data (lowest NRMSE); a set name:
-        that set for every action; a mapping: action name to set name.
-    nu_grid : sequence of float
-        Candidate ``nu`` in (0, 1].
-    C_grid : sequence of float
-        Candidate ``C`` > 0. With hundreds of standardized features and a few hundred
-        samples, C of 0.01 and above is already a hard margin, so the grid reaches lower.
+        that set for every action; a mapping: action name to set name. ``"auto"``
+        (default): ``"C+E+D"`` for the RBF kernel, whose feature ranking chooses among all
+        channels, and ``"best"`` for the linear one.
+    kernel : {"rbf", "linear"}
+        ``"rbf"`` (default): the ``k`` features an extra-trees ranking puts first, then an
+        RBF nu-SVR per property with shared ``k``, ``C`` and ``nu``. ``"linear"``: the
+        paper's linear nu-SVR on every feature of the set, ``C`` and ``nu`` per property.
+    nu_grid : sequence of float, optional
+        Candidate ``nu`` in (0, 1]; default (0.25, 0.5, 0.75) linear, (0.5,) RBF.
+    C_grid : sequence of float, optional
+        Candidate ``C`` > 0; default (0.001, 0.01, 0.1) linear (with hundreds of
+        standardized features, C of 0.01 and above is already a hard margin), (1, 3, 10)
+        RBF.
+    n_features_grid : sequence of int
+        Candidate numbers of kept features (RBF only; clipped to the set's size).
     cv : int
-        Number of :class:`~sklearn.model_selection.GroupKFold` folds (>= 2); every action
-        needs at least this many object groups.
+        Number of :class:`~sklearn.model_selection.GroupKFold` folds of the search (>= 2);
+        every action needs at least this many object groups.
+    cv_oof : int
+        Folds of the out-of-fold estimates behind ``cov_``, ``oof_`` and the calibration
+        (>= 2; at most the action's groups). More folds train each fold's model on more of
+        the data, so its errors are closer to the final model's.
+    uncertainty : {"calibrated", "residual"}
+        The covariance :meth:`observe` reports. ``"calibrated"`` (default):
+        ``(c0 + c1 delta**2) I``, ``delta`` the estimate's distance to the nearest training
+        label, ``c0, c1`` per action such that the 50 % and 90 % ellipsoids hold 50 % and
+        90 % of the out-of-fold labels (:mod:`beliefplan.perception.uncertainty`).
+        ``"residual"``: the action's ``cov_``.
+    n_trees : int
+        Trees of the feature ranking (RBF only).
+    random_state : int
+        Seed of the feature ranking (RBF only); the rest draws no random numbers.
     n_jobs : int, optional
         Parallel jobs of the grid search and the out-of-fold predictions (joblib convention).
 
@@ -59,15 +187,24 @@ class SVRPerceiver(Perceiver):
     feature_set_ : dict of str to str
         Each action's feature set.
     channels_ : dict of str to tuple of str
-        Each action's selected channels, in feature order; a recording must hold them.
-    models_ : dict of str to tuple of Pipeline, length 6
-        Per action, one fitted ``StandardScaler + NuSVR`` per property.
+        Each action's set's channels, in feature order; a recording must hold them.
+    models_ : dict of str to tuple of Pipeline, length 6, or Pipeline
+        Per action: linear, one fitted ``StandardScaler + NuSVR`` per property; RBF, one
+        fitted ``StandardScaler + SelectFromModel + MultiOutputRegressor(NuSVR)``.
     best_params_ : dict of str to tuple of dict, length 6
-        The chosen ``nu`` and ``C`` per action and property.
+        The chosen parameters per action and property (RBF: the same dict six times, with
+        ``n_features``).
+    selected_features_ : dict of str to tuple of (str, str)
+        Per action, the ``(channel, feature name)`` pairs the model reads (linear: every
+        feature of the set).
     cov_ : dict of str to numpy.ndarray, shape (6, 6)
         Per action, the out-of-fold residual second-moment matrix plus ``COV_JITTER * I``.
+    cov_scale_ : dict of str to tuple of float
+        Per action, the calibrated covariance's ``(c0, c1)``.
+    prototypes_ : numpy.ndarray, shape (m, 6)
+        The distinct training labels, which ``delta`` is measured to.
     cv_nrmse_ : dict of str to float
-        Per action, the out-of-fold NRMSE of the chosen set.
+        Per action, the NRMSE of ``oof_``.
     oof_ : dict of str to numpy.ndarray, shape (n_action, 6)
         Per action, the out-of-fold estimates of its training recordings (in the order they
         were given): estimates that carry the regressor's real noise, for discovering
@@ -75,41 +212,70 @@ class SVRPerceiver(Perceiver):
     oof_index_ : dict of str to numpy.ndarray of int, shape (n_action,)
         Which of the ``fit`` recordings each row of ``oof_`` belongs to.
     set_scores_ : dict of str to dict of str to float
-        Per action, the out-of-fold NRMSE of every set that was evaluated.
+        Per action, the search's cross-validated NRMSE of every set that was evaluated.
 
     Notes
     -----
     Hyperparameters come from :class:`~sklearn.model_selection.GridSearchCV` with
     ``GroupKFold(cv)`` on ``groups`` (one object never sits in both a training and a
-    validation fold); the same folds then give out-of-fold predictions with the chosen
-    hyperparameters (clipped to [0, 1], as :meth:`observe` clips), from which both the set
-    score and ``cov_`` are computed. ``cov_`` is the uncentred residual matrix
-    ``R.T @ R / n``: a bias is an error too. Everything is deterministic (``GroupKFold``
-    does not shuffle; libsvm regression draws no random numbers).
+    validation fold); the RBF pipeline's feature ranking is refitted inside every fold, so
+    its score is honest. ``GroupKFold(cv_oof)`` then gives out-of-fold estimates with the
+    chosen parameters (clipped to [0, 1], as :meth:`observe` clips), from which ``cov_``,
+    ``cov_scale_`` and ``cv_nrmse_`` are computed. ``cov_`` is the uncentred residual
+    matrix ``R.T @ R / n``: a bias is an error too. Everything is deterministic
+    (``GroupKFold`` does not shuffle; the trees are seeded; libsvm regression draws no
+    random numbers).
     """
 
     def __init__(
         self,
-        feature_sets: str | Mapping[str, str] = "best",
-        nu_grid: Sequence[float] = (0.25, 0.5, 0.75),
-        C_grid: Sequence[float] = (0.001, 0.01, 0.1),
+        feature_sets: str | Mapping[str, str] = "auto",
+        kernel: str = "rbf",
+        nu_grid: Sequence[float] | None = None,
+        C_grid: Sequence[float] | None = None,
+        n_features_grid: Sequence[int] = (25, 50, 100),
         cv: int = 3,
+        cv_oof: int = 10,
+        uncertainty: str = "calibrated",
+        n_trees: int = 100,
+        random_state: int = 0,
         n_jobs: int | None = None,
     ):
         self.feature_sets = feature_sets
+        self.kernel = kernel
         self.nu_grid = nu_grid
         self.C_grid = C_grid
+        self.n_features_grid = n_features_grid
         self.cv = cv
+        self.cv_oof = cv_oof
+        self.uncertainty = uncertainty
+        self.n_trees = n_trees
+        self.random_state = random_state
         self.n_jobs = n_jobs
 
     # -- parameter checks ---------------------------------------------------------------
 
+    def _grid(self, name: str) -> tuple[float, ...]:
+        given = getattr(self, f"{name}_grid")
+        return tuple(_DEFAULT_GRIDS[self.kernel][name] if given is None else given)
+
     def _check_params(self) -> None:
-        if not isinstance(self.cv, (int, np.integer)) or isinstance(self.cv, bool) or self.cv < 2:
-            raise InvalidInputError(f"cv must be an integer >= 2; got {self.cv!r}")
+        if self.kernel not in KERNELS:
+            raise UnknownNameError("kernel", self.kernel, KERNELS)
+        if self.uncertainty not in UNCERTAINTIES:
+            raise UnknownNameError("uncertainty", self.uncertainty, UNCERTAINTIES)
+        for name in ("cv", "cv_oof"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 2:
+                raise InvalidInputError(f"{name} must be an integer >= 2; got {v!r}")
+        for name, v in (("n_trees", self.n_trees), ("random_state", self.random_state)):
+            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 0 or (
+                    name == "n_trees" and v < 1):
+                raise InvalidInputError(f"{name} must be an integer >= "
+                                        f"{1 if name == 'n_trees' else 0}; got {v!r}")
         for name, grid, low, high in (
-            ("nu_grid", self.nu_grid, 0.0, 1.0),
-            ("C_grid", self.C_grid, 0.0, np.inf),
+            ("nu_grid", self._grid("nu"), 0.0, 1.0),
+            ("C_grid", self._grid("C"), 0.0, np.inf),
         ):
             values = list(grid)
             if not values:
@@ -121,15 +287,22 @@ class SVRPerceiver(Perceiver):
                     ok = False
                 if not ok:
                     raise ParameterRangeError(name, v, low, high, "SVRPerceiver")
+        ks = list(self.n_features_grid)
+        if not ks or not all(isinstance(k, (int, np.integer)) and not isinstance(k, bool)
+                             and k >= 1 for k in ks):
+            raise InvalidInputError(f"n_features_grid must hold integers >= 1; got "
+                                    f"{self.n_features_grid!r}")
 
     def _candidates(self, action: str) -> tuple[tuple[str, ...], bool]:
         """Feature sets to try for ``action`` and whether the user fixed the set."""
         fs = self.feature_sets
         if isinstance(fs, str):
+            if fs == "auto":
+                fs = "C+E+D" if self.kernel == "rbf" else "best"
             if fs == "best":
                 return FEATURE_SETS, False
             if fs not in FEATURE_SETS:
-                raise UnknownNameError("feature set", fs, ("best", *FEATURE_SETS))
+                raise UnknownNameError("feature set", fs, ("auto", "best", *FEATURE_SETS))
             return (fs,), True
         if isinstance(fs, Mapping):
             if action not in fs:
@@ -141,19 +314,17 @@ class SVRPerceiver(Perceiver):
                 raise UnknownNameError("feature set", fs[action], FEATURE_SETS)
             return (fs[action],), True
         raise InvalidInputError(
-            f"feature_sets must be 'best', a feature set name or a mapping action -> set; "
-            f"got {type(fs).__name__}"
+            f"feature_sets must be 'auto', 'best', a feature set name or a mapping action -> "
+            f"set; got {type(fs).__name__}"
         )
 
     # -- fitting ------------------------------------------------------------------------
 
-    def _search(self, X: np.ndarray, y: np.ndarray, groups: np.ndarray):
-        """Grouped grid search per property; returns (params per property, OOF predictions)."""
-        folds = GroupKFold(n_splits=self.cv)
-        grid = {
-            "svr__nu": [float(v) for v in self.nu_grid],
-            "svr__C": [float(v) for v in self.C_grid],
-        }
+    def _search_linear(self, X: np.ndarray, y: np.ndarray, groups: np.ndarray):
+        """Grouped grid search per property; returns (params per property, CV NRMSE)."""
+        folds = _folds(self.cv, y, groups)
+        grid = {"svr__nu": [float(v) for v in self._grid("nu")],
+                "svr__C": [float(v) for v in self._grid("C")]}
         single = len(grid["svr__nu"]) * len(grid["svr__C"]) == 1
         params, oof = [], np.empty_like(y)
         for p in range(N_PROPERTIES):
@@ -174,7 +345,29 @@ class SVRPerceiver(Perceiver):
                 est, X, y[:, p], groups=groups, cv=folds, n_jobs=self.n_jobs
             )
             params.append(dict(best))
-        return params, np.clip(oof, 0.0, 1.0)
+        return params, nrmse(y, np.clip(oof, 0.0, 1.0))
+
+    def _search_rbf(self, X: np.ndarray, y: np.ndarray, groups: np.ndarray):
+        """Grouped grid search over (k, C, nu), shared by the properties."""
+        ks = sorted({min(int(k), X.shape[1]) for k in self.n_features_grid})
+        grid = {"select__max_features": ks,
+                "svr__estimator__C": [float(v) for v in self._grid("C")],
+                "svr__estimator__nu": [float(v) for v in self._grid("nu")]}
+        # the pipeline's memory keeps each fold's ranking across the C and nu candidates
+        with tempfile.TemporaryDirectory(prefix="beliefplan-svr-") as tmp:
+            pipe = _rbf_pipeline(self.n_trees, self.random_state, Memory(tmp, verbose=0))
+            search = GridSearchCV(pipe, grid, scoring="neg_root_mean_squared_error",
+                                  cv=_folds(self.cv, y, groups), n_jobs=self.n_jobs,
+                                  refit=False).fit(X, y, groups=groups)
+        best = search.best_params_
+        params = {"n_features": int(best["select__max_features"]),
+                  "C": float(best["svr__estimator__C"]), "nu": float(best["svr__estimator__nu"])}
+        return params, float(-search.best_score_)
+
+    def _final_rbf(self, params: dict) -> Pipeline:
+        return _rbf_pipeline(self.n_trees, self.random_state).set_params(
+            select__max_features=params["n_features"], svr__estimator__C=params["C"],
+            svr__estimator__nu=params["nu"])
 
     def fit(self, recordings: Sequence[HapticRecording], y, groups=None) -> SVRPerceiver:
         """Fit every action's models.
@@ -200,15 +393,16 @@ class SVRPerceiver(Perceiver):
         RecordingError
             If a recording lacks a channel its action's first recording has.
         UnknownNameError
-            For an unknown feature set name.
+            For an unknown feature set name, kernel or uncertainty.
         """
         self._check_params()
         recs, y, groups = check_fit_inputs(recordings, y, groups)
         rec_actions = np.array([r.action for r in recs])
         actions = tuple(sorted(set(rec_actions.tolist())))
+        prototypes = np.unique(y, axis=0)
 
         feature_set, channels, models, params, cov, cv_nrmse, set_scores = ({} for _ in range(7))
-        oof_est, oof_idx = {}, {}
+        oof_est, oof_idx, selected, scale, terms = {}, {}, {}, {}, {}
         for action in actions:
             candidates, fixed = self._candidates(action)
             idx = np.flatnonzero(rec_actions == action)
@@ -233,21 +427,37 @@ class SVRPerceiver(Perceiver):
                         )
                     continue
                 X = feats[:, mask].reshape(len(idx), -1)
-                prm, oof = self._search(X, ya, ga)
-                scores[name] = nrmse(ya, oof)
-                results[name] = (mask, X, prm, oof)
+                search = self._search_rbf if self.kernel == "rbf" else self._search_linear
+                prm, scores[name] = search(X, ya, ga)
+                results[name] = (mask, X, prm)
             best = min(scores, key=scores.__getitem__)  # ties: first in FEATURE_SETS order
-            mask, X, prm, oof = results[best]
-            models[action] = tuple(
-                clone(_pipeline()).set_params(**prm[p]).fit(X, ya[:, p])
-                for p in range(N_PROPERTIES)
-            )
+            mask, X, prm = results[best]
+            set_channels = tuple(c for c, m in zip(all_channels, mask, strict=True) if m)
+            names = [(c, f) for c in set_channels for f in FEATURE_NAMES]
+            oof_folds = _folds(min(int(self.cv_oof), n_groups), ya, ga)
+            if self.kernel == "rbf":
+                final = self._final_rbf(prm)
+                oof = cross_val_predict(final, X, ya, groups=ga, cv=oof_folds,
+                                        n_jobs=self.n_jobs)
+                models[action], keep = _freeze_selection(final.fit(X, ya))
+                terms[action] = _rbf_terms(models[action], X)
+                selected[action] = tuple(n for n, k in zip(names, keep, strict=True) if k)
+                params[action] = tuple(dict(prm) for _ in range(N_PROPERTIES))
+            else:
+                ests = [clone(_pipeline()).set_params(**prm[p]) for p in range(N_PROPERTIES)]
+                oof = np.column_stack([
+                    cross_val_predict(e, X, ya[:, p], groups=ga, cv=oof_folds,
+                                      n_jobs=self.n_jobs) for p, e in enumerate(ests)])
+                models[action] = tuple(e.fit(X, ya[:, p]) for p, e in enumerate(ests))
+                selected[action] = tuple(names)
+                params[action] = tuple(prm)
+            oof = np.clip(oof, 0.0, 1.0)
             resid = ya - oof
             cov[action] = resid.T @ resid / len(idx) + COV_JITTER * np.eye(N_PROPERTIES)
+            scale[action] = fit_distance_scale(resid, nearest_distance(oof, prototypes))
             feature_set[action] = best
-            channels[action] = tuple(c for c, m in zip(all_channels, mask, strict=True) if m)
-            params[action] = tuple(prm)
-            cv_nrmse[action] = scores[best]
+            channels[action] = set_channels
+            cv_nrmse[action] = nrmse(ya, oof)
             oof_est[action], oof_idx[action] = oof, idx
             set_scores[action] = scores
 
@@ -256,12 +466,42 @@ class SVRPerceiver(Perceiver):
         self.channels_ = channels
         self.models_ = models
         self.best_params_ = params
+        self.selected_features_ = selected
         self.cov_ = cov
+        self.cov_scale_ = scale
+        self.prototypes_ = prototypes
         self.cv_nrmse_ = cv_nrmse
         self.oof_ = oof_est
         self.oof_index_ = oof_idx
         self.set_scores_ = set_scores
+        self._rbf_terms = terms
         return self
+
+    def feature_usage(self) -> dict:
+        """Where the information sits: the shares of the read features per input and band.
+
+        Returns
+        -------
+        dict
+            ``{action: {"n_features": int, "inputs": {code: share}, "bands": {feature
+            name: share}}}``; ``code`` is a channel's Table I input (``"D1"``, ``"E2"``,
+            ...; both arms pooled), shares sum to 1, sorted by share.
+        """
+        check_is_fitted(self, ["selected_features_"])
+        out = {}
+        for action, feats in self.selected_features_.items():
+            n = len(feats)
+            inputs, bands = {}, {}
+            for channel, name in feats:
+                code = channel.split(".")[1]
+                inputs[code] = inputs.get(code, 0) + 1 / n
+                bands[name] = bands.get(name, 0) + 1 / n
+            out[action] = {
+                "n_features": n,
+                "inputs": dict(sorted(inputs.items(), key=lambda kv: (-kv[1], kv[0]))),
+                "bands": {b: bands[b] for b in FEATURE_NAMES if b in bands},
+            }
+        return out
 
     # -- prediction ---------------------------------------------------------------------
 
@@ -292,8 +532,35 @@ class SVRPerceiver(Perceiver):
         for action in dict.fromkeys(actions.tolist()):
             idx = np.flatnonzero(actions == action)
             X = np.stack([rows[i] for i in idx])
-            out[idx] = np.column_stack([m.predict(X) for m in self.models_[action]])
+            model = self.models_[action]
+            if isinstance(model, Pipeline):  # RBF: one multi-output pipeline
+                out[idx] = _rbf_predict(self._rbf_terms[action], X)
+            else:
+                out[idx] = np.column_stack([m.predict(X) for m in model])
         return np.clip(out, 0.0, 1.0)
+
+    def observation_covs(self, actions: Sequence[str], estimates) -> np.ndarray:
+        """The covariances :meth:`observe` reports for given estimates.
+
+        Parameters
+        ----------
+        actions : sequence of str, length n
+        estimates : array_like, shape (n, 6)
+            Clipped estimates, as :meth:`predict` returns them.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, 6, 6)
+        """
+        check_is_fitted(self, ["models_"])
+        est = np.atleast_2d(np.asarray(estimates, dtype=float))
+        acts = list(actions)
+        if self.uncertainty == "residual":
+            return np.stack([self.cov_[a] for a in acts])
+        delta = nearest_distance(est, self.prototypes_)
+        c = np.array([self.cov_scale_[a] for a in acts]).reshape(-1, 2)
+        var = c[:, 0] + c[:, 1] * delta**2
+        return var[:, None, None] * np.eye(N_PROPERTIES)[None]
 
     def observe(self, recording: HapticRecording) -> Observation:
         """Estimate the properties behind one recording.
@@ -306,7 +573,8 @@ class SVRPerceiver(Perceiver):
         Returns
         -------
         Observation
-            ``mean`` in [0, 1]^6, ``cov`` the action's ``cov_``.
+            ``mean`` in [0, 1]^6; ``cov`` calibrated to the estimate's distance from the
+            nearest training label, or the action's ``cov_`` (see ``uncertainty``).
 
         Raises
         ------
@@ -317,4 +585,5 @@ class SVRPerceiver(Perceiver):
         """
         check_is_fitted(self, ["models_"])
         mean = self.predict([recording])[0]
-        return Observation(recording.action, mean, self.cov_[recording.action])
+        cov = self.observation_covs([recording.action], mean[None])[0]
+        return Observation(recording.action, mean, cov)

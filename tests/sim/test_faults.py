@@ -176,7 +176,8 @@ def test_apply_sensor_faults_keeps_the_recording_valid(faulty):
 @pytest.fixture(scope="module")
 def models(small_dataset):
     train, _ = small_dataset
-    perceiver = SVRPerceiver(feature_sets="C+D", nu_grid=(0.5,), C_grid=(0.01, 0.1)).fit(
+    perceiver = SVRPerceiver(kernel="linear", feature_sets="C+D", nu_grid=(0.5,),
+                             C_grid=(0.01, 0.1)).fit(
         train.recordings, train.y, train.groups)
     return FittedModels(perceiver, discover_categories(perceiver.oof_, random_state=0), (),
                         kitchen_seed=2)

@@ -1,0 +1,77 @@
+"""The calibrated covariance: recovering a known error model and its coverage."""
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+from beliefplan.errors import InvalidInputError
+from beliefplan.perception.uncertainty import (
+    MIN_VARIANCE,
+    coverage_shares,
+    fit_distance_scale,
+    mahalanobis_sq,
+    nearest_distance,
+)
+
+
+def _errors(n, c0, c1, seed):
+    rng = np.random.default_rng(seed)
+    delta = rng.uniform(0.0, 0.4, size=n)
+    sd = np.sqrt(c0 + c1 * delta**2)
+    return rng.normal(size=(n, 6)) * sd[:, None], delta
+
+
+def test_recovers_a_known_error_model():
+    r, delta = _errors(20000, 2e-3, 0.3, seed=1)
+    c0, c1 = fit_distance_scale(r, delta)
+    # two quantiles of 20000 draws pin both numbers to a few per cent
+    assert c0 == pytest.approx(2e-3, rel=0.15)
+    assert c1 == pytest.approx(0.3, rel=0.1)
+    # and fresh draws of the same model fall inside at the nominal rates
+    r2, d2 = _errors(20000, 2e-3, 0.3, seed=2)
+    var = c0 + c1 * d2**2
+    shares = coverage_shares((r2**2).sum(1) / var, 6)
+    assert shares["0.5"] == pytest.approx(0.5, abs=0.02)
+    assert shares["0.9"] == pytest.approx(0.9, abs=0.01)
+
+
+def test_heavy_tails_get_a_distance_term_a_single_scale_cannot_match():
+    # errors equal to the distance (an estimate right next to a label it belongs to) plus
+    # a minority of confusions: one scale matches one level, the two-term model both
+    rng = np.random.default_rng(3)
+    n = 4000
+    delta = rng.uniform(0.0, 0.3, size=n)
+    direction = rng.normal(size=(n, 6))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    r = direction * delta[:, None] + 0.01 * rng.normal(size=(n, 6))
+    confused = rng.uniform(size=n) < 0.08  # the real data: 82-96 % nearest-label accuracy
+    r[confused] += rng.normal(0.0, 0.15, size=(confused.sum(), 6))
+    c0, c1 = fit_distance_scale(r, delta)
+    d2 = (r**2).sum(1) / (c0 + c1 * delta**2)
+    shares = coverage_shares(d2, 6)
+    assert shares["0.5"] == pytest.approx(0.5, abs=0.02)
+    assert shares["0.9"] == pytest.approx(0.9, abs=0.02)
+    scale = np.median((r**2).sum(1)) / chi2.ppf(0.5, 6)  # one scale matched at 50 %
+    assert coverage_shares((r**2).sum(1) / scale, 6)["0.9"] < 0.8  # measured 0.72
+
+
+def test_floor_and_degenerate_inputs():
+    c0, c1 = fit_distance_scale(np.zeros((10, 6)), np.zeros(10))
+    assert (c0, c1) == (MIN_VARIANCE, 0.0)
+    r, delta = _errors(500, 1e-8, 0.2, seed=4)
+    c0, _ = fit_distance_scale(r, delta)
+    assert c0 >= MIN_VARIANCE
+    with pytest.raises(InvalidInputError, match="shape"):
+        fit_distance_scale(np.zeros((5, 6)), np.zeros(4))
+    with pytest.raises(InvalidInputError, match="NaN"):
+        fit_distance_scale(np.full((5, 6), np.nan), np.zeros(5))
+    with pytest.raises(InvalidInputError, match="no observations"):
+        coverage_shares([], 6)
+
+
+def test_distances():
+    protos = np.array([[0.0, 0.0], [1.0, 1.0]])
+    np.testing.assert_allclose(nearest_distance([[0.1, 0.0], [0.9, 1.0]], protos), [0.1, 0.1])
+    covs = np.stack([np.eye(2), 4 * np.eye(2)])
+    np.testing.assert_allclose(mahalanobis_sq([[1.0, 0.0], [2.0, 0.0]], np.zeros((2, 2)), covs),
+                               [1.0, 1.0])
