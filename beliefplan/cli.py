@@ -33,8 +33,10 @@ def _perception(args: argparse.Namespace) -> int:
         ds = load_or_generate(cfg, cache_dir=args.cache_dir, workers=args.workers,
                               progress=not quiet)
     train, test = ds.subset(ds.train), ds.subset(~ds.train)
+    import os
+
     result = perception_table(train.recordings, train.y, train.groups, test.recordings, test.y,
-                              n_jobs=args.workers)
+                              kernels=args.kernels, n_jobs=args.workers or os.cpu_count())
     if args.json:
         print(json.dumps(result))
     else:
@@ -167,6 +169,17 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _kernel_list(text: str) -> tuple[str, ...]:
+    from beliefplan.perception.svr import KERNELS
+
+    names = tuple(k.strip() for k in text.split(",") if k.strip())
+    bad = [k for k in names if k not in KERNELS]
+    if not names or bad:
+        raise argparse.ArgumentTypeError(
+            f"unknown kernel {bad[0] if bad else text!r}; known: {', '.join(KERNELS)}")
+    return names
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     parser = argparse.ArgumentParser(
@@ -176,12 +189,17 @@ def build_parser() -> argparse.ArgumentParser:
     perc = sub.add_parser(
         "perception",
         help="probe food in the simulated kitchen and print Table II (NRMSE of nu-SVR "
-             "property regression per action and feature set)")
+             "property regression per action, kernel and feature set), the observations' "
+             "ellipsoid coverage and the features the default model reads")
     perc.add_argument("--json", action="store_true", help="print the table as JSON only")
     perc.add_argument("--backend", choices=BACKENDS, default="svr",
-                      help="svr: Table II of the nu-SVR; group-vae, latent-filter: the latent "
-                           "content's property MSE and spread probe by probe (trains and "
+                      help="svr: Table II of the nu-SVR (linear and RBF rows, several "
+                           "minutes); group-vae, latent-filter: the latent content's property "
+                           "MSE, spread and ellipsoid coverage probe by probe (trains and "
                            "caches the model, minutes on the CPU)")
+    perc.add_argument("--kernels", type=_kernel_list, default=("linear", "rbf"),
+                      help="comma-separated nu-SVR kernels of the Table II rows (default: "
+                           "linear,rbf; svr backend only)")
     perc.add_argument("--probes", type=_positive_int, default=None,
                       help="probes in the data set (default: 941 for svr, 4 per instance "
                            "for the latent backends)")

@@ -6,7 +6,9 @@ property MSE of regressions from the content, from the style and from a plain se
 of the same total latent size (the Sequential Group VAE's Fig. 3), the mean standard
 deviation of content and style (its Fig. S3); on the final content, the test-category
 accuracy of a logistic regression and the silhouette score (the Latent Filter's Table I);
-and the nu-SVR's NRMSE on the same test probes. For the Latent Filter, the content is the
+the nu-SVR's NRMSE on the same test probes; and the share of test labels inside the
+observations' 50 % and 90 % ellipsoids after each probe (what the belief update is told
+about the error). For the Latent Filter, the content is the
 indirectly observable y and the style the filtered z. For the Group VAE, the Kalman
 accumulation of context-free encodings is reported beside the learned context update.
 """
@@ -21,7 +23,7 @@ from sklearn.preprocessing import StandardScaler
 
 from beliefplan.errors import InvalidInputError
 from beliefplan.models import default_dataset, fit_models, perception_settings
-from beliefplan.perception.evaluate import nrmse
+from beliefplan.perception.evaluate import nrmse, sequence_coverage
 from beliefplan.perception.heads import PropertyHead
 from beliefplan.perception.kalman import accumulate
 from beliefplan.perception.sequences import evaluation_sequences
@@ -79,7 +81,8 @@ def latent_report(backend: str, *, perception=None, dataset=None, cache_dir=None
     -------
     dict
         ``{"backend", "iterations": [{"probe", "content_mse", "style_mse",
-        "plain_vae_mse", "content_std", "style_std", ...}], "classification_accuracy",
+        "plain_vae_mse", "content_std", "style_std", "coverage_50", "coverage_90", ...}],
+        "classification_accuracy",
         "silhouette", "svr_nrmse", ...}``.
     """
     from beliefplan.dataset import load_or_generate
@@ -152,6 +155,9 @@ def latent_report(backend: str, *, perception=None, dataset=None, cache_dir=None
     acc = float((clf.predict(te_final) == te_cat).mean())
     sil = float(silhouette_score(te_final, te_cat)) if len(set(te_cat)) > 1 else None
     svr_pred = svr.predict(te_part.recordings)
+    coverage = sequence_coverage(model, te_part.recordings, te_part.y, te_idx, te_mask)
+    for row, cov in zip(out_rows, coverage, strict=True):
+        row["coverage_50"], row["coverage_90"] = cov["0.5"], cov["0.9"]
     return {
         "backend": backend,
         "iterations": out_rows,
@@ -169,7 +175,8 @@ def latent_report(backend: str, *, perception=None, dataset=None, cache_dir=None
 def format_report(rep: dict) -> str:
     """The report as a plain-text table."""
     cols = [c for c in ("content_mse", "style_mse", "plain_vae_mse", "kalman_content_mse",
-                        "content_std", "style_std") if c in rep["iterations"][0]]
+                        "content_std", "style_std", "coverage_50", "coverage_90")
+            if c in rep["iterations"][0]]
     head = f"{'probe':>5}  " + "  ".join(f"{c:>18}" for c in cols)
     lines = [f"{rep['backend']}: property MSE and latent std on "
              f"{rep['n_test_objects']} test objects, after each probe", head]

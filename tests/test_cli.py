@@ -11,15 +11,25 @@ from beliefplan.cli import main
 
 @pytest.mark.slow
 def test_perception_json_keys(tmp_path, capsys):
+    # the linear rows only: the RBF rows cost minutes (tests/perception covers them)
     code = main(["perception", "--json", "--probes", "60", "--instances", "30", "--workers",
-                 "2", "--cache-dir", str(tmp_path)])
+                 "2", "--cache-dir", str(tmp_path), "--kernels", "linear"])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
-    assert {"n_train", "n_test", "actions", "mean_predictor"} <= set(out)
+    assert {"n_train", "n_test", "actions", "mean_predictor", "best_set", "coverage",
+            "feature_usage"} <= set(out)
     assert set(out["actions"]) == {"pierce", "split", "bend", "cut"}
     for sets in out["actions"].values():
         assert set(sets) == {"C", "E", "D", "C+E", "C+D", "E+D", "C+E+D"}
+    assert set(out["coverage"]) == {"C", "E", "D", "C+E", "C+D", "E+D", "C+E+D"}
     assert out["n_train"] + out["n_test"] == 60
+
+
+def test_perception_kernel_names_are_checked(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["perception", "--kernels", "linear,poly"])
+    assert exc.value.code == 2
+    assert "unknown kernel 'poly'; known: rbf, linear" in capsys.readouterr().err
 
 
 def test_bad_input_prints_one_line_and_fails(tmp_path):

@@ -272,7 +272,7 @@ def test_model_cache_round_trip_damage_and_test_instances(tmp_path):
             assert obj.category == ds.categories[row]
             assert np.array_equal(obj.properties, ds.y_true[row])
     with pytest.raises(UnknownNameError, match="perception setting"):
-        fit_models(TINY, cache_dir=tmp_path, perception={"kernel": "rbf"})
+        fit_models(TINY, cache_dir=tmp_path, perception={"kernal": "rbf"})
 
 
 # --------------------------------------------------------------------------------- CLI

@@ -195,6 +195,49 @@ def observation_coverage(perceiver, recordings: Sequence[HapticRecording], y) ->
     return {"pooled": {"n": len(d2), **coverage_shares(d2, 6)}, "actions": per}
 
 
+def sequence_coverage(perceiver, recordings: Sequence[HapticRecording], y, index,
+                      mask) -> list[dict]:
+    """Ellipsoid coverage of a sequential perceiver's observations, probe by probe.
+
+    Parameters
+    ----------
+    perceiver : Perceiver
+        Fitted and ``sequential``: ``observe(recording, context=previous)``.
+    recordings : sequence of HapticRecording
+    y : array_like, shape (n, 6)
+        Labels of ``recordings``.
+    index : numpy.ndarray of int, shape (B, L)
+        Per row, one object's probes in the order they are observed.
+    mask : numpy.ndarray of bool, shape (B, L)
+        Which entries of ``index`` are probes.
+
+    Returns
+    -------
+    list of dict, length L
+        After probe k: ``{"probe": k, "n", "0.5", "0.9"}`` (shares of the labels inside the
+        observation's chi-square ellipsoids), ``None`` shares where no row reaches k.
+    """
+    from beliefplan.perception.uncertainty import LEVELS, coverage_shares, mahalanobis_sq
+
+    recs = list(recordings)
+    y = as_property_array(y, "y").reshape(-1, 6)
+    index, mask = np.asarray(index), np.asarray(mask, dtype=bool)
+    d2 = np.full(index.shape, np.nan)
+    for b in range(len(index)):
+        ctx = None
+        for k in np.flatnonzero(mask[b]):
+            i = int(index[b, k])
+            ctx = perceiver.observe(recs[i], context=ctx)
+            d2[b, k] = mahalanobis_sq(y[i][None], ctx.mean[None], ctx.cov[None])[0]
+    out = []
+    for k in range(index.shape[1]):
+        vals = d2[mask[:, k], k]
+        shares = (coverage_shares(vals, 6) if vals.size
+                  else {str(lv): None for lv in LEVELS})
+        out.append({"probe": k + 1, "n": int(vals.size), **shares})
+    return out
+
+
 def format_table(result: dict) -> str:
     """Render :func:`perception_table`'s result as a text Table II.
 
