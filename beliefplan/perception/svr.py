@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import tempfile
 from collections.abc import Mapping, Sequence
+from typing import ClassVar
 
 import numpy as np
 from joblib import Memory
@@ -88,8 +89,9 @@ def _rbf_terms(pipe: Pipeline, X: np.ndarray) -> dict:
     scaler, svr = pipe.named_steps["scale"], pipe.named_steps["svr"]
     cols = pipe.named_steps["select"].kw_args["indices"]
     Z = scaler.transform(X)[:, cols]
+    var = float(Z.var())
     return {"mean": scaler.mean_[cols], "scale": scaler.scale_[cols], "cols": cols,
-            "gamma": 1.0 / (Z.shape[1] * Z.var()),
+            "gamma": 1.0 / (Z.shape[1] * var) if var > 0 else 1.0,  # as NuSVR's "scale"
             "sv": [e.support_vectors_ for e in svr.estimators_],
             "coef": [e.dual_coef_.ravel() for e in svr.estimators_],
             "intercept": np.array([float(e.intercept_[0]) for e in svr.estimators_])}
@@ -252,6 +254,15 @@ class SVRPerceiver(Perceiver):
         self.n_trees = n_trees
         self.random_state = random_state
         self.n_jobs = n_jobs
+
+    #: Parameters added after the first release, with the values that reproduce what a
+    #: perceiver pickled before them was fitted with (the linear model, residual covs).
+    added_params: ClassVar[dict] = {"kernel": "linear", "n_features_grid": (25, 50, 100),
+                                    "cv_oof": 3, "uncertainty": "residual", "n_trees": 100,
+                                    "random_state": 0}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update({**self.added_params, **state})
 
     # -- parameter checks ---------------------------------------------------------------
 

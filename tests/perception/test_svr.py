@@ -376,3 +376,18 @@ def test_folds_are_stratified_by_category():
         assert min(counts) == max(counts) == 6  # 3 of each category's 12 objects
     y_cont = rng.uniform(size=(120, 6))  # continuous labels: plain grouped folds
     assert len(_folds(4, y_cont, groups)) == 4
+
+
+def test_a_perceiver_pickled_before_the_rbf_kernel_still_observes(fitted, test_data):
+    import pickle
+
+    old = pickle.loads(pickle.dumps(fitted))
+    for name in SVRPerceiver.added_params:  # what an earlier release's pickle lacks
+        del old.__dict__[name]
+    old.__dict__.pop("cov_scale_")
+    revived = pickle.loads(pickle.dumps(old))
+    assert revived.kernel == "linear" and revived.uncertainty == "residual"
+    rec = test_data[0][0]
+    obs = revived.observe(rec)
+    np.testing.assert_array_equal(obs.mean, fitted.predict([rec])[0])
+    np.testing.assert_array_equal(obs.cov, fitted.cov_[rec.action])

@@ -75,3 +75,42 @@ def test_distances():
     covs = np.stack([np.eye(2), 4 * np.eye(2)])
     np.testing.assert_allclose(mahalanobis_sq([[1.0, 0.0], [2.0, 0.0]], np.zeros((2, 2)), covs),
                                [1.0, 1.0])
+
+
+class _NoisyOracle:
+    """A sequential perceiver whose error after k probes is N(0, s^2 / k I), as it says."""
+
+    sequential = True
+
+    def __init__(self, labels, sd, seed, honest=True):
+        self.labels, self.sd, self.honest = labels, sd, honest
+        self.rng = np.random.default_rng(seed)
+
+    def observe(self, recording, context=None):
+        from beliefplan.perception.base import Observation
+
+        k = 1 if context is None else context.state + 1
+        var = self.sd**2 / k
+        mean = self.labels[recording] + self.rng.normal(0.0, np.sqrt(var), size=6)
+        told = var if self.honest else var / 4  # a liar claims half the error
+        return Observation("pierce", mean, told * np.eye(6), state=k)
+
+
+def test_sequence_coverage_of_an_honest_and_an_overconfident_perceiver():
+    from beliefplan.perception.evaluate import sequence_coverage
+
+    rng = np.random.default_rng(5)
+    labels = rng.uniform(size=(800, 6))
+    index = np.arange(800).reshape(200, 4)  # recordings are plain indices here
+    mask = np.ones((200, 4), dtype=bool)
+    mask[:50, 3] = False  # a quarter of the sequences stop after three probes
+    honest = sequence_coverage(_NoisyOracle(labels, 0.1, 0), list(range(800)), labels,
+                               index, mask)
+    assert [row["n"] for row in honest] == [200, 200, 200, 150]
+    for row in honest:  # 150-200 draws: a standard error of at most 0.04 at 0.5
+        assert row["0.5"] == pytest.approx(0.5, abs=0.1)
+        assert row["0.9"] == pytest.approx(0.9, abs=0.06)
+    liar = sequence_coverage(_NoisyOracle(labels, 0.1, 0, honest=False), list(range(800)),
+                             labels, index, mask)
+    # told a quarter of the variance, the 90 % ellipsoid holds P(chi2_6 <= 10.64 / 4)
+    assert liar[0]["0.9"] == pytest.approx(chi2.cdf(chi2.ppf(0.9, 6) / 4, 6), abs=0.07)
