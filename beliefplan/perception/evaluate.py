@@ -106,18 +106,8 @@ def perception_table(
     """
     from beliefplan.perception.svr import KERNELS, SVRPerceiver  # svr imports nrmse from here
 
-    sets = tuple(feature_sets)
-    if not sets:
-        raise InvalidInputError("feature_sets is empty; give at least one feature set")
-    for s in sets:
-        if s not in FEATURE_SETS:
-            raise UnknownNameError("feature set", s, FEATURE_SETS)
-    kernels = tuple(kernels)
-    if not kernels:
-        raise InvalidInputError("kernels is empty; give 'linear', 'rbf' or both")
-    for k in kernels:
-        if k not in KERNELS:
-            raise UnknownNameError("kernel", k, KERNELS)
+    sets = _names(feature_sets, "feature_sets", "feature set", FEATURE_SETS)
+    kernels = _names(kernels, "kernels", "kernel", KERNELS)
     train, test = list(train_recs), list(test_recs)
     y_train = as_property_array(y_train, "y_train").reshape(-1, 6)
     y_test = as_property_array(y_test, "y_test").reshape(-1, 6)
@@ -160,6 +150,17 @@ def perception_table(
         "coverage": coverage,
         "feature_usage": usage,
     }
+
+
+def _names(given, what: str, kind: str, known: tuple) -> tuple:
+    """``given`` as a non-empty tuple of known names, or a typed error naming the bad one."""
+    names = tuple(given)
+    if not names:
+        raise InvalidInputError(f"{what} is empty; give at least one of {', '.join(known)}")
+    for n in names:
+        if n not in known:
+            raise UnknownNameError(kind, n, known)
+    return names
 
 
 def observation_coverage(perceiver, recordings: Sequence[HapticRecording], y) -> dict:
