@@ -25,11 +25,13 @@ import time
 import numpy as np
 
 from beliefplan.dataset import DatasetConfig
+from beliefplan.models import LINEAR_SVR_SETTINGS
 from beliefplan.runner import DEFAULT_STRATEGIES, fit_models, run_task, wilson_interval
 from beliefplan.sim.faults import Faults
 
 SMALL = DatasetConfig(n_probes=120, n_instances=60, seed=2)
-SMALL_FIT = {"perception": {"nu_grid": [0.5], "C_grid": [0.01, 0.1]}}
+# the paper's linear model with a small grid: the figures in the README were measured so
+SMALL_FIT = {"perception": {**LINEAR_SVR_SETTINGS, "nu_grid": [0.5], "C_grid": [0.01, 0.1]}}
 KINDS = {"all": ("channel_dropout", "noise_burst", "tool_slip"),
          "dropout": ("channel_dropout",), "burst": ("noise_burst",), "slip": ("tool_slip",)}
 

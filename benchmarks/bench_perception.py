@@ -103,7 +103,8 @@ def headroom(train, test, workers: int) -> str:
     pick = [c for c, w in zip(train.recordings[0].channels, wrist, strict=True) if w]
     tr = [_only(r, pick) for r in train.recordings]
     te = [_only(r, pick) for r in test.recordings]
-    model = SVRPerceiver(feature_sets="D", n_jobs=workers).fit(tr, train.y, train.groups)
+    model = SVRPerceiver(feature_sets="D", kernel="linear", n_jobs=workers).fit(
+        tr, train.y, train.groups)
     lin = nrmse(test.y, model.predict(te))
     return f"headroom: extra trees on all channels {ours:.3f}; nu-SVR on D1+D2 only {lin:.3f}"
 
