@@ -134,7 +134,8 @@ def _settings(given, defaults: dict, allowed: tuple, what: str) -> dict:
 _LATENT_MODULES = ("perception/latent.py", "perception/group_vae.py",
                    "perception/latent_filter.py", "perception/nets.py",
                    "perception/heads.py", "perception/kalman.py", "perception/signals.py",
-                   "perception/sequences.py", "perception/training.py", "models.py",
+                   "perception/sequences.py", "perception/training.py",
+                   "perception/uncertainty.py", "models.py",
                    "recording.py")
 
 
@@ -142,7 +143,8 @@ def _code_fingerprint(backend: str = "svr") -> str:
     """Hash of the modules that shape the fitted models (features, perception, categories)."""
     digest = hashlib.sha256()
     here = resources.files("beliefplan")
-    mods = ("features.py", "perception/svr.py", "perception/base.py", "belief/categories.py")
+    mods = ("features.py", "perception/svr.py", "perception/uncertainty.py", "perception/base.py",
+            "belief/categories.py")
     if backend != "svr":
         mods = ("perception/base.py", "belief/categories.py", *_LATENT_MODULES)
     for rel in mods:

@@ -10,8 +10,14 @@ posterior exceeds its training average at that step::
 
 The plain sum S(x) + R_k counted the latent uncertainty twice (the residuals already hold
 it); for the Latent Filter, whose y keeps about the prior's spread, it made the covariance's
-trace 1.2 against squared errors of 0.08 to 0.2, so a belief fed with it never settled. Fitted
-models save to and load from checkpoints (state dicts, configuration, package version).
+trace 1.2 against squared errors of 0.08 to 0.2, so a belief fed with it never settled.
+That is ``uncertainty="residual"``. The default, ``uncertainty="calibrated"``, reports
+``(c0_k + c1_k delta**2) I`` instead, ``delta`` the estimate's distance to the nearest
+training label and ``c0_k, c1_k`` fitted on the head's out-of-fold residuals after k probes so
+that the 50 % and 90 % ellipsoids hold as many labels
+(:mod:`beliefplan.perception.uncertainty`): the residual covariance held 66-80 % of the
+Latent Filter's test labels inside its 50 % ellipsoid. Fitted models save to and load from
+checkpoints (state dicts, configuration, package version).
 """
 
 from __future__ import annotations
@@ -44,6 +50,11 @@ from beliefplan.perception.nets import conv_lengths, flush_denormals, seeded
 from beliefplan.perception.sequences import evaluation_sequences
 from beliefplan.perception.signals import SignalShaper
 from beliefplan.perception.training import train_sequences
+from beliefplan.perception.uncertainty import (
+    UNCERTAINTIES,
+    fit_distance_scale,
+    nearest_distance,
+)
 from beliefplan.properties import N_PROPERTIES
 from beliefplan.recording import HapticRecording
 
@@ -111,19 +122,22 @@ class LatentPerceiver(Perceiver):
     seed : int
     progress : bool
         A progress bar while training.
+    uncertainty : {"calibrated", "residual"}
+        The observation covariance (see the module notes).
     """
 
     sequential = True
     backend = ""
     #: Parameters added since the checkpoint format, with the value a checkpoint that
     #: lacks them was trained with.
-    added_params: ClassVar[dict] = {}
+    added_params: ClassVar[dict] = {"uncertainty": "residual"}
 
     def __init__(self, length=256, epochs=20, batch_size=32, lr=1e-3, max_len=4,
-                 n_samples=64, cv=5, seed=0, progress=False):
+                 n_samples=64, cv=5, seed=0, progress=False, uncertainty="calibrated"):
         self.length, self.epochs, self.batch_size, self.lr = length, epochs, batch_size, lr
         self.max_len, self.n_samples, self.cv, self.seed = max_len, n_samples, cv, seed
         self.progress = progress
+        self.uncertainty = uncertainty
 
     # ------------------------------------------------------------------ per backend
     @abstractmethod
@@ -161,6 +175,9 @@ class LatentPerceiver(Perceiver):
         _check_range("max_len", self.max_len, 1)
         _check_range("cv", self.cv, 2)
         _check_range("lr", self.lr, 1e-8, 1.0, integer=False)
+        if self.uncertainty not in UNCERTAINTIES:
+            raise InvalidInputError(f"uncertainty must be one of {', '.join(UNCERTAINTIES)}; "
+                                    f"got {self.uncertainty!r}")
 
     def fit(self, recordings: Sequence[HapticRecording], y, groups=None,
             labels=None) -> LatentPerceiver:
@@ -239,7 +256,9 @@ class LatentPerceiver(Perceiver):
         self.eps_ = np.random.default_rng(np.random.SeedSequence([self.seed, 13])) \
             .standard_normal((self.n_samples, z.shape[-1]))
         spread = self._spread_trace(z, z_var)
-        covs, scales = [], []
+        self.prototypes_ = np.unique(y, axis=0)
+        delta = nearest_distance(np.clip(oof, 0.0, 1.0), self.prototypes_)
+        covs, scales, calib = [], [], []
         for s in range(1, self.max_len + 1):
             r = resid[k == s]
             # a step that too few sequences reach (objects probed by fewer actions) keeps
@@ -247,11 +266,15 @@ class LatentPerceiver(Perceiver):
             if len(r) >= _MIN_ROWS or not covs:
                 covs.append(r.T @ r / max(len(r), 1) + eye)
                 scales.append(float(spread[k == s].mean()) if len(r) else 0.0)
+                calib.append(fit_distance_scale(r, delta[k == s]) if len(r) >= 2
+                             else (float(np.trace(covs[-1])) / N_PROPERTIES, 0.0))
             else:
                 covs.append(covs[-1])
                 scales.append(scales[-1])
+                calib.append(calib[-1])
         self.resid_cov_ = np.stack(covs)
         self.spread_mean_ = np.array(scales)
+        self.cov_scale_ = np.array(calib)
         self.cov_, self.oof_, self.oof_index_ = {}, {}, {}
         for act in self.actions_:
             sel = np.flatnonzero(acts == act)
@@ -274,9 +297,13 @@ class LatentPerceiver(Perceiver):
             return np.zeros(len(mean))
         return self._draws(mean, var).var(axis=1, ddof=1).sum(axis=-1)
 
-    def _covariance(self, spread_trace: float, steps: int) -> np.ndarray:
+    def _covariance(self, spread_trace: float, steps: int, estimate: np.ndarray) -> np.ndarray:
         """The observation covariance after ``steps`` probes (see the module notes)."""
         k = min(steps, len(self.resid_cov_)) - 1
+        if self.uncertainty == "calibrated":
+            c0, c1 = self.cov_scale_[k]
+            delta = nearest_distance(estimate[None], self.prototypes_)[0]
+            return (c0 + c1 * delta**2) * np.eye(N_PROPERTIES)
         r = self.resid_cov_[k]
         excess = max(0.0, float(spread_trace) - float(self.spread_mean_[k]))
         return r * (1.0 + excess / float(np.trace(r)))
@@ -366,7 +393,7 @@ class LatentPerceiver(Perceiver):
             arrays, mean, var = self._step(state.arrays, x, a)
         steps = state.steps + 1
         est = np.clip(self.head_.predict(mean), 0.0, 1.0)
-        cov = self._covariance(self._spread_trace(mean[None], var[None])[0], steps)
+        cov = self._covariance(self._spread_trace(mean[None], var[None])[0], steps, est)
         return Observation(recording.action, est, cov, latent=np.stack([mean, var]),
                            state=LatentState(self.backend, steps, arrays, state.token))
 
@@ -394,6 +421,7 @@ class LatentPerceiver(Perceiver):
             "model": self.model_.state_dict(), "head": self.head_.state(),
             "shaper": self.shaper_.state(), "loss_history": list(self.loss_history_),
             "arrays": {"resid_cov": t(self.resid_cov_), "spread_mean": t(self.spread_mean_),
+                       "cov_scale": t(self.cov_scale_), "prototypes": t(self.prototypes_),
                        "eps": t(self.eps_),
                        "cov": {k: t(v) for k, v in self.cov_.items()},
                        "oof": {k: t(v) for k, v in self.oof_.items()},
@@ -434,6 +462,16 @@ class LatentPerceiver(Perceiver):
                                   f"{self.spread_mean_.shape}; expected "
                                   f"{self.resid_cov_.shape[:1]}")
         self.eps_ = arr["eps"].numpy()
+        if "cov_scale" in arr:
+            self.cov_scale_ = arr["cov_scale"].numpy()
+            self.prototypes_ = arr["prototypes"].numpy()
+            if self.cov_scale_.shape != (len(self.resid_cov_), 2):
+                raise CheckpointError(f"checkpoint {source}: cov_scale has shape "
+                                      f"{self.cov_scale_.shape}; expected "
+                                      f"{(len(self.resid_cov_), 2)}")
+        elif self.uncertainty == "calibrated":
+            raise CheckpointError(f"checkpoint {source} has no calibrated covariance; load "
+                                  f"it with uncertainty='residual'")
         self.cov_ = {k: v.numpy() for k, v in arr["cov"].items()}
         self.oof_ = {k: v.numpy() for k, v in arr["oof"].items()}
         self.oof_index_ = {k: v.numpy() for k, v in arr["oof_index"].items()}
@@ -513,7 +551,7 @@ class GroupVAEPerceiver(LatentPerceiver):
     accumulate : {"context", "kalman"}
         How probes accumulate: the learned context update, or a Kalman filter over a static
         latent state fed with each probe's context-free encoding (filterpy).
-    length, epochs, batch_size, lr, max_len, n_samples, cv, seed, progress
+    length, epochs, batch_size, lr, max_len, n_samples, cv, seed, progress, uncertainty
         See :class:`LatentPerceiver`.
     """
 
@@ -521,9 +559,10 @@ class GroupVAEPerceiver(LatentPerceiver):
 
     def __init__(self, content_dim=10, style_dim=10, beta_c=0.0033, beta_s=0.0165,
                  beta_nll=0.5, accumulate="context", length=256, epochs=20, batch_size=32,
-                 lr=1e-3, max_len=4, n_samples=64, cv=5, seed=0, progress=False):
+                 lr=1e-3, max_len=4, n_samples=64, cv=5, seed=0, progress=False,
+                 uncertainty="calibrated"):
         super().__init__(length, epochs, batch_size, lr, max_len, n_samples, cv, seed,
-                         progress)
+                         progress, uncertainty)
         self.content_dim, self.style_dim = content_dim, style_dim
         self.beta_c, self.beta_s, self.beta_nll = beta_c, beta_s, beta_nll
         self.accumulate = accumulate
@@ -605,19 +644,19 @@ class LatentFilterPerceiver(LatentPerceiver):
         default data set (report, ``y_dim=10``, four test probes) "prefix" gave a content
         MSE of .0108 against .0159, a content std falling from .89 to .80 against a flat
         .99, and a category accuracy of 96.8 % against 88.7 %.
-    length, epochs, batch_size, lr, max_len, n_samples, cv, seed, progress
+    length, epochs, batch_size, lr, max_len, n_samples, cv, seed, progress, uncertainty
         See :class:`LatentPerceiver`.
     """
 
     backend = "latent-filter"
-    added_params: ClassVar[dict] = {"y_evidence": "current"}
+    added_params: ClassVar[dict] = {"y_evidence": "current", "uncertainty": "residual"}
 
     def __init__(self, y_dim=16, z_dim=10, hierarchical_prior=True, beta_start=0.05,
                  beta_end=1.0, beta_nll=0.5, transition_z=True, y_evidence="prefix",
                  length=256, epochs=20, batch_size=32, lr=1e-3, max_len=4, n_samples=64,
-                 cv=5, seed=0, progress=False):
+                 cv=5, seed=0, progress=False, uncertainty="calibrated"):
         super().__init__(length, epochs, batch_size, lr, max_len, n_samples, cv, seed,
-                         progress)
+                         progress, uncertainty)
         self.y_dim, self.z_dim = y_dim, z_dim
         self.hierarchical_prior = hierarchical_prior
         self.beta_start, self.beta_end, self.beta_nll = beta_start, beta_end, beta_nll

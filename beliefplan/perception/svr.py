@@ -40,7 +40,11 @@ from beliefplan.perception.base import (
     check_is_fitted,
 )
 from beliefplan.perception.evaluate import nrmse
-from beliefplan.perception.uncertainty import fit_distance_scale, nearest_distance
+from beliefplan.perception.uncertainty import (
+    UNCERTAINTIES,
+    fit_distance_scale,
+    nearest_distance,
+)
 from beliefplan.properties import N_PROPERTIES
 from beliefplan.recording import HapticRecording
 
@@ -49,8 +53,6 @@ from beliefplan.recording import HapticRecording
 COV_JITTER = 1e-4
 #: The kernels of :class:`SVRPerceiver`.
 KERNELS = ("rbf", "linear")
-#: Observation covariances :class:`SVRPerceiver` can report.
-UNCERTAINTIES = ("calibrated", "residual")
 #: Grids used when ``nu_grid`` / ``C_grid`` are None, per kernel.
 _DEFAULT_GRIDS = {
     "linear": {"nu": (0.25, 0.5, 0.75), "C": (0.001, 0.01, 0.1)},

@@ -22,6 +22,9 @@ from scipy.stats import chi2
 
 from beliefplan.errors import InvalidInputError
 
+#: The observation covariances perceivers can report: this module's, or one residual
+#: covariance per action (and step).
+UNCERTAINTIES = ("calibrated", "residual")
 #: Ellipsoid levels the calibration matches and the coverage report prints.
 LEVELS = (0.5, 0.9)
 #: Smallest variance the calibrated covariance reaches (a standard deviation of 0.01).

@@ -258,20 +258,39 @@ def test_observe_accumulates_and_matches_sequence_encoding(fitted, synthetic, ki
 
 @pytest.mark.parametrize("kind", ["group-vae", "latent-filter"])
 def test_covariance_is_the_residual_widened_by_excess_latent_spread(fitted, synthetic, kind):
-    model = fitted[kind]
+    import copy
+
+    model = copy.copy(fitted[kind])
+    model.uncertainty = "residual"
     r, mean = model.resid_cov_, model.spread_mean_
+    est = np.full(6, 0.5)
     assert mean.shape == (len(r),) and np.all(mean >= 0)
-    np.testing.assert_array_equal(model._covariance(0.0, 1), r[0])  # never below R_k
-    np.testing.assert_allclose(model._covariance(mean[1] + np.trace(r[1]), 2), 2 * r[1])
-    np.testing.assert_array_equal(model._covariance(0.0, 9), r[-1])  # past max_len
+    np.testing.assert_array_equal(model._covariance(0.0, 1, est), r[0])  # never below R_k
+    np.testing.assert_allclose(model._covariance(mean[1] + np.trace(r[1]), 2, est), 2 * r[1])
+    np.testing.assert_array_equal(model._covariance(0.0, 9, est), r[-1])  # past max_len
     obs = model.observe(synthetic[0][0])
     assert np.trace(obs.cov) >= np.trace(r[0]) - 1e-12
     # a point latent has no spread; a wider one than in training widens the covariance
     lat = obs.latent[0][None]
     assert model._spread_trace(lat, np.zeros_like(lat))[0] == pytest.approx(0.0, abs=1e-12)
     wide = model._spread_trace(lat, np.full_like(lat, 25.0))[0]
-    np.testing.assert_allclose(model._covariance(wide, 1),
+    np.testing.assert_allclose(model._covariance(wide, 1, est),
                                r[0] * (1 + max(0.0, wide - mean[0]) / np.trace(r[0])))
+
+
+@pytest.mark.parametrize("kind", ["group-vae", "latent-filter"])
+def test_calibrated_covariance_grows_with_the_distance_to_a_label(fitted, synthetic, kind):
+    model = fitted[kind]
+    assert model.uncertainty == "calibrated"
+    assert model.cov_scale_.shape == (len(model.resid_cov_), 2)
+    assert np.all(model.cov_scale_[:, 0] >= 1e-4) and np.all(model.cov_scale_[:, 1] >= 0)
+    obs = model.observe_sequence(synthetic[0][:2])
+    for k, o in enumerate(obs):
+        c0, c1 = model.cov_scale_[k]
+        delta = np.min(np.linalg.norm(model.prototypes_ - o.mean, axis=1))
+        np.testing.assert_allclose(o.cov, (c0 + c1 * delta**2) * np.eye(6), rtol=1e-12)
+    with pytest.raises(InvalidInputError, match="uncertainty"):
+        type(model)(uncertainty="guess", **TINY).fit(*synthetic)
 
 
 def test_kalman_variance_falls_with_probes(fitted, synthetic):
@@ -301,9 +320,12 @@ def test_checkpoint_and_pickle_round_trips(fitted, synthetic, kind, tmp_path):
         assert type(other) is type(model) and other.get_params() == model.get_params()
         for r in synthetic[0][:2]:
             np.testing.assert_array_equal(other.observe(r).mean, model.observe(r).mean)
+            np.testing.assert_array_equal(other.observe(r).cov, model.observe(r).cov)
 
 
-def test_checkpoint_mismatches_raise_clear_errors(fitted, tmp_path):
+def test_checkpoint_mismatches_raise_clear_errors(fitted, synthetic, tmp_path):
+    import copy
+
     path = tmp_path / "lf.pt"
     fitted["latent-filter"].save(path)
     with pytest.raises(CheckpointError, match="holds a 'latent-filter' model"):
@@ -313,6 +335,21 @@ def test_checkpoint_mismatches_raise_clear_errors(fitted, tmp_path):
     torch.save(ck, path)
     assert load_perceiver(path).y_evidence == "current"
     assert fitted["latent-filter"].y_evidence == "prefix"
+    # written before the calibrated covariance: loads with the residual one it had
+    del ck["params"]["uncertainty"]
+    del ck["arrays"]["cov_scale"], ck["arrays"]["prototypes"]
+    torch.save(ck, path)
+    old = load_perceiver(path)
+    assert old.uncertainty == "residual"
+    ref = copy.copy(fitted["latent-filter"])
+    ref.uncertainty = "residual"
+    np.testing.assert_array_equal(old.observe(synthetic[0][0]).cov,
+                                  ref.observe(synthetic[0][0]).cov)
+    ck["params"]["uncertainty"] = "calibrated"  # claims a calibration it does not hold
+    torch.save(ck, path)
+    with pytest.raises(CheckpointError, match="no calibrated covariance"):
+        load_perceiver(path)
+    del ck["params"]["uncertainty"]
     ck["params"]["z_dim"] = 7  # weights no longer fit the model the parameters describe
     torch.save(ck, path)
     with pytest.raises(CheckpointError, match="does not match"):
