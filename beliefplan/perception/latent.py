@@ -11,12 +11,14 @@ posterior exceeds its training average at that step::
 The plain sum S(x) + R_k counted the latent uncertainty twice (the residuals already hold
 it); for the Latent Filter, whose y keeps about the prior's spread, it made the covariance's
 trace 1.2 against squared errors of 0.08 to 0.2, so a belief fed with it never settled.
-That is ``uncertainty="residual"``. The default, ``uncertainty="calibrated"``, reports
+That is ``uncertainty="residual"`` (default). ``uncertainty="calibrated"`` reports
 ``(c0_k + c1_k delta**2) I`` instead, ``delta`` the estimate's distance to the nearest
 training label and ``c0_k, c1_k`` fitted on the head's out-of-fold residuals after k probes so
 that the 50 % and 90 % ellipsoids hold as many labels
-(:mod:`beliefplan.perception.uncertainty`): the residual covariance held 66-80 % of the
-Latent Filter's test labels inside its 50 % ellipsoid. Fitted models save to and load from
+(:mod:`beliefplan.perception.uncertainty`). On the Latent Filter's test sequences (seed 0)
+the residual covariance held 66-80 % of the labels inside its 50 % ellipsoid and 89-92 %
+inside its 90 % one; the calibrated one 53-57 % and 79-93 %: closer at 50 %, overconfident
+after one or two probes, so it is not the default. Fitted models save to and load from
 checkpoints (state dicts, configuration, package version).
 """
 
@@ -133,7 +135,7 @@ class LatentPerceiver(Perceiver):
     added_params: ClassVar[dict] = {"uncertainty": "residual"}
 
     def __init__(self, length=256, epochs=20, batch_size=32, lr=1e-3, max_len=4,
-                 n_samples=64, cv=5, seed=0, progress=False, uncertainty="calibrated"):
+                 n_samples=64, cv=5, seed=0, progress=False, uncertainty="residual"):
         self.length, self.epochs, self.batch_size, self.lr = length, epochs, batch_size, lr
         self.max_len, self.n_samples, self.cv, self.seed = max_len, n_samples, cv, seed
         self.progress = progress
@@ -560,7 +562,7 @@ class GroupVAEPerceiver(LatentPerceiver):
     def __init__(self, content_dim=10, style_dim=10, beta_c=0.0033, beta_s=0.0165,
                  beta_nll=0.5, accumulate="context", length=256, epochs=20, batch_size=32,
                  lr=1e-3, max_len=4, n_samples=64, cv=5, seed=0, progress=False,
-                 uncertainty="calibrated"):
+                 uncertainty="residual"):
         super().__init__(length, epochs, batch_size, lr, max_len, n_samples, cv, seed,
                          progress, uncertainty)
         self.content_dim, self.style_dim = content_dim, style_dim
@@ -654,7 +656,7 @@ class LatentFilterPerceiver(LatentPerceiver):
     def __init__(self, y_dim=16, z_dim=10, hierarchical_prior=True, beta_start=0.05,
                  beta_end=1.0, beta_nll=0.5, transition_z=True, y_evidence="prefix",
                  length=256, epochs=20, batch_size=32, lr=1e-3, max_len=4, n_samples=64,
-                 cv=5, seed=0, progress=False, uncertainty="calibrated"):
+                 cv=5, seed=0, progress=False, uncertainty="residual"):
         super().__init__(length, epochs, batch_size, lr, max_len, n_samples, cv, seed,
                          progress, uncertainty)
         self.y_dim, self.z_dim = y_dim, z_dim

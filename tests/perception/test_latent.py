@@ -280,8 +280,11 @@ def test_covariance_is_the_residual_widened_by_excess_latent_spread(fitted, synt
 
 @pytest.mark.parametrize("kind", ["group-vae", "latent-filter"])
 def test_calibrated_covariance_grows_with_the_distance_to_a_label(fitted, synthetic, kind):
-    model = fitted[kind]
-    assert model.uncertainty == "calibrated"
+    import copy
+
+    assert fitted[kind].uncertainty == "residual"  # the default
+    model = copy.copy(fitted[kind])  # the calibration is fitted either way
+    model.uncertainty = "calibrated"
     assert model.cov_scale_.shape == (len(model.resid_cov_), 2)
     assert np.all(model.cov_scale_[:, 0] >= 1e-4) and np.all(model.cov_scale_[:, 1] >= 0)
     obs = model.observe_sequence(synthetic[0][:2])
