@@ -143,8 +143,8 @@ def _code_fingerprint(backend: str = "svr") -> str:
     """Hash of the modules that shape the fitted models (features, perception, categories)."""
     digest = hashlib.sha256()
     here = resources.files("beliefplan")
-    mods = ("features.py", "perception/svr.py", "perception/uncertainty.py", "perception/base.py",
-            "belief/categories.py")
+    mods = ("features.py", "perception/svr.py", "perception/rbf.py", "perception/metrics.py",
+            "perception/uncertainty.py", "perception/base.py", "belief/categories.py")
     if backend != "svr":
         mods = ("perception/base.py", "belief/categories.py", *_LATENT_MODULES)
     for rel in mods:

@@ -1,4 +1,4 @@
-"""Perception quality: the normalized RMSE of Gemici & Saxena's Table II."""
+"""Perception quality: Gemici & Saxena's Table II and the observations' coverage."""
 
 from __future__ import annotations
 
@@ -8,46 +8,14 @@ import numpy as np
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.features import FEATURE_SETS
+from beliefplan.perception.metrics import PROPERTY_RANGE, nrmse
+from beliefplan.perception.svr import KERNELS, SVRPerceiver
+from beliefplan.perception.uncertainty import LEVELS, coverage_shares, mahalanobis_sq
 from beliefplan.properties import as_property_array
 from beliefplan.recording import HapticRecording
 
-#: Width of the property space on every axis; labels live in [0, 1].
-PROPERTY_RANGE = 1.0
-
-
-def nrmse(y_true, y_pred) -> float:
-    """Normalized root-mean-square error over all properties and samples.
-
-    Parameters
-    ----------
-    y_true, y_pred : array_like, shape (n, 6) or (n,)
-        Labels and estimates, same shape, finite.
-
-    Returns
-    -------
-    float
-        ``sqrt(mean((y_true - y_pred) ** 2)) / PROPERTY_RANGE``. Every property is labelled
-        on [0, 1] (expert orderings projected linearly onto that interval), so the range is
-        1 and the NRMSE equals the RMSE; dividing by the fixed range rather than by the
-        sample range keeps scores of different test sets comparable.
-
-    Raises
-    ------
-    InvalidInputError
-        On empty or mismatched inputs or NaN/inf.
-    """
-    t = np.asarray(y_true, dtype=float)
-    p = np.asarray(y_pred, dtype=float)
-    if t.shape != p.shape:
-        raise InvalidInputError(
-            f"y_true and y_pred must have the same shape; got {t.shape} and {p.shape}"
-        )
-    if t.size == 0:
-        raise InvalidInputError("nrmse of an empty set is undefined")
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p))):
-        raise InvalidInputError("y_true or y_pred contains NaN or inf")
-    return float(np.sqrt(np.mean((t - p) ** 2)) / PROPERTY_RANGE)
-
+__all__ = ["DEFAULT_ROW", "PROPERTY_RANGE", "format_table", "nrmse", "observation_coverage",
+           "perception_table", "row_name", "sequence_coverage"]
 
 #: The row of :func:`perception_table` that is the default perceiver's configuration.
 DEFAULT_ROW = "rbf C+E+D"
@@ -104,8 +72,6 @@ def perception_table(
         ``feature_usage`` is :meth:`~beliefplan.perception.svr.SVRPerceiver.feature_usage`
         of the :data:`DEFAULT_ROW` perceiver (of the last row when that row is absent).
     """
-    from beliefplan.perception.svr import KERNELS, SVRPerceiver  # svr imports nrmse from here
-
     sets = _names(feature_sets, "feature_sets", "feature set", FEATURE_SETS)
     kernels = _names(kernels, "kernels", "kernel", KERNELS)
     train, test = list(train_recs), list(test_recs)
@@ -181,8 +147,6 @@ def observation_coverage(perceiver, recordings: Sequence[HapticRecording], y) ->
         share of labels whose squared Mahalanobis distance from the observation lies within
         the chi-square quantile with 6 degrees of freedom; calibrated means 0.5 and 0.9.
     """
-    from beliefplan.perception.uncertainty import coverage_shares, mahalanobis_sq
-
     recs = list(recordings)
     y = as_property_array(y, "y").reshape(-1, 6)
     if len(recs) != len(y) or not recs:
@@ -218,8 +182,6 @@ def sequence_coverage(perceiver, recordings: Sequence[HapticRecording], y, index
         After probe k: ``{"probe": k, "n", "0.5", "0.9"}`` (shares of the labels inside the
         observation's chi-square ellipsoids), ``None`` shares where no row reaches k.
     """
-    from beliefplan.perception.uncertainty import LEVELS, coverage_shares, mahalanobis_sq
-
     recs = list(recordings)
     y = as_property_array(y, "y").reshape(-1, 6)
     index, mask = np.asarray(index), np.asarray(mask, dtype=bool)

@@ -18,17 +18,12 @@ from typing import ClassVar
 import numpy as np
 from joblib import Memory
 from sklearn.base import clone
-from sklearn.ensemble import ExtraTreesRegressor
-from sklearn.feature_selection import SelectFromModel
 from sklearn.model_selection import (
     GridSearchCV,
-    GroupKFold,
-    StratifiedGroupKFold,
     cross_val_predict,
 )
-from sklearn.multioutput import MultiOutputRegressor
 from sklearn.pipeline import Pipeline
-from sklearn.preprocessing import FunctionTransformer, StandardScaler
+from sklearn.preprocessing import StandardScaler
 from sklearn.svm import NuSVR
 
 from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
@@ -39,7 +34,14 @@ from beliefplan.perception.base import (
     check_fit_inputs,
     check_is_fitted,
 )
-from beliefplan.perception.evaluate import nrmse
+from beliefplan.perception.metrics import nrmse
+from beliefplan.perception.rbf import (
+    freeze_selection,
+    grouped_folds,
+    rbf_pipeline,
+    rbf_predict,
+    rbf_terms,
+)
 from beliefplan.perception.uncertainty import (
     UNCERTAINTIES,
     fit_distance_scale,
@@ -58,87 +60,8 @@ _DEFAULT_GRIDS = {
     "linear": {"nu": (0.25, 0.5, 0.75), "C": (0.001, 0.01, 0.1)},
     "rbf": {"nu": (0.5,), "C": (1.0, 3.0, 10.0)},
 }
-#: Share of the features each extra-trees split considers: the ranking needs no more, and
-#: it keeps the 100-tree ranking under a second per fold.
-_TREE_MAX_FEATURES = 0.3
-
-
 def _pipeline() -> Pipeline:
     return Pipeline([("scale", StandardScaler()), ("svr", NuSVR(kernel="linear"))])
-
-
-def _freeze_selection(pipe: Pipeline) -> tuple[Pipeline, np.ndarray]:
-    """The fitted RBF pipeline with its selector replaced by the chosen columns.
-
-    ``SelectFromModel.transform`` recomputes the trees' importances on every call (35 ms
-    per observation); a column take costs nothing, and the trees need not be stored.
-    """
-    keep = pipe.named_steps["select"].get_support()
-    cols = np.flatnonzero(keep)
-    take = FunctionTransformer(np.take, kw_args={"indices": cols, "axis": 1})
-    frozen = Pipeline([("scale", pipe.named_steps["scale"]), ("select", take.fit(None)),
-                       ("svr", pipe.named_steps["svr"])])
-    return frozen, keep
-
-
-def _rbf_terms(pipe: Pipeline, X: np.ndarray) -> dict:
-    """The fitted RBF pipeline's arithmetic as plain arrays, for :func:`_rbf_predict`.
-
-    scikit-learn validates its input at every step and property (about 1 ms per NuSVR
-    call on one row); an observation needs only ``sum_i a_i exp(-gamma |x - s_i|^2) + b``.
-    ``gamma`` is what ``gamma="scale"`` computed from the training data ``X``.
-    """
-    scaler, svr = pipe.named_steps["scale"], pipe.named_steps["svr"]
-    cols = pipe.named_steps["select"].kw_args["indices"]
-    Z = scaler.transform(X)[:, cols]
-    var = float(Z.var())
-    return {"mean": scaler.mean_[cols], "scale": scaler.scale_[cols], "cols": cols,
-            "gamma": 1.0 / (Z.shape[1] * var) if var > 0 else 1.0,  # as NuSVR's "scale"
-            "sv": [e.support_vectors_ for e in svr.estimators_],
-            "coef": [e.dual_coef_.ravel() for e in svr.estimators_],
-            "intercept": np.array([float(e.intercept_[0]) for e in svr.estimators_])}
-
-
-def _rbf_predict(terms: dict, X: np.ndarray) -> np.ndarray:
-    """What the pipeline's ``predict`` returns, shape (n, 6), without its validation."""
-    Z = (X[:, terms["cols"]] - terms["mean"]) / terms["scale"]
-    out = np.empty((len(Z), len(terms["sv"])))
-    for p, (sv, coef) in enumerate(zip(terms["sv"], terms["coef"], strict=True)):
-        d2 = (Z**2).sum(1)[:, None] - 2.0 * Z @ sv.T + (sv**2).sum(1)[None, :]
-        out[:, p] = np.exp(-terms["gamma"] * np.maximum(d2, 0.0)) @ coef
-    return out + terms["intercept"]
-
-
-def _folds(n_splits: int, y: np.ndarray, groups: np.ndarray) -> list:
-    """Grouped folds, stratified by label where the labels are categories.
-
-    The test split holds out a share of every category's instances; folds that do the same
-    give out-of-fold errors like the test's (plain ``GroupKFold`` leaves some categories
-    thin in some folds). Continuous labels, or a label on fewer groups than folds, get
-    plain ``GroupKFold``.
-    """
-    _, label = np.unique(y, axis=0, return_inverse=True)
-    label = label.reshape(-1)
-    per_label = [len(np.unique(groups[label == j])) for j in range(label.max() + 1)]
-    X = np.zeros((len(y), 1))
-    if min(per_label) >= n_splits:
-        return list(StratifiedGroupKFold(n_splits=n_splits).split(X, label, groups))
-    return list(GroupKFold(n_splits=n_splits).split(X, y, groups))
-
-
-def _rbf_pipeline(n_trees: int, random_state: int, memory=None) -> Pipeline:
-    """Standardize, keep the ``k`` features extra trees rank highest, RBF nu-SVR per property.
-
-    The trees are fitted on all six properties at once, so one ranking serves every
-    property; ``gamma="scale"`` is ``1 / k`` on the standardized features.
-    """
-    trees = ExtraTreesRegressor(n_estimators=n_trees, max_features=_TREE_MAX_FEATURES,
-                                random_state=random_state)
-    return Pipeline([
-        ("scale", StandardScaler()),
-        ("select", SelectFromModel(trees, threshold=-np.inf, max_features=1)),
-        ("svr", MultiOutputRegressor(NuSVR(kernel="rbf", gamma="scale"))),
-    ], memory=memory)
 
 
 class SVRPerceiver(Perceiver):
@@ -335,7 +258,7 @@ class SVRPerceiver(Perceiver):
 
     def _search_linear(self, X: np.ndarray, y: np.ndarray, groups: np.ndarray):
         """Grouped grid search per property; returns (params per property, CV NRMSE)."""
-        folds = _folds(self.cv, y, groups)
+        folds = grouped_folds(self.cv, y, groups)
         grid = {"svr__nu": [float(v) for v in self._grid("nu")],
                 "svr__C": [float(v) for v in self._grid("C")]}
         single = len(grid["svr__nu"]) * len(grid["svr__C"]) == 1
@@ -368,9 +291,9 @@ class SVRPerceiver(Perceiver):
                 "svr__estimator__nu": [float(v) for v in self._grid("nu")]}
         # the pipeline's memory keeps each fold's ranking across the C and nu candidates
         with tempfile.TemporaryDirectory(prefix="beliefplan-svr-") as tmp:
-            pipe = _rbf_pipeline(self.n_trees, self.random_state, Memory(tmp, verbose=0))
+            pipe = rbf_pipeline(self.n_trees, self.random_state, Memory(tmp, verbose=0))
             search = GridSearchCV(pipe, grid, scoring="neg_root_mean_squared_error",
-                                  cv=_folds(self.cv, y, groups), n_jobs=self.n_jobs,
+                                  cv=grouped_folds(self.cv, y, groups), n_jobs=self.n_jobs,
                                   refit=False).fit(X, y, groups=groups)
         best = search.best_params_
         params = {"n_features": int(best["select__max_features"]),
@@ -378,7 +301,7 @@ class SVRPerceiver(Perceiver):
         return params, float(-search.best_score_)
 
     def _final_rbf(self, params: dict) -> Pipeline:
-        return _rbf_pipeline(self.n_trees, self.random_state).set_params(
+        return rbf_pipeline(self.n_trees, self.random_state).set_params(
             select__max_features=params["n_features"], svr__estimator__C=params["C"],
             svr__estimator__nu=params["nu"])
 
@@ -447,13 +370,13 @@ class SVRPerceiver(Perceiver):
             mask, X, prm = results[best]
             set_channels = tuple(c for c, m in zip(all_channels, mask, strict=True) if m)
             names = [(c, f) for c in set_channels for f in FEATURE_NAMES]
-            oof_folds = _folds(min(int(self.cv_oof), n_groups), ya, ga)
+            oof_folds = grouped_folds(min(int(self.cv_oof), n_groups), ya, ga)
             if self.kernel == "rbf":
                 final = self._final_rbf(prm)
                 oof = cross_val_predict(final, X, ya, groups=ga, cv=oof_folds,
                                         n_jobs=self.n_jobs)
-                models[action], keep = _freeze_selection(final.fit(X, ya))
-                terms[action] = _rbf_terms(models[action], X)
+                models[action], keep = freeze_selection(final.fit(X, ya))
+                terms[action] = rbf_terms(models[action], X)
                 selected[action] = tuple(n for n, k in zip(names, keep, strict=True) if k)
                 params[action] = tuple(dict(prm) for _ in range(N_PROPERTIES))
             else:
@@ -547,7 +470,7 @@ class SVRPerceiver(Perceiver):
             X = np.stack([rows[i] for i in idx])
             model = self.models_[action]
             if isinstance(model, Pipeline):  # RBF: one multi-output pipeline
-                out[idx] = _rbf_predict(self._rbf_terms[action], X)
+                out[idx] = rbf_predict(self._rbf_terms[action], X)
             else:
                 out[idx] = np.column_stack([m.predict(X) for m in model])
         return np.clip(out, 0.0, 1.0)

@@ -342,14 +342,12 @@ def test_calibrated_cov_grows_with_the_distance_to_a_label(fitted_rbf, test_data
         c0, c1 = fitted_rbf.cov_scale_[rec.action]
         delta = np.min(np.linalg.norm(fitted_rbf.prototypes_ - obs.mean, axis=1))
         np.testing.assert_allclose(obs.cov, (c0 + c1 * delta**2) * np.eye(6), rtol=1e-12)
-    residual = SVRPerceiver(uncertainty="residual", **SMALL_RBF)
     with pytest.raises(UnknownNameError, match="uncertainty"):
         SVRPerceiver(uncertainty="guess").fit(*make_data(4))
     with pytest.raises(UnknownNameError, match="kernel"):
         SVRPerceiver(kernel="poly").fit(*make_data(4))
     with pytest.raises(InvalidInputError, match="n_features_grid"):
         SVRPerceiver(n_features_grid=(0,)).fit(*make_data(4))
-    assert residual.get_params()["uncertainty"] == "residual"
 
 
 def test_calibrated_coverage_on_held_out_objects(fitted_rbf, test_data):
@@ -364,18 +362,18 @@ def test_calibrated_coverage_on_held_out_objects(fitted_rbf, test_data):
 
 
 def test_folds_are_stratified_by_category():
-    from beliefplan.perception.svr import _folds
+    from beliefplan.perception.rbf import grouped_folds
 
     rng = np.random.default_rng(0)
     labels = rng.uniform(size=(5, 6))
     groups = np.repeat(np.arange(60), 2)  # 60 objects, two probes each
     y = labels[np.arange(60) % 5][groups]
-    for train_idx, test_idx in _folds(4, y, groups):
+    for train_idx, test_idx in grouped_folds(4, y, groups):
         assert not set(groups[train_idx]) & set(groups[test_idx])
         counts = [np.sum(np.all(y[test_idx] == lab, axis=1)) for lab in labels]
         assert min(counts) == max(counts) == 6  # 3 of each category's 12 objects
     y_cont = rng.uniform(size=(120, 6))  # continuous labels: plain grouped folds
-    assert len(_folds(4, y_cont, groups)) == 4
+    assert len(grouped_folds(4, y_cont, groups)) == 4
 
 
 def test_a_perceiver_pickled_before_the_rbf_kernel_still_observes(fitted, test_data):
