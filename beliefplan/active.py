@@ -292,7 +292,7 @@ def _validate(action, belief, params, kitchen, perceiver, rng, n_objects, n_entr
     n_objects = _check_int("n_objects", n_objects, 1)
     n_entropy = _check_int("n_entropy", n_entropy, 1)
     if categories is None:
-        categories = category_names()
+        categories = category_names(include_unseen=False)  # unseen ones stay unseen
     categories = tuple(categories)
     if not categories:
         raise InvalidInputError("categories must name at least one food category")
@@ -340,8 +340,8 @@ def choose_probe_parameters(action: str, belief, *, kitchen, perceiver,
     n_entropy : int
         Monte-Carlo samples of each entropy estimate (>= 1); one fixed seed serves them all.
     categories : sequence of str, optional
-        Catalog categories the drawn properties are mapped to (default: all, unseen ones
-        included).
+        Catalog categories the drawn properties are mapped to (default: the training
+        categories; an unseen one such as tofu is nowhere the planner learns from).
 
     Returns
     -------

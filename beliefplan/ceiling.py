@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm.auto import tqdm
 
-__all__ = ["Ceiling", "task_ceiling"]
+__all__ = ["Ceiling", "oracle_row", "task_ceiling"]
 
 
 @dataclass(frozen=True)
@@ -81,7 +81,7 @@ def task_ceiling(name, *, trials: int | None = None, seed: int = 0, rewards=None
     Ceiling
     """
     from beliefplan.rewards import RewardTable
-    from beliefplan.runner import _check_int, _make_trials, best_task_actions, fit_models
+    from beliefplan.runner import _check_int, _make_trials, fit_models
     from beliefplan.sim import Kitchen
     from beliefplan.tasks import load_task
 
@@ -98,21 +98,48 @@ def task_ceiling(name, *, trials: int | None = None, seed: int = 0, rewards=None
     try:
         for t in tqdm(_make_trials(spec, n, seed, models.test_instances),
                       desc=f"{spec.name} ceiling", unit="trial", disable=not progress):
-            def fresh(t=t):
-                obj = kitchen.sample_object(t.category,
-                                            rng=np.random.default_rng(t.object_seed))
-                if t.instance_id is not None:
-                    obj.instance_id = t.instance_id
-                return obj
-
-            obj = fresh()
-            best = best_task_actions(table, t.subgoal, obj.category, obj.properties)
-            works = tuple(a for a in table.actions_for(t.subgoal)
-                          if kitchen.execute(fresh(), a).success)
-            rows.append({"trial": t.index, "category": t.category, "subgoal": t.subgoal,
-                         "best": best, "works": works})
+            rows.append(oracle_row(kitchen, table, t))
     finally:
         kitchen.close()
     return Ceiling(spec.name, seed, n,
                    sum(any(a in r["works"] for a in r["best"]) for r in rows),
                    sum(bool(r["works"]) for r in rows), tuple(rows))
+
+
+def oracle_row(kitchen, table, trial, seed: int | None = None) -> dict:
+    """Every task action of a trial's subgoal, each on a fresh, unprobed copy of its object.
+
+    Parameters
+    ----------
+    kitchen : Kitchen
+        Without injected faults.
+    table : RewardTable
+        Defines the true category's best task actions.
+    trial
+        A runner trial (``index``, ``category``, ``subgoal``, ``object_seed``,
+        ``instance_id``).
+    seed : int, optional
+        The run seed, recorded in the row when given.
+
+    Returns
+    -------
+    dict
+        ``{"trial", "category", "subgoal", "best", "works"}`` (and ``"seed"``): the best
+        actions and those that succeed.
+    """
+    from beliefplan.runner import best_task_actions
+
+    def fresh():
+        obj = kitchen.sample_object(trial.category,
+                                    rng=np.random.default_rng(trial.object_seed))
+        if trial.instance_id is not None:
+            obj.instance_id = trial.instance_id
+        return obj
+
+    obj = fresh()
+    best = best_task_actions(table, trial.subgoal, obj.category, obj.properties)
+    works = tuple(a for a in table.actions_for(trial.subgoal)
+                  if kitchen.execute(fresh(), a).success)
+    row = {"trial": trial.index, "category": trial.category, "subgoal": trial.subgoal,
+           "best": best, "works": works}
+    return row if seed is None else {"seed": int(seed), **row}

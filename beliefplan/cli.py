@@ -74,8 +74,15 @@ def _run(args: argparse.Namespace) -> int:
         common["perception"] = args.perception
     if args.resume is None and args.task is None:
         raise InvalidInputError("run needs a task (food, salad or a spec file) or --resume DIR")
-    seed = 0 if args.seed is None and args.resume is None else args.seed
-    out = args.resume or args.out or default_run_dir(args.task, seed)
+    if args.resume is not None and (args.seeds is not None or args.unseen is not None):
+        raise InvalidInputError("--seeds and --unseen cannot change a recorded run; drop "
+                                "them with --resume")
+    seeds = _seed_list(args.seeds)
+    unseen = _category_list(args.unseen)
+    seed = (0 if args.seed is None and args.resume is None and seeds is None
+            else args.seed)
+    label = seed if seeds is None else _seed_label(seeds)
+    out = args.resume or args.out or default_run_dir(args.task, label)
     try:
         if args.resume is not None:
             # what the command line names besides --resume must agree with the recorded run
@@ -83,7 +90,8 @@ def _run(args: argparse.Namespace) -> int:
                                 strategies=args.strategies, rewards=args.rewards, **common)
         else:
             result = run_task(args.task, strategies=args.strategies, trials=args.trials,
-                              seed=seed, rewards=args.rewards, out=out, **common)
+                              seed=seed, seeds=seeds, rewards=args.rewards, out=out,
+                              unseen=unseen, oracle=not args.no_oracle, **common)
     except KeyboardInterrupt:
         if (Path(out) / "config.json").exists():
             raise _Interrupted(f"interrupted; continue with: beliefplan run --resume {out}"
@@ -95,6 +103,40 @@ def _run(args: argparse.Namespace) -> int:
     else:
         print(result)
     return 0
+
+
+def _seed_label(seeds: list[int]) -> str:
+    """``1-10`` for consecutive seeds (a run directory's name), else ``1_3_7``."""
+    if len(seeds) > 1 and seeds == list(range(seeds[0], seeds[0] + len(seeds))):
+        return f"{seeds[0]}-{seeds[-1]}"
+    return "_".join(str(s) for s in seeds)
+
+
+def _seed_list(text: str | None) -> list[int] | None:
+    """``--seeds``, checked here so that a bad value fails with one line naming it."""
+    from beliefplan.errors import InvalidInputError
+    from beliefplan.runner import parse_seeds
+
+    if text is None:
+        return None
+    try:
+        return parse_seeds(text)
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"--seeds {text!r}: {str(exc).removeprefix('seeds: ')}"
+                                ) from None
+
+
+def _category_list(text: str | None) -> list[str] | None:
+    """``--unseen``, checked before any training."""
+    from beliefplan.errors import InvalidInputError
+    from beliefplan.models import check_unseen
+
+    if text is None:
+        return None
+    try:
+        return list(check_unseen(text))
+    except BeliefplanError as exc:  # an unknown name, too
+        raise InvalidInputError(f"--unseen {text!r}: {exc}") from None
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -129,6 +171,27 @@ def _calibrate(args: argparse.Namespace) -> int:
               f"calibration beliefs and subgoals (before: {cal.agreement_before:.1%}; "
               f"{info['probe_needed_share']:.1%} need a probe; largest margin shortfall "
               f"{cal.max_slack:.3f}); use it with --rewards {path}")
+    return 0
+
+
+def _learn_rewards(args: argparse.Namespace) -> int:
+    from beliefplan.outcomes import learn_rewards
+
+    unseen = _category_list(args.unseen)
+    from beliefplan.outcomes import DEFAULT_PER_CATEGORY
+
+    per = DEFAULT_PER_CATEGORY if args.per_category is None else args.per_category
+    table = learn_rewards(unseen=unseen, per_category=per, out=args.out,
+                          workers=args.workers, cache_dir=args.cache_dir,
+                          progress=not args.json)
+    info = {"out": str(Path(args.out)), "categories": list(table.categories),
+            "unseen": unseen or []}
+    if args.json:
+        print(json.dumps(info))
+    else:
+        print(f"wrote {args.out}: rewards of {len(table.actions)} actions on "
+              f"{len(table.categories)} training categories, learned from the kitchen's "
+              f"outcomes; use it with --rewards {args.out}")
     return 0
 
 
@@ -223,7 +286,19 @@ def build_parser() -> argparse.ArgumentParser:
                      help="comma-separated planners (default: greedy,svr-nn,random)")
     run.add_argument("--trials", type=_positive_int, default=None,
                      help="subgoal trials per strategy (default: the task's own number)")
-    run.add_argument("--seed", type=_seed, default=None, help="run seed (default: 0)")
+    seeding = run.add_mutually_exclusive_group()
+    seeding.add_argument("--seed", type=_seed, default=None,
+                         help="run seed (default: 0, the development seed)")
+    seeding.add_argument("--seeds", default=None, metavar="A-B",
+                         help="run once per seed and pool the trials: a range A-B or a "
+                              "comma list (the evaluation protocol: --seeds 1-10)")
+    run.add_argument("--unseen", default=None, metavar="CAT[,CAT...]",
+                     help="hold these training categories out of the data, the perceiver, "
+                          "the haptic categories and the planners' table (refitted and "
+                          "cached under their own key); their objects stay in the task")
+    run.add_argument("--no-oracle", action="store_true",
+                     help="skip the clairvoyant bound (every task action on a fresh copy "
+                          "of each object; about a fifth of the kitchen time)")
     run.add_argument("--rewards", default=None,
                      help="reward table: a built-in name (expert) or a JSON file")
     run.add_argument("--json", action="store_true",
@@ -271,6 +346,21 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--workers", type=_positive_int, default=None)
     cal.add_argument("--cache-dir", default=None)
     cal.set_defaults(func=_calibrate)
+
+    learn = sub.add_parser(
+        "learn-rewards",
+        help="execute every task action on training instances in the kitchen, fit an "
+             "outcome model per action over property space and write a reward table for "
+             "--rewards (no expert)")
+    learn.add_argument("--out", required=True, help="the reward table file to write (JSON)")
+    learn.add_argument("--unseen", default=None, metavar="CAT[,CAT...]",
+                       help="training categories to hold out (no executions, no column)")
+    learn.add_argument("--per-category", type=_positive_int, default=None,
+                       help="training instances per category (default: 8)")
+    learn.add_argument("--json", action="store_true", help="print what was written as JSON")
+    learn.add_argument("--workers", type=_positive_int, default=None)
+    learn.add_argument("--cache-dir", default=None)
+    learn.set_defaults(func=_learn_rewards)
     return parser
 
 

@@ -196,6 +196,30 @@ def _schedule(cfg: DatasetConfig) -> list[tuple]:
     return jobs
 
 
+@dataclass(frozen=True)
+class Instance:
+    """One object instance of a data set, regenerable from its seed.
+
+    ``kitchen.sample_object(category, rng=numpy.random.default_rng(seed))`` rebuilds it as
+    the data set probed it (before any probe).
+    """
+
+    instance_id: int
+    category: str
+    seed: int
+    train: bool
+
+
+def instances(config: DatasetConfig | None = None) -> list[Instance]:
+    """The instances a data set holds and their split, without probing or loading it."""
+    cfg = (config or DatasetConfig()).resolved()
+    jobs = _schedule(cfg)
+    ids = np.array([j[0] for j in jobs])
+    train = _split(cfg, ids, np.array([j[1] for j in jobs]))
+    return [Instance(int(i), str(c), int(seed), bool(t))
+            for (i, c, seed, _), t in zip(jobs, train, strict=True)]
+
+
 _KITCHEN = None
 
 

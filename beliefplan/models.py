@@ -27,7 +27,7 @@ from beliefplan.errors import (
 )
 
 __all__ = ["BACKENDS", "DEFAULT_FEATURE_SETS", "DEFAULT_SVR_SETTINGS", "LINEAR_SVR_SETTINGS",
-           "FittedModels", "HeldOutInstance", "default_dataset", "fit_models",
+           "FittedModels", "HeldOutInstance", "check_unseen", "default_dataset", "fit_models",
            "perception_settings"]
 
 #: Perception backends: the paper's nu-SVR and the two latent models (issue-named).
@@ -154,7 +154,58 @@ def _code_fingerprint(backend: str = "svr") -> str:
     return digest.hexdigest()
 
 
-def _models_key(cfg, perception: dict, categories: dict) -> str:
+def check_unseen(unseen) -> tuple[str, ...]:
+    """Validate categories to hold out of training.
+
+    Parameters
+    ----------
+    unseen : None, str or sequence of str
+        Catalog category names, or one comma-separated string. A category the catalog marks
+        unseen (tofu) may be named; it is held out already.
+
+    Returns
+    -------
+    tuple of str
+        The names, in catalog order.
+
+    Raises
+    ------
+    UnknownNameError
+        For a name that is not a catalog category.
+    InvalidInputError
+        For a name given twice, or when fewer than two training categories would remain.
+    """
+    from beliefplan.sim.food.catalog import category_names
+
+    if unseen is None:
+        return ()
+    if isinstance(unseen, str):
+        unseen = [u.strip() for u in unseen.split(",") if u.strip()]
+    names = list(unseen)
+    known = category_names(include_unseen=True)
+    for u in names:
+        if u not in known:
+            raise UnknownNameError("unseen category", u, known)
+    if len(set(names)) != len(names):
+        raise InvalidInputError(f"unseen names a category twice: {', '.join(names)}")
+    left = [c for c in category_names(include_unseen=False) if c not in names]
+    if len(left) < 2:
+        raise InvalidInputError(
+            f"unseen holds out {len(names)} categories and leaves "
+            f"{len(left)} training categor{'y' if len(left) == 1 else 'ies'} "
+            f"({', '.join(left) or 'none'}); at least two must remain")
+    return tuple(c for c in known if c in names)
+
+
+def _held_out(unseen: tuple) -> list[str]:
+    """The training categories among ``unseen`` (those that change the fit)."""
+    from beliefplan.sim.food.catalog import category_names
+
+    train = category_names(include_unseen=False)
+    return [c for c in unseen if c in train]
+
+
+def _models_key(cfg, perception: dict, categories: dict, held: list | None = None) -> str:
     import sklearn
 
     backend = perception.get("backend", "svr")
@@ -163,10 +214,12 @@ def _models_key(cfg, perception: dict, categories: dict) -> str:
         import torch
 
         versions["torch"] = torch.__version__
+    # held-out categories enter the key only when there are some: earlier keys stay valid
     blob = json.dumps({"dataset": cfg.key(), "perception": perception,
                        "categories": categories, "version": __version__,
                        **versions, "format": MODEL_FORMAT,
-                       "code": _code_fingerprint(backend)}, sort_keys=True)
+                       "code": _code_fingerprint(backend),
+                       **({"unseen": sorted(held)} if held else {})}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
@@ -287,7 +340,8 @@ def _test_instances(ds) -> tuple[HeldOutInstance, ...]:
 
 def fit_models(dataset=None, *, perception: Mapping | None = None,
                categories: Mapping | None = None, cache_dir: str | os.PathLike | None = None,
-               workers: int | None = None, progress: bool = True) -> FittedModels:
+               workers: int | None = None, progress: bool = True,
+               unseen=None) -> FittedModels:
     """The perceiver and haptic categories for a data set, from the cache or fitted now.
 
     Parameters
@@ -311,6 +365,10 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
         Processes for probing and fitting (default: all cores).
     progress : bool
         Progress bars while the data set is generated.
+    unseen : str or sequence of str, optional
+        Training categories to hold out (:func:`check_unseen`): their instances leave the
+        training split (no new probing), so neither the perceiver nor the categories learn
+        from them; their test instances stay. Cached under a key of their own.
 
     Returns
     -------
@@ -333,7 +391,8 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
         raise InvalidInputError(f"dataset must be a DatasetConfig; got {type(dataset).__name__}")
     cfg = dataset.resolved()
     cats_kw = _settings(categories, _DEFAULT_CATEGORIES, _CATEGORY_KEYS, "categories")
-    key = _models_key(cfg, perc, cats_kw)
+    held = _held_out(check_unseen(unseen))
+    key = _models_key(cfg, perc, cats_kw, held)
     path = Path(cache_dir or default_cache_dir()) / f"models-{key}.pkl"
     if path.exists():
         try:
@@ -345,7 +404,7 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     from beliefplan.perception import SVRPerceiver
 
     ds = load_or_generate(cfg, cache_dir=cache_dir, workers=workers, progress=progress)
-    train = ds.subset(ds.train)
+    train = ds.subset(ds.train & ~np.isin(ds.categories, held))
     if "backend" in perc:
         perceiver = _fit_latent(perc, train, progress)
         cats = discover_categories(perceiver.oof_, **cats_kw)

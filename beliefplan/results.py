@@ -16,7 +16,7 @@ from beliefplan.errors import (
 )
 
 __all__ = ["BY_PROBE_REASON", "RESULTS", "STEP_KINDS", "BeliefSummary", "ObservationSummary",
-           "TaskResult", "TrialRecord", "wilson_interval"]
+           "TaskResult", "TrialRecord", "mcnemar_p", "wilson_interval"]
 
 #: z of a two-sided 95 % normal interval.
 Z95 = 1.959963984540054
@@ -70,6 +70,26 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
     lo = 0.0 if successes == 0 else max(0.0, centre - half)
     hi = 1.0 if successes == n else min(1.0, centre + half)
     return lo, hi
+
+
+def mcnemar_p(a_only: int, b_only: int) -> float:
+    """Exact two-sided McNemar p-value of paired binary outcomes.
+
+    Parameters
+    ----------
+    a_only, b_only : int
+        Discordant pairs: trials that succeed under one strategy and not the other.
+
+    Returns
+    -------
+    float
+        The binomial test of ``a_only`` out of ``a_only + b_only`` against one half
+        (scipy's ``binomtest``); 1.0 without discordant pairs.
+    """
+    from scipy.stats import binomtest
+
+    n = int(a_only) + int(b_only)
+    return 1.0 if n == 0 else float(binomtest(int(a_only), n, 0.5).pvalue)
 
 
 def _frozen_array(value, shape: tuple, name: str) -> np.ndarray:
@@ -250,6 +270,18 @@ class TaskResult:
         The task's subgoals, in the reward table's order.
     rewards : str
         The reward table's name.
+    seeds : tuple of int
+        The run seeds whose trials the result pools (``(seed,)`` for one run).
+    oracle : tuple of dict or None
+        Per trial (over all seeds, in order), the clairvoyant bound on the same object:
+        ``{"seed", "trial", "category", "subgoal", "best", "works"}``, the true category's
+        best task actions and those that succeed on a fresh, unprobed copy
+        (:mod:`beliefplan.ceiling`). None when the run did not compute it.
+    runs : tuple of TaskResult
+        The single-seed results a pooled result was made of (:meth:`pool`); empty for one
+        run.
+    unseen : tuple of str
+        Training categories the run held out of the data, the categories and the table.
 
     Notes
     -----
@@ -270,6 +302,56 @@ class TaskResult:
     records: dict
     subgoals: tuple
     rewards: str = "expert"
+    seeds: tuple = ()
+    oracle: tuple | None = None
+    runs: tuple = ()
+    unseen: tuple = ()
+
+    def __post_init__(self):
+        if not self.seeds:
+            object.__setattr__(self, "seeds", (self.seed,))
+
+    @classmethod
+    def pool(cls, results) -> TaskResult:
+        """The trials of several single-seed runs of one task, pooled.
+
+        Parameters
+        ----------
+        results : sequence of TaskResult
+            Runs of the same task, strategies and settings on different seeds.
+
+        Returns
+        -------
+        TaskResult
+            ``trials`` per strategy is the sum; ``seed`` is the first run's; ``seeds`` and
+            ``runs`` keep the parts, so per-seed rates and paired tests stay per seed.
+        """
+        results = tuple(results)
+        if not results:
+            raise InvalidInputError("pool needs at least one result")
+        if len(results) == 1:
+            return results[0]
+        first = results[0]
+        for r in results[1:]:
+            for f in ("task", "strategies", "max_steps", "headline", "no_task_action",
+                      "rewards", "unseen"):
+                if getattr(r, f) != getattr(first, f):
+                    raise InvalidInputError(f"cannot pool runs whose {f} differs: "
+                                            f"{getattr(first, f)!r} and {getattr(r, f)!r}")
+        seeds = tuple(s for r in results for s in r.seeds)
+        if len(set(seeds)) != len(seeds):
+            raise InvalidInputError(f"cannot pool runs of one seed twice: {seeds}")
+        oracle = (None if any(r.oracle is None for r in results)
+                  else tuple(row for r in results for row in r.oracle))
+        records = {s: tuple(rec for r in results for rec in r.records[s])
+                   for s in first.strategies}
+        return cls(task=first.task, seed=first.seed, trials=sum(r.trials for r in results),
+                   max_steps=first.max_steps, headline=first.headline,
+                   no_task_action=first.no_task_action, strategies=first.strategies,
+                   records=records, subgoals=first.subgoals, rewards=first.rewards,
+                   seeds=seeds, oracle=oracle,
+                   runs=tuple(p for r in results for p in (r.runs or (r,))),
+                   unseen=first.unseen)
 
     # -- per strategy -----------------------------------------------------------------
     def _recs(self, strategy: str) -> tuple:
@@ -317,6 +399,83 @@ class TaskResult:
             out.append({k: tally[k] / n for k in STEP_KINDS})
         return out
 
+    def per_seed(self, strategy: str) -> dict[int, float]:
+        """The strategy's success rate on each run seed."""
+        return {r.seed: r.summary_rates(strategy)["success_rate"]
+                for r in (self.runs or (self,))}
+
+    def summary_rates(self, strategy: str) -> dict[str, float]:
+        """``{"success_rate", "failure_rate", "undecided_rate"}`` of a strategy."""
+        c = self.counts(strategy)
+        n = max(c["trials"], 1)
+        return {f"{res}_rate": c[res] / n for res in RESULTS}
+
+    def per_category(self, strategy: str) -> dict[str, dict[str, int]]:
+        """Trials and results of a strategy per true object category, in first-met order.
+
+        Returns
+        -------
+        dict of str to dict
+            ``{category: {"trials", "success", "failure", "undecided"}}``.
+        """
+        out: dict[str, dict[str, int]] = {}
+        for r in self._recs(strategy):
+            c = out.setdefault(r.category, {"trials": 0, **dict.fromkeys(RESULTS, 0)})
+            c["trials"] += 1
+            c[r.result] += 1
+        return out
+
+    def oracle_rates(self) -> dict | None:
+        """The clairvoyant bounds on the run's objects, or None without an oracle.
+
+        Returns
+        -------
+        dict or None
+            ``{"trials", "any_action", "best_action", "any_action_rate",
+            "best_action_rate"}``: trials where some task action of the subgoal succeeds
+            on a fresh copy of the object, and where one of the true category's best ones
+            does (a perfect perceiver acting at once).
+        """
+        if self.oracle is None:
+            return None
+        n = len(self.oracle)
+        anyw = sum(bool(row["works"]) for row in self.oracle)
+        best = sum(any(a in row["works"] for a in row["best"]) for row in self.oracle)
+        return {"trials": n, "any_action": anyw, "best_action": best,
+                "any_action_rate": anyw / n if n else 0.0,
+                "best_action_rate": best / n if n else 0.0}
+
+    def paired(self) -> list[dict]:
+        """Paired comparisons of every two strategies on the same trials.
+
+        Common random numbers make the runs a paired design: trial ``i`` of a seed meets
+        the same object and noise under every strategy. For each pair ``(a, b)`` (in the
+        order of ``strategies``), ``a_only`` counts trials that succeed under ``a`` and not
+        under ``b``, ``b_only`` the reverse; ``p_value`` is the exact McNemar test
+        (:func:`mcnemar_p`) of success between them.
+
+        Returns
+        -------
+        list of dict
+            ``{"a", "b", "a_only", "b_only", "p_value"}``.
+        """
+        out = []
+        runs = self.runs or (self,)
+        for i, a in enumerate(self.strategies):
+            for b in self.strategies[i + 1:]:
+                a_only = b_only = 0
+                for run in runs:
+                    ok_b = {r.index: r.result == "success" for r in run.records[b]}
+                    for r in run.records[a]:
+                        if r.index not in ok_b:
+                            continue
+                        sa, sb = r.result == "success", ok_b[r.index]
+                        a_only += sa and not sb
+                        b_only += sb and not sa
+                out.append({"a": a, "b": b, "a_only": a_only, "b_only": b_only,
+                            "p_value": mcnemar_p(a_only, b_only)})
+        return out
+
     def summary(self, strategy: str) -> dict:
         """The JSON summary of one strategy (see :meth:`to_dict`)."""
         c = self.counts(strategy)
@@ -339,6 +498,10 @@ class TaskResult:
             "mean_steps": float(np.mean([len(r.actions) for r in recs])) if n else 0.0,
             "per_subgoal": {sg: self.counts(strategy, sg) for sg in self.subgoals},
             "steps": self.steps(strategy),
+            "per_seed": {str(k): v for k, v in self.per_seed(strategy).items()},
+            "per_category": self.per_category(strategy),
+            **({} if (o := self.oracle_rates()) is None
+               else {"regret": o["any_action_rate"] - c["success"] / max(n, 1)}),
         }
 
     def to_dict(self) -> dict:
@@ -358,27 +521,46 @@ class TaskResult:
             (share of trials whose task action was a best one) and ``"mean_steps"``; per
             subgoal also
             ``"undecided"``. Rates are shares in [0, 1]; intervals are Wilson 95 %.
+
+            For the benchmark protocol: ``"seeds"`` (the run seeds pooled; ``"trials"`` is
+            their total), ``"unseen"`` (training categories held out), ``"paired"``
+            (:meth:`paired`) and, when the run computed it, ``"oracle"``:
+            ``{"any_action_rate", "best_action_rate"}`` (:meth:`oracle_rates`); per strategy
+            ``"per_seed"`` (``{seed: success_rate}``), ``"per_category"``
+            (:meth:`per_category`) and, with the oracle, ``"regret"`` (the oracle's
+            ``any_action_rate`` minus the strategy's ``success_rate``).
         """
-        return {
+        out = {
             "task": self.task,
             "seed": self.seed,
+            "seeds": list(self.seeds),
             "trials": self.trials,
             "max_steps": self.max_steps,
             "headline": self.headline,
             "no_task_action": self.no_task_action,
             "rewards": self.rewards,
+            "unseen": list(self.unseen),
             "strategies": {s: self.summary(s) for s in self.strategies},
+            "paired": self.paired(),
         }
+        o = self.oracle_rates()
+        if o is not None:
+            out["oracle"] = {k: o[k] for k in ("any_action_rate", "best_action_rate")}
+        return out
 
     def __str__(self) -> str:
         lines = []
         undecided = ("a trial without a task action failed" if self.no_task_action == "failure"
                      else "a trial without a task action is undecided (neither)")
+        seeds = (f"seed {self.seed}" if len(self.seeds) == 1
+                 else f"seeds {_seed_text(self.seeds)}")
+        held = f", held out: {', '.join(self.unseen)}" if self.unseen else ""
         lines.append(f"task {self.task!r}: {self.trials} trials per strategy, at most "
-                     f"{self.max_steps} steps, seed {self.seed}, reward table {self.rewards!r}")
+                     f"{self.max_steps} steps, {seeds}, reward table {self.rewards!r}{held}")
         lines.append(f"success = the task action reached the subgoal in the kitchen; {undecided}")
         lines.append("")
-        w = max(8, *(len(s) for s in self.strategies))
+        w = max(8, *(len(s) for s in self.strategies),
+                *((len("oracle: best action"),) if self.oracle is not None else ()))
         hl = self.headline
         head = (f"{'strategy':<{w}}  {'success':>14}  {'failure':>14}  {'undecided':>14}  "
                 f"95% CI of {hl} rate")
@@ -393,6 +575,27 @@ class TaskResult:
             lo, hi = wilson_interval(c[hl], n)
             lines.append(f"{s:<{w}}  {cell('success')}  {cell('failure')}  "
                          f"{cell('undecided')}  [{100 * lo:.1f}, {100 * hi:.1f}] %")
+        o = self.oracle_rates()
+        if o is not None:
+            n = o["trials"]
+            for label, k in (("oracle: best action", "best_action"),
+                             ("oracle: any action", "any_action")):
+                lo, hi = wilson_interval(o[k], n)
+                lines.append(f"{label:<{w}}  {o[k]:>3}/{n:<3} {100 * o[k] / max(n, 1):5.1f}%"
+                             f"  (clairvoyant, on fresh copies of the same objects; success "
+                             f"[{100 * lo:.1f}, {100 * hi:.1f}] %)")
+            lines.append("regret (oracle's any-action rate minus success): " + ", ".join(
+                f"{s} {100 * (o['any_action_rate'] - self.summary_rates(s)['success_rate']):.1f}"
+                " points" for s in self.strategies))
+        if len(self.seeds) > 1:
+            lines.append("success per seed: " + "; ".join(
+                f"{s} " + " ".join(f"{100 * v:.0f}" for v in self.per_seed(s).values())
+                for s in self.strategies) + " %")
+        pairs = self.paired()
+        if pairs:
+            lines.append("paired (same trials): " + "; ".join(
+                f"{p['a']} vs {p['b']}: {p['a_only']} / {p['b_only']} succeed only under one, "
+                f"McNemar p = {_p_text(p['p_value'])}" for p in pairs))
         made = {s: self.successes_by_probe(s) for s in self.strategies}
         if any(made.values()):
             lines.append("successes a probe made (the object was in pieces before the task "
@@ -417,3 +620,15 @@ class TaskResult:
                      for d in self.steps(s)]
             lines.append(f"{s:<{w}}  " + "  ".join(f"{c:>11}" for c in cells))
         return "\n".join(lines)
+
+
+def _p_text(p: float) -> str:
+    return f"{p:.2g}" if p < 0.01 else f"{p:.3f}"
+
+
+def _seed_text(seeds) -> str:
+    """``1-10`` for a run of consecutive seeds, else a comma list."""
+    seeds = list(seeds)
+    if len(seeds) > 2 and seeds == list(range(seeds[0], seeds[0] + len(seeds))):
+        return f"{seeds[0]}-{seeds[-1]}"
+    return ",".join(str(s) for s in seeds)

@@ -56,6 +56,7 @@ from beliefplan.errors import InvalidInputError
 __all__ = [
     "CONFIG_FILE",
     "FORMAT",
+    "SEEDS_FILE",
     "SUMMARY_FILE",
     "TRIALS_FILE",
     "RunDirError",
@@ -73,6 +74,9 @@ __all__ = [
 
 FORMAT = 1
 CONFIG_FILE, TRIALS_FILE, SUMMARY_FILE = "config.json", "trials.jsonl", "summary.json"
+#: A multi-seed run's directory: this file lists the seeds, one run directory each
+#: (``seed<S>/``), and ``summary.json`` holds the pooled result.
+SEEDS_FILE = "seeds.json"
 
 _CONFIG_KEYS = ("format", "task", "seed", "trials", "strategies", "rewards", "max_steps",
                 "options", "versions", "created", "properties", "components", "reward_table")
@@ -313,7 +317,7 @@ def check_new_run_dir(path: str | os.PathLike) -> Path:
     root = Path(path)
     if root.exists() and not root.is_dir():
         raise RunDirError(str(root), None, "exists and is not a directory")
-    for name in (CONFIG_FILE, TRIALS_FILE, SUMMARY_FILE):
+    for name in (CONFIG_FILE, TRIALS_FILE, SUMMARY_FILE, SEEDS_FILE):
         if (root / name).exists():
             raise RunDirError(str(root), None, f"already holds a run ({name}); continue it "
                               "with --resume (resume_run) or choose another directory")
@@ -606,3 +610,49 @@ def read_trials(path: str | os.PathLike) -> list:
         raise RunDirError(str(file), None, f"cannot be read ({exc.strerror or exc})") from None
     records, _ = _parse_trials(data, file, {})
     return records
+
+
+# ----------------------------------------------------------------------- multi-seed runs
+def seed_dir(root: str | os.PathLike, seed: int) -> Path:
+    """The run directory of one seed inside a multi-seed run's directory."""
+    return Path(root) / f"seed{int(seed)}"
+
+
+def write_seeds(root: str | os.PathLike, seeds) -> None:
+    """Start a multi-seed run's directory: ``seeds.json`` lists its seeds."""
+    path = Path(root)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        _write_json_atomic(path / SEEDS_FILE, {"format": 1, "seeds": [int(s) for s in seeds]})
+    except OSError as exc:
+        raise RunDirError(str(path), None, f"cannot be written ({exc})") from None
+
+
+def write_pooled_summary(root: str | os.PathLike, summary: dict) -> None:
+    """Write a multi-seed run's pooled ``summary.json`` (atomically)."""
+    _write_json_atomic(Path(root) / SUMMARY_FILE, summary)
+
+
+def read_seeds(root: str | os.PathLike) -> list[int] | None:
+    """The seeds of a multi-seed run's directory; None for a single run's directory.
+
+    Raises
+    ------
+    RunDirError
+        For a malformed ``seeds.json``.
+    """
+    path = Path(root) / SEEDS_FILE
+    if not path.exists():
+        return None
+    where = str(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise RunDirError(where, None, f"cannot be read ({exc})") from None
+    seeds = data.get("seeds") if isinstance(data, dict) else None
+    if (not isinstance(seeds, list) or not seeds
+            or not all(isinstance(x, int) and not isinstance(x, bool) and x >= 0
+                       for x in seeds) or len(set(seeds)) != len(seeds)):
+        raise RunDirError(where, "seeds", f"must be a non-empty list of distinct seeds; got "
+                          f"{seeds!r}")
+    return seeds

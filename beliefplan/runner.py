@@ -75,12 +75,14 @@ __all__ = [
     "DEFAULT_FEATURE_SETS",
     "DEFAULT_PLANNER_OPTIONS",
     "DEFAULT_STRATEGIES",
+    "EVALUATION_SEEDS",
     "BeliefSummary",
     "FittedModels",
     "ObservationSummary",
     "TaskResult",
     "TrialRecord",
     "fit_models",
+    "parse_seeds",
     "resume_run",
     "run_task",
     "wilson_interval",
@@ -143,7 +145,10 @@ def best_task_actions(table, subgoal: str, category: str, properties) -> tuple[s
     return tuple(a for a, v in zip(acts, values, strict=True) if v >= top - 1e-12)
 
 
-_CTX = None  # per process: (kitchen, perceiver, prior, table, planners, max_steps, undecided)
+_CTX = None  # per process: (kitchen, perceiver, prior, table, planners, max_steps, undecided,
+#              the table that names the best actions, the oracle's fault-free kitchen)
+#: The job "strategy" of an oracle row (not a planner name: those cannot start with "<").
+_ORACLE = "<oracle>"
 
 
 def _init_worker(*args) -> None:
@@ -160,18 +165,23 @@ def _init_worker(*args) -> None:
 
 
 def _init_context(kitchen_seed, perceiver, prior, table, planners, max_steps, no_act,
-                  faults=None):
+                  faults=None, best_table=None):
     global _CTX
     from beliefplan.sim import Kitchen
 
-    _CTX = (Kitchen(seed=kitchen_seed, faults=faults), perceiver, prior, table, planners,
-            max_steps, no_act)
+    kitchen = Kitchen(seed=kitchen_seed, faults=faults)
+    # the oracle executes on undamaged copies in a kitchen without injected faults
+    clean = kitchen if faults is None or not faults.active else Kitchen(seed=kitchen_seed)
+    _CTX = (kitchen, perceiver, prior, table, planners, max_steps, no_act,
+            table if best_table is None else best_table, clean)
 
 
 def _close_context():
     global _CTX
     if _CTX is not None:
         _CTX[0].close()
+        if _CTX[8] is not _CTX[0]:
+            _CTX[8].close()
     _CTX = None
 
 
@@ -182,15 +192,19 @@ def _trial_streams(seed: int, index: int, max_steps: int):
             np.random.default_rng(plan_ss))
 
 
-def _run_job(job) -> TrialRecord:
+def _run_job(job) -> TrialRecord | dict:
     strategy, trial, seed = job
-    kitchen, perceiver, prior, table, planners, max_steps, no_act = _CTX
+    kitchen, perceiver, prior, table, planners, max_steps, no_act, best_table, clean = _CTX
+    if strategy == _ORACLE:
+        from beliefplan.ceiling import oracle_row
+
+        return oracle_row(clean, best_table, trial, seed)
     planner = planners[strategy]
     planner.reset()
     obj = kitchen.sample_object(trial.category, rng=np.random.default_rng(trial.object_seed))
     if trial.instance_id is not None:
         obj.instance_id = trial.instance_id
-    best = best_task_actions(table, trial.subgoal, obj.category, obj.properties)
+    best = best_task_actions(best_table, trial.subgoal, obj.category, obj.properties)
     probe_rngs, rng = _trial_streams(seed, trial.index, max_steps)
     belief, history, actions, kinds = prior, [], [], []
     observations, beliefs = [], [BeliefSummary.of(prior)]
@@ -234,12 +248,13 @@ def _run_job(job) -> TrialRecord:
                        tuple(observations), tuple(beliefs))
 
 
-def _run_job_line(job) -> tuple[TrialRecord, bytes]:
-    """:func:`_run_job` and the record's ``trials.jsonl`` line, encoded in the worker."""
+def _run_job_line(job) -> tuple[TrialRecord | dict, bytes | None]:
+    """:func:`_run_job` and the record's ``trials.jsonl`` line, encoded in the worker (none
+    for an oracle row: the run directory keeps it in the summary)."""
     from beliefplan.rundir import encode_record
 
     rec = _run_job(job)
-    return rec, encode_record(rec)
+    return rec, (None if isinstance(rec, dict) else encode_record(rec))
 
 
 def _make_trials(spec, n: int, seed: int, test_instances) -> list[_Trial]:
@@ -304,14 +319,15 @@ def _observable_table(table, observable: Sequence[str]):
     return RewardTable.from_dict(data, source=f"{table.name} (observable info actions)")
 
 
-def run_task(name, *, strategies=None, trials: int | None = None, seed: int = 0,
+def run_task(name, *, strategies=None, trials: int | None = None, seed: int | None = None,
              rewards=None, workers: int | None = None, progress: bool = True,
              cache_dir: str | os.PathLike | None = None, dataset=None,
              perception: str | Mapping | None = None, categories: Mapping | None = None,
              rule: str = "bayes", prior: str = "uniform",
              planner_options: Mapping | None = None, max_steps: int | None = None,
              models: FittedModels | None = None, out: str | os.PathLike | None = None,
-             backend: str = "local", faults=None) -> TaskResult:
+             backend: str = "local", faults=None, seeds=None, unseen=None,
+             oracle: bool = True) -> TaskResult:
     """Run a task with several strategies on the same objects.
 
     Parameters
@@ -327,8 +343,8 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int = 0,
         food: every test object x 4 subgoals). Fewer run a prefix of the task's list; more
         repeat it with new object instances.
     seed : int
-        Run seed (>= 0): object instances (other than the data set's test objects), sensor
-        noise and the planners' random draws.
+        Run seed (>= 0; default 0, the development seed): object instances (other than the
+        data set's test objects), sensor noise and the planners' random draws.
     rewards : str, path or RewardTable, optional
         The planners' reward table (default ``"expert"``); it also defines each object's best
         task action.
@@ -377,6 +393,21 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int = 0,
         Fault injection in the trials' kitchen (:class:`beliefplan.sim.faults.Faults`:
         sensor channel dropout, noise bursts, tool slip; recorded in the run directory's
         ``options.faults``); default none. The data set and the models are not affected.
+    seeds : sequence of int or str, optional
+        Run once per seed and pool the trials (instead of ``seed``): a list, or a string
+        ``"A-B"`` or ``"A,B,..."`` (:func:`parse_seeds`). The evaluation protocol's seeds are
+        :data:`EVALUATION_SEEDS`. With ``out``, the directory holds one run directory per
+        seed (``seed<S>/``, each resumable) and the pooled ``summary.json``.
+    unseen : str or sequence of str, optional
+        Training categories to hold out as well as the catalog's unseen ones (tofu): their
+        instances leave the training data, the perceiver and categories are refitted
+        without them (:func:`~beliefplan.models.fit_models`), and their columns leave the
+        planners' reward table. Their objects still appear in the task. A category the
+        catalog marks unseen is always left out of the planners' table.
+    oracle : bool
+        Also execute every task action of a trial's subgoal on fresh, unprobed copies of
+        its object (:func:`beliefplan.ceiling.oracle_row`), for the clairvoyant bounds and
+        the regret (default True; about a fifth more kitchen time).
 
     Returns
     -------
@@ -401,16 +432,112 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int = 0,
     gains as in training).
     """
     _check_backend(backend)
+    if seeds is not None and seed is not None:
+        raise InvalidInputError("give seed or seeds, not both")
+    seed_list = [0 if seed is None else seed] if seeds is None else parse_seeds(seeds)
     if out is not None:
         from beliefplan.rundir import check_new_run_dir
 
         check_new_run_dir(out)  # before the (long) training
-    run = _prepare(name, strategies=strategies, trials=trials, seed=seed, rewards=rewards,
-                   workers=workers, progress=progress, cache_dir=cache_dir, dataset=dataset,
-                   perception=perception, categories=categories, rule=rule, prior=prior,
-                   planner_options=planner_options, max_steps=max_steps, models=models,
-                   faults=faults)
-    return _execute(run, workers=workers, backend=backend, progress=progress, out=out)
+    kw = dict(strategies=strategies, trials=trials, rewards=rewards, workers=workers,
+              progress=progress, cache_dir=cache_dir, dataset=dataset, perception=perception,
+              categories=categories, rule=rule, prior=prior, planner_options=planner_options,
+              max_steps=max_steps, models=models, faults=faults, unseen=unseen, oracle=oracle)
+    if len(seed_list) == 1:
+        run = _prepare(name, seed=seed_list[0], **kw)
+        return _execute(run, workers=workers, backend=backend, progress=progress, out=out)
+    # every seed's run is prepared (and its directory written) first, so that a resume can
+    # continue any of them; the models are fitted once
+    first = _prepare(name, seed=seed_list[0], **kw)
+    kw["fitted"] = first.models
+    runs = [first, *(_prepare(name, seed=s, **kw) for s in seed_list[1:])]
+    return _execute_seeds(runs, out, workers=workers, backend=backend, progress=progress)
+
+
+#: The evaluation protocol's run seeds: published figures pool these (seed 0 is the
+#: development seed, on which defaults may be chosen).
+EVALUATION_SEEDS = tuple(range(1, 11))
+
+
+def parse_seeds(seeds) -> list[int]:
+    """Run seeds from a list or a command-line string.
+
+    Parameters
+    ----------
+    seeds : str or sequence of int
+        ``"A-B"`` (inclusive, ``A <= B``), ``"A,B,C"``, or a mix (``"1-3,7"``); or integers.
+
+    Returns
+    -------
+    list of int
+        Distinct seeds >= 0, in the given order.
+
+    Raises
+    ------
+    InvalidInputError
+        For an empty list, a range written backwards, a seed given twice or one that is not
+        a non-negative integer; the message names ``seeds``.
+    """
+    if isinstance(seeds, str):
+        out = []
+        items = [t.strip() for t in seeds.split(",")]
+        if not seeds.strip() or not all(items):
+            raise InvalidInputError(f"seeds: expected A-B or a comma list of seeds; got "
+                                    f"{seeds!r}")
+        for item in items:
+            lo, dash, hi = item.partition("-")
+            try:
+                a, b = (int(lo), int(hi)) if dash else (int(item), int(item))
+            except ValueError:
+                raise InvalidInputError(f"seeds: {item!r} is not a seed or a range A-B of "
+                                        "non-negative integers") from None
+            if b < a:
+                raise InvalidInputError(f"seeds: the range {item!r} is written backwards "
+                                        f"(write {b}-{a})")
+            out.extend(range(a, b + 1))
+    else:
+        if isinstance(seeds, numbers.Integral):
+            seeds = [seeds]
+        try:
+            out = list(seeds)
+        except TypeError:
+            raise InvalidInputError(f"seeds must be a list of integers or a string such as "
+                                    f"'1-10'; got {type(seeds).__name__}") from None
+        for s in out:
+            _check_int("seeds[...]", s, 0)
+        out = [int(s) for s in out]
+    if not out:
+        raise InvalidInputError("seeds is empty; give at least one seed")
+    if len(set(out)) != len(out):
+        dup = next(s for s in out if out.count(s) > 1)
+        raise InvalidInputError(f"seeds names seed {dup} twice")
+    return out
+
+
+def _execute_seeds(runs, out, *, workers, backend, progress, resume=False) -> TaskResult:
+    """Run (or continue) every seed's run, each in its own run directory under ``out``."""
+    from beliefplan import rundir
+
+    dirs = [None] * len(runs)
+    if out is not None:
+        dirs = [rundir.seed_dir(out, r.seed) for r in runs]
+        if not resume:
+            for run in runs:
+                if run.config_error is not None:
+                    raise InvalidInputError(f"a run directory needs JSON settings: "
+                                            f"{run.config_error}")
+            rundir.write_seeds(out, [r.seed for r in runs])
+            for run, d in zip(runs, dirs, strict=True):
+                rundir.TrialLog.create(d, run.config).close()
+            if progress:
+                tqdm.write(f"run directory: {out} (one per seed inside)", file=sys.stderr)
+    results = [_execute(run, workers=workers, backend=backend, progress=progress,
+                        resume=d, quiet_resume=not resume)
+               for run, d in zip(runs, dirs, strict=True)]
+    pooled = TaskResult.pool(results)
+    if out is not None:
+        rundir.write_pooled_summary(out, pooled.to_dict())
+    return pooled
 
 
 def resume_run(path: str | os.PathLike, *, workers: int | None = None, progress: bool = True,
@@ -452,12 +579,39 @@ def resume_run(path: str | os.PathLike, *, workers: int | None = None, progress:
         recorded ones, or arguments that disagree with the configuration (each names the
         file and the field or line).
     """
+    from beliefplan.rundir import read_seeds
+
+    _check_backend(backend)
+    seed_list = read_seeds(path)
+    if seed_list is not None:  # a multi-seed run: continue every seed's run, then pool
+        if seed is not None:
+            from beliefplan.rundir import SEEDS_FILE, RunDirError
+
+            raise RunDirError(str(Path(path) / SEEDS_FILE), "seeds",
+                              f"the run pools seeds {seed_list}; got seed {seed!r} (leave it "
+                              "out to resume the recorded run)")
+        from beliefplan import rundir
+
+        runs = [_prepare_resume(rundir.seed_dir(path, s), workers=workers, progress=progress,
+                                cache_dir=cache_dir, models=models, task=task, seed=s,
+                                trials=trials, strategies=strategies, rewards=rewards)
+                for s in seed_list]
+        return _execute_seeds([r for r, _ in runs], path, workers=workers, backend=backend,
+                              progress=progress, resume=True)
+    run, root = _prepare_resume(path, workers=workers, progress=progress,
+                                cache_dir=cache_dir, models=models, task=task, seed=seed,
+                                trials=trials, strategies=strategies, rewards=rewards)
+    return _execute(run, workers=workers, backend=backend, progress=progress, resume=root)
+
+
+def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, trials,
+                    strategies, rewards) -> tuple[_Run, Path]:
+    """A run rebuilt from its run directory's configuration, checked against it."""
     from beliefplan.dataset import DatasetConfig
     from beliefplan.rewards import RewardTable
     from beliefplan.rundir import CONFIG_FILE, RunDirError, read_config
     from beliefplan.tasks import TaskSpec
 
-    _check_backend(backend)
     root = Path(path)
     cfg = read_config(root)
     where = str(root / CONFIG_FILE)
@@ -507,7 +661,8 @@ def resume_run(path: str | os.PathLike, *, workers: int | None = None, progress:
                        categories=opts.get("categories"), rule=opts["rule"],
                        prior=opts["prior"], planner_options=opts["planner_options"],
                        max_steps=cfg["max_steps"], models=models, rewards_label=cfg["rewards"],
-                       faults=opts.get("faults"))
+                       faults=opts.get("faults"), unseen=opts.get("unseen"),
+                       oracle=opts.get("oracle", True))
     except InvalidInputError as exc:  # a setting of the recorded run is wrong
         if isinstance(exc, RunDirError):
             raise
@@ -532,8 +687,8 @@ def resume_run(path: str | os.PathLike, *, workers: int | None = None, progress:
     if versions != cfg.get("versions"):
         warnings.warn(f"{where}: the run was made with other package versions "
                       f"({cfg.get('versions')}; now {versions}); the resumed trials may differ",
-                      stacklevel=2)
-    return _execute(run, workers=workers, backend=backend, progress=progress, resume=root)
+                      stacklevel=3)
+    return run, root
 
 
 BACKENDS = ("local", "ray")
@@ -567,6 +722,9 @@ class _Run:
     config: dict
     faults: object = None  # beliefplan.sim.faults.Faults of the trials' kitchen
     config_error: Exception | None = None  # why the config cannot be written as JSON
+    best_table: object = None  # the given table: it names each object's best actions
+    unseen: tuple = ()  # categories held out of training and of the planners' table
+    oracle: bool = True  # also run the oracle rows
 
 
 def _rewards_label(rewards) -> str:
@@ -620,19 +778,25 @@ def _versions() -> dict:
 
 def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cache_dir,
              dataset, perception, categories, rule, prior, planner_options, max_steps,
-             models, rewards_label=None, faults=None) -> _Run:
+             models, rewards_label=None, faults=None, unseen=None, oracle=True,
+             fitted=None) -> _Run:
     from datetime import datetime, timezone
 
     from beliefplan.belief import MixtureBelief
+    from beliefplan.models import check_unseen
     from beliefplan.planning import make
     from beliefplan.properties import PROPERTIES
     from beliefplan.rewards import RewardTable
     from beliefplan.sim.faults import Faults
+    from beliefplan.sim.food.catalog import category_names
     from beliefplan.tasks import load_task
 
     spec = load_task(name)
     fault_cfg = Faults.coerce(faults)
     names = _strategies(strategies)
+    unseen = check_unseen(unseen)
+    if not isinstance(oracle, bool):
+        raise InvalidInputError(f"oracle must be True or False; got {oracle!r}")
     seed = _check_int("seed", seed, 0)
     steps = spec.max_steps if max_steps is None else _check_int("max_steps", max_steps, 1)
     if workers is not None:
@@ -667,8 +831,10 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
 
     fit_settings = {"dataset": None, "perception": None, "categories": None}
     if models is None:
-        models = fit_models(dataset, perception=perception, categories=categories,
-                            cache_dir=cache_dir, workers=workers, progress=progress)
+        # ``fitted``: the same settings' models, fitted for an earlier seed of this run
+        models = fitted if fitted is not None else fit_models(
+            dataset, perception=perception, categories=categories, cache_dir=cache_dir,
+            workers=workers, progress=progress, unseen=unseen)
         cfg = (default_dataset(perception) if dataset is None else dataset).resolved()
         fit_settings = {
             "dataset": _jsonable(dataclasses.asdict(cfg), "dataset"),
@@ -677,7 +843,16 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
                                     "categories")}
     elif not isinstance(models, FittedModels):
         raise InvalidInputError(f"models must be FittedModels; got {type(models).__name__}")
-    table = _observable_table(given_table, models.perceiver.actions_)
+    leaked = [c for c in unseen if c in (given_table.learned_from or ())]
+    if leaked:
+        raise InvalidInputError(
+            f"reward table {given_table.name!r} was learned from the outcomes of "
+            f"{', '.join(leaked)}, which this run holds out; learn it without them "
+            f"(beliefplan learn-rewards --unseen {','.join(unseen)})")
+    # what the planners read: no column of a category held out or never seen in training
+    hidden = set(unseen) | (set(category_names()) - set(category_names(include_unseen=False)))
+    table = _observable_table(given_table.without_categories(hidden),
+                              models.perceiver.actions_)
     build = {s: dict(opts.get(s, {})) for s in names}
     derived = {}
     if "mc" in build:
@@ -723,6 +898,10 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
             "models_key": models.key,
             "kitchen_seed": int(models.kitchen_seed),
             "faults": fault_cfg.to_dict(),
+            "unseen": list(unseen),
+            # the categories the planners' table keeps (no held-out or unseen one)
+            "planner_categories": list(table.categories),
+            "oracle": oracle,
         },
         "versions": _versions(),
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
@@ -733,11 +912,13 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
         "reward_table": given_table.to_dict(),
     }
     return _Run(spec, names, seed, steps, n, table, planners, prior_belief, models,
-                trial_list, config, fault_cfg, config_error)
+                trial_list, config, fault_cfg, config_error, given_table, unseen, oracle)
 
 
-def _execute(run: _Run, *, workers, backend, progress, out=None, resume=None) -> TaskResult:
-    """Run the trials a run still lacks, write them to the run directory, score them."""
+def _execute(run: _Run, *, workers, backend, progress, out=None, resume=None,
+             quiet_resume=False) -> TaskResult:
+    """Run the trials a run still lacks, write them to the run directory, score them (and
+    the oracle rows, which the run directory keeps in the summary only)."""
     from beliefplan import rundir
 
     order = {s: i for i, s in enumerate(run.names)}
@@ -748,7 +929,7 @@ def _execute(run: _Run, *, workers, backend, progress, out=None, resume=None) ->
             log = rundir.TrialLog.open(resume)
             done = log.load(repair=True)
             _check_records(done, run, log)
-            if progress:
+            if progress and not quiet_resume:
                 tqdm.write(f"resuming {resume}: {len(done)} of {run.n * len(run.names)} "
                            "trials done", file=sys.stderr)
         elif out is not None:
@@ -761,20 +942,26 @@ def _execute(run: _Run, *, workers, backend, progress, out=None, resume=None) ->
         have = {(r.strategy, r.index) for r in done}
         jobs = [(s, t, run.seed) for t in run.trial_list for s in run.names
                 if (s, t.index) not in have]
-        records = list(done)
-        bar = tqdm(total=run.n * len(run.names), initial=len(done),
-                   desc=f"{run.spec.name} trials", unit="trial", disable=not progress)
+        if run.oracle:
+            jobs += [(_ORACLE, t, run.seed) for t in run.trial_list]
+        records, oracle_rows = list(done), []
+        total = run.n * (len(run.names) + run.oracle)
+        label = f"seed {run.seed}"
+        bar = tqdm(total=total, initial=len(done),
+                   desc=f"{run.spec.name} trials {label}".strip(), unit="trial",
+                   disable=not progress)
         try:
             ctx_args = (run.models.kitchen_seed, run.models.perceiver, run.prior_belief,
                         run.table, run.planners, run.steps, run.spec.no_task_action,
-                        run.faults)
+                        run.faults, run.best_table)
             job_fn = _run_job if log is None else _run_job_line
             for item in _map_jobs(job_fn, jobs, ctx_args, workers, backend):
-                if log is None:
-                    records.append(item)
+                rec, line = (item, None) if log is None else item
+                if isinstance(rec, dict):
+                    oracle_rows.append(rec)
                 else:
-                    rec, line = item
-                    log.append(line)  # flushed and synced: it survives a kill from here on
+                    if line is not None:
+                        log.append(line)  # flushed and synced: it survives a kill from here
                     records.append(rec)
                 bar.update()
         finally:
@@ -788,7 +975,10 @@ def _execute(run: _Run, *, workers, backend, progress, out=None, resume=None) ->
                             no_task_action=run.spec.no_task_action, strategies=run.names,
                             records=by_strategy,
                             subgoals=tuple(s for s in run.table.subgoals if s in present),
-                            rewards=run.table.name)
+                            rewards=run.table.name,
+                            oracle=(tuple(sorted(oracle_rows, key=lambda r: r["trial"]))
+                                    if run.oracle else None),
+                            unseen=tuple(run.unseen))
         if log is not None:
             log.write_summary(result.to_dict())
         return result

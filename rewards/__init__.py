@@ -36,6 +36,8 @@ A UTF-8 JSON object::
 - ``interpolation`` (optional): ``k`` (integer >= 1, nearest prototypes used; values above
   K use all; ties with the k-th nearest are included) and ``power`` (number > 0, the
   inverse-distance exponent). Defaults: k = 3, power = 2.
+- ``learned_from`` (optional): the categories whose outcomes a learned table was fitted on
+  (:mod:`beliefplan.rewards.learned`); a run that holds one of them out refuses the table.
 - Comments: keys named ``"notes"`` or starting with ``"_"`` are ignored anywhere (a table's
   and an action's ``notes`` are kept and written back by :meth:`RewardTable.save`). Any other
   unknown key, a duplicate key, a non-finite number (``NaN``, ``Infinity``) or a missing field
@@ -43,11 +45,13 @@ A UTF-8 JSON object::
   file and the dotted field path, e.g. ``actions.cut_saw.rewards``; a JSON syntax error names
   the line.
 
-The built-in ``expert`` table (``expert.json``) covers the 12 catalog categories (prototypes =
-the catalog's expert labels) and 14 actions: the info actions ``pierce``, ``split``, ``bend``,
-``cut`` and the task actions ``cut_knife_fork``, ``cut_saw``, ``cut_knife_gripper``
-(subgoal ``cut``), ``split_forks``, ``split_hands``, ``split_knife_lever`` (``split``),
-``flip_spatula``, ``flip_gripper`` (``flip``), ``move_spatula``, ``move_gripper`` (``move``).
+The built-in ``expert`` table (``expert.json``) covers the 11 training categories
+(prototypes = the catalog's expert labels; tofu, never seen in training, has no column, as
+the paper's experts labelled the training categories only) and 14 actions: the info
+actions ``pierce``, ``split``, ``bend``, ``cut`` and the task actions ``cut_knife_fork``,
+``cut_saw``, ``cut_knife_gripper`` (subgoal ``cut``), ``split_forks``, ``split_hands``,
+``split_knife_lever`` (``split``), ``flip_spatula``, ``flip_gripper`` (``flip``),
+``move_spatula``, ``move_gripper`` (``move``).
 Each action's ``notes`` give the food-handling reasoning behind its numbers.
 """
 

@@ -24,7 +24,7 @@ DEFAULT_POWER = 2.0
 # dividing by zero and makes r(P[i]) == R[:, i] bit for bit.
 _EXACT_ATOL = 1e-12
 
-_TOP_KEYS = ("name", "categories", "actions", "interpolation")
+_TOP_KEYS = ("name", "categories", "actions", "interpolation", "learned_from")
 _ACTION_KEYS = ("kind", "subgoal", "rewards")
 _INTERP_KEYS = ("k", "power")
 
@@ -143,7 +143,12 @@ def _parse(raw, source: str) -> dict:
     power = c.number(interp.get("power", DEFAULT_POWER), "interpolation.power")
     if power <= 0:
         c.fail("interpolation.power", f"expected a number > 0, got {power}")
+    learned = raw.get("learned_from")
+    if learned is not None and (not isinstance(learned, list)
+                                or not all(isinstance(x, str) for x in learned)):
+        c.fail("learned_from", f"expected a list of category names, got {json.dumps(learned)}")
     return dict(name=name, categories=categories, prototypes=protos, actions=actions,
                 kinds=kinds, subgoals=subgoals, rewards=rows, k=min(k, len(categories)),
                 power=power, notes=notes,
-                table_notes=raw["notes"] if isinstance(raw.get("notes"), str) else None)
+                table_notes=raw["notes"] if isinstance(raw.get("notes"), str) else None,
+                learned_from=learned)

@@ -78,6 +78,8 @@ class RewardTable:
         Per-action explanations, kept for :meth:`save`.
     table_notes : str, optional
         A note on the whole table.
+    learned_from : sequence of str, optional
+        The categories whose outcomes a learned table was fitted on (None: not learned).
 
     Attributes
     ----------
@@ -93,10 +95,12 @@ class RewardTable:
     """
 
     __slots__ = ("_a_index", "_c_index", "action_subgoals", "actions", "categories",
-                 "k", "kinds", "name", "notes", "power", "prototypes", "rewards", "table_notes")
+                 "k", "kinds", "learned_from", "name", "notes", "power", "prototypes",
+                 "rewards", "table_notes")
 
     def __init__(self, name, categories, prototypes, actions, kinds, subgoals, rewards, *,
-                 k=DEFAULT_K, power=DEFAULT_POWER, notes=None, table_notes=None):
+                 k=DEFAULT_K, power=DEFAULT_POWER, notes=None, table_notes=None,
+                 learned_from=None):
         set_ = object.__setattr__
         cats = tuple(str(c) for c in categories)
         acts = tuple(str(a) for a in actions)
@@ -151,6 +155,8 @@ class RewardTable:
         set_(self, "notes", MappingProxyType({a: str(n) for a, n in (notes or {}).items()
                                               if a in acts}))
         set_(self, "table_notes", table_notes)
+        set_(self, "learned_from", None if learned_from is None
+             else tuple(str(c) for c in learned_from))
         set_(self, "_a_index", MappingProxyType({a: i for i, a in enumerate(acts)}))
         set_(self, "_c_index", MappingProxyType({c: i for i, c in enumerate(cats)}))
 
@@ -264,6 +270,8 @@ class RewardTable:
                              for c, p in zip(self.categories, self.prototypes, strict=True)}
         out["actions"] = actions
         out["interpolation"] = {"k": self.k, "power": self.power}
+        if self.learned_from is not None:
+            out["learned_from"] = list(self.learned_from)
         return out
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -465,7 +473,40 @@ class RewardTable:
             raise InvalidInputError(f"rewards for {action!r} must be finite")
         return RewardTable(self.name, self.categories, self.prototypes, self.actions,
                            self.kinds, self.action_subgoals, new, k=self.k, power=self.power,
-                           notes=self.notes, table_notes=self.table_notes)
+                           notes=self.notes, table_notes=self.table_notes,
+                           learned_from=self.learned_from)
+
+    def without_categories(self, names) -> RewardTable:
+        """A copy without some categories' prototypes and reward columns.
+
+        Parameters
+        ----------
+        names : iterable of str
+            Categories to drop; names the table lacks are ignored (a held-out category may
+            be one it never had).
+
+        Returns
+        -------
+        RewardTable
+            ``self`` when nothing is dropped.
+
+        Raises
+        ------
+        InvalidInputError
+            When no category would remain.
+        """
+        drop = set(names)
+        keep = [j for j, c in enumerate(self.categories) if c not in drop]
+        if len(keep) == len(self.categories):
+            return self
+        if not keep:
+            raise InvalidInputError(f"reward table {self.name!r}: dropping "
+                                    f"{', '.join(sorted(drop))} leaves no category")
+        return RewardTable(self.name, tuple(self.categories[j] for j in keep),
+                           self.prototypes[keep], self.actions, self.kinds,
+                           self.action_subgoals, self.rewards[:, keep], k=self.k,
+                           power=self.power, notes=self.notes, table_notes=self.table_notes,
+                           learned_from=self.learned_from)
 
 
 def _rebuild(data: dict) -> RewardTable:

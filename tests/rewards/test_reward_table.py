@@ -152,7 +152,9 @@ def test_rewards_within_table_range(y, a):
 
 # --------------------------------------------------------------------------- the expert
 def test_expert_covers_catalog_and_actions(expert):
-    assert expert.categories == category_names()
+    # the experts labelled the training categories only: tofu, never seen, has no column
+    assert expert.categories == category_names(include_unseen=False)
+    assert "tofu" not in expert.categories
     np.testing.assert_array_equal(expert.prototypes, label_matrix(expert.categories))
     assert expert.info_actions == INFO
     assert expert.subgoals == tuple(SUBGOAL_ACTIONS)
@@ -177,8 +179,6 @@ def test_expert_subgoals_have_clear_best_and_worst(expert):
     ("soft_bun", "cut", "cut_saw", "cut_knife_fork"),
     ("apple", "cut", "cut_knife_fork", None),
     ("cucumber", "cut", "cut_knife_fork", None),
-    ("tofu", "flip", "flip_spatula", "flip_gripper"),
-    ("tofu", "cut", "cut_knife_fork", "cut_knife_gripper"),
     ("cream_cheese", "flip", None, "flip_spatula"),
     ("cream_cheese", "move", None, "move_spatula"),
     ("peeled_banana", "flip", None, "flip_gripper"),
@@ -210,7 +210,7 @@ def test_expert_info_rewards_make_an_unsure_robot_look_first(expert):
         assert np.all(best[feasible] > expert.rewards[info].max(0)[feasible]), s
     # probes that damage an object are worth less on it
     for action, damaged in (("pierce", "tomato"), ("pierce", "apple"), ("bend", "apple"),
-                            ("split", "tofu")):
+                            ("split", "cream_cheese")):
         row = expert.rewards[expert.action_index(action)]
         assert row[expert.category_index(damaged)] < np.median(row)
 
@@ -232,10 +232,10 @@ def _broken(expert_dict, edit):
     (lambda d: d["actions"]["pierce"].update(subgoal="cut"), "actions.pierce.subgoal", "null"),
     (lambda d: d["actions"]["move_gripper"]["rewards"].update(pizza=0.1),
      "actions.move_gripper.rewards", "pizza"),
-    (lambda d: d["actions"]["move_gripper"]["rewards"].update(tofu="high"),
-     "actions.move_gripper.rewards.tofu", "number"),
-    (lambda d: d["actions"]["move_gripper"]["rewards"].update(tofu=True),
-     "actions.move_gripper.rewards.tofu", "number"),
+    (lambda d: d["actions"]["move_gripper"]["rewards"].update(bread="high"),
+     "actions.move_gripper.rewards.bread", "number"),
+    (lambda d: d["actions"]["move_gripper"]["rewards"].update(bread=True),
+     "actions.move_gripper.rewards.bread", "number"),
     (lambda d: d["actions"]["cut"].pop("rewards"), "actions.cut", "rewards"),
     (lambda d: d["actions"]["cut"].update(reward={}), "actions.cut", "reward"),
     (lambda d: d.pop("categories"), None, "categories"),

@@ -1,0 +1,316 @@
+"""The kitchen's outcome matrix, and reward tables learned from it.
+
+:func:`collect_outcomes` executes every task action on fresh copies of the data set's
+training instances (a few per category, in parallel, cached next to the data set), so the
+kitchen's own verdicts are in the open: :meth:`Outcomes.matrix` gives, per category and task
+action, the success rate over instances and the commonest physical reason of failure.
+:func:`learn_rewards` fits an outcome model of each task action over property space on
+those executions (:func:`beliefplan.rewards.learned.learn_table`) and returns a reward table
+that needs no expert: built only from training categories, never from a held-out or unseen
+one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing as mp
+import os
+import re
+import warnings
+from collections import Counter
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from beliefplan import __version__
+from beliefplan.errors import CacheError, InvalidInputError
+
+__all__ = ["DEFAULT_PER_CATEGORY", "Outcomes", "collect_outcomes", "learn_rewards"]
+
+#: Training instances per category whose task-action outcomes are collected by default.
+DEFAULT_PER_CATEGORY = 8
+FORMAT = 1
+
+
+@dataclass(frozen=True)
+class Outcomes:
+    """Every task action executed on fresh copies of training instances.
+
+    Attributes
+    ----------
+    instance_ids : numpy.ndarray of int, shape (n,)
+        The data set's instance ids.
+    categories : numpy.ndarray of str, shape (n,)
+    properties : numpy.ndarray, shape (n, 6)
+        Each instance's true properties.
+    actions : tuple of str, length A
+        The kitchen's task actions.
+    subgoals : tuple of str, length A
+        The subgoal each action serves.
+    success : numpy.ndarray of bool, shape (n, A)
+    reasons : tuple of tuple of str
+        The kitchen's reason per instance and action, shape (n, A).
+    """
+
+    instance_ids: np.ndarray
+    categories: np.ndarray
+    properties: np.ndarray
+    actions: tuple
+    subgoals: tuple
+    success: np.ndarray
+    reasons: tuple
+
+    def without(self, categories) -> Outcomes:
+        """The executions on instances of other categories than ``categories``."""
+        keep = ~np.isin(self.categories, list(categories))
+        idx = np.flatnonzero(keep)
+        return Outcomes(self.instance_ids[idx], self.categories[idx], self.properties[idx],
+                        self.actions, self.subgoals, self.success[idx],
+                        tuple(self.reasons[i] for i in idx))
+
+    def matrix(self) -> dict:
+        """Per category and task action: success rate, count and commonest failure.
+
+        Returns
+        -------
+        dict
+            ``{category: {action: {"n", "success_rate", "commonest_failure",
+            "failure_share"}}}``; ``commonest_failure`` is the kitchen's reason with its
+            figures masked (``#``), None when the action never failed there, and
+            ``failure_share`` the share of the failures it accounts for.
+        """
+        out = {}
+        for c in dict.fromkeys(self.categories.tolist()):
+            rows = np.flatnonzero(self.categories == c)
+            out[c] = {}
+            for j, a in enumerate(self.actions):
+                ok = self.success[rows, j]
+                fails = Counter(_mask(self.reasons[i][j]) for i in rows if not self.success[i, j])
+                top = fails.most_common(1)
+                out[c][a] = {"n": int(len(rows)), "success_rate": float(ok.mean()),
+                             "commonest_failure": top[0][0] if top else None,
+                             "failure_share": (top[0][1] / sum(fails.values())) if top else 0.0}
+        return out
+
+    def format_matrix(self) -> str:
+        """The matrix as a text table (percent), then each cell's commonest failure."""
+        m = self.matrix()
+        cats = list(m)
+        w = max(len(c) for c in cats)
+        head = f"{'category':<{w}}  " + "  ".join(f"{a:>17}" for a in self.actions)
+        lines = ["success rate of each task action over training instances (fresh copies)",
+                 head]
+        for c in cats:
+            lines.append(f"{c:<{w}}  " + "  ".join(
+                f"{100 * m[c][a]['success_rate']:>16.0f}%" for a in self.actions))
+        lines.append("")
+        lines.append("commonest failure per category and action (share of its failures):")
+        for c in cats:
+            for a in self.actions:
+                cell = m[c][a]
+                if cell["commonest_failure"] is not None:
+                    lines.append(f"  {c} / {a} ({100 * cell['success_rate']:.0f} % ok): "
+                                 f"{cell['commonest_failure']} "
+                                 f"({100 * cell['failure_share']:.0f} %)")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        return {"format": FORMAT, "instance_ids": self.instance_ids.tolist(),
+                "categories": self.categories.tolist(),
+                "properties": self.properties.tolist(), "actions": list(self.actions),
+                "subgoals": list(self.subgoals), "success": self.success.tolist(),
+                "reasons": [list(r) for r in self.reasons]}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Outcomes:
+        return cls(np.array(data["instance_ids"], dtype=int), np.array(data["categories"]),
+                   np.array(data["properties"], dtype=float), tuple(data["actions"]),
+                   tuple(data["subgoals"]), np.array(data["success"], dtype=bool),
+                   tuple(tuple(r) for r in data["reasons"]))
+
+
+def _mask(reason: str) -> str:
+    """A reason without its figures, so that failures of one kind count together."""
+    return re.sub(r"[-+]?\d+(\.\d+)?(e[-+]?\d+)?", "#", reason)
+
+
+# ------------------------------------------------------------------------------ collect
+_KITCHEN = None
+
+
+def _init(seed: int) -> None:
+    global _KITCHEN
+    from beliefplan.sim import Kitchen
+
+    _KITCHEN = Kitchen(seed=seed)
+
+
+def _execute_all(job) -> tuple:
+    """Every task action on its own fresh copy of one instance."""
+    instance_id, category, seed, actions = job
+    props, ok, why = None, [], []
+    for a in actions:
+        obj = _KITCHEN.sample_object(category, rng=np.random.default_rng(seed))
+        obj.instance_id = instance_id
+        props = obj.properties.copy()
+        out = _KITCHEN.execute(obj, a)
+        ok.append(bool(out.success))
+        why.append(str(out.reason))
+    return instance_id, category, props, ok, why
+
+
+def _key(cfg, per_category: int) -> str:
+    # the data set's key covers the simulator but not the task actions' module
+    digest = hashlib.sha256()
+    root = resources.files("beliefplan.sim")
+    for name in ("manipulation.py", "kitchen.py", "material.py"):
+        digest.update(root.joinpath(name).read_bytes())
+    blob = json.dumps({"dataset": cfg.key(), "per_category": per_category,
+                       "version": __version__, "format": FORMAT,
+                       "code": digest.hexdigest()}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
+                     workers: int | None = None, cache_dir: str | os.PathLike | None = None,
+                     progress: bool = True) -> Outcomes:
+    """Execute every task action on fresh copies of training instances (cached).
+
+    Parameters
+    ----------
+    dataset : DatasetConfig, optional
+        Whose training instances are used (default: the paper-sized data set); the kitchen
+        has its seed, as in the trials.
+    per_category : int
+        Training instances per category (>= 1; the first ones by instance id; fewer when a
+        category has fewer).
+    workers : int, optional
+        Processes (default: all cores); the result does not depend on it.
+    cache_dir : path, optional
+        Default: :func:`beliefplan.dataset.default_cache_dir`.
+    progress : bool
+
+    Returns
+    -------
+    Outcomes
+        Over every training category of the data set (no unseen one).
+    """
+    from beliefplan.dataset import DatasetConfig, default_cache_dir, instances
+    from beliefplan.sim.manipulation import TASK_ACTIONS
+
+    if isinstance(per_category, bool) or not isinstance(per_category, int) or per_category < 1:
+        raise InvalidInputError(f"per_category must be an integer >= 1; got {per_category!r}")
+    cfg = (dataset or DatasetConfig()).resolved()
+    path = Path(cache_dir or default_cache_dir()) / f"outcomes-{_key(cfg, per_category)}.json"
+    if path.exists():
+        try:
+            return _load(path)
+        except CacheError as exc:
+            warnings.warn(f"{exc}; collecting again", stacklevel=2)
+    actions = tuple(TASK_ACTIONS)
+    taken: Counter = Counter()
+    jobs = []
+    for inst in instances(cfg):
+        if inst.train and taken[inst.category] < per_category:
+            taken[inst.category] += 1
+            jobs.append((inst.instance_id, inst.category, inst.seed, actions))
+    n_workers = max(1, min((os.cpu_count() or 1) if workers is None else int(workers),
+                           len(jobs)))
+    bar = tqdm(total=len(jobs), desc="task actions", unit="instance", disable=not progress)
+    rows = []
+    if n_workers == 1:
+        global _KITCHEN
+        _init(cfg.seed)
+        try:
+            for job in jobs:
+                rows.append(_execute_all(job))
+                bar.update()
+        finally:
+            _KITCHEN.close()
+            _KITCHEN = None
+    else:
+        method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+        with mp.get_context(method).Pool(n_workers, initializer=_init,
+                                         initargs=(cfg.seed,)) as pool:
+            for row in pool.imap(_execute_all, jobs):  # in job order: deterministic
+                rows.append(row)
+                bar.update()
+    bar.close()
+    ids, cats, props, ok, why = zip(*rows, strict=True)
+    out = Outcomes(np.array(ids, dtype=int), np.array(cats), np.array(props, dtype=float),
+                   actions, tuple(TASK_ACTIONS[a].subgoal for a in actions),
+                   np.array(ok, dtype=bool), tuple(tuple(w) for w in why))
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text(json.dumps(out.to_dict()), encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError as exc:
+        warnings.warn(f"could not cache the outcomes at {path}: {exc}", stacklevel=2)
+    return out
+
+
+def _load(path: Path) -> Outcomes:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if data.get("format") != FORMAT:
+            raise ValueError("another format")
+        return Outcomes.from_dict(data)
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise CacheError(f"cached outcomes {path} cannot be read ({exc})") from exc
+
+
+# -------------------------------------------------------------------------------- learn
+def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_CATEGORY,
+                  out: str | os.PathLike | None = None, name: str = "learned",
+                  workers: int | None = None, cache_dir: str | os.PathLike | None = None,
+                  progress: bool = True):
+    """A reward table learned from the kitchen's outcomes on training instances.
+
+    Parameters
+    ----------
+    unseen : str or sequence of str, optional
+        Training categories to hold out (:func:`beliefplan.models.check_unseen`): their
+        executions are not used and they get no column, as the catalog's unseen ones.
+    dataset, per_category, workers, cache_dir, progress
+        As :func:`collect_outcomes`.
+    out : path, optional
+        Also write the table there (JSON that ``--rewards`` accepts).
+    name : str
+        The table's name.
+
+    Returns
+    -------
+    RewardTable
+        Prototypes: the remaining training categories' catalog labels; task rewards from
+        each action's outcome model (:func:`beliefplan.rewards.learned.learn_table`).
+    """
+    from beliefplan.models import check_unseen
+    from beliefplan.rewards.learned import learn_table
+    from beliefplan.sim.actions import INFO_ACTIONS
+    from beliefplan.sim.food.catalog import get_category
+
+    held = check_unseen(unseen)
+    if out is not None:
+        target = Path(out)
+        if target.is_dir() or not target.parent.is_dir():
+            raise InvalidInputError(f"out {target}: need a file path in an existing directory")
+    outcomes = collect_outcomes(dataset, per_category=per_category, workers=workers,
+                                cache_dir=cache_dir, progress=progress).without(held)
+    cats = tuple(dict.fromkeys(outcomes.categories.tolist()))
+    table = learn_table(outcomes.properties, outcomes.success, outcomes.actions,
+                        outcomes.subgoals, INFO_ACTIONS,
+                        np.array([get_category(c).label for c in cats]), cats, name=name,
+                        learned_from=cats,
+                        notes=(f"Learned from the kitchen's outcomes: every task action "
+                               f"executed on {per_category} training instances per category "
+                               f"({len(outcomes.categories)} in all)"
+                               + (f", holding out {', '.join(held)}" if held else "")
+                               + "; no expert judgement."))
+    if out is not None:
+        table.save(out)
+    return table

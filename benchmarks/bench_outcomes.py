@@ -1,0 +1,60 @@
+"""The kitchen's outcome matrix: every task action on fresh copies of training instances.
+
+For each training category and task action, the success rate over instances and the
+commonest physical reason of failure (the kitchen's own words, figures masked), from
+:func:`beliefplan.outcomes.collect_outcomes` (cached next to the data set; the learned
+reward table of ``beliefplan learn-rewards`` is fitted on the same executions). Also prints,
+per subgoal, how many of its task actions succeed on a category's instances on average: the
+share a Random planner that acts at once would reach there.
+
+    python benchmarks/bench_outcomes.py [--per-category 8] [--workers 2] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from beliefplan.outcomes import DEFAULT_PER_CATEGORY, collect_outcomes
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--per-category", type=int, default=DEFAULT_PER_CATEGORY)
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    out = collect_outcomes(per_category=args.per_category, workers=args.workers,
+                           progress=not args.json)
+    seconds = time.perf_counter() - t0
+    m = out.matrix()
+    # a blind pick among a subgoal's task actions: the mean of their success rates
+    blind = {}
+    for c in m:
+        blind[c] = {}
+        for sg in dict.fromkeys(out.subgoals):
+            acts = [a for a, s in zip(out.actions, out.subgoals, strict=True) if s == sg]
+            blind[c][sg] = float(np.mean([m[c][a]["success_rate"] for a in acts]))
+    overall = float(np.mean([v for row in blind.values() for v in row.values()]))
+    if args.json:
+        print(json.dumps({"matrix": m, "blind_success": blind, "blind_success_mean": overall,
+                          "instances": int(len(out.categories)), "seconds": seconds}))
+        return
+    print(out.format_matrix())
+    print()
+    print("a blind pick among the subgoal's task actions succeeds (mean over its actions):")
+    sgs = list(dict.fromkeys(out.subgoals))
+    print(f"{'category':<14}" + "".join(f"{s:>8}" for s in sgs))
+    for c, row in blind.items():
+        print(f"{c:<14}" + "".join(f"{100 * row[s]:>7.0f}%" for s in sgs))
+    print(f"mean over categories and subgoals: {100 * overall:.1f} %")
+    print(f"({len(out.categories)} instances x {len(out.actions)} actions, {seconds:.1f} s "
+          "including the cache)")
+
+
+if __name__ == "__main__":
+    main()

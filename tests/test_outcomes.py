@@ -1,0 +1,100 @@
+"""The kitchen's outcome matrix and learn-rewards, on a few training instances."""
+
+import json
+
+import numpy as np
+import pytest
+
+from beliefplan.cli import main
+from beliefplan.dataset import DatasetConfig
+from beliefplan.errors import InvalidInputError
+from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
+from beliefplan.outcomes import collect_outcomes, learn_rewards
+from beliefplan.rewards import RewardTable
+from beliefplan.runner import run_task
+from beliefplan.sim.food.catalog import category_names
+
+SMALL = DatasetConfig(n_probes=120, n_instances=60, seed=2)
+FIT = {**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1]}
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("cache")
+
+
+@pytest.fixture(scope="module")
+def outcomes(cache):
+    return collect_outcomes(SMALL, per_category=2, workers=2, cache_dir=cache,
+                            progress=False)
+
+
+def test_matrix_covers_every_training_category_and_task_action(outcomes, cache):
+    train = category_names(include_unseen=False)
+    assert set(outcomes.categories) == set(train) and len(outcomes.categories) == 22
+    m = outcomes.matrix()
+    for c in train:
+        assert set(m[c]) == set(outcomes.actions) and len(outcomes.actions) == 10
+        for cell in m[c].values():
+            assert cell["n"] == 2 and cell["success_rate"] in (0.0, 0.5, 1.0)
+            assert (cell["commonest_failure"] is None) == (cell["success_rate"] == 1.0)
+    # the kitchen's physics, as the expert table's notes say: a tomato rolls off a spatula,
+    # a gripper cannot tear an apple apart, a knife pushed straight down squashes bread
+    assert m["tomato"]["flip_spatula"]["success_rate"] == 0.0
+    assert "rolls off" in m["tomato"]["flip_spatula"]["commonest_failure"]
+    assert m["apple"]["split_hands"]["success_rate"] == 0.0
+    assert m["bread"]["cut_knife_fork"]["success_rate"] == 0.0
+    assert "#" in m["tomato"]["flip_spatula"]["commonest_failure"]  # figures masked
+    # cached: the same executions again, without the kitchen
+    again = collect_outcomes(SMALL, per_category=2, workers=1, cache_dir=cache,
+                             progress=False)
+    assert np.array_equal(again.success, outcomes.success)
+    assert again.reasons == outcomes.reasons
+    assert "commonest failure" in outcomes.format_matrix()
+
+
+def test_learned_table_runs_and_respects_held_out_categories(outcomes, cache, tmp_path):
+    path = tmp_path / "learned.json"
+    table = learn_rewards(dataset=SMALL, per_category=2, out=path, cache_dir=cache,
+                          progress=False)
+    assert RewardTable.load(path).to_dict() == table.to_dict()
+    assert set(table.categories) == set(category_names(include_unseen=False))
+    m = outcomes.matrix()
+    # the model follows the kitchen: where an action failed on both instances its reward
+    # on that category is negative, where it worked on both positive -- bar a few cells
+    # the smooth model carries over from a close neighbour (peeled banana near banana)
+    agree, cells = 0, 0
+    for c in table.categories:
+        for a in outcomes.actions:
+            r = table.rewards[table.action_index(a), table.category_index(c)]
+            rate = m[c][a]["success_rate"]
+            if rate in (0.0, 1.0):
+                cells += 1
+                agree += (r > 0) == (rate == 1.0)
+    assert cells >= 90 and agree / cells >= 0.9, (agree, cells)
+    held = learn_rewards(dataset=SMALL, per_category=2, unseen=["bread"], cache_dir=cache,
+                         progress=False)
+    assert "bread" not in held.categories and "bread" not in held.learned_from
+    # a run that holds bread out refuses a table learned from bread's outcomes ...
+    with pytest.raises(InvalidInputError, match="learned from the outcomes of bread"):
+        run_task("salad", trials=2, rewards=path, unseen=["bread"], dataset=SMALL,
+                 perception=FIT, cache_dir=cache, workers=2, progress=False)
+    # ... and runs with one learned without it
+    held_path = held.save(tmp_path / "held.json")
+    res = run_task("salad", trials=3, strategies=["greedy"], rewards=held_path,
+                   unseen=["bread"], dataset=SMALL, perception=FIT, cache_dir=cache,
+                   workers=2, progress=False)
+    assert res.unseen == ("bread",) and res.counts("greedy")["trials"] == 3
+
+
+def test_cli_learn_rewards_writes_a_table(outcomes, cache, tmp_path, capsys, monkeypatch):
+    # the CLI learns on the default data set's instances; point it at SMALL's cache entry
+    import beliefplan.outcomes as oc
+
+    monkeypatch.setattr(oc, "collect_outcomes", lambda *a, **k: outcomes)
+    out = tmp_path / "t.json"
+    assert main(["learn-rewards", "--out", str(out), "--unseen", "bread", "--json",
+                 "--cache-dir", str(cache)]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["unseen"] == ["bread"] and "bread" not in info["categories"]
+    assert RewardTable.load(out).learned_from == tuple(info["categories"])
