@@ -54,7 +54,9 @@ from beliefplan.rundir import (
     TRIALS_FILE,
     RunDirError,
     read_config,
+    read_seeds,
     read_trials,
+    seed_dir,
 )
 
 __all__ = [
@@ -320,6 +322,10 @@ def load_run(path: str | Path) -> RunDirectory:
         its last. The message names the file and the field or line.
     """
     root = Path(path)
+    seeds = read_seeds(root)
+    if seeds is not None and not (root / CONFIG_FILE).exists():
+        raise RunDirError(str(root), None, f"is a multi-seed run (seeds {seeds}); report one "
+                          f"seed's run directory inside it, e.g. {seed_dir(root, seeds[0])}")
     cfg = read_config(root)
     k = _check_config(cfg, root / CONFIG_FILE)
     records, notes = _read_records(root, cfg, k)

@@ -445,7 +445,7 @@ class TaskResult:
                 "any_action_rate": anyw / n if n else 0.0,
                 "best_action_rate": best / n if n else 0.0}
 
-    def paired(self) -> list[dict]:
+    def paired(self, by_task_action: bool = False) -> list[dict]:
         """Paired comparisons of every two strategies on the same trials.
 
         Common random numbers make the runs a paired design: trial ``i`` of a seed meets
@@ -454,22 +454,32 @@ class TaskResult:
         under ``b``, ``b_only`` the reverse; ``p_value`` is the exact McNemar test
         (:func:`mcnemar_p`) of success between them.
 
+        Parameters
+        ----------
+        by_task_action : bool
+            Count only successes the task action made (not those where a probe had left
+            the object in pieces, :data:`BY_PROBE_REASON`).
+
         Returns
         -------
         list of dict
             ``{"a", "b", "a_only", "b_only", "p_value"}``.
         """
+        def ok(r) -> bool:
+            return r.result == "success" and not (by_task_action
+                                                  and r.reason == BY_PROBE_REASON)
+
         out = []
         runs = self.runs or (self,)
         for i, a in enumerate(self.strategies):
             for b in self.strategies[i + 1:]:
                 a_only = b_only = 0
                 for run in runs:
-                    ok_b = {r.index: r.result == "success" for r in run.records[b]}
+                    ok_b = {r.index: ok(r) for r in run.records[b]}
                     for r in run.records[a]:
                         if r.index not in ok_b:
                             continue
-                        sa, sb = r.result == "success", ok_b[r.index]
+                        sa, sb = ok(r), ok_b[r.index]
                         a_only += sa and not sb
                         b_only += sb and not sa
                 out.append({"a": a, "b": b, "a_only": a_only, "b_only": b_only,
@@ -529,6 +539,8 @@ class TaskResult:
             ``"per_seed"`` (``{seed: success_rate}``), ``"per_category"``
             (:meth:`per_category`) and, with the oracle, ``"regret"`` (the oracle's
             ``any_action_rate`` minus the strategy's ``success_rate``).
+            ``"paired_by_task_action"`` is :meth:`paired` counting only the successes
+            the task action made.
         """
         out = {
             "task": self.task,
@@ -542,6 +554,7 @@ class TaskResult:
             "unseen": list(self.unseen),
             "strategies": {s: self.summary(s) for s in self.strategies},
             "paired": self.paired(),
+            "paired_by_task_action": self.paired(by_task_action=True),
         }
         o = self.oracle_rates()
         if o is not None:
@@ -600,6 +613,10 @@ class TaskResult:
         if any(made.values()):
             lines.append("successes a probe made (the object was in pieces before the task "
                          "action): " + ", ".join(f"{s} {k}" for s, k in made.items()))
+            if pairs:
+                lines.append("paired, successes the task action made: " + "; ".join(
+                    f"{p['a']} vs {p['b']}: {p['a_only']} / {p['b_only']}, p = "
+                    f"{_p_text(p['p_value'])}" for p in self.paired(by_task_action=True)))
         lines.append("")
         lines.append("per subgoal: success / failure / trials (cf. the paper's Table III)")
         cols = [*self.subgoals, "all"]

@@ -21,6 +21,11 @@ the configuration, one checksummed record per completed trial, the summary), and
 :func:`resume_run` continues an interrupted one with only the trials it lacks. Trials run in
 local worker processes or, with ``backend="ray"``, on Ray actors.
 
+With ``seeds``, the task runs once per seed and the trials are pooled (the evaluation
+protocol: :data:`EVALUATION_SEEDS`); with ``oracle`` (default) every trial also executes
+each task action of its subgoal on fresh copies of its object, for the clairvoyant bounds;
+``unseen`` holds training categories out of the models and the planners' table.
+
 Common random numbers: trial ``i`` meets the same object instance, and a probe at step
 ``s`` of trial ``i`` gets the same sensor-noise stream, whatever the strategy, so strategies
 differ only by their decisions. Every trial depends on ``(seed, i)`` alone: results do not

@@ -197,6 +197,12 @@ def test_seeds_pool_the_runs_each_seed_gives_alone(models, tmp_path):
     with pytest.raises(InvalidInputError):
         run_task("salad", seeds="0-1", out=out, **kw)
     assert resume_run(out, models=models, workers=2, progress=False).to_dict() == d
+    from beliefplan.report import load_run
+    from beliefplan.rundir import RunDirError
+
+    with pytest.raises(RunDirError, match="multi-seed run"):
+        load_run(out)
+    assert load_run(out / "seed1").config["seed"] == 1
 
 
 def test_seed_and_seeds_are_exclusive(models):

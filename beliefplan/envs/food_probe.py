@@ -106,8 +106,9 @@ class FoodProbeEnv(gym.Env):
         The subgoal of every episode (a name), or the subgoals to draw from uniformly per
         episode (a sequence). Default: every subgoal of the reward table.
     categories : sequence of str, optional
-        Food categories to draw the object from, uniformly per episode. Default: every
-        catalog category, tofu (never in the training data) included.
+        Food categories to draw the object from, uniformly per episode. Default: the
+        training categories (an agent trained here learns nothing of tofu, the unseen one;
+        name it to evaluate on it).
     rewards : str, path or RewardTable
         The reward table (default ``"expert"``).
     models : FittedModels, optional
@@ -185,8 +186,8 @@ class FoodProbeEnv(gym.Env):
         table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
         self.subgoals = _names(table.subgoals if subgoal is None else subgoal, "subgoal",
                                table.subgoals)
-        self.categories = _names(category_names() if categories is None else categories,
-                                 "food category", category_names())
+        self.categories = _names(category_names(include_unseen=False) if categories is None
+                                 else categories, "food category", category_names())
         inputs = _names(feature_inputs, "Table I input", tuple(INPUTS))
         self._channels = tuple(f"{FEATURE_ARM}.{code}.{comp}" for code in inputs
                                for comp in INPUTS[code])
