@@ -1,6 +1,7 @@
 """beliefplan: belief-space manipulation planning with haptic perception of deformable food."""
 
 from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
 
 from beliefplan.properties import PROPERTIES
 from beliefplan.recording import HapticRecording
@@ -12,13 +13,22 @@ except PackageNotFoundError:  # running from a source tree without an install
 
 # Gymnasium's "beliefplan/FoodProbe-v0", registered without importing gymnasium here
 # (see beliefplan.envs); nothing happens when gymnasium is not installed.
-from beliefplan.envs import _register_on_import
+from beliefplan.envs import register_on_import
 
-_register_on_import()
+register_on_import()
+
+# sim/, tasks/ and rewards/ sit beside this folder in a checkout (pyproject.toml maps them
+# into the package at install). Imported from the checkout root, where the source tree
+# shadows an installed copy, they are found there: the checkout root joins the search path
+# of beliefplan's subpackages.
+_ROOT = Path(__file__).resolve().parent.parent
+if not (Path(__file__).resolve().parent / "sim").is_dir() and all(
+        (_ROOT / name / "__init__.py").is_file() for name in ("sim", "tasks", "rewards")):
+    __path__.append(str(_ROOT))
 
 # The runner pulls in the simulator, scikit-learn and the planners; ``import beliefplan``
 # stays light by importing it on first use.
-_LAZY = {"run_task": "beliefplan.runner", "TaskResult": "beliefplan.runner"}
+_LAZY = {"run_task": "beliefplan.experiment.runner", "TaskResult": "beliefplan.experiment.runner"}
 
 
 def __getattr__(name: str):

@@ -9,24 +9,25 @@ import warnings
 from pathlib import Path
 
 from beliefplan.errors import BeliefplanError
-from beliefplan.models import BACKENDS
+from beliefplan.experiment.execution import EXECUTION_BACKENDS
+from beliefplan.experiment.models import PERCEPTION_BACKENDS
 
 
 def _perception(args: argparse.Namespace) -> int:
-    from beliefplan.dataset import DatasetConfig, load_or_generate
-    from beliefplan.models import LATENT_PROBES_PER_INSTANCE
+    from beliefplan.data.dataset import DatasetConfig, load_or_generate
+    from beliefplan.experiment.models import LATENT_PROBES_PER_INSTANCE
     from beliefplan.perception.evaluate import format_table, perception_table
 
     probes = args.probes
     if probes is None:  # the backend's default data set, for this many instances
-        probes = (DatasetConfig().n_probes if args.backend == "svr"
+        probes = (DatasetConfig().n_probes if args.perception == "svr"
                   else LATENT_PROBES_PER_INSTANCE * args.instances)
     cfg = DatasetConfig(n_probes=probes, n_instances=args.instances, seed=args.seed)
-    if args.backend != "svr":
+    if args.perception != "svr":
         return _latent_perception(args, cfg)
     quiet = args.json
     if args.no_cache:
-        from beliefplan.dataset import generate
+        from beliefplan.data.dataset import generate
 
         ds = generate(cfg, workers=args.workers, progress=not quiet)
     else:
@@ -47,12 +48,12 @@ def _perception(args: argparse.Namespace) -> int:
 
 def _latent_perception(args: argparse.Namespace, cfg) -> int:
     from beliefplan.errors import InvalidInputError
-    from beliefplan.latent_report import format_report, latent_report
+    from beliefplan.reporting.latent import format_report, latent_report
 
     if args.no_cache:
         raise InvalidInputError("--no-cache applies to the svr backend only (latent models are "
                      "trained once and cached)")
-    rep = latent_report(args.backend, dataset=cfg, cache_dir=args.cache_dir,
+    rep = latent_report(args.perception, dataset=cfg, cache_dir=args.cache_dir,
                         workers=args.workers, progress=not args.json)
     print(json.dumps(rep) if args.json else format_report(rep))
     return 0
@@ -62,11 +63,11 @@ def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from beliefplan.errors import InvalidInputError
-    from beliefplan.rundir import default_run_dir
-    from beliefplan.runner import resume_run, run_task
+    from beliefplan.experiment.rundir import default_run_dir
+    from beliefplan.experiment.runner import resume_run, run_task
 
     common = dict(workers=args.workers, progress=not args.json, cache_dir=args.cache_dir,
-                  backend=args.backend)
+                  backend=args.executor)
     if args.perception is not None:
         if args.resume is not None:
             raise InvalidInputError("--perception cannot change a recorded run; drop it "
@@ -115,7 +116,7 @@ def _seed_label(seeds: list[int]) -> str:
 def _seed_list(text: str | None) -> list[int] | None:
     """``--seeds``, checked here so that a bad value fails with one line naming it."""
     from beliefplan.errors import InvalidInputError
-    from beliefplan.runner import parse_seeds
+    from beliefplan.experiment.runner import parse_seeds
 
     if text is None:
         return None
@@ -129,7 +130,7 @@ def _seed_list(text: str | None) -> list[int] | None:
 def _category_list(text: str | None) -> list[str] | None:
     """``--unseen``, checked before any training."""
     from beliefplan.errors import InvalidInputError
-    from beliefplan.models import check_unseen
+    from beliefplan.experiment.models import check_unseen
 
     if text is None:
         return None
@@ -140,7 +141,7 @@ def _category_list(text: str | None) -> list[str] | None:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from beliefplan.report import write_report
+    from beliefplan.reporting.report import write_report
 
     rep = write_report(args.dir, args.out)
     print(f"wrote {rep.path} with {len(rep.figures)} figures "
@@ -151,8 +152,8 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _calibrate(args: argparse.Namespace) -> int:
-    from beliefplan.calibration import calibrate_rewards
     from beliefplan.errors import InvalidInputError
+    from beliefplan.experiment.calibration import calibrate_rewards
 
     out = Path(args.out)
     if out.is_dir() or not out.parent.is_dir():
@@ -175,10 +176,10 @@ def _calibrate(args: argparse.Namespace) -> int:
 
 
 def _learn_rewards(args: argparse.Namespace) -> int:
-    from beliefplan.outcomes import learn_rewards
+    from beliefplan.experiment.outcomes import learn_rewards
 
     unseen = _category_list(args.unseen)
-    from beliefplan.outcomes import DEFAULT_PER_CATEGORY
+    from beliefplan.experiment.outcomes import DEFAULT_PER_CATEGORY
 
     per = DEFAULT_PER_CATEGORY if args.per_category is None else args.per_category
     table = learn_rewards(unseen=unseen, per_category=per, out=args.out,
@@ -255,8 +256,11 @@ def build_parser() -> argparse.ArgumentParser:
              "property regression per action, kernel and feature set), the observations' "
              "ellipsoid coverage and the features the default model reads")
     perc.add_argument("--json", action="store_true", help="print the table as JSON only")
-    perc.add_argument("--backend", choices=BACKENDS, default="svr",
-                      help="svr: Table II of the nu-SVR (linear and RBF rows, several "
+    perc.add_argument("--perception", "--backend", dest="perception",
+                      choices=PERCEPTION_BACKENDS, default="svr",
+                      help="the perception backend, as under 'beliefplan run' (--backend: "
+                           "the older name). svr: Table II of the nu-SVR (linear and RBF "
+                           "rows, several "
                            "minutes); group-vae, latent-filter: the latent content's property "
                            "MSE, spread and ellipsoid coverage probe by probe (trains and "
                            "caches the model, minutes on the CPU)")
@@ -315,10 +319,12 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--resume", metavar="DIR", default=None,
                        help="continue the interrupted run in DIR (its config decides the "
                             "task and options; the summary equals an uninterrupted run's)")
-    run.add_argument("--perception", choices=BACKENDS, default=None,
+    run.add_argument("--perception", choices=PERCEPTION_BACKENDS, default=None,
                      help="perception backend (default: svr, the paper's nu-SVR)")
-    run.add_argument("--backend", choices=("local", "ray"), default="local",
-                     help="trials on local processes or on Ray (extra: beliefplan[ray])")
+    run.add_argument("--executor", "--backend", dest="executor", choices=EXECUTION_BACKENDS,
+                     default="local",
+                     help="trials on local processes or on Ray (extra: beliefplan[ray]); "
+                          "--backend: the older name")
     run.set_defaults(func=_run)
 
     rep = sub.add_parser(

@@ -1,6 +1,6 @@
 """Active probes: expected entropy reduction at the default parameters vs the CEM's choice.
 
-For each information action, runs :func:`beliefplan.active.choose_probe_parameters`
+For each information action, runs :func:`beliefplan.planning.active.choose_probe_parameters`
 on the prior belief of the full cached models (``fit_models()`` defaults; set
 ``BELIEFPLAN_CACHE`` to reuse a cache) and prints the expected entropy reduction (nats) of
 the default parameters and of the chosen ones within the search (same objects, same noise),
@@ -20,9 +20,9 @@ import time
 
 import numpy as np
 
-from beliefplan.active import choose_probe_parameters, probe_diagnostics
 from beliefplan.belief import MixtureBelief
-from beliefplan.runner import fit_models
+from beliefplan.experiment.runner import fit_models
+from beliefplan.planning.active import choose_probe_parameters, probe_diagnostics
 from beliefplan.sim import INFO_ACTIONS, Kitchen
 
 

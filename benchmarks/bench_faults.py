@@ -24,9 +24,9 @@ import time
 
 import numpy as np
 
-from beliefplan.dataset import DatasetConfig
-from beliefplan.models import LINEAR_SVR_SETTINGS
-from beliefplan.runner import DEFAULT_STRATEGIES, fit_models, run_task, wilson_interval
+from beliefplan.data.dataset import DatasetConfig
+from beliefplan.experiment.models import LINEAR_SVR_SETTINGS
+from beliefplan.experiment.runner import DEFAULT_STRATEGIES, fit_models, run_task, wilson_interval
 from beliefplan.sim.faults import Faults
 
 SMALL = DatasetConfig(n_probes=120, n_instances=60, seed=2)

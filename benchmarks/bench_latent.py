@@ -19,8 +19,8 @@ import time
 import numpy as np
 import torch
 
-from beliefplan.dataset import load_or_generate
-from beliefplan.models import default_dataset
+from beliefplan.data.dataset import load_or_generate
+from beliefplan.experiment.models import default_dataset
 from beliefplan.perception.latent import GroupVAEPerceiver, LatentFilterPerceiver
 from beliefplan.perception.nets import seeded
 from beliefplan.perception.signals import SignalShaper

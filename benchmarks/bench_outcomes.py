@@ -2,7 +2,7 @@
 
 For each training category and task action, the success rate over instances and the
 commonest physical reason of failure (the kitchen's own words, figures masked), from
-:func:`beliefplan.outcomes.collect_outcomes` (cached next to the data set; the learned
+:func:`beliefplan.experiment.outcomes.collect_outcomes` (cached next to the data set; the learned
 reward table of ``beliefplan learn-rewards`` is fitted on the same executions). Also prints,
 per subgoal, how many of its task actions succeed on a category's instances on average: the
 share a Random planner that acts at once would reach there, and for each reward table named
@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from beliefplan.outcomes import DEFAULT_PER_CATEGORY, collect_outcomes
+from beliefplan.experiment.outcomes import DEFAULT_PER_CATEGORY, collect_outcomes
 from beliefplan.rewards import RewardTable
 from beliefplan.sim.food.catalog import get_category
 

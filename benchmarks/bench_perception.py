@@ -23,10 +23,10 @@ import time
 
 import numpy as np
 
-from beliefplan.dataset import DatasetConfig, load_or_generate
-from beliefplan.features import recording_features
+from beliefplan.data.dataset import DatasetConfig, load_or_generate
 from beliefplan.perception import SVRPerceiver
 from beliefplan.perception.evaluate import format_table, nrmse, perception_table
+from beliefplan.perception.features import recording_features
 from beliefplan.recording import HapticRecording
 from beliefplan.sim.food.catalog import category_names, label_matrix
 
@@ -73,7 +73,7 @@ def main() -> None:
 
 def speed(train, test, workers: int) -> None:
     """Fit seconds of the default and the linear perceiver; median observe in ms."""
-    from beliefplan.models import LINEAR_SVR_SETTINGS
+    from beliefplan.experiment.models import LINEAR_SVR_SETTINGS
 
     fits = {}
     for name, kw in (("default (rbf)", {}), ("linear", LINEAR_SVR_SETTINGS)):

@@ -79,7 +79,7 @@ def main() -> None:
           f"(max {max(all_ratios):.2f}; target <= 2)")
     kitchen.close()
     if args.dataset:
-        from beliefplan.dataset import DatasetConfig, generate
+        from beliefplan.data.dataset import DatasetConfig, generate
 
         with tempfile.TemporaryDirectory():
             t0 = time.perf_counter()

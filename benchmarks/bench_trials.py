@@ -23,8 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from beliefplan.rundir import TRIALS_FILE
-from beliefplan.runner import DEFAULT_STRATEGIES, fit_models, run_task
+from beliefplan.experiment.rundir import TRIALS_FILE
+from beliefplan.experiment.runner import DEFAULT_STRATEGIES, fit_models, run_task
 
 
 def timed_run(models, trials: int, workers: int, backend: str, out: Path | None):

@@ -19,8 +19,8 @@ import argparse
 import json
 import time
 
-from beliefplan.results import wilson_interval
-from beliefplan.runner import DEFAULT_STRATEGIES, run_task
+from beliefplan.experiment.results import wilson_interval
+from beliefplan.experiment.runner import DEFAULT_STRATEGIES, run_task
 from beliefplan.sim.food.catalog import category_names
 from beliefplan.tasks import TaskSpec
 

@@ -28,7 +28,7 @@ import numpy as np
 from beliefplan.errors import InvalidInputError, ParameterRangeError
 from beliefplan.properties import N_PROPERTIES
 
-__all__ = ["Calibration", "calibrate", "calibration_targets"]
+__all__ = ["Calibration", "calibrate", "calibration_targets", "check_unit"]
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,8 @@ class Calibration:
         return self.table.save(path)
 
 
-def _check_unit(name: str, value, low: float, high: float) -> float:
+def check_unit(name: str, value, low: float, high: float) -> float:
+    """``value`` as a float in ``[low, high]``; a typed error naming ``name`` otherwise."""
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -145,9 +146,9 @@ def calibrate(table, samples: Sequence[np.ndarray], *, threshold: float = 0.2,
     """
     import cvxpy as cp
 
-    threshold = _check_unit("threshold", threshold, 0.0, 1.0 - 1e-9)
-    margin = _check_unit("margin", margin, 0.0, 2.0)
-    closeness = _check_unit("closeness", closeness, 0.0, np.inf)
+    threshold = check_unit("threshold", threshold, 0.0, 1.0 - 1e-9)
+    margin = check_unit("margin", margin, 0.0, 2.0)
+    closeness = check_unit("closeness", closeness, 0.0, np.inf)
     lo, hi = (float(b) for b in bounds)
     if not lo < hi:
         raise InvalidInputError(f"bounds must be (low, high) with low < high; got {bounds!r}")

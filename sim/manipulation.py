@@ -24,9 +24,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.results import BY_PROBE_REASON
 from beliefplan.sim.food.catalog import FoodObject, get_category
 from beliefplan.sim.material import Material
+
+#: The reason of a cut or split that an earlier probe already did: the object was in pieces
+#: before the task action (the experiment counts such successes apart).
+BY_PROBE_REASON = "already in pieces from an earlier probe"
 
 G = 9.81
 #: Panda finger pad contact patch, m^2 (2 cm x 2 cm rubber pads).

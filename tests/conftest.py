@@ -21,7 +21,7 @@ def rng():
 @pytest.fixture(scope="session")
 def small_dataset():
     """A small kitchen data set (split and bend on 60 instances), split by instance."""
-    from beliefplan.dataset import DatasetConfig, generate
+    from beliefplan.data.dataset import DatasetConfig, generate
 
     cfg = DatasetConfig(n_probes=120, n_instances=60, actions=("split", "bend"), seed=2)
     ds = generate(cfg, workers=2, progress=False)

@@ -66,3 +66,25 @@ def test_resume_on_a_file_says_it_is_a_file(tmp_path, capsys):
     f.write_text("x")
     assert main(["run", "--resume", str(f)]) == 2
     assert "a file, not a directory" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, dest, value", [
+    (["perception", "--perception", "group-vae"], "perception", "group-vae"),
+    (["perception", "--backend", "latent-filter"], "perception", "latent-filter"),
+    (["run", "salad", "--perception", "group-vae"], "perception", "group-vae"),
+    (["run", "salad", "--executor", "ray"], "executor", "ray"),
+    (["run", "salad", "--backend", "ray"], "executor", "ray"),
+])
+def test_perception_means_the_same_under_every_command(argv, dest, value):
+    # --perception names the perception backend under both commands, --executor where the
+    # trials run; --backend stays the older name of each
+    from beliefplan.cli import build_parser
+
+    assert getattr(build_parser().parse_args(argv), dest) == value
+
+
+def test_executor_names_are_checked(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "salad", "--executor", "dask"])
+    assert exc.value.code == 2
+    assert "invalid choice: 'dask'" in capsys.readouterr().err

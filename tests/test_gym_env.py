@@ -14,9 +14,9 @@ import beliefplan  # noqa: E402,F401  (registers the environment)
 from beliefplan.belief import discover_categories  # noqa: E402
 from beliefplan.envs import ENV_ID, FoodProbeEnv  # noqa: E402
 from beliefplan.errors import InvalidInputError, UnknownNameError  # noqa: E402
-from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR  # noqa: E402
+from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR  # noqa: E402
+from beliefplan.experiment.runner import FittedModels  # noqa: E402
 from beliefplan.perception import SVRPerceiver  # noqa: E402
-from beliefplan.runner import FittedModels  # noqa: E402
 from beliefplan.sim.faults import Faults  # noqa: E402
 
 
@@ -191,7 +191,7 @@ def test_bad_options_are_typed_errors(models, env):
 
 @pytest.mark.slow
 def test_models_fitted_from_a_data_set_config(tmp_path):
-    from beliefplan.dataset import DatasetConfig
+    from beliefplan.data.dataset import DatasetConfig
 
     env = FoodProbeEnv(dataset=DatasetConfig(n_probes=60, n_instances=30, seed=2),
                        perception={**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1]},

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from beliefplan.cli import main
-from beliefplan.dataset import DatasetConfig, load_or_generate
+from beliefplan.data.dataset import DatasetConfig, load_or_generate
 from beliefplan.errors import UnknownNameError
-from beliefplan.latent_report import latent_report
-from beliefplan.models import default_dataset, perception_settings
-from beliefplan.runner import fit_models, run_task
+from beliefplan.experiment.models import default_dataset, perception_settings
+from beliefplan.experiment.runner import fit_models, run_task
+from beliefplan.reporting.latent import latent_report
 
 # 40 instances probed by all four actions; tiny training
 SMALL = DatasetConfig(n_probes=160, n_instances=40, seed=3)

@@ -10,12 +10,12 @@ import json
 import numpy as np
 import pytest
 
-from beliefplan.ceiling import task_ceiling
-from beliefplan.dataset import DatasetConfig
-from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
-from beliefplan.report import load_run
+from beliefplan.data.dataset import DatasetConfig
+from beliefplan.experiment.ceiling import task_ceiling
+from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
+from beliefplan.experiment.runner import fit_models, run_task
+from beliefplan.reporting.report import load_run
 from beliefplan.rewards import RewardTable
-from beliefplan.runner import fit_models, run_task
 
 SMALL = DatasetConfig(n_probes=120, n_instances=60, seed=2)
 FIT = {"perception": {**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1]}}
@@ -140,7 +140,7 @@ def test_the_ceiling_tries_every_task_action_on_the_runs_objects(models):
 
 def test_calibration_on_training_beliefs_writes_a_table_the_runner_accepts(models, cache,
                                                                             tmp_path):
-    from beliefplan.calibration import calibration_samples
+    from beliefplan.experiment.calibration import calibration_samples
     from beliefplan.rewards.calibrate import calibrate
 
     samples = calibration_samples(models, SMALL, cache_dir=cache, n_samples=100)

@@ -21,7 +21,7 @@ import importlib.abc
 import importlib.util
 import sys
 
-__all__ = ["ENTRY_POINT", "ENV_ID", "FoodProbeEnv", "register_envs"]
+__all__ = ["ENTRY_POINT", "ENV_ID", "FoodProbeEnv", "register_envs", "register_on_import"]
 
 #: The registered id.
 ENV_ID = "beliefplan/FoodProbe-v0"
@@ -59,7 +59,7 @@ class _AfterImport(importlib.abc.MetaPathFinder):
         return spec
 
 
-def _register_on_import() -> None:
+def register_on_import() -> None:
     """Called by ``import beliefplan``: register now, later, or never (no Gymnasium)."""
     if "gymnasium.envs.registration" in sys.modules:
         register_envs()

@@ -16,7 +16,7 @@ marks the actions that serve the episode's subgoal (the info actions and its tas
 (:attr:`FoodProbeEnv.observation_layout` gives each block's slice):
 
 ``features``
-    The latest probe's spectral features (:func:`beliefplan.features.recording_features`)
+    The latest probe's spectral features (:func:`beliefplan.perception.features.recording_features`)
     of the right arm's channels of ``feature_inputs`` (default E3, D1, D2: effort deviation,
     wrist force and torque; every action records the right arm): 9 ``log10`` band powers
     per channel, clipped to [-12, 12] (-12 = ``log10(EPS)``, no power; a sensor's full
@@ -70,8 +70,8 @@ except ModuleNotFoundError as exc:  # pragma: no cover - exercised without the e
         "beliefplan.envs needs gymnasium: pip install 'beliefplan[gym]'") from exc
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.features import EPS, FEATURES_PER_INPUT, recording_features
 from beliefplan.perception.base import integrate
+from beliefplan.perception.features import EPS, FEATURES_PER_INPUT, recording_features
 from beliefplan.properties import N_PROPERTIES
 from beliefplan.recording import INPUTS
 
@@ -112,13 +112,13 @@ class FoodProbeEnv(gym.Env):
     rewards : str, path or RewardTable
         The reward table (default ``"expert"``).
     models : FittedModels, optional
-        The perceiver and haptic categories (:func:`beliefplan.runner.fit_models`). Default:
-        fitted (or read from the cache) with ``dataset``, ``perception`` and
+        The perceiver and haptic categories (:func:`~beliefplan.experiment.models.fit_models`).
+        Default: fitted (or read from the cache) with ``dataset``, ``perception`` and
         ``category_settings``.
     dataset : DatasetConfig, optional
         Training data set when ``models`` is not given (default: the paper-sized one).
     perception, category_settings : mapping, optional
-        :func:`~beliefplan.runner.fit_models` settings (its ``perception`` and
+        :func:`~beliefplan.experiment.runner.fit_models` settings (its ``perception`` and
         ``categories``).
     cache_dir : path, optional
         Cache of the data set and models.
@@ -159,8 +159,8 @@ class FoodProbeEnv(gym.Env):
                  failure_penalty: float = -1.0, feature_inputs: Sequence[str] = DEFAULT_INPUTS,
                  faults=None, workers: int | None = None):
         from beliefplan.belief import MixtureBelief
+        from beliefplan.experiment.runner import FittedModels, fit_models, observable_table
         from beliefplan.rewards import RewardTable
-        from beliefplan.runner import FittedModels, _observable_table, fit_models
         from beliefplan.sim import Kitchen
         from beliefplan.sim.faults import Faults
         from beliefplan.sim.food.catalog import category_names
@@ -198,7 +198,7 @@ class FoodProbeEnv(gym.Env):
         elif not isinstance(models, FittedModels):
             raise InvalidInputError(f"models must be FittedModels; got {type(models).__name__}")
         self.models = models
-        self.table = _observable_table(table, models.perceiver.actions_)
+        self.table = observable_table(table, models.perceiver.actions_)
         self._prior = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
         info = self.table.info_actions
         task = tuple(a for a in self.table.task_actions

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import inspect
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from sklearn.base import BaseEstimator
 
 from beliefplan.errors import InvalidInputError, NotFittedError
 from beliefplan.properties import N_PROPERTIES, as_property_array
@@ -146,12 +146,13 @@ def check_fit_inputs(recordings, y, groups):
     return recs, y, groups
 
 
-class Perceiver(ABC):
-    """Abstract perception model, scikit-learn style.
+class Perceiver(BaseEstimator, ABC):
+    """Abstract perception model: a scikit-learn estimator.
 
-    ``__init__`` only stores parameters; :meth:`fit` learns attributes whose names end
-    in ``_`` and returns ``self``; :meth:`observe` before :meth:`fit` raises
-    :class:`~beliefplan.errors.NotFittedError`.
+    ``__init__`` only stores parameters, so ``get_params(deep)``, ``set_params`` and
+    :func:`sklearn.base.clone` work (a user can grid-search a perceiver); :meth:`fit`
+    learns attributes whose names end in ``_`` and returns ``self``; :meth:`observe`
+    before :meth:`fit` raises :class:`~beliefplan.errors.NotFittedError`.
 
     A perceiver whose ``sequential`` is true accumulates evidence itself:
     ``observe(recording, context=previous_observation)`` returns an estimate from all the
@@ -191,15 +192,6 @@ class Perceiver(ABC):
         -------
         Observation
         """
-
-    def get_params(self) -> dict:
-        """The constructor parameters, by name."""
-        sig = inspect.signature(type(self).__init__)
-        return {k: getattr(self, k) for k in sig.parameters if k != "self"}
-
-    def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
-        return f"{type(self).__name__}({args})"
 
 
 def integrate(perceiver: Perceiver, recording: HapticRecording, belief, prior,

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.features import FEATURE_SETS
+from beliefplan.perception.features import FEATURE_SETS
 from beliefplan.perception.metrics import PROPERTY_RANGE, nrmse
 from beliefplan.perception.svr import KERNELS, SVRPerceiver
 from beliefplan.perception.uncertainty import LEVELS, coverage_shares, mahalanobis_sq
@@ -52,7 +52,7 @@ def perception_table(
         Should come from objects not in the training data; every action must be trained.
     y_test : array_like, shape (n_test, 6)
     feature_sets : sequence of str
-        Sets from :data:`~beliefplan.features.FEATURE_SETS`; one row per kernel and set.
+        Sets from :data:`~beliefplan.perception.features.FEATURE_SETS`; one row per kernel and set.
     kernels : sequence of str
         ``"linear"`` (the paper's rows, named by the set) and/or ``"rbf"`` (rows named
         ``"rbf <set>"``).

@@ -27,13 +27,13 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.svm import NuSVR
 
 from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
-from beliefplan.features import FEATURE_NAMES, FEATURE_SETS, recording_features, set_mask
 from beliefplan.perception.base import (
     Observation,
     Perceiver,
     check_fit_inputs,
     check_is_fitted,
 )
+from beliefplan.perception.features import FEATURE_NAMES, FEATURE_SETS, recording_features, set_mask
 from beliefplan.perception.metrics import nrmse
 from beliefplan.perception.rbf import (
     freeze_selection,
@@ -70,11 +70,11 @@ class SVRPerceiver(Perceiver):
     Parameters
     ----------
     feature_sets : "auto", "best", str or mapping of str to str
-        ``"best"``: choose each action's set among :data:`~beliefplan.features.FEATURE_SETS`
-        by grouped cross-validation on the training data (lowest NRMSE); a set name:
-        that set for every action; a mapping: action name to set name. ``"auto"``
-        (default): ``"C+E+D"`` for the RBF kernel, whose feature ranking chooses among all
-        channels, and ``"best"`` for the linear one.
+        ``"best"``: choose each action's set among
+        :data:`~beliefplan.perception.features.FEATURE_SETS` by grouped cross-validation on the
+        training data (lowest NRMSE); a set name: that set for every action; a mapping: action name
+        to set name. ``"auto"`` (default): ``"C+E+D"`` for the RBF kernel, whose feature ranking
+        chooses among all channels, and ``"best"`` for the linear one.
     kernel : {"rbf", "linear"}
         ``"rbf"`` (default): the ``k`` features an extra-trees ranking puts first, then an
         RBF nu-SVR per property with shared ``k``, ``C`` and ``nu``. ``"linear"``: the

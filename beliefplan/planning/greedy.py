@@ -39,11 +39,13 @@ class GreedyPlanner(Planner):
     n_samples : int
         Samples M drawn from the belief per decision (>= 1; the paper does not give M).
     max_info_uses : int or None
-        How many times one information action may be performed on one object. ``None``
-        (default): without limit, so the planner may repeat the most rewarding info action
-        (a repeated probe gives a new, independent estimate). With an integer ``n >= 0``,
-        an info action that appears ``n`` or more times in ``history`` is no longer allowed;
-        when every info action is used up, only the subgoal's task actions remain.
+        How many times one information action may be performed on one object. With an
+        integer ``n >= 0``, an info action that appears ``n`` or more times in ``history``
+        is no longer allowed; when every info action is used up, only the subgoal's task
+        actions remain. Default 1, as the paper's robot gathers information with different
+        actions and as ``run_task`` runs it (the choice and its seed:
+        :data:`beliefplan.experiment.runner.DEFAULT_PLANNER_OPTIONS`). ``None``: without
+        limit, so the planner may repeat the most rewarding info action.
     clip : bool
         Clip the belief samples to the property range [0, 1] before interpolating
         (default False: the interpolation is defined everywhere, and clipping would pile
@@ -63,7 +65,7 @@ class GreedyPlanner(Planner):
     """
 
     def __init__(self, table, n_samples: int = DEFAULT_SAMPLES,
-                 max_info_uses: int | None = None, clip: bool = False):
+                 max_info_uses: int | None = 1, clip: bool = False):
         super().__init__(table)
         self.n_samples = _check_samples("n_samples", n_samples)
         if max_info_uses is not None and (

@@ -313,6 +313,23 @@ def test_the_same_seed_gives_bit_identical_models(synthetic, cls):
     np.testing.assert_array_equal(oa.cov, ob.cov)
 
 
+@pytest.mark.parametrize("cls", [GroupVAEPerceiver, LatentFilterPerceiver])
+def test_latent_perceivers_are_scikit_learn_estimators(fitted, cls):
+    from sklearn.base import clone
+
+    m = cls(**TINY)
+    twin = clone(m)
+    assert twin is not m and twin.get_params(deep=True) == m.get_params() and \
+        twin.get_params()["epochs"] == TINY["epochs"]
+    assert m.set_params(seed=7) is m and m.seed == 7
+    with pytest.raises(ValueError, match="Invalid parameter"):
+        m.set_params(no_such=1)
+    # a clone of a fitted model is unfitted, with the same settings
+    kind = "group-vae" if cls is GroupVAEPerceiver else "latent-filter"
+    fresh = clone(fitted[kind])
+    assert fresh.get_params() == fitted[kind].get_params() and not hasattr(fresh, "head_")
+
+
 @pytest.mark.parametrize("kind", ["group-vae", "latent-filter"])
 def test_checkpoint_and_pickle_round_trips(fitted, synthetic, kind, tmp_path):
     model = fitted[kind]

@@ -17,7 +17,6 @@ from beliefplan.errors import (
     ParameterRangeError,
     UnknownNameError,
 )
-from beliefplan.features import FEATURE_SETS
 from beliefplan.perception import (
     Observation,
     Perceiver,
@@ -27,6 +26,7 @@ from beliefplan.perception import (
     nrmse,
     perception_table,
 )
+from beliefplan.perception.features import FEATURE_SETS
 from beliefplan.recording import HapticRecording, arm_channels, channel_set
 
 RATE = 40.0
@@ -131,8 +131,32 @@ def test_init_only_stores_parameters():
         "n_jobs": None,
     }
     assert not [k for k in vars(m) if k.endswith("_")]
-    assert repr(m).startswith("SVRPerceiver(feature_sets='D'")
+    assert repr(m) == "SVRPerceiver(cv=4, feature_sets='D')"  # scikit-learn's: the changed ones
     assert isinstance(m, Perceiver)
+
+
+def test_a_scikit_learn_estimator(train, test_data):
+    from sklearn.base import BaseEstimator, clone
+    from sklearn.model_selection import GridSearchCV, GroupKFold
+
+    m = SVRPerceiver(feature_sets="D", cv=4)
+    assert isinstance(m, BaseEstimator)
+    twin = clone(m)
+    assert twin is not m and twin.get_params() == m.get_params()
+    assert m.get_params(deep=True) == m.get_params(deep=False)
+    assert m.set_params(cv=5, kernel="linear") is m and (m.cv, m.kernel) == (5, "linear")
+    with pytest.raises(ValueError, match="Invalid parameter 'depth'"):
+        m.set_params(depth=3)
+    # a grid search over a perceiver's parameters, scored by held-out NRMSE
+    recs, y, groups = train
+    search = GridSearchCV(
+        SVRPerceiver(**SMALL_GRID, feature_sets="D"), {"nu_grid": [(0.25,), (0.75,)]},
+        scoring=lambda est, X, Y: -nrmse(Y, est.predict(X)), cv=GroupKFold(2))
+    search.fit(recs, y, groups=groups)
+    assert search.best_params_["nu_grid"] in [(0.25,), (0.75,)]
+    test_recs, test_y, _ = test_data
+    mean = nrmse(test_y, np.broadcast_to(y.mean(axis=0), test_y.shape))
+    assert nrmse(test_y, search.best_estimator_.predict(test_recs)) < 0.6 * mean  # .11 vs .27
 
 
 def test_not_fitted(train):
@@ -325,7 +349,7 @@ def test_rbf_reads_the_informative_channels(fitted_rbf, train, test_data):
 
 
 def test_rbf_fast_path_equals_the_pipeline(fitted_rbf, test_data):
-    from beliefplan.features import recording_features
+    from beliefplan.perception.features import recording_features
 
     for a in ACTIONS:
         recs = [r for r in test_data[0] if r.action == a]

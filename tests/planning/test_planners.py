@@ -116,12 +116,13 @@ def test_greedy_ties_go_to_table_order():
 def test_greedy_max_info_uses_excludes_performed_info_actions(table):
     belief = _belief(table, var=0.05)
     rng = np.random.default_rng(2)
-    free = GreedyPlanner(table)
+    free = GreedyPlanner(table, max_info_uses=None)
     first = free.choose(belief, "cut", rng)
     assert first in table.info_actions
-    # by default the same info action may be repeated
+    # without the limit the same info action may be repeated
     assert free.choose(belief, "cut", np.random.default_rng(2), history=[first]) == first
-    once = GreedyPlanner(table, max_info_uses=1)
+    once = GreedyPlanner(table)  # the default: once per object, as the runner runs it
+    assert once.max_info_uses == 1
     second = once.choose(belief, "cut", np.random.default_rng(2), history=[first])
     assert second != first
     used_up = list(table.info_actions)
@@ -332,3 +333,13 @@ def test_an_unknown_planner_argument_is_named_alone(table):
 
     with pytest.raises(InvalidInputError, match=r"arguments \['bogus'\]"):
         make("greedy", table, bogus=1, max_info_uses=1)
+
+
+def test_a_planner_made_by_name_has_the_runners_defaults(table):
+    # a user's own loop over make(name) behaves as `beliefplan run`
+    from beliefplan.experiment.runner import DEFAULT_PLANNER_OPTIONS
+    from beliefplan.planning import make
+
+    for name, options in DEFAULT_PLANNER_OPTIONS.items():
+        planner = make(name, table)
+        assert {k: getattr(planner, k) for k in options} == options

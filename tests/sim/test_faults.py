@@ -8,10 +8,10 @@ import pytest
 
 from beliefplan.belief import discover_categories
 from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
+from beliefplan.experiment.runner import FittedModels, observable_table, run_task
 from beliefplan.perception import SVRPerceiver
 from beliefplan.planning import make
 from beliefplan.rewards import RewardTable
-from beliefplan.runner import FittedModels, _observable_table, run_task
 from beliefplan.sim import Kitchen
 from beliefplan.sim._bullet import p
 from beliefplan.sim.faults import Faults, apply_sensor_faults
@@ -187,7 +187,7 @@ def models(small_dataset):
 def test_planners_keep_finite_beliefs_under_heavy_faults(models, mode):
     from beliefplan.belief import MixtureBelief
 
-    table = _observable_table(RewardTable.load("expert"), models.perceiver.actions_)
+    table = observable_table(RewardTable.load("expert"), models.perceiver.actions_)
     prior = MixtureBelief.from_categories(models.categories)
     faults = Faults(channel_dropout=1.0, noise_burst=1.0, tool_slip=1.0, dropout_mode=mode,
                     dropout_span=(0.6, 0.9))

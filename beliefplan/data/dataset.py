@@ -119,7 +119,8 @@ def _sim_fingerprint() -> str:
     files = sorted((f for f in _walk(root) if f.name.endswith((".py", ".json"))
                     and f.name not in _NOT_RECORDING), key=lambda f: str(f))
     here = resources.files("beliefplan")
-    files += [here / name for name in ("dataset.py", "recording.py", "properties.py")]
+    files += [here.joinpath(*rel.split("/"))
+              for rel in ("data/dataset.py", "recording.py", "properties.py")]
     for f in files:
         digest.update(f.name.encode())
         digest.update(f.read_bytes())
@@ -177,7 +178,7 @@ class HapticDataset:
         return len(np.unique(self.groups))
 
 
-def _schedule(cfg: DatasetConfig) -> list[tuple]:
+def schedule(cfg: DatasetConfig) -> list[tuple]:
     """Per instance: (instance id, category, seed, actions) — deterministic in the seed."""
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 1]))
     n_act = len(cfg.actions)
@@ -213,7 +214,7 @@ class Instance:
 def instances(config: DatasetConfig | None = None) -> list[Instance]:
     """The instances a data set holds and their split, without probing or loading it."""
     cfg = (config or DatasetConfig()).resolved()
-    jobs = _schedule(cfg)
+    jobs = schedule(cfg)
     ids = np.array([j[0] for j in jobs])
     train = _split(cfg, ids, np.array([j[1] for j in jobs]))
     return [Instance(int(i), str(c), int(seed), bool(t))
@@ -274,7 +275,7 @@ def generate(config: DatasetConfig | None = None, workers: int | None = None,
         Show a progress bar.
     """
     cfg = (config or DatasetConfig()).resolved()
-    jobs = _schedule(cfg)
+    jobs = schedule(cfg)
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
     if workers < 1:
         raise InvalidInputError(f"workers must be at least 1; got {workers}")

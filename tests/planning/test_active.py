@@ -9,17 +9,17 @@ import math
 import numpy as np
 import pytest
 
-from beliefplan.active import (
+from beliefplan.belief import MixtureBelief
+from beliefplan.data.dataset import DatasetConfig
+from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
+from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
+from beliefplan.experiment.runner import fit_models
+from beliefplan.planning.active import (
     ProbeChoice,
     choose_probe_parameters,
     expected_entropy_reduction,
     probe_diagnostics,
 )
-from beliefplan.belief import MixtureBelief
-from beliefplan.dataset import DatasetConfig
-from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
-from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
-from beliefplan.runner import fit_models
 from beliefplan.sim import Kitchen
 from beliefplan.sim.actions import ACTIONS
 

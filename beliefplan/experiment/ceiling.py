@@ -17,8 +17,10 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-import numpy as np
 from tqdm.auto import tqdm
+
+# oracle_row: one trial's row, in the trials module (the runner runs it as a job too)
+from beliefplan.experiment.trials import oracle_row
 
 __all__ = ["Ceiling", "oracle_row", "task_ceiling"]
 
@@ -80,23 +82,24 @@ def task_ceiling(name, *, trials: int | None = None, seed: int = 0, rewards=None
     -------
     Ceiling
     """
+    from beliefplan.experiment.models import fit_models
+    from beliefplan.experiment.trials import check_int, make_trials
     from beliefplan.rewards import RewardTable
-    from beliefplan.runner import _check_int, _make_trials, fit_models
     from beliefplan.sim import Kitchen
     from beliefplan.tasks import load_task
 
     spec = load_task(name)
-    seed = _check_int("seed", seed, 0)
+    seed = check_int("seed", seed, 0)
     table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(
         rewards or "expert")
     if models is None:
         models = fit_models(dataset, cache_dir=cache_dir, progress=progress)
     n = (len(spec.base_trials(models.test_instances)) if trials is None
-         else _check_int("trials", trials, 1))
+         else check_int("trials", trials, 1))
     kitchen = Kitchen(seed=models.kitchen_seed)
     rows = []
     try:
-        for t in tqdm(_make_trials(spec, n, seed, models.test_instances),
+        for t in tqdm(make_trials(spec, n, seed, models.test_instances),
                       desc=f"{spec.name} ceiling", unit="trial", disable=not progress):
             rows.append(oracle_row(kitchen, table, t))
     finally:
@@ -104,42 +107,3 @@ def task_ceiling(name, *, trials: int | None = None, seed: int = 0, rewards=None
     return Ceiling(spec.name, seed, n,
                    sum(any(a in r["works"] for a in r["best"]) for r in rows),
                    sum(bool(r["works"]) for r in rows), tuple(rows))
-
-
-def oracle_row(kitchen, table, trial, seed: int | None = None) -> dict:
-    """Every task action of a trial's subgoal, each on a fresh, unprobed copy of its object.
-
-    Parameters
-    ----------
-    kitchen : Kitchen
-        Without injected faults.
-    table : RewardTable
-        Defines the true category's best task actions.
-    trial
-        A runner trial (``index``, ``category``, ``subgoal``, ``object_seed``,
-        ``instance_id``).
-    seed : int, optional
-        The run seed, recorded in the row when given.
-
-    Returns
-    -------
-    dict
-        ``{"trial", "category", "subgoal", "best", "works"}`` (and ``"seed"``): the best
-        actions and those that succeed.
-    """
-    from beliefplan.runner import best_task_actions
-
-    def fresh():
-        obj = kitchen.sample_object(trial.category,
-                                    rng=np.random.default_rng(trial.object_seed))
-        if trial.instance_id is not None:
-            obj.instance_id = trial.instance_id
-        return obj
-
-    obj = fresh()
-    best = best_task_actions(table, trial.subgoal, obj.category, obj.properties)
-    works = tuple(a for a in table.actions_for(trial.subgoal)
-                  if kitchen.execute(fresh(), a).success)
-    row = {"trial": trial.index, "category": trial.category, "subgoal": trial.subgoal,
-           "best": best, "works": works}
-    return row if seed is None else {"seed": int(seed), **row}

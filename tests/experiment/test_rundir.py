@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from beliefplan.errors import InvalidInputError
-from beliefplan.rundir import (
+from beliefplan.experiment.rundir import (
     CONFIG_FILE,
     TRIALS_FILE,
     RunDirError,
@@ -27,7 +27,7 @@ from beliefplan.rundir import (
     read_trials,
     record_to_dict,
 )
-from beliefplan.runner import BeliefSummary, ObservationSummary, TrialRecord
+from beliefplan.experiment.runner import BeliefSummary, ObservationSummary, TrialRecord
 
 K = 3
 

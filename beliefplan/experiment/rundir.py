@@ -1,7 +1,7 @@
 """Run directories: the configuration, one checksummed record per trial, the summary.
 
-A run directory lets a run outlive its process: :func:`beliefplan.runner.run_task` with
-``out`` (``beliefplan run``) writes one, and :func:`beliefplan.runner.resume_run`
+A run directory lets a run outlive its process: :func:`beliefplan.experiment.runner.run_task` with
+``out`` (``beliefplan run``) writes one, and :func:`beliefplan.experiment.runner.resume_run`
 (``beliefplan run --resume DIR``) continues it after an interruption, even a ``SIGKILL``.
 
 Format 1
@@ -149,7 +149,7 @@ def _plain(value):
 
 
 def record_to_dict(rec) -> dict:
-    """A :class:`~beliefplan.runner.TrialRecord` as plain data (without ``sha256``).
+    """A :class:`~beliefplan.experiment.results.TrialRecord` as plain data (without ``sha256``).
 
     Parameters
     ----------
@@ -197,7 +197,7 @@ def encode_record(rec) -> bytes:
 
 
 def record_from_dict(data: dict, where: str = "<record>"):
-    """Rebuild a :class:`~beliefplan.runner.TrialRecord` from :func:`record_to_dict` data.
+    """Rebuild a :class:`~beliefplan.experiment.results.TrialRecord` (:func:`record_to_dict`).
 
     Parameters
     ----------
@@ -215,7 +215,7 @@ def record_from_dict(data: dict, where: str = "<record>"):
     InvalidInputError
         For missing keys or values of the wrong type or shape.
     """
-    from beliefplan.results import BeliefSummary, ObservationSummary, TrialRecord
+    from beliefplan.experiment.results import BeliefSummary, ObservationSummary, TrialRecord
 
     if not isinstance(data, dict):
         raise InvalidInputError(f"{where}: a record must be a JSON object; got "

@@ -3,8 +3,8 @@
 A run directory (written by ``beliefplan run``) holds ``config.json`` (the configuration,
 versions, the prior's haptic categories), ``trials.jsonl`` (one checksummed record per
 completed trial, with its actions, observations and beliefs) and, once the run completed,
-``summary.json`` (:meth:`beliefplan.runner.TaskResult.to_dict`). :func:`load_run` reads and
-checks one; :func:`write_report` renders, with matplotlib's Agg backend (no display):
+``summary.json`` (:meth:`~beliefplan.experiment.results.TaskResult.to_dict`). :func:`load_run`
+reads and checks one; :func:`write_report` renders, with matplotlib's Agg backend (no display):
 
 ==========================  =====================================================================
 ``strategies.png``          success / failure / undecided rate per strategy with Wilson 95 %
@@ -23,8 +23,8 @@ checks one; :func:`write_report` renders, with matplotlib's Agg backend (no disp
 
 and ``report.md``, which links them with one-line captions under a table of the summary.
 Everything is seeded by the run's seed: the same directory gives byte-identical files.
-The reading builds on :mod:`beliefplan.rundir` (its errors are :class:`RunDirError`, naming
-the file and the field or line) and adds the checks the figures need.
+The reading builds on :mod:`beliefplan.experiment.rundir` (its errors are
+:class:`RunDirError`, naming the file and the field or line) and adds the checks the figures need.
 
 A run that was interrupted has no ``summary.json``; its figures use the records present (the
 summary is recomputed from them) and the report says so. A damaged last line of
@@ -47,8 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.properties import PROPERTIES
-from beliefplan.rundir import (
+from beliefplan.experiment.rundir import (
     CONFIG_FILE,
     SUMMARY_FILE,
     TRIALS_FILE,
@@ -58,6 +57,7 @@ from beliefplan.rundir import (
     read_trials,
     seed_dir,
 )
+from beliefplan.properties import PROPERTIES
 
 __all__ = [
     "FIGURES",
@@ -237,7 +237,7 @@ def _read_records(root: Path, cfg: dict, k: int) -> tuple[list, list[str]]:
 
 def _recomputed_summary(cfg: dict, records: list) -> dict:
     """TaskResult.to_dict() of the records present (a run without summary.json)."""
-    from beliefplan.results import TaskResult
+    from beliefplan.experiment.results import TaskResult
 
     spec = cfg.get("options", {}).get("task_spec")
     spec = spec if isinstance(spec, dict) else {}
@@ -302,7 +302,7 @@ def _check_summary(summary, cfg: dict, file: Path) -> None:
 
 
 def load_run(path: str | Path) -> RunDirectory:
-    """Read and check a run directory (with :mod:`beliefplan.rundir`'s readers).
+    """Read and check a run directory (with :mod:`beliefplan.experiment.rundir`'s readers).
 
     Parameters
     ----------
@@ -413,7 +413,7 @@ def _save(fig, path: Path) -> None:
 
 # ------------------------------------------------------------------------------ figures
 def _fig_strategies(run: RunDirectory, path: Path) -> str:
-    from beliefplan.results import wilson_interval
+    from beliefplan.experiment.results import wilson_interval
 
     summ = run.summary
     names = list(run.config["strategies"])
@@ -620,7 +620,7 @@ def _fig_categories(run: RunDirectory, path: Path, pairs) -> str:
 def line_spectrum(x, rate: float) -> tuple[np.ndarray, np.ndarray]:
     """The one-sided power spectrum the spectral features integrate, 0..16 Hz.
 
-    The same conventions as :func:`beliefplan.features.spectral_features`: the mean
+    The same conventions as :func:`beliefplan.perception.features.spectral_features`: the mean
     removed, a periodic Hann window, zero padding until four DFT lines fall below 0.5 Hz,
     powers scaled so that their 0..Nyquist sum is the windowed variance. Summing the lines
     of a bin gives ``10 ** feature - EPS`` of that bin.
@@ -634,14 +634,14 @@ def line_spectrum(x, rate: float) -> tuple[np.ndarray, np.ndarray]:
     Returns
     -------
     freqs : numpy.ndarray, shape (L,)
-        Hz, up to :data:`beliefplan.features.F_MAX`.
+        Hz, up to :data:`beliefplan.perception.features.F_MAX`.
     power : numpy.ndarray, shape (L,)
         Line powers, in the channel's units squared.
     """
     from scipy import fft as sp_fft
     from scipy.signal import windows
 
-    from beliefplan.features import F_LO, F_MAX, spectral_features
+    from beliefplan.perception.features import F_LO, F_MAX, spectral_features
 
     x = np.asarray(x, dtype=float)
     spectral_features(x, rate)  # the same checks (finite, non-empty, positive rate)
@@ -681,7 +681,7 @@ def _probe_choice(run: RunDirectory) -> tuple[str, str]:
 
 
 def _fig_probe(run: RunDirectory, path: Path, kitchen) -> str:
-    from beliefplan.features import BIN_EDGES, FEATURE_NAMES, recording_features
+    from beliefplan.perception.features import BIN_EDGES, FEATURE_NAMES, recording_features
 
     cat, action = _probe_choice(run)
     seed = int(run.config["seed"])

@@ -14,11 +14,11 @@ import pytest
 
 from beliefplan.cli import main
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.features import BIN_EDGES, EPS, spectral_features
-from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
+from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
+from beliefplan.experiment.rundir import RunDirError
+from beliefplan.perception.features import BIN_EDGES, EPS, spectral_features
 from beliefplan.properties import PROPERTIES
-from beliefplan.report import FIGURES, line_spectrum, load_run, write_report
-from beliefplan.rundir import RunDirError
+from beliefplan.reporting.report import FIGURES, line_spectrum, load_run, write_report
 
 PNG = b"\x89PNG\r\n\x1a\n"
 ACTIONS = ["pierce", "pierce", "split", "bend", "cut"]
@@ -304,8 +304,8 @@ def test_render_snapshot_is_deterministic_and_checked(kitchen):
 # --------------------------------------------------------------------------- a real run
 @pytest.mark.slow
 def test_report_of_a_real_small_salad_run(tmp_path):
-    from beliefplan.dataset import DatasetConfig
-    from beliefplan.runner import fit_models, run_task
+    from beliefplan.data.dataset import DatasetConfig
+    from beliefplan.experiment.runner import fit_models, run_task
 
     models = fit_models(DatasetConfig(n_probes=120, n_instances=60, seed=2),
                         cache_dir=tmp_path / "cache", workers=2, progress=False,

@@ -1,4 +1,4 @@
-"""``beliefplan perception --backend group-vae|latent-filter``: how the latent content
+"""``beliefplan perception --perception group-vae|latent-filter``: how the latent content
 improves probe by probe on the test objects.
 
 After each of the first four probes of random orderings of every test object's probes: the
@@ -22,7 +22,7 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
 from beliefplan.errors import InvalidInputError
-from beliefplan.models import default_dataset, fit_models, perception_settings
+from beliefplan.experiment.models import default_dataset, fit_models, perception_settings
 from beliefplan.perception.evaluate import nrmse, sequence_coverage
 from beliefplan.perception.heads import PropertyHead
 from beliefplan.perception.kalman import accumulate
@@ -61,17 +61,17 @@ def _head_by_step(train_z, train_y, train_mask, test_z, seed):
 def latent_report(backend: str, *, perception=None, dataset=None, cache_dir=None,
                   workers: int | None = None, progress: bool = True, seed: int = 0,
                   per_object: int = 5) -> dict:
-    """The figures of ``beliefplan perception --backend``.
+    """The figures of ``beliefplan perception --perception``.
 
     Parameters
     ----------
     backend : {"group-vae", "latent-filter"}
     perception : mapping, optional
-        The backend's settings (:func:`~beliefplan.models.perception_settings`).
+        The backend's settings (:func:`~beliefplan.experiment.models.perception_settings`).
     dataset : DatasetConfig, optional
-        Default: :func:`~beliefplan.models.default_dataset` of the backend.
+        Default: :func:`~beliefplan.experiment.models.default_dataset` of the backend.
     cache_dir, workers, progress
-        As :func:`~beliefplan.models.fit_models`; the models are cached.
+        As :func:`~beliefplan.experiment.models.fit_models`; the models are cached.
     seed : int
         Seeds the test orderings.
     per_object : int
@@ -85,7 +85,7 @@ def latent_report(backend: str, *, perception=None, dataset=None, cache_dir=None
         "classification_accuracy",
         "silhouette", "svr_nrmse", ...}``.
     """
-    from beliefplan.dataset import load_or_generate
+    from beliefplan.data.dataset import load_or_generate
 
     perc = perception_settings({**dict(perception or {}), "backend": backend})
     if "backend" not in perc:

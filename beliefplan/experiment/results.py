@@ -4,36 +4,33 @@ and the task's result over all of them, printed as the paper's tables.
 
 from __future__ import annotations
 
-import math
 import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.stats import binomtest
 
 from beliefplan.errors import (
     InvalidInputError,
     UnknownNameError,
 )
 
+# the kitchen's reason for a cut or split an earlier probe already did: counted apart too
+from beliefplan.sim.manipulation import BY_PROBE_REASON
+
 __all__ = ["BY_PROBE_REASON", "RESULTS", "STEP_KINDS", "BeliefSummary", "ObservationSummary",
            "TaskResult", "TrialRecord", "mcnemar_p", "wilson_interval"]
 
-#: z of a two-sided 95 % normal interval.
-Z95 = 1.959963984540054
-
 #: Trial results.
 RESULTS = ("success", "failure", "undecided")
-#: The kitchen's reason for a cut or split that an earlier probe already did (the object
-#: was in pieces before the task action); such successes are counted apart as well.
-BY_PROBE_REASON = "already in pieces from an earlier probe"
 #: Step kinds: an info action, the best task action for the object's true category,
 #: another task action.
 STEP_KINDS = ("info", "best", "other")
 
 
 # ----------------------------------------------------------------------------- statistics
-def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion.
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (scipy's ``binomtest``).
 
     Parameters
     ----------
@@ -41,8 +38,8 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
         Events counted, ``0 <= successes <= n``.
     n : int
         Trials (>= 0).
-    z : float
-        Normal quantile (default: 95 % two-sided).
+    confidence : float
+        Two-sided confidence level (default 95 %).
 
     Returns
     -------
@@ -61,15 +58,8 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
         raise InvalidInputError(f"need 0 <= successes <= n; got successes={successes}, n={n}")
     if n == 0:
         return 0.0, 1.0
-    p = successes / n
-    z2 = z * z
-    denom = 1.0 + z2 / n
-    centre = (p + z2 / (2 * n)) / denom
-    half = z * math.sqrt(p * (1.0 - p) / n + z2 / (4 * n * n)) / denom
-    # the exact ends: 0 and n events give a bound at 0 and 1 (no round-off outside)
-    lo = 0.0 if successes == 0 else max(0.0, centre - half)
-    hi = 1.0 if successes == n else min(1.0, centre + half)
-    return lo, hi
+    ci = binomtest(int(successes), int(n)).proportion_ci(confidence, method="wilson")
+    return float(ci.low), float(ci.high)
 
 
 def mcnemar_p(a_only: int, b_only: int) -> float:
@@ -86,7 +76,6 @@ def mcnemar_p(a_only: int, b_only: int) -> float:
         The binomial test of ``a_only`` out of ``a_only + b_only`` against one half
         (scipy's ``binomtest``); 1.0 without discordant pairs.
     """
-    from scipy.stats import binomtest
 
     n = int(a_only) + int(b_only)
     return 1.0 if n == 0 else float(binomtest(int(a_only), n, 0.5).pvalue)
@@ -276,7 +265,7 @@ class TaskResult:
         Per trial (over all seeds, in order), the clairvoyant bound on the same object:
         ``{"seed", "trial", "category", "subgoal", "best", "works"}``, the true category's
         best task actions and those that succeed on a fresh, unprobed copy
-        (:mod:`beliefplan.ceiling`). None when the run did not compute it.
+        (:mod:`beliefplan.experiment.ceiling`). None when the run did not compute it.
     runs : tuple of TaskResult
         The single-seed results a pooled result was made of (:meth:`pool`); empty for one
         run.

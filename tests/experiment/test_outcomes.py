@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from beliefplan.cli import main
-from beliefplan.dataset import DatasetConfig
+from beliefplan.data.dataset import DatasetConfig
 from beliefplan.errors import InvalidInputError
-from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
-from beliefplan.outcomes import collect_outcomes, learn_rewards
+from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
+from beliefplan.experiment.outcomes import collect_outcomes, learn_rewards
+from beliefplan.experiment.runner import run_task
 from beliefplan.rewards import RewardTable
-from beliefplan.runner import run_task
 from beliefplan.sim.food.catalog import category_names
 
 SMALL = DatasetConfig(n_probes=120, n_instances=60, seed=2)
@@ -89,7 +89,7 @@ def test_learned_table_runs_and_respects_held_out_categories(outcomes, cache, tm
 
 def test_cli_learn_rewards_writes_a_table(outcomes, cache, tmp_path, capsys, monkeypatch):
     # the CLI learns on the default data set's instances; point it at SMALL's cache entry
-    import beliefplan.outcomes as oc
+    import beliefplan.experiment.outcomes as oc
 
     monkeypatch.setattr(oc, "collect_outcomes", lambda *a, **k: outcomes)
     out = tmp_path / "t.json"

@@ -6,7 +6,7 @@ import warnings
 import numpy as np
 import pytest
 
-from beliefplan.dataset import DatasetConfig, generate, load, load_or_generate, save
+from beliefplan.data.dataset import DatasetConfig, generate, load, load_or_generate, save
 from beliefplan.errors import CacheError, InvalidInputError, UnknownNameError
 
 SMALL = DatasetConfig(n_probes=11, n_instances=6, categories=("apple", "bread", "tofu"),

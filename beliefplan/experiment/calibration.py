@@ -32,7 +32,7 @@ def calibration_samples(models, dataset_config=None, *, max_probes: int = 2,
     Parameters
     ----------
     models : FittedModels
-        From :func:`beliefplan.runner.fit_models` on ``dataset_config``.
+        From :func:`beliefplan.experiment.runner.fit_models` on ``dataset_config``.
     dataset_config : DatasetConfig, optional
     max_probes : int
     n_samples : int
@@ -47,7 +47,7 @@ def calibration_samples(models, dataset_config=None, *, max_probes: int = 2,
     list of numpy.ndarray
     """
     from beliefplan.belief import MixtureBelief
-    from beliefplan.dataset import DatasetConfig, load_or_generate
+    from beliefplan.data.dataset import DatasetConfig, load_or_generate
     from beliefplan.perception import Observation
 
     _check_counts(max_probes, n_samples, seed)
@@ -88,22 +88,22 @@ def calibrate_rewards(table="expert", *, threshold: float = 0.2, margin: float =
         See :func:`beliefplan.rewards.calibrate.calibrate`.
     dataset : DatasetConfig, optional
     cache_dir, workers, max_probes, n_samples, seed
-        See :func:`calibration_samples` and :func:`beliefplan.runner.fit_models`.
+        See :func:`calibration_samples` and :func:`beliefplan.experiment.runner.fit_models`.
 
     Returns
     -------
     Calibration
         ``.save(path)`` writes a file that ``beliefplan run --rewards`` accepts.
     """
-    from beliefplan.models import fit_models
+    from beliefplan.experiment.models import fit_models
     from beliefplan.rewards import RewardTable
-    from beliefplan.rewards.calibrate import _check_unit, calibrate
+    from beliefplan.rewards.calibrate import calibrate, check_unit
 
     # bad settings fail before the (long) training
     _check_counts(max_probes, n_samples, seed)
-    _check_unit("threshold", threshold, 0.0, 1.0 - 1e-9)
-    _check_unit("margin", margin, 0.0, 2.0)
-    _check_unit("closeness", closeness, 0.0, np.inf)
+    check_unit("threshold", threshold, 0.0, 1.0 - 1e-9)
+    check_unit("margin", margin, 0.0, 2.0)
+    check_unit("closeness", closeness, 0.0, np.inf)
     if not isinstance(table, RewardTable):
         table = RewardTable.load(table)
     models = fit_models(dataset, cache_dir=cache_dir, workers=workers, progress=False)

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from beliefplan.cli import main
-from beliefplan.dataset import DatasetConfig, instances, load_or_generate
+from beliefplan.data.dataset import DatasetConfig, instances, load_or_generate
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
-from beliefplan.models import check_unseen
-from beliefplan.results import TaskResult, TrialRecord, mcnemar_p
+from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
+from beliefplan.experiment.models import check_unseen
+from beliefplan.experiment.results import TaskResult, TrialRecord, mcnemar_p
+from beliefplan.experiment.runner import fit_models, parse_seeds, resume_run, run_task
 from beliefplan.rewards import RewardTable
-from beliefplan.runner import fit_models, parse_seeds, resume_run, run_task
 
 SMALL = DatasetConfig(n_probes=120, n_instances=60, seed=2)
 FIT = {**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1]}
@@ -197,8 +197,8 @@ def test_seeds_pool_the_runs_each_seed_gives_alone(models, tmp_path):
     with pytest.raises(InvalidInputError):
         run_task("salad", seeds="0-1", out=out, **kw)
     assert resume_run(out, models=models, workers=2, progress=False).to_dict() == d
-    from beliefplan.report import load_run
-    from beliefplan.rundir import RunDirError
+    from beliefplan.experiment.rundir import RunDirError
+    from beliefplan.reporting.report import load_run
 
     with pytest.raises(RunDirError, match="multi-seed run"):
         load_run(out)

@@ -191,7 +191,7 @@ def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
     workers : int, optional
         Processes (default: all cores); the result does not depend on it.
     cache_dir : path, optional
-        Default: :func:`beliefplan.dataset.default_cache_dir`.
+        Default: :func:`beliefplan.data.dataset.default_cache_dir`.
     progress : bool
 
     Returns
@@ -199,7 +199,7 @@ def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
     Outcomes
         Over every training category of the data set (no unseen one).
     """
-    from beliefplan.dataset import DatasetConfig, default_cache_dir, instances
+    from beliefplan.data.dataset import DatasetConfig, default_cache_dir, instances
     from beliefplan.sim.manipulation import TASK_ACTIONS
 
     if isinstance(per_category, bool) or not isinstance(per_category, int) or per_category < 1:
@@ -274,7 +274,7 @@ def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_
     Parameters
     ----------
     unseen : str or sequence of str, optional
-        Training categories to hold out (:func:`beliefplan.models.check_unseen`): their
+        Training categories to hold out (:func:`beliefplan.experiment.models.check_unseen`): their
         executions are not used and they get no column, as the catalog's unseen ones.
     dataset, per_category, workers, cache_dir, progress
         As :func:`collect_outcomes`.
@@ -289,7 +289,7 @@ def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_
         Prototypes: the remaining training categories' catalog labels; task rewards from
         each action's outcome model (:func:`beliefplan.rewards.learned.learn_table`).
     """
-    from beliefplan.models import check_unseen
+    from beliefplan.experiment.models import check_unseen
     from beliefplan.rewards.learned import learn_table
     from beliefplan.sim.actions import INFO_ACTIONS
     from beliefplan.sim.food.catalog import get_category

@@ -19,9 +19,9 @@ import pytest
 
 from beliefplan.belief import HapticCategories
 from beliefplan.cli import main
-from beliefplan.dataset import DatasetConfig
-from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
-from beliefplan.rundir import (
+from beliefplan.data.dataset import DatasetConfig
+from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
+from beliefplan.experiment.rundir import (
     CONFIG_FILE,
     SUMMARY_FILE,
     TRIALS_FILE,
@@ -29,7 +29,7 @@ from beliefplan.rundir import (
     read_config,
     read_trials,
 )
-from beliefplan.runner import BeliefSummary, fit_models, resume_run, run_task
+from beliefplan.experiment.runner import BeliefSummary, fit_models, resume_run, run_task
 
 TINY = DatasetConfig(n_probes=24, n_instances=12, categories=("apple", "bread", "tomato"),
                      actions=("split", "bend"), seed=5)
@@ -110,9 +110,9 @@ def test_an_existing_run_is_never_overwritten(full, cache):
 # --------------------------------------------------------------------------- resume
 _CHILD = """
 import sys
-from beliefplan.dataset import DatasetConfig
-from beliefplan.runner import run_task
-from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
+from beliefplan.data.dataset import DatasetConfig
+from beliefplan.experiment.runner import run_task
+from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
 TINY = DatasetConfig(n_probes=24, n_instances=12, categories=("apple", "bread", "tomato"),
                      actions=("split", "bend"), seed=5)
 run_task("salad", strategies="greedy,random", trials=6, seed=0, dataset=TINY,
@@ -239,7 +239,7 @@ def test_cli_writes_a_default_run_directory(monkeypatch, tmp_path, capsys):
         raise KeyboardInterrupt
 
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr("beliefplan.runner.run_task", fake)
+    monkeypatch.setattr("beliefplan.experiment.runner.run_task", fake)
     assert main(["run", "salad", "--seed", "3", "--backend", "local"]) == 130
     out = seen["out"]
     assert out.parent == tmp_path.joinpath("beliefplan-runs").relative_to(tmp_path)

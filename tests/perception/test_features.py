@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from beliefplan.errors import InvalidInputError, RecordingError, UnknownNameError
-from beliefplan.features import (
+from beliefplan.perception.features import (
     BIN_EDGES,
     FEATURE_SETS,
     FEATURES_PER_INPUT,

@@ -1,22 +1,23 @@
 """The experiment runner: a task, several strategies, trials in the kitchen, a paper-like result.
 
-:func:`run_task` wires the layers together (the only module of ``beliefplan`` that imports
-``beliefplan.sim``, ``beliefplan.tasks`` and ``beliefplan.rewards``):
+:func:`run_task` wires the layers together:
 
-1. the haptic data set (:func:`beliefplan.dataset.load_or_generate`) trains the per-action
+1. the haptic data set (:func:`beliefplan.data.dataset.load_or_generate`) trains the per-action
    nu-SVR regressors, whose out-of-fold estimates give the haptic categories
-   (:func:`~beliefplan.models.fit_models`; both cached on disk next to the data set);
+   (:func:`~beliefplan.experiment.models.fit_models`; both cached on disk next to the data set);
 2. every trial meets a fresh object in the kitchen and starts from the prior belief over the
    categories; at each step the strategy's planner names an action: an info action is probed
    (``kitchen.probe``), perceived (``perceiver.observe``) and integrated
    (``belief.update``); a task action is executed (``kitchen.execute``) and ends the trial;
 3. the trials are scored by the task's rules (:class:`beliefplan.tasks.TaskSpec`) into a
-   :class:`~beliefplan.results.TaskResult`.
+   :class:`~beliefplan.experiment.results.TaskResult`.
 
-The fitted models live in :mod:`beliefplan.models`, the records and results in
-:mod:`beliefplan.results`; their public names are importable from here too.
+The fitted models live in :mod:`beliefplan.experiment.models`, the records and results in
+:mod:`beliefplan.experiment.results`, one trial's loop in :mod:`beliefplan.experiment.trials`
+and the worker pool and Ray actors in :mod:`beliefplan.experiment.execution`; their public
+names are importable from here too.
 
-With ``out``, the run is written to a run directory as it goes (:mod:`beliefplan.rundir`:
+With ``out``, the run is written to a run directory as it goes (:mod:`beliefplan.experiment.rundir`:
 the configuration, one checksummed record per completed trial, the summary), and
 :func:`resume_run` continues an interrupted one with only the trials it lacks. Trials run in
 local worker processes or, with ``backend="ray"``, on Ray actors.
@@ -26,17 +27,15 @@ protocol: :data:`EVALUATION_SEEDS`); with ``oracle`` (default) every trial also 
 each task action of its subgoal on fresh copies of its object, for the clairvoyant bounds;
 ``unseen`` holds training categories out of the models and the planners' table.
 
-Common random numbers: trial ``i`` meets the same object instance, and a probe at step
-``s`` of trial ``i`` gets the same sensor-noise stream, whatever the strategy, so strategies
-differ only by their decisions. Every trial depends on ``(seed, i)`` alone: results do not
-depend on the number of worker processes, the backend, the order in which trials complete
-or on an interruption and resume.
+Common random numbers (:mod:`beliefplan.experiment.trials`): strategies meet the same
+objects and noise and differ only by their decisions; results do not depend on the number
+of worker processes, the backend, the order in which trials complete or on an interruption
+and resume.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import multiprocessing as mp
 import numbers
 import os
 import sys
@@ -45,48 +44,55 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 from tqdm.auto import tqdm
 
 from beliefplan import __version__
 from beliefplan.errors import (
     InvalidInputError,
-    SimulationError,
     UnknownNameError,
 )
-from beliefplan.models import (
+from beliefplan.experiment.execution import EXECUTION_BACKENDS, check_backend, map_jobs
+from beliefplan.experiment.models import (
     _CATEGORY_KEYS,
     _DEFAULT_CATEGORIES,
     DEFAULT_FEATURE_SETS,
     FittedModels,
-    HeldOutInstance,
     _jsonable,
     _settings,
     default_dataset,
     fit_models,
     perception_settings,
 )
-from beliefplan.perception.base import integrate
-from beliefplan.results import (
+from beliefplan.experiment.results import (
     BeliefSummary,
     ObservationSummary,
     TaskResult,
     TrialRecord,
     wilson_interval,
 )
+from beliefplan.experiment.trials import (
+    ORACLE,
+    best_task_actions,
+    check_int,
+    make_trials,
+    run_job,
+    run_job_line,
+)
 
 __all__ = [
-    "BACKENDS",
     "DEFAULT_FEATURE_SETS",
     "DEFAULT_PLANNER_OPTIONS",
     "DEFAULT_STRATEGIES",
     "EVALUATION_SEEDS",
+    "EXECUTION_BACKENDS",
     "BeliefSummary",
     "FittedModels",
     "ObservationSummary",
     "TaskResult",
     "TrialRecord",
+    "best_task_actions",
     "fit_models",
+    "observable_table",
     "parse_seeds",
     "resume_run",
     "run_task",
@@ -104,188 +110,10 @@ DEFAULT_STRATEGIES = ("greedy", "svr-nn", "random")
 #: the perceived properties fall between prototypes whose best task actions differ (the
 #: expected reward of acting stays below the info actions' reward): on the default salad
 #: run (seed 0) 51/60 successes, 9 of them trials that never act in 6 steps, against 56/60
-#: with it. ``planner_options={"greedy": {"max_info_uses": None}}`` restores the planner's
-#: own default.
+#: with it. ``planner_options={"greedy": {"max_info_uses": None}}`` lifts the limit. The
+#: planners' own defaults are these (``make("greedy", table)`` behaves as the runner's);
+#: they stay spelled out here so that a run directory's configuration names them.
 DEFAULT_PLANNER_OPTIONS = {"greedy": {"max_info_uses": 1}}
-
-# Stream ids under the run seed: object instances, per-trial noise and decisions.
-_OBJECT_STREAM, _TRIAL_STREAM = 1, 2
-
-
-# --------------------------------------------------------------------------- the trials
-@dataclass(frozen=True)
-class _Trial:
-    index: int
-    category: str
-    subgoal: str
-    object_seed: int
-    instance_id: int | None  # a data-set test instance, or None for a fresh one
-
-
-def best_task_actions(table, subgoal: str, category: str, properties) -> tuple[str, ...]:
-    """The subgoal's best task actions for an object (all of them when rewards tie).
-
-    Parameters
-    ----------
-    table : RewardTable
-    subgoal : str
-    category : str
-        The object's true category: its column of the table decides when the table has it.
-    properties : array_like, shape (6,)
-        The object's true properties: the table is interpolated there for a category the
-        table lacks.
-
-    Returns
-    -------
-    tuple of str
-    """
-    acts = table.actions_for(subgoal)
-    if category in table.categories:
-        col = table.category_index(category)
-        values = np.array([table.rewards[table.action_index(a), col] for a in acts])
-    else:
-        values = np.array([float(table.reward(a, np.asarray(properties, float)))
-                           for a in acts])
-    top = values.max()
-    return tuple(a for a, v in zip(acts, values, strict=True) if v >= top - 1e-12)
-
-
-_CTX = None  # per process: (kitchen, perceiver, prior, table, planners, max_steps, undecided,
-#              the table that names the best actions, the oracle's fault-free kitchen)
-#: The job "strategy" of an oracle row (not a planner name: those cannot start with "<").
-_ORACLE = "<oracle>"
-
-
-def _init_worker(*args) -> None:
-    """A pool worker: Ctrl-C is the parent's to handle (one line, not a traceback per
-    worker); then the same context as a serial run."""
-    import signal
-    import sys
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if "torch" in sys.modules:  # a latent perceiver: one thread per worker process, so
-        # that N workers on N cores do not fight over them
-        sys.modules["torch"].set_num_threads(1)
-    _init_context(*args)
-
-
-def _init_context(kitchen_seed, perceiver, prior, table, planners, max_steps, no_act,
-                  faults=None, best_table=None):
-    global _CTX
-    from beliefplan.sim import Kitchen
-
-    kitchen = Kitchen(seed=kitchen_seed, faults=faults)
-    # the oracle executes on undamaged copies in a kitchen without injected faults
-    clean = kitchen if faults is None or not faults.active else Kitchen(seed=kitchen_seed)
-    _CTX = (kitchen, perceiver, prior, table, planners, max_steps, no_act,
-            table if best_table is None else best_table, clean)
-
-
-def _close_context():
-    global _CTX
-    if _CTX is not None:
-        _CTX[0].close()
-        if _CTX[8] is not _CTX[0]:
-            _CTX[8].close()
-    _CTX = None
-
-
-def _trial_streams(seed: int, index: int, max_steps: int):
-    """Per-step probe noise generators and the decision generator of one trial."""
-    probe_ss, plan_ss = np.random.SeedSequence([seed, _TRIAL_STREAM, index]).spawn(2)
-    return ([np.random.default_rng(s) for s in probe_ss.spawn(max_steps)],
-            np.random.default_rng(plan_ss))
-
-
-def _run_job(job) -> TrialRecord | dict:
-    strategy, trial, seed = job
-    kitchen, perceiver, prior, table, planners, max_steps, no_act, best_table, clean = _CTX
-    if strategy == _ORACLE:
-        from beliefplan.ceiling import oracle_row
-
-        return oracle_row(clean, best_table, trial, seed)
-    planner = planners[strategy]
-    planner.reset()
-    obj = kitchen.sample_object(trial.category, rng=np.random.default_rng(trial.object_seed))
-    if trial.instance_id is not None:
-        obj.instance_id = trial.instance_id
-    best = best_task_actions(best_table, trial.subgoal, obj.category, obj.properties)
-    probe_rngs, rng = _trial_streams(seed, trial.index, max_steps)
-    belief, history, actions, kinds = prior, [], [], []
-    observations, beliefs = [], [BeliefSummary.of(prior)]
-    outcome, last_obs = None, None
-    try:
-        for step in range(max_steps):
-            action = planner.choose(belief, trial.subgoal, rng, history)
-            if action is None:  # the planner stops: no task action beats not acting
-                break
-            actions.append(action)
-            if table.kinds[table.action_index(action)] == "info":
-                rec = kitchen.probe(obj, action, rng=probe_rngs[step])
-                obs, belief = integrate(perceiver, rec, belief, prior, last_obs)
-                last_obs = obs
-                history.append((action, obs))
-                kinds.append("info")
-                observations.append(ObservationSummary.of(obs))
-                beliefs.append(BeliefSummary.of(belief))
-                continue
-            kinds.append("best" if action in best else "other")
-            observations.append(None)
-            beliefs.append(beliefs[-1])  # a task action does not change the belief
-            outcome = kitchen.execute(obj, action)
-            break
-    except SimulationError as exc:
-        raise SimulationError(
-            f"trial {trial.index} ({strategy}, {trial.category}, {trial.subgoal}): "
-            f"{exc.message}", exc.action, exc.step) from exc
-    if outcome is None:
-        result = "failure" if no_act == "failure" else "undecided"
-        probes = f"{len(actions)} probe" + ("" if len(actions) == 1 else "s")
-        # fewer actions than steps and none of them a task action: the planner stopped
-        reason = (f"stopped after {probes}: no task action expected to beat not acting"
-                  if len(actions) < max_steps else f"no task action in {max_steps} steps")
-        details = {}
-    else:
-        result = "success" if outcome.success else "failure"
-        reason, details = str(outcome.reason), dict(outcome.details)
-    return TrialRecord(strategy, trial.index, trial.category, trial.subgoal, trial.instance_id,
-                       tuple(actions), tuple(kinds), result, reason, best, details,
-                       tuple(observations), tuple(beliefs))
-
-
-def _run_job_line(job) -> tuple[TrialRecord | dict, bytes | None]:
-    """:func:`_run_job` and the record's ``trials.jsonl`` line, encoded in the worker (none
-    for an oracle row: the run directory keeps it in the summary)."""
-    from beliefplan.rundir import encode_record
-
-    rec = _run_job(job)
-    return rec, (None if isinstance(rec, dict) else encode_record(rec))
-
-
-def _make_trials(spec, n: int, seed: int, test_instances) -> list[_Trial]:
-    base = spec.base_trials(test_instances)
-    if not base:
-        raise InvalidInputError(f"task {spec.name!r} has no trials (the data set holds no "
-                                "test instances)")
-    out = []
-    for i in range(n):
-        obj, subgoal = base[i % len(base)]
-        fresh = int(np.random.SeedSequence([seed, _OBJECT_STREAM, i]).generate_state(1)[0])
-        if isinstance(obj, HeldOutInstance):
-            # the first pass meets the data set's own test instances; later passes new ones
-            if i < len(base):
-                out.append(_Trial(i, obj.category, subgoal, obj.seed, obj.instance_id))
-            else:
-                out.append(_Trial(i, obj.category, subgoal, fresh, None))
-        else:
-            out.append(_Trial(i, obj, subgoal, fresh, None))
-    return out
-
-
-def _check_int(name: str, value, low: int) -> int:
-    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < low:
-        raise InvalidInputError(f"{name} must be an integer >= {low}; got {value!r}")
-    return int(value)
 
 
 def _strategies(strategies) -> tuple[str, ...]:
@@ -307,7 +135,7 @@ def _strategies(strategies) -> tuple[str, ...]:
     return names
 
 
-def _observable_table(table, observable: Sequence[str]):
+def observable_table(table, observable: Sequence[str]):
     """The table without the info actions the perceiver cannot observe (not fitted)."""
     from beliefplan.rewards import RewardTable
 
@@ -360,15 +188,15 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
         Show progress bars.
     cache_dir : path, optional
         Cache of the data set and the fitted models (default:
-        :func:`beliefplan.dataset.default_cache_dir`).
+        :func:`beliefplan.data.dataset.default_cache_dir`).
     dataset : DatasetConfig, optional
-        The training data set (default: :func:`~beliefplan.models.default_dataset` of the
+        The training data set (default: :func:`~beliefplan.experiment.models.default_dataset` of the
         backend: the paper-sized one for the nu-SVR; the same instances with four probes
         each for the latent backends).
     perception : str or mapping, optional
         The perception backend, ``"svr"`` (default), ``"group-vae"`` or
         ``"latent-filter"``, or a mapping of its settings (with ``"backend"`` for a latent
-        one; see :func:`~beliefplan.models.fit_models`). A latent backend accumulates an
+        one; see :func:`~beliefplan.experiment.models.fit_models`). A latent backend accumulates an
         object's probes itself, so the belief is the prior updated with its newest
         observation.
     categories : mapping, optional
@@ -386,7 +214,7 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
         Use these instead of :func:`fit_models` (then ``dataset``, ``perception`` and
         ``categories`` are ignored).
     out : path, optional
-        Write a run directory there (:mod:`beliefplan.rundir`: ``config.json``, one
+        Write a run directory there (:mod:`beliefplan.experiment.rundir`: ``config.json``, one
         ``trials.jsonl`` record per trial as it completes, ``summary.json`` at the end), so
         that :func:`resume_run` can continue the run if it is interrupted. A new or empty
         directory; one that already holds a run is refused. Default: none.
@@ -406,13 +234,13 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
     unseen : str or sequence of str, optional
         Training categories to hold out as well as the catalog's unseen ones (tofu): their
         instances leave the training data, the perceiver and categories are refitted
-        without them (:func:`~beliefplan.models.fit_models`), and their columns leave the
+        without them (:func:`~beliefplan.experiment.models.fit_models`), and their columns leave the
         planners' reward table. Their objects still appear in the task. A category the
         catalog marks unseen is always left out of the planners' table.
     oracle : bool
         Also execute every task action of a trial's subgoal on fresh, unprobed copies of
-        its object (:func:`beliefplan.ceiling.oracle_row`), for the clairvoyant bounds and
-        the regret (default True; about a fifth more kitchen time).
+        its object (:func:`~beliefplan.experiment.trials.oracle_row`), for the clairvoyant
+        bounds and the regret (default True; about a fifth more kitchen time).
 
     Returns
     -------
@@ -436,12 +264,12 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
     the planners' table. Trials run in a kitchen with the data set's seed (the same sensor
     gains as in training).
     """
-    _check_backend(backend)
+    check_backend(backend)
     if seeds is not None and seed is not None:
         raise InvalidInputError("give seed or seeds, not both")
     seed_list = [0 if seed is None else seed] if seeds is None else parse_seeds(seeds)
     if out is not None:
-        from beliefplan.rundir import check_new_run_dir
+        from beliefplan.experiment.rundir import check_new_run_dir
 
         check_new_run_dir(out)  # before the (long) training
     kw = dict(strategies=strategies, trials=trials, rewards=rewards, workers=workers,
@@ -509,7 +337,7 @@ def parse_seeds(seeds) -> list[int]:
             raise InvalidInputError(f"seeds must be a list of integers or a string such as "
                                     f"'1-10'; got {type(seeds).__name__}") from None
         for s in out:
-            _check_int("seeds[...]", s, 0)
+            check_int("seeds[...]", s, 0)
         out = [int(s) for s in out]
     if not out:
         raise InvalidInputError("seeds is empty; give at least one seed")
@@ -521,7 +349,7 @@ def parse_seeds(seeds) -> list[int]:
 
 def _execute_seeds(runs, out, *, workers, backend, progress, resume=False) -> TaskResult:
     """Run (or continue) every seed's run, each in its own run directory under ``out``."""
-    from beliefplan import rundir
+    from beliefplan.experiment import rundir
 
     dirs = [None] * len(runs)
     if out is not None:
@@ -584,18 +412,18 @@ def resume_run(path: str | os.PathLike, *, workers: int | None = None, progress:
         recorded ones, or arguments that disagree with the configuration (each names the
         file and the field or line).
     """
-    from beliefplan.rundir import read_seeds
+    from beliefplan.experiment.rundir import read_seeds
 
-    _check_backend(backend)
+    check_backend(backend)
     seed_list = read_seeds(path)
     if seed_list is not None:  # a multi-seed run: continue every seed's run, then pool
         if seed is not None:
-            from beliefplan.rundir import SEEDS_FILE, RunDirError
+            from beliefplan.experiment.rundir import SEEDS_FILE, RunDirError
 
             raise RunDirError(str(Path(path) / SEEDS_FILE), "seeds",
                               f"the run pools seeds {seed_list}; got seed {seed!r} (leave it "
                               "out to resume the recorded run)")
-        from beliefplan import rundir
+        from beliefplan.experiment import rundir
 
         runs = [_prepare_resume(rundir.seed_dir(path, s), workers=workers, progress=progress,
                                 cache_dir=cache_dir, models=models, task=task, seed=s,
@@ -612,9 +440,9 @@ def resume_run(path: str | os.PathLike, *, workers: int | None = None, progress:
 def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, trials,
                     strategies, rewards) -> tuple[_Run, Path]:
     """A run rebuilt from its run directory's configuration, checked against it."""
-    from beliefplan.dataset import DatasetConfig
+    from beliefplan.data.dataset import DatasetConfig
+    from beliefplan.experiment.rundir import CONFIG_FILE, RunDirError, read_config
     from beliefplan.rewards import RewardTable
-    from beliefplan.rundir import CONFIG_FILE, RunDirError, read_config
     from beliefplan.tasks import TaskSpec
 
     root = Path(path)
@@ -696,20 +524,6 @@ def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, t
     return run, root
 
 
-BACKENDS = ("local", "ray")
-
-
-def _check_backend(backend) -> None:
-    if backend not in BACKENDS:
-        raise UnknownNameError("backend", backend, BACKENDS)
-    if backend == "ray":
-        import importlib.util
-
-        if importlib.util.find_spec("ray") is None:
-            raise InvalidInputError("backend 'ray' needs the ray package: "
-                                    "pip install 'beliefplan[ray]'")
-
-
 @dataclass
 class _Run:
     """A validated run: what the trials need, and the configuration a run directory keeps."""
@@ -788,7 +602,7 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
     from datetime import datetime, timezone
 
     from beliefplan.belief import MixtureBelief
-    from beliefplan.models import check_unseen
+    from beliefplan.experiment.models import check_unseen
     from beliefplan.planning import make
     from beliefplan.properties import PROPERTIES
     from beliefplan.rewards import RewardTable
@@ -802,10 +616,10 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
     unseen = check_unseen(unseen)
     if not isinstance(oracle, bool):
         raise InvalidInputError(f"oracle must be True or False; got {oracle!r}")
-    seed = _check_int("seed", seed, 0)
-    steps = spec.max_steps if max_steps is None else _check_int("max_steps", max_steps, 1)
+    seed = check_int("seed", seed, 0)
+    steps = spec.max_steps if max_steps is None else check_int("max_steps", max_steps, 1)
     if workers is not None:
-        workers = _check_int("workers", workers, 1)
+        workers = check_int("workers", workers, 1)
     if rewards is None:
         rewards = "expert"
     given_table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
@@ -856,7 +670,7 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
             f"(beliefplan learn-rewards --unseen {','.join(unseen)})")
     # what the planners read: no column of a category held out or never seen in training
     hidden = set(unseen) | (set(category_names()) - set(category_names(include_unseen=False)))
-    table = _observable_table(given_table.without_categories(hidden),
+    table = observable_table(given_table.without_categories(hidden),
                               models.perceiver.actions_)
     build = {s: dict(opts.get(s, {})) for s in names}
     derived = {}
@@ -875,8 +689,8 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
     prior_belief = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
 
     default_n = len(spec.base_trials(models.test_instances))
-    n = default_n if trials is None else _check_int("trials", trials, 1)
-    trial_list = _make_trials(spec, n, seed, models.test_instances)
+    n = default_n if trials is None else check_int("trials", trials, 1)
+    trial_list = make_trials(spec, n, seed, models.test_instances)
     cats = models.categories
     try:
         plain_opts = {s: _jsonable(opts[s], f"planner_options.{s}") for s in names}
@@ -924,7 +738,7 @@ def _execute(run: _Run, *, workers, backend, progress, out=None, resume=None,
              quiet_resume=False) -> TaskResult:
     """Run the trials a run still lacks, write them to the run directory, score them (and
     the oracle rows, which the run directory keeps in the summary only)."""
-    from beliefplan import rundir
+    from beliefplan.experiment import rundir
 
     order = {s: i for i, s in enumerate(run.names)}
     done: list[TrialRecord] = []
@@ -948,7 +762,7 @@ def _execute(run: _Run, *, workers, backend, progress, out=None, resume=None,
         jobs = [(s, t, run.seed) for t in run.trial_list for s in run.names
                 if (s, t.index) not in have]
         if run.oracle:
-            jobs += [(_ORACLE, t, run.seed) for t in run.trial_list]
+            jobs += [(ORACLE, t, run.seed) for t in run.trial_list]
         records, oracle_rows = list(done), []
         total = run.n * (len(run.names) + run.oracle)
         label = f"seed {run.seed}"
@@ -959,8 +773,8 @@ def _execute(run: _Run, *, workers, backend, progress, out=None, resume=None,
             ctx_args = (run.models.kitchen_seed, run.models.perceiver, run.prior_belief,
                         run.table, run.planners, run.steps, run.spec.no_task_action,
                         run.faults, run.best_table)
-            job_fn = _run_job if log is None else _run_job_line
-            for item in _map_jobs(job_fn, jobs, ctx_args, workers, backend):
+            job_fn = run_job if log is None else run_job_line
+            for item in map_jobs(job_fn, jobs, ctx_args, workers, backend):
                 rec, line = (item, None) if log is None else item
                 if isinstance(rec, dict):
                     oracle_rows.append(rec)
@@ -994,7 +808,7 @@ def _execute(run: _Run, *, workers, backend, progress, out=None, resume=None,
 
 def _check_records(records, run: _Run, log) -> None:
     """Records read back must be trials of this run (strategy, index, object, subgoal)."""
-    from beliefplan.rundir import RunDirError
+    from beliefplan.experiment.rundir import RunDirError
 
     for r in records:
         line = log.line_of[(r.strategy, r.index)]
@@ -1007,79 +821,3 @@ def _check_records(records, run: _Run, log) -> None:
             raise RunDirError(str(log.path), line,
                               f"trial {r.index} is {r.category}/{r.subgoal} in the record "
                               f"but {t.category}/{t.subgoal} in this run")
-
-
-def _map_jobs(fn, jobs, ctx_args, workers, backend):
-    """Yield ``fn(job)`` for every job, in completion order, on the chosen backend."""
-    if not jobs:
-        return
-    if backend == "ray":
-        yield from _ray_map(fn, jobs, ctx_args, workers)
-        return
-    n_workers = (os.cpu_count() or 1) if workers is None else workers
-    n_workers = max(1, min(n_workers, len(jobs)))
-    if n_workers == 1:
-        _init_context(*ctx_args)
-        try:
-            for job in jobs:
-                yield fn(job)
-        finally:
-            _close_context()
-        return
-    # fork: the fitted models reach the workers without pickling; one kitchen each
-    method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-    with mp.get_context(method).Pool(n_workers, initializer=_init_worker,
-                                     initargs=ctx_args) as pool:
-        # a trial costs 0.1-1 s against microseconds of messaging: one at a time balances
-        # the load best; unordered, so a finished trial is written at once
-        yield from pool.imap_unordered(fn, jobs)
-
-
-class _TrialActor:
-    """A Ray actor: one kitchen and the run's models, trials one at a time."""
-
-    def __init__(self, ctx_args):
-        _init_context(*ctx_args)
-
-    def run(self, fn, job):
-        return fn(job)
-
-
-def _ray_map(fn, jobs, ctx_args, workers):
-    import ray
-
-    started = not ray.is_initialized()
-    if started:
-        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-    actors = []
-    try:
-        n = workers or int(ray.cluster_resources().get("CPU", 1))
-        n = max(1, min(n, len(jobs)))
-        actor_cls = ray.remote(num_cpus=1)(_TrialActor)
-        ctx_ref = ray.put(ctx_args)
-        actors = [actor_cls.remote(ctx_ref) for _ in range(n)]
-        todo = iter(jobs)
-        pending = {}
-        for actor in actors:
-            job = next(todo, None)
-            if job is not None:
-                pending[actor.run.remote(fn, job)] = actor
-        while pending:
-            (ref,), _ = ray.wait(list(pending), num_returns=1)
-            actor = pending.pop(ref)
-            try:
-                item = ray.get(ref)
-            except ray.exceptions.RayTaskError as exc:
-                cause = getattr(exc, "cause", None)
-                if isinstance(cause, Exception):
-                    raise cause from None
-                raise
-            job = next(todo, None)
-            if job is not None:
-                pending[actor.run.remote(fn, job)] = actor
-            yield item
-    finally:
-        for actor in actors:
-            ray.kill(actor)
-        if started:
-            ray.shutdown()

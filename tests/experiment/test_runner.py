@@ -14,13 +14,11 @@ import pytest
 import beliefplan
 from beliefplan.belief import discover_categories
 from beliefplan.cli import main
-from beliefplan.dataset import DatasetConfig, load_or_generate
+from beliefplan.data.dataset import DatasetConfig, load_or_generate
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
-from beliefplan.perception import SVRPerceiver
-from beliefplan.results import BY_PROBE_REASON
-from beliefplan.rewards import RewardTable
-from beliefplan.runner import (
+from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
+from beliefplan.experiment.results import BY_PROBE_REASON
+from beliefplan.experiment.runner import (
     FittedModels,
     TaskResult,
     TrialRecord,
@@ -29,6 +27,8 @@ from beliefplan.runner import (
     run_task,
     wilson_interval,
 )
+from beliefplan.perception import SVRPerceiver
+from beliefplan.rewards import RewardTable
 from beliefplan.sim import Kitchen
 
 EXPERT = RewardTable.load("expert")
@@ -291,7 +291,7 @@ def test_cli_json_prints_only_the_json(monkeypatch, capsys):
         seen.update(kw, task=task)
         return _result()
 
-    monkeypatch.setattr("beliefplan.runner.run_task", fake)
+    monkeypatch.setattr("beliefplan.experiment.runner.run_task", fake)
     assert main(["run", "salad", "--json", "--strategies", "greedy,random", "--trials", "4",
                  "--seed", "3", "--rewards", "expert", "--workers", "1"]) == 0
     out = capsys.readouterr().out

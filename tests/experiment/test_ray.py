@@ -11,11 +11,11 @@ import sys
 import pytest
 
 from beliefplan.cli import main
-from beliefplan.dataset import DatasetConfig
+from beliefplan.data.dataset import DatasetConfig
 from beliefplan.errors import UnknownNameError
-from beliefplan.models import LINEAR_SVR_SETTINGS as LINEAR
-from beliefplan.rundir import CONFIG_FILE, SUMMARY_FILE, TRIALS_FILE, read_trials
-from beliefplan.runner import fit_models, run_task
+from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
+from beliefplan.experiment.rundir import CONFIG_FILE, SUMMARY_FILE, TRIALS_FILE, read_trials
+from beliefplan.experiment.runner import fit_models, run_task
 
 TINY = DatasetConfig(n_probes=24, n_instances=12, categories=("apple", "bread", "tomato"),
                      actions=("split", "bend"), seed=5)
@@ -35,8 +35,8 @@ def test_a_local_run_never_imports_ray(cache, tmp_path):
     code = (
         "import sys\n"
         "from beliefplan.cli import main\n"
-        "from beliefplan.dataset import DatasetConfig\n"
-        "from beliefplan.runner import run_task\n"
+        "from beliefplan.data.dataset import DatasetConfig\n"
+        "from beliefplan.experiment.runner import run_task\n"
         f"TINY = {TINY!r}\n"
         f"run_task('salad', strategies='random', trials=1, dataset=TINY, cache_dir={str(cache)!r},"
         f" workers=1, progress=False, out={str(tmp_path / 'run')!r}, **{FIT!r})\n"

@@ -26,12 +26,21 @@ from beliefplan.errors import (
     UnknownNameError,
 )
 
-__all__ = ["BACKENDS", "DEFAULT_FEATURE_SETS", "DEFAULT_SVR_SETTINGS", "LINEAR_SVR_SETTINGS",
-           "FittedModels", "HeldOutInstance", "check_unseen", "default_dataset", "fit_models",
-           "perception_settings"]
+__all__ = [
+    "DEFAULT_FEATURE_SETS",
+    "DEFAULT_SVR_SETTINGS",
+    "LINEAR_SVR_SETTINGS",
+    "PERCEPTION_BACKENDS",
+    "FittedModels",
+    "HeldOutInstance",
+    "check_unseen",
+    "default_dataset",
+    "fit_models",
+    "perception_settings",
+]
 
 #: Perception backends: the paper's nu-SVR and the two latent models (issue-named).
-BACKENDS = ("svr", "group-vae", "latent-filter")
+PERCEPTION_BACKENDS = ("svr", "group-vae", "latent-filter")
 
 #: Probes per instance the latent backends' default data set holds: one per info action,
 #: so that every object offers the four-probe sequences the models train and report on.
@@ -143,8 +152,9 @@ def _code_fingerprint(backend: str = "svr") -> str:
     """Hash of the modules that shape the fitted models (features, perception, categories)."""
     digest = hashlib.sha256()
     here = resources.files("beliefplan")
-    mods = ("features.py", "perception/svr.py", "perception/rbf.py", "perception/metrics.py",
-            "perception/uncertainty.py", "perception/base.py", "belief/categories.py")
+    mods = ("perception/features.py", "perception/svr.py", "perception/rbf.py",
+            "perception/metrics.py", "perception/uncertainty.py", "perception/base.py",
+            "belief/categories.py")
     if backend != "svr":
         mods = ("perception/base.py", "belief/categories.py", *_LATENT_MODULES)
     for rel in mods:
@@ -229,7 +239,7 @@ def perception_settings(perception) -> dict:
     Parameters
     ----------
     perception : None, str or mapping
-        None: the nu-SVR; a backend name (:data:`BACKENDS`); or a mapping of settings,
+        None: the nu-SVR; a backend name (:data:`PERCEPTION_BACKENDS`); or a mapping of settings,
         with ``"backend"`` naming a latent backend (without it: nu-SVR settings, any
         :class:`~beliefplan.perception.SVRPerceiver` parameter but ``n_jobs``;
         :data:`LINEAR_SVR_SETTINGS` is the paper's linear configuration).
@@ -253,8 +263,8 @@ def perception_settings(perception) -> dict:
                                 f"settings; got {type(perception).__name__}")
     given = dict(perception or {})
     backend = given.pop("backend", "svr")
-    if backend not in BACKENDS:
-        raise UnknownNameError("perception backend", backend, BACKENDS)
+    if backend not in PERCEPTION_BACKENDS:
+        raise UnknownNameError("perception backend", backend, PERCEPTION_BACKENDS)
     if backend == "svr":
         return _settings(given, DEFAULT_SVR_SETTINGS, _PERCEPTION_KEYS, "perception")
     cls = _latent_class(backend)
@@ -272,12 +282,12 @@ def _latent_class(backend: str):
 def default_dataset(perception=None):
     """The data set a backend trains on by default.
 
-    The nu-SVR: the paper-sized :class:`~beliefplan.dataset.DatasetConfig` ``()`` (941
+    The nu-SVR: the paper-sized :class:`~beliefplan.data.dataset.DatasetConfig` ``()`` (941
     probes). The latent backends: the same 355 instances (the same objects, split and test
     instances) with every instance probed once by each info action, so that sequences of
     four probes exist.
     """
-    from beliefplan.dataset import DatasetConfig
+    from beliefplan.data.dataset import DatasetConfig
 
     backend = perception_settings(perception).get("backend", "svr")
     if backend == "svr":
@@ -326,10 +336,10 @@ def _load_models(path: Path, key: str) -> FittedModels:
 
 
 def _test_instances(ds) -> tuple[HeldOutInstance, ...]:
-    from beliefplan.dataset import _schedule
+    from beliefplan.data.dataset import schedule
 
     # the data set draws every instance from its own seed; its schedule gives the seeds
-    seeds = {job[0]: (job[1], job[2]) for job in _schedule(ds.config.resolved())}
+    seeds = {job[0]: (job[1], job[2]) for job in schedule(ds.config.resolved())}
     ids = np.unique(ds.groups[~ds.train])
     out = []
     for i in ids.tolist():
@@ -349,7 +359,7 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     dataset : DatasetConfig, optional
         Default: :func:`default_dataset` of the backend.
     perception : str or mapping, optional
-        The backend (:data:`BACKENDS`, default ``"svr"``) and its settings
+        The backend (:data:`PERCEPTION_BACKENDS`, default ``"svr"``) and its settings
         (:func:`perception_settings`): for the nu-SVR,
         :class:`~beliefplan.perception.SVRPerceiver` settings over
         :data:`DEFAULT_SVR_SETTINGS` (:data:`LINEAR_SVR_SETTINGS`: the paper's); for
@@ -360,7 +370,7 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
         :func:`~beliefplan.belief.discover_categories` settings (``concentration``,
         ``max_components``, ``reg_covar``, ``random_state``).
     cache_dir : path, optional
-        Default: :func:`beliefplan.dataset.default_cache_dir`.
+        Default: :func:`beliefplan.data.dataset.default_cache_dir`.
     workers : int, optional
         Processes for probing and fitting (default: all cores).
     progress : bool
@@ -382,7 +392,7 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     file is reported with a warning and rebuilt. With the models cached, the data set is not
     loaded at all.
     """
-    from beliefplan.dataset import DatasetConfig, default_cache_dir, load_or_generate
+    from beliefplan.data.dataset import DatasetConfig, default_cache_dir, load_or_generate
 
     perc = perception_settings(perception)
     if dataset is None:
