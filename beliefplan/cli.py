@@ -374,13 +374,19 @@ class _Interrupted(KeyboardInterrupt):
     """An interrupted run, with the line to print."""
 
 
+def _warning_line(message, category, filename, lineno, file=None, line=None) -> None:
+    kind = "" if category is UserWarning else f" ({category.__name__})"
+    print(f"beliefplan: warning{kind}: {message}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     args = build_parser().parse_args(argv)
     try:
         with warnings.catch_warnings():
-            if getattr(args, "json", False):
-                warnings.simplefilter("ignore")
+            # one line each, always on stderr (with --json too: stdout holds only the JSON),
+            # so a cache that cannot be written or a dropped record is never hidden
+            warnings.showwarning = _warning_line
             return args.func(args)
     except BeliefplanError as exc:
         print(f"beliefplan: error: {exc}", file=sys.stderr)

@@ -2,7 +2,8 @@
 
 Every error a user can provoke is a :class:`BeliefplanError`; each subclass also
 derives from the built-in exception a Python user would expect (``KeyError``,
-``ValueError``, ...), so ``except ValueError`` keeps working.
+``ValueError``, ...), so ``except ValueError`` keeps working. Warnings derive from
+``UserWarning``.
 """
 
 from __future__ import annotations
@@ -107,6 +108,14 @@ class RecordingError(InvalidInputError):
     """A haptic recording is malformed (names the channel where one is at fault)."""
 
 
+class KitchenClosedError(InvalidInputError):
+    """The simulated kitchen was used after ``close()``.
+
+    A ``ValueError``, as Python's operations on a closed file are; not a
+    :class:`SimulationError`, which callers catch to count a failed probe and go on.
+    """
+
+
 class NotFittedError(BeliefplanError, AttributeError):
     """A model was used before ``fit``."""
 
@@ -145,3 +154,11 @@ class CacheError(BeliefplanError, OSError):
 
 class CheckpointError(BeliefplanError, ValueError):
     """A saved model does not match the model it is loaded into (or is not one)."""
+
+
+class OutOfDistributionWarning(UserWarning):
+    """An input lies far outside what a model was trained on; its output is a guess.
+
+    Filter it like any warning, e.g.
+    ``warnings.simplefilter("ignore", OutOfDistributionWarning)``.
+    """

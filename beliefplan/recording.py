@@ -8,6 +8,7 @@ a real robot, a public data set) can build a :class:`HapticRecording`.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -28,6 +29,16 @@ INPUTS: dict[str, tuple[str, ...]] = {
     "D3": (*(f"p{i:02d}" for i in range(1, 23)), "mean"),
 }
 CHANNELS_PER_ARM = sum(len(c) for c in INPUTS.values())  # 51, as in Table I
+#: Sample rates a recording may have, Hz (closed range). Haptic sensors sample at 100 Hz to
+#: a few kHz (the paper's and the kitchen's at 120 Hz, force-torque sensors up to 7 kHz)
+#: and contact microphones at tens of kHz. The spectral features zero-pad every recording
+#: to 8 s of samples, so their memory grows with the rate whatever the length: about
+#: 0.65 GB and 3 s for 102 channels at 100 kHz, terabytes at 1 GHz. Below 1 Hz the Nyquist
+#: frequency lies under the lowest band edge (0.5 Hz) and the features see nothing.
+RATE_RANGE = (1.0, 100_000.0)
+#: Largest magnitude a sample may have. No physical reading comes near it; the spectral
+#: features square and sum the samples, which overflows to inf from about 1e154.
+MAX_ABS_SAMPLE = 1e100
 
 
 def arm_channels(arm: str) -> tuple[str, ...]:
@@ -67,6 +78,19 @@ def _check_name(name: object, index: int) -> None:
         )
 
 
+def _check_rate(rate: object) -> float:
+    # float() would take "120" and True; numbers.Real covers numpy's scalars too
+    low, high = RATE_RANGE
+    if not isinstance(rate, numbers.Real) or isinstance(rate, bool | np.bool_):
+        raise RecordingError(f"rate must be a real number of Hz in [{low:g}, {high:g}]; "
+                             f"got {type(rate).__name__} {rate!r}")
+    value = float(rate)
+    if not low <= value <= high:  # NaN fails too
+        raise RecordingError(f"rate must be a sample rate in [{low:g}, {high:g}] Hz; "
+                             f"got {value!r}")
+    return value
+
+
 @dataclass(frozen=True, eq=False)
 class HapticRecording:
     """One probe's haptic signals.
@@ -74,11 +98,12 @@ class HapticRecording:
     Parameters
     ----------
     data : numpy.ndarray, shape (T, C)
-        Samples over time, one column per channel; finite floats.
+        Samples over time, one column per channel; finite floats of magnitude at most
+        :data:`MAX_ABS_SAMPLE`.
     channels : sequence of str, length C
         Channel names (see the module docstring); unique.
-    rate : float
-        Sample rate in Hz, positive.
+    rate : int, float or numpy number
+        Sample rate in Hz, within :data:`RATE_RANGE` (stored as a float).
     action : str
         Name of the information-gathering action that produced it.
     params : mapping
@@ -90,8 +115,9 @@ class HapticRecording:
     ------
     RecordingError
         On a wrong shape, a channel count that does not match the names, a bad or
-        duplicate name, a NaN/inf sample (naming the channel and the sample), or a
-        non-positive rate.
+        duplicate name, a NaN/inf or huge sample (naming the channel and the sample), or a
+        rate that is not a real number (a string or a bool is not) or lies outside
+        :data:`RATE_RANGE`.
     """
 
     data: np.ndarray
@@ -138,12 +164,14 @@ class HapticRecording:
             raise RecordingError(
                 f"channel {channels[c]!r} has a non-finite value ({data[t, c]}) at sample {t}"
             )
-        try:
-            rate = float(self.rate)
-        except (TypeError, ValueError):
-            rate = float("nan")
-        if not np.isfinite(rate) or rate <= 0:
-            raise RecordingError(f"rate must be a positive number of Hz; got {self.rate!r}")
+        huge = np.abs(data) > MAX_ABS_SAMPLE
+        if huge.any():
+            t, c = np.argwhere(huge)[0]
+            raise RecordingError(
+                f"channel {channels[c]!r} has a value of magnitude above {MAX_ABS_SAMPLE:g} "
+                f"({data[t, c]:g}) at sample {t}"
+            )
+        rate = _check_rate(self.rate)
         if not isinstance(self.action, str) or not self.action:
             raise RecordingError(f"action must be a non-empty string; got {self.action!r}")
         for name in ("params", "meta"):

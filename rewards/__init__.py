@@ -26,13 +26,14 @@ A UTF-8 JSON object::
     }
 
 - ``name`` (string; default: the file's stem).
-- ``categories``: category name -> list of 6 finite numbers in the order of
-  :data:`beliefplan.properties.PROPERTIES` (hardness, plasticity, elasticity,
+- ``categories``: category name -> list of 6 numbers in [0, 1] (:data:`PROTOTYPE_RANGE`) in
+  the order of :data:`beliefplan.properties.PROPERTIES` (hardness, plasticity, elasticity,
   tensile_strength, brittleness, adhesiveness). No two categories may share a prototype.
 - ``actions``: action name -> object with
   ``kind`` (``"info"`` or ``"task"``), ``subgoal`` (a string for a task action, ``null`` for
-  an info action) and ``rewards`` (category name -> finite number). Every action must give a
-  reward for every category, and only for the table's categories.
+  an info action) and ``rewards`` (category name -> finite number of magnitude at most
+  :data:`MAX_ABS_REWARD`, 1e6, so that interpolating cannot overflow). Every action must
+  give a reward for every category, and only for the table's categories.
 - ``interpolation`` (optional): ``k`` (integer >= 1, nearest prototypes used; values above
   K use all; ties with the k-th nearest are included) and ``power`` (number > 0, the
   inverse-distance exponent). Defaults: k = 3, power = 2.
@@ -40,10 +41,10 @@ A UTF-8 JSON object::
   (:mod:`beliefplan.rewards.learned`); a run that holds one of them out refuses the table.
 - Comments: keys named ``"notes"`` or starting with ``"_"`` are ignored anywhere (a table's
   and an action's ``notes`` are kept and written back by :meth:`RewardTable.save`). Any other
-  unknown key, a duplicate key, a non-finite number (``NaN``, ``Infinity``) or a missing field
-  is an :class:`~beliefplan.errors.InvalidInputError` (:class:`RewardFileError`) naming the
-  file and the dotted field path, e.g. ``actions.cut_saw.rewards``; a JSON syntax error names
-  the line.
+  unknown key, a duplicate key, a non-finite number (``NaN``, ``Infinity``), a number out of
+  its range or a missing field is an :class:`~beliefplan.errors.InvalidInputError`
+  (:class:`RewardFileError`) naming the file and the dotted field path, e.g.
+  ``actions.cut_saw.rewards``; a JSON syntax error names the line.
 
 The built-in ``expert`` table (``expert.json``) covers the 11 training categories
 (prototypes = the catalog's expert labels; tofu, never seen in training, has no column, as
@@ -58,9 +59,14 @@ Each action's ``notes`` give the food-handling reasoning behind its numbers.
 from beliefplan.rewards.table import (
     BUILTIN_TABLES,
     KINDS,
+    MAX_ABS_REWARD,
+    PROTOTYPE_RANGE,
     RewardFileError,
     RewardTable,
+    UnknownRewardTableError,
+    UnknownSubgoalError,
     load_table,
 )
 
-__all__ = ["BUILTIN_TABLES", "KINDS", "RewardFileError", "RewardTable", "load_table"]
+__all__ = ["BUILTIN_TABLES", "KINDS", "MAX_ABS_REWARD", "PROTOTYPE_RANGE", "RewardFileError",
+           "RewardTable", "UnknownRewardTableError", "UnknownSubgoalError", "load_table"]

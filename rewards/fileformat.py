@@ -20,6 +20,16 @@ KINDS: tuple[str, ...] = ("info", "task")
 DEFAULT_K = 3
 DEFAULT_POWER = 2.0
 
+#: Largest magnitude a reward may have. Rewards are utilities on a scale of about 1 (the
+#: expert table uses [-1, 1]); 1e6 leaves six orders of magnitude for other scales (e.g.
+#: cents) while sums over a planning horizon, expectations and squares (1e12) stay far from
+#: float overflow (~1.8e308) and differences of 1e-9 stay resolvable (1e6 * eps ~ 2e-10).
+#: The interpolated reward is a convex combination of one row, so it obeys the same bound.
+MAX_ABS_REWARD = 1e6
+
+#: Closed range of every prototype property (the property space is the unit cube).
+PROTOTYPE_RANGE = (0.0, 1.0)
+
 # Points this close to a prototype (Euclidean distance) count as an exact match; avoids
 # dividing by zero and makes r(P[i]) == R[:, i] bit for bit.
 _EXACT_ATOL = 1e-12
@@ -39,6 +49,28 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)  # a private copy, so nobody else can write through it
     a.setflags(write=False)
     return a
+
+
+def _check_values(where: str, categories, prototypes: np.ndarray, actions,
+                  rewards: np.ndarray) -> None:
+    """Refuse prototypes outside :data:`PROTOTYPE_RANGE` and rewards beyond
+    :data:`MAX_ABS_REWARD` (NaN included), naming ``where`` and the first offending field.
+    """
+    lo, hi = PROTOTYPE_RANGE
+    bad = ~((prototypes >= lo) & (prototypes <= hi))  # written so that NaN counts as bad
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise RewardFileError(
+            where, f"categories.{categories[i]}[{j}]",
+            f"expected property {PROPERTIES[j]!r} of category {categories[i]!r} in "
+            f"[{lo:g}, {hi:g}], got {float(prototypes[i, j])!r}")
+    bad = ~(np.abs(rewards) <= MAX_ABS_REWARD)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise RewardFileError(
+            where, f"actions.{actions[i]}.rewards.{categories[j]}",
+            f"expected the reward of action {actions[i]!r} on category {categories[j]!r} to be "
+            f"a finite number with |r| <= {MAX_ABS_REWARD:g}, got {float(rewards[i, j])!r}")
 
 
 class _Checker:

@@ -36,21 +36,72 @@ from beliefplan.rewards.fileformat import (
     DEFAULT_K,
     DEFAULT_POWER,
     KINDS,
+    MAX_ABS_REWARD,
+    PROTOTYPE_RANGE,
     RewardFileError,
+    _check_values,
     _parse,
     _readonly,
 )
 
-__all__ = ["BUILTIN_TABLES", "KINDS", "RewardFileError", "RewardTable", "load_table"]
+__all__ = ["BUILTIN_TABLES", "KINDS", "MAX_ABS_REWARD", "PROTOTYPE_RANGE", "RewardFileError",
+           "RewardTable", "UnknownRewardTableError", "UnknownSubgoalError", "load_table"]
 
 #: Built-in tables by name -> data file inside :mod:`beliefplan.rewards`.
 BUILTIN_TABLES: Mapping[str, str] = MappingProxyType({"expert": "expert.json"})
+
+
+class UnknownRewardTableError(UnknownNameError):
+    """A string is neither a built-in table name nor an existing file.
+
+    Parameters
+    ----------
+    name : str
+        The string that was given.
+    known : iterable of str
+        The built-in table names.
+    """
+
+    def __init__(self, name: str, known):
+        super().__init__("reward table", name, known)
+        self.args = (f"no built-in reward table {name!r} (built-in: {', '.join(self.known)}) "
+                     "and no such file",)
+
+    def __reduce__(self):
+        return (type(self), (self.name, self.known))
+
+
+class UnknownSubgoalError(UnknownNameError):
+    """A reward table has no task action for a subgoal.
+
+    Parameters
+    ----------
+    subgoal : str
+        The subgoal that was asked for.
+    known : iterable of str
+        The table's subgoals.
+    table : str
+        The table, as :attr:`RewardTable.label` names it.
+    """
+
+    def __init__(self, subgoal, known, table: str):
+        super().__init__("subgoal", subgoal, known)
+        self.table = table
+        self.args = (f"reward table {table} has no task action for subgoal {subgoal!r}; its "
+                     f"subgoals: {', '.join(self.known) or '(none)'}",)
+
+    def __reduce__(self):
+        return (type(self), (self.name, self.known, self.table))
+
 
 class RewardTable:
     """Rewards of actions over the property space, interpolated between category prototypes.
 
     Immutable: the arrays are read-only and :meth:`with_rewards` returns a modified copy.
     Build one with :meth:`load` (a built-in name or a JSON file) or :meth:`from_dict`.
+    Every table, however built, is checked here: prototype properties must lie in
+    :data:`PROTOTYPE_RANGE` and rewards be finite with magnitude at most
+    :data:`MAX_ABS_REWARD`, so that the interpolation cannot overflow.
 
     Parameters
     ----------
@@ -80,6 +131,18 @@ class RewardTable:
         A note on the whole table.
     learned_from : sequence of str, optional
         The categories whose outcomes a learned table was fitted on (None: not learned).
+    source : str, optional
+        Where the table came from (a file, ``"<built-in expert>"``, ...), named in errors;
+        None for a table built in code.
+
+    Raises
+    ------
+    RewardFileError
+        For a prototype property outside :data:`PROTOTYPE_RANGE` or a reward that is not
+        finite or exceeds :data:`MAX_ABS_REWARD` in magnitude; names ``source`` (or the
+        table's name), the field and the value.
+    InvalidInputError
+        For names, shapes, kinds or interpolation settings that do not fit together.
 
     Attributes
     ----------
@@ -92,15 +155,16 @@ class RewardTable:
     rewards : numpy.ndarray, shape (A, K), read-only
     k : int
     power : float
+    source : str or None
     """
 
     __slots__ = ("_a_index", "_c_index", "action_subgoals", "actions", "categories",
                  "k", "kinds", "learned_from", "name", "notes", "power", "prototypes",
-                 "rewards", "table_notes")
+                 "rewards", "source", "table_notes")
 
     def __init__(self, name, categories, prototypes, actions, kinds, subgoals, rewards, *,
                  k=DEFAULT_K, power=DEFAULT_POWER, notes=None, table_notes=None,
-                 learned_from=None):
+                 learned_from=None, source=None):
         set_ = object.__setattr__
         cats = tuple(str(c) for c in categories)
         acts = tuple(str(a) for a in actions)
@@ -121,8 +185,8 @@ class RewardTable:
         if rew.shape != (A, K):
             raise InvalidInputError(f"rewards must have shape (A, K) = ({A}, {K}); "
                                     f"got {rew.shape}")
-        if not (np.all(np.isfinite(protos)) and np.all(np.isfinite(rew))):
-            raise InvalidInputError("prototypes and rewards must be finite")
+        _check_values(repr(str(name)) if source is None else str(source), cats, protos, acts,
+                      rew)
         if len(kinds) != A or len(subs) != A:
             raise InvalidInputError(f"kinds and subgoals need one entry per action ({A}); "
                                     f"got {len(kinds)} and {len(subs)}")
@@ -157,6 +221,7 @@ class RewardTable:
         set_(self, "table_notes", table_notes)
         set_(self, "learned_from", None if learned_from is None
              else tuple(str(c) for c in learned_from))
+        set_(self, "source", None if source is None else str(source))
         set_(self, "_a_index", MappingProxyType({a: i for i, a in enumerate(acts)}))
         set_(self, "_c_index", MappingProxyType({c: i for i, c in enumerate(cats)}))
 
@@ -168,7 +233,14 @@ class RewardTable:
         raise AttributeError(f"RewardTable is immutable; cannot delete {key!r}")
 
     def __reduce__(self):  # pickling (e.g. to worker processes) rebuilds through the checks
-        return (_rebuild, (self.to_dict(),))
+        return (_rebuild, (self.to_dict(), self.source))
+
+    @property
+    def label(self) -> str:
+        """The table's name and, where known, its source, e.g. ``'mine' (tables/mine.json)``."""
+        if self.source is None or self.source == self.name:
+            return repr(self.name)
+        return f"{self.name!r} ({self.source})"
 
     def __repr__(self) -> str:
         return (f"RewardTable(name={self.name!r}, categories={len(self.categories)}, "
@@ -193,11 +265,13 @@ class RewardTable:
 
         Raises
         ------
-        UnknownNameError
-            For a string that is neither a built-in name nor a path; lists the built-in names.
+        UnknownRewardTableError
+            (an :class:`~beliefplan.errors.UnknownNameError`) for a string that is neither a
+            built-in name nor a path; says so and lists the built-in names.
         RewardFileError
             (an :class:`~beliefplan.errors.InvalidInputError`) for a missing or malformed
-            file, naming the file and the field (and the line for JSON syntax errors).
+            file, naming the file and the field (and the line for JSON syntax errors); for a
+            path-like string that names no file, it lists the built-in names too.
         """
         if isinstance(name_or_path, str) and name_or_path in BUILTIN_TABLES:
             res = resources.files("beliefplan.rewards").joinpath(BUILTIN_TABLES[name_or_path])
@@ -207,8 +281,12 @@ class RewardTable:
         elif isinstance(name_or_path, str):
             s = name_or_path
             looks_like_path = s.endswith(".json") or "/" in s or os.sep in s
+            # a name that misses both may be a mistyped built-in name or path: say both
             if not (looks_like_path or Path(s).is_file()):
-                raise UnknownNameError("reward table", s, BUILTIN_TABLES)
+                raise UnknownRewardTableError(s, BUILTIN_TABLES)
+            if not Path(s).exists():
+                raise RewardFileError(s, None, "no such file, and no built-in table of that "
+                                               f"name (built-in: {', '.join(BUILTIN_TABLES)})")
             path = Path(s)
         else:
             raise InvalidInputError("name_or_path must be a built-in table name or a path; "
@@ -240,7 +318,7 @@ class RewardTable:
         data : mapping
             See :mod:`beliefplan.rewards` for the format.
         source : str
-            Named in error messages.
+            Named in error messages; kept as :attr:`source`.
 
         Raises
         ------
@@ -250,7 +328,7 @@ class RewardTable:
         if isinstance(data, Mapping) and not isinstance(data, dict):
             data = dict(data)
         args = _parse(data, source)
-        return cls(args.pop("name"), **args)
+        return cls(args.pop("name"), **args, source=source)
 
     def to_dict(self) -> dict:
         """The table in the file format (plain JSON types; round-trips through :meth:`from_dict`).
@@ -330,11 +408,18 @@ class RewardTable:
         return tuple(dict.fromkeys(s for s in self.action_subgoals if s is not None))
 
     def actions_for(self, subgoal: str) -> tuple[str, ...]:
-        """The task actions of ``subgoal``; UnknownNameError lists the known subgoals."""
+        """The task actions of ``subgoal``.
+
+        Raises
+        ------
+        UnknownSubgoalError
+            (an :class:`~beliefplan.errors.UnknownNameError`) naming the table
+            (:attr:`label`) and listing its subgoals.
+        """
         acts = tuple(a for a, s in zip(self.actions, self.action_subgoals, strict=True)
                      if s == subgoal)
         if not acts:
-            raise UnknownNameError("subgoal", subgoal, self.subgoals)
+            raise UnknownSubgoalError(subgoal, self.subgoals, self.label)
         return acts
 
     # ------------------------------------------------------------------------ interpolation
@@ -474,7 +559,7 @@ class RewardTable:
         return RewardTable(self.name, self.categories, self.prototypes, self.actions,
                            self.kinds, self.action_subgoals, new, k=self.k, power=self.power,
                            notes=self.notes, table_notes=self.table_notes,
-                           learned_from=self.learned_from)
+                           learned_from=self.learned_from, source=self.source)
 
     def without_categories(self, names) -> RewardTable:
         """A copy without some categories' prototypes and reward columns.
@@ -506,11 +591,12 @@ class RewardTable:
                            self.prototypes[keep], self.actions, self.kinds,
                            self.action_subgoals, self.rewards[:, keep], k=self.k,
                            power=self.power, notes=self.notes, table_notes=self.table_notes,
-                           learned_from=self.learned_from)
+                           learned_from=self.learned_from, source=self.source)
 
 
-def _rebuild(data: dict) -> RewardTable:
-    return RewardTable.from_dict(data, source="<pickle>")
+def _rebuild(data: dict, source: str | None = None) -> RewardTable:
+    args = _parse(data, "<pickle>" if source is None else source)
+    return RewardTable(args.pop("name"), **args, source=source)
 
 
 #: Load a table by built-in name or path (same as :meth:`RewardTable.load`).

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from beliefplan.errors import InvalidInputError, SimulationError
+from beliefplan.errors import InvalidInputError, KitchenClosedError, SimulationError
 from beliefplan.recording import HapticRecording
 from beliefplan.sim import manipulation, sensors
 from beliefplan.sim._bullet import p
@@ -142,6 +142,12 @@ class Kitchen:
             p.disconnect(self.client)
         self.client = None
 
+    def _check_open(self, call: str) -> None:
+        # PyBullet would fail on the dropped client with a bare error or a TypeError
+        if getattr(self, "client", None) is None or not p.isConnected(self.client):
+            raise KitchenClosedError(f"{call}() on a closed Kitchen(seed={self.seed}); "
+                                     f"expected an open one (make a new Kitchen)")
+
     def __del__(self):  # a forgotten kitchen must not keep its physics server alive
         try:
             self.close()
@@ -234,7 +240,10 @@ class Kitchen:
         Raises
         ------
         UnknownNameError, ParameterRangeError, SimulationError
+        KitchenClosedError
+            After :meth:`close`.
         """
+        self._check_open("probe")
         manipulation.check_object(obj, "probe")
         spec = get_action(action)
         prm = resolve_params(action, params)
@@ -284,7 +293,10 @@ class Kitchen:
         Raises
         ------
         UnknownNameError, InvalidInputError, SimulationError
+        KitchenClosedError
+            After :meth:`close`.
         """
+        self._check_open("execute")
         return manipulation.execute(self, obj, action)
 
     def press_knife(self, obj: FoodObject, steady: bool) -> tuple[float, bool]:
@@ -295,6 +307,7 @@ class Kitchen:
         :attr:`faults` ``tool_slip``, the tools may slip (drawn from the kitchen's fault
         stream keyed by the object, so the press stays deterministic in the object).
         """
+        self._check_open("press_knife")
         manipulation.check_object(obj, "press_knife")
         if not isinstance(steady, bool | np.bool_):
             raise InvalidInputError(f"steady must be True or False; got {steady!r}")

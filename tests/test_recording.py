@@ -1,12 +1,21 @@
 """Validation of HapticRecording."""
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from beliefplan.errors import InvalidInputError, RecordingError, UnknownNameError
-from beliefplan.recording import CHANNELS_PER_ARM, HapticRecording, arm_channels, channel_set
+from beliefplan.recording import (
+    CHANNELS_PER_ARM,
+    MAX_ABS_SAMPLE,
+    RATE_RANGE,
+    HapticRecording,
+    arm_channels,
+    channel_set,
+)
 
 CHANNELS = arm_channels("left")
 
@@ -120,3 +129,39 @@ def test_any_non_finite_sample_names_its_channel(t, c, bad):
     data[t // 2, c] = bad
     with pytest.raises(RecordingError, match=f"channel '{names[c]}'.*sample {t // 2}"):
         HapticRecording(data, names, 100.0, "pierce")
+
+
+@pytest.mark.parametrize("rate", ["120", True, np.True_, None, [120.0], 120 + 0j,
+                                  np.array(120.0)])
+def test_rate_must_be_a_real_number(rate):
+    # float() would have taken "120" and True
+    with pytest.raises(RecordingError, match=rf"^rate must be a real number of Hz in "
+                                             rf"\[1, 100000\]; got {type(rate).__name__} "):
+        HapticRecording(_data(), CHANNELS, rate, "pierce")
+
+
+@pytest.mark.parametrize("rate", [1e9, 100_000.5, 0.5, np.float64(-1.0)])
+def test_rate_outside_the_physical_range(rate):
+    # 1 GHz made the features' zero-padded DFT ask for terabytes
+    got = re.escape(repr(float(rate)))
+    expected = rf"^rate must be a sample rate in \[1, 100000\] Hz; got {got}$"
+    with pytest.raises(RecordingError, match=expected):
+        HapticRecording(_data(), CHANNELS, rate, "pierce")
+    assert issubclass(RecordingError, InvalidInputError)
+
+
+@pytest.mark.parametrize("rate", [*RATE_RANGE, 120, np.float32(120.0), np.int64(120)])
+def test_rate_in_range_is_stored_as_a_float(rate):
+    rec = HapticRecording(_data(), CHANNELS, rate, "pierce")
+    assert type(rec.rate) is float and rec.rate == float(rate)
+
+
+def test_huge_sample_names_channel_and_sample():
+    # finite, but its square overflows the spectral features to inf
+    data = _data()
+    data[3, 5] = -1e200
+    with pytest.raises(RecordingError, match=rf"{CHANNELS[5]!r} has a value of magnitude "
+                                             rf"above 1e\+100 \(-1e\+200\) at sample 3"):
+        HapticRecording(data, CHANNELS, 50.0, "pierce")
+    data[3, 5] = MAX_ABS_SAMPLE
+    assert HapticRecording(data, CHANNELS, 50.0, "pierce").data[3, 5] == MAX_ABS_SAMPLE

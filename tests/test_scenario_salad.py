@@ -158,8 +158,12 @@ def test_monte_carlo_planner_probes_on_a_cost_only_table(models, tmp_path):
     for a in table.info_actions:
         table = table.with_rewards(a, np.full(len(table.categories), -0.05))
     path = table.save(tmp_path / "cost_only.json")
-    result = run_task("salad", strategies=["greedy", "mc"], trials=6, seed=0,
+    result = run_task("salad", strategies=["greedy", "mc", "pouct"], trials=6, seed=0,
                       rewards=str(path), models=models, workers=2, progress=False)
     first = {s: [r.kinds[0] for r in recs] for s, recs in result.records.items()}
     assert "info" not in first["greedy"]  # probing only costs: greedy never looks
     assert first["mc"].count("info") >= 3  # lookahead sees what a probe is worth
+    # the tree search runs in the same trials, over the perceiver's own errors and the
+    # task's step limit (derived by the runner as for mc), and it probes too
+    assert first["pouct"].count("info") >= 2
+    assert all(len(r.actions) <= 6 and r.acted for r in result.records["pouct"])

@@ -313,6 +313,33 @@ def default_cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "beliefplan"
 
 
+def cache_dir_of(cache_dir=None) -> Path:
+    """The cache directory to use: ``cache_dir`` or :func:`default_cache_dir`, checked.
+
+    Parameters
+    ----------
+    cache_dir : path, optional
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    InvalidInputError
+        For a value that is not a path, or a path that exists and is not a directory
+        (every cache write would fail and every run rebuild everything).
+    """
+    if cache_dir is not None and not isinstance(cache_dir, str | os.PathLike):
+        raise InvalidInputError(f"cache_dir must be a path (str or os.PathLike); got "
+                                f"{cache_dir!r}")
+    path = Path(cache_dir) if cache_dir else default_cache_dir()
+    if path.exists() and not path.is_dir():
+        where = "cache_dir" if cache_dir else "$BELIEFPLAN_CACHE"
+        raise InvalidInputError(f"{where} {path} is a file, not a directory")
+    return path
+
+
 def save(ds: HapticDataset, path: Path) -> None:
     """Write a data set as ``<path>.npz`` plus a JSON manifest with its checksum."""
     path = Path(path)
@@ -373,7 +400,7 @@ def load_or_generate(config: DatasetConfig | None = None, cache_dir: Path | None
     A damaged cache entry is reported with a warning and rebuilt.
     """
     cfg = (config or DatasetConfig()).resolved()
-    path = Path(cache_dir or default_cache_dir()) / f"haptic-{cfg.key()}"
+    path = cache_dir_of(cache_dir) / f"haptic-{cfg.key()}"
     if path.with_suffix(".json").exists():
         try:
             return load(path)

@@ -144,7 +144,7 @@ _LATENT_MODULES = ("perception/latent.py", "perception/group_vae.py",
                    "perception/latent_filter.py", "perception/nets.py",
                    "perception/heads.py", "perception/kalman.py", "perception/signals.py",
                    "perception/sequences.py", "perception/training.py",
-                   "perception/uncertainty.py", "models.py",
+                   "perception/uncertainty.py", "experiment/models.py",
                    "recording.py")
 
 
@@ -392,7 +392,7 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     file is reported with a warning and rebuilt. With the models cached, the data set is not
     loaded at all.
     """
-    from beliefplan.data.dataset import DatasetConfig, default_cache_dir, load_or_generate
+    from beliefplan.data.dataset import DatasetConfig, cache_dir_of, load_or_generate
 
     perc = perception_settings(perception)
     if dataset is None:
@@ -403,7 +403,7 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     cats_kw = _settings(categories, _DEFAULT_CATEGORIES, _CATEGORY_KEYS, "categories")
     held = _held_out(check_unseen(unseen))
     key = _models_key(cfg, perc, cats_kw, held)
-    path = Path(cache_dir or default_cache_dir()) / f"models-{key}.pkl"
+    path = cache_dir_of(cache_dir) / f"models-{key}.pkl"
     if path.exists():
         try:
             return _load_models(path, key)

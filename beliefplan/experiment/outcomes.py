@@ -199,13 +199,13 @@ def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
     Outcomes
         Over every training category of the data set (no unseen one).
     """
-    from beliefplan.data.dataset import DatasetConfig, default_cache_dir, instances
+    from beliefplan.data.dataset import DatasetConfig, cache_dir_of, instances
     from beliefplan.sim.manipulation import TASK_ACTIONS
 
     if isinstance(per_category, bool) or not isinstance(per_category, int) or per_category < 1:
         raise InvalidInputError(f"per_category must be an integer >= 1; got {per_category!r}")
     cfg = (dataset or DatasetConfig()).resolved()
-    path = Path(cache_dir or default_cache_dir()) / f"outcomes-{_key(cfg, per_category)}.json"
+    path = cache_dir_of(cache_dir) / f"outcomes-{_key(cfg, per_category)}.json"
     if path.exists():
         try:
             return _load(path)

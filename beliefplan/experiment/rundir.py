@@ -55,6 +55,7 @@ from beliefplan.errors import InvalidInputError
 
 __all__ = [
     "CONFIG_FILE",
+    "DIGEST_KEY",
     "FORMAT",
     "SEEDS_FILE",
     "SUMMARY_FILE",
@@ -129,6 +130,28 @@ def canonical(obj) -> str:
 
 def _sha256(obj) -> str:
     return hashlib.sha256(canonical(obj).encode()).hexdigest()
+
+
+#: The key of ``config.json`` that holds the digest of the rest of it.
+DIGEST_KEY = "config_sha256"
+
+
+def config_digest(config: dict) -> str:
+    """SHA-256 of a run configuration's canonical JSON, without its own digest key.
+
+    Written into ``config.json`` when the run starts; :func:`read_config` refuses a
+    configuration whose digest no longer matches (an edit after the start). Configurations
+    written before the digest existed have none and are read as they are.
+
+    Parameters
+    ----------
+    config : dict
+
+    Returns
+    -------
+    str
+    """
+    return _sha256({k: v for k, v in config.items() if k != DIGEST_KEY})
 
 
 def _plain(value):
@@ -298,12 +321,15 @@ def _write_json_atomic(path: Path, obj, indent: int | None = 2) -> None:
     os.replace(tmp, path)  # a reader never sees half a file
 
 
-def check_new_run_dir(path: str | os.PathLike) -> Path:
-    """Check that a run directory can be written at ``path`` (new, or without a run).
+def check_new_run_dir(path: str | os.PathLike, writable: bool = False) -> Path:
+    """Check that a run directory can be written at ``path``: new, or an empty directory.
 
     Parameters
     ----------
     path : path
+    writable : bool
+        Also make the directory (with its parents) and write and remove a file there, so
+        that an unwritable place fails before a long training, not after it.
 
     Returns
     -------
@@ -311,9 +337,14 @@ def check_new_run_dir(path: str | os.PathLike) -> Path:
 
     Raises
     ------
+    InvalidInputError
+        When ``path`` is not a path.
     RunDirError
-        When ``path`` is a file, or a directory that already holds a run.
+        When ``path`` is a file, a directory that already holds a run or other files, or
+        (``writable``) cannot be written.
     """
+    if not isinstance(path, str | os.PathLike):
+        raise InvalidInputError(f"out must be a path (str or os.PathLike); got {path!r}")
     root = Path(path)
     if root.exists() and not root.is_dir():
         raise RunDirError(str(root), None, "exists and is not a directory")
@@ -321,6 +352,20 @@ def check_new_run_dir(path: str | os.PathLike) -> Path:
         if (root / name).exists():
             raise RunDirError(str(root), None, f"already holds a run ({name}); continue it "
                               "with --resume (resume_run) or choose another directory")
+    if root.is_dir():
+        others = sorted(p.name for p in root.iterdir())
+        if others:
+            raise RunDirError(str(root), None, f"is not empty and holds no run ({len(others)} "
+                              f"entries, e.g. {others[0]!r}); choose a new or empty directory")
+    if writable:
+        try:
+            root.mkdir(parents=True, exist_ok=True)
+            probe = root / ".write-check"
+            probe.write_bytes(b"")
+            probe.unlink()
+        except OSError as exc:
+            raise RunDirError(str(root), None, f"cannot be written ({exc.strerror or exc})"
+                              ) from None
     return root
 
 
@@ -388,6 +433,11 @@ def read_config(path: str | os.PathLike) -> dict:
         raise RunDirError(str(file), None, f"is not valid JSON ({exc})") from None
     if not isinstance(cfg, dict):
         raise RunDirError(str(file), None, "must hold a JSON object")
+    if DIGEST_KEY in cfg and cfg[DIGEST_KEY] != config_digest(cfg):
+        # before any field check: an edit is blamed as one, not on the field it broke
+        raise RunDirError(str(file), None, "was edited after the run started (its "
+                          f"{DIGEST_KEY} does not match its content): a resume or report "
+                          "would mix or mislabel trials; start a new run instead")
     if cfg.get("format") != FORMAT:
         raise RunDirError(str(file), "format", f"expected {FORMAT}; got "
                           f"{cfg.get('format')!r}")
@@ -454,7 +504,7 @@ class TrialLog:
         root = check_new_run_dir(path)
         try:
             root.mkdir(parents=True, exist_ok=True)
-            _write_json_atomic(root / CONFIG_FILE, config)
+            _write_json_atomic(root / CONFIG_FILE, {**config, DIGEST_KEY: config_digest(config)})
             f = open(root / TRIALS_FILE, "ab")  # kept open for the run
         except OSError as exc:
             raise RunDirError(str(root), None, f"cannot be written ({exc})") from None

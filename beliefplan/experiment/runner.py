@@ -123,6 +123,9 @@ def _strategies(strategies) -> tuple[str, ...]:
         return DEFAULT_STRATEGIES
     if isinstance(strategies, str):
         strategies = [s.strip() for s in strategies.split(",")]
+    if not isinstance(strategies, Sequence) or not all(isinstance(s, str) for s in strategies):
+        raise InvalidInputError("strategies must be planner names: a comma-separated string "
+                                f"or a sequence of str; got {strategies!r}")
     names = tuple(strategies)
     if not names:
         raise InvalidInputError("strategies is empty; give at least one")
@@ -136,7 +139,29 @@ def _strategies(strategies) -> tuple[str, ...]:
 
 
 def observable_table(table, observable: Sequence[str]):
-    """The table without the info actions the perceiver cannot observe (not fitted)."""
+    """The table without the info actions the perceiver cannot observe (not fitted).
+
+    Parameters
+    ----------
+    table : RewardTable
+    observable : sequence of str
+        The info actions the perceiver was fitted on.
+
+    Returns
+    -------
+    RewardTable
+        ``table`` itself when the perceiver observes all its info actions.
+
+    Warns
+    -----
+    UserWarning
+        Naming the table and the info actions dropped, when some are.
+
+    Raises
+    ------
+    InvalidInputError
+        When the perceiver observes none of the table's info actions.
+    """
     from beliefplan.rewards import RewardTable
 
     missing = [a for a in table.info_actions if a not in observable]
@@ -146,10 +171,15 @@ def observable_table(table, observable: Sequence[str]):
         raise InvalidInputError(
             f"the perceiver observes none of the table's info actions "
             f"({', '.join(table.info_actions)}); it was fitted on {', '.join(observable)}")
+    # a planner that never probes with them is a different experiment: say so
+    warnings.warn(f"reward table {table.label}: dropping the info action(s) "
+                  f"{', '.join(missing)}, which the perceiver cannot observe (it was fitted "
+                  f"on {', '.join(observable)})", UserWarning, stacklevel=2)
     data = table.to_dict()
     for a in missing:
         del data["actions"][a]
-    return RewardTable.from_dict(data, source=f"{table.name} (observable info actions)")
+    # keep the source, so that later errors still point at the file the user can edit
+    return RewardTable.from_dict(data, source=table.source or "<dict>")
 
 
 def run_task(name, *, strategies=None, trials: int | None = None, seed: int | None = None,
@@ -268,10 +298,17 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
     if seeds is not None and seed is not None:
         raise InvalidInputError("give seed or seeds, not both")
     seed_list = [0 if seed is None else seed] if seeds is None else parse_seeds(seeds)
+    # the arguments that fail cheaply, before the run directory is made and the models fitted
+    from beliefplan.data.dataset import cache_dir_of
+
+    _strategies(strategies)
+    if trials is not None:
+        check_int("trials", trials, 1, MAX_TRIALS)
+    cache_dir_of(cache_dir)  # a file there would make every cache write fail
     if out is not None:
         from beliefplan.experiment.rundir import check_new_run_dir
 
-        check_new_run_dir(out)  # before the (long) training
+        check_new_run_dir(out, writable=True)
     kw = dict(strategies=strategies, trials=trials, rewards=rewards, workers=workers,
               progress=progress, cache_dir=cache_dir, dataset=dataset, perception=perception,
               categories=categories, rule=rule, prior=prior, planner_options=planner_options,
@@ -286,6 +323,10 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
     runs = [first, *(_prepare(name, seed=s, **kw) for s in seed_list[1:])]
     return _execute_seeds(runs, out, workers=workers, backend=backend, progress=progress)
 
+
+#: The most trials one seed's run takes: a salad trial costs about 0.2 s on a core, so this
+#: is days of kitchen time, and a typo (``--trials 1000000000``) is refused at once.
+MAX_TRIALS = 100_000
 
 #: The evaluation protocol's run seeds: published figures pool these (seed 0 is the
 #: development seed, on which defaults may be chosen).
@@ -628,9 +669,8 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
     from beliefplan.sim.manipulation import TASK_ACTIONS
 
     for s in spec.all_subgoals:
-        if s not in given_table.subgoals:
-            raise UnknownNameError("subgoal", s, given_table.subgoals)
-        for a in given_table.actions_for(s):  # fail now, not in a worker halfway through
+        # fail now, not in a worker halfway through (the error names the table)
+        for a in given_table.actions_for(s):
             if a not in TASK_ACTIONS:
                 raise UnknownNameError("kitchen task action", a, TASK_ACTIONS)
     opts = {} if planner_options is None else planner_options
@@ -674,22 +714,24 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
                               models.perceiver.actions_)
     build = {s: dict(opts.get(s, {})) for s in names}
     derived = {}
-    if "mc" in build:
-        mc = build["mc"]
-        # the lookahead simulates the perceiver's own out-of-fold errors (derived from the
-        # models, so the run directory's options need not hold them)
-        mc.setdefault("obs_covs", {a: models.perceiver.cov_[a] for a in table.info_actions})
-        # it plans to the task's own horizon and knows what not acting is worth there
+    for s in ("mc", "pouct"):  # the planners that simulate probes
+        if s not in build:
+            continue
+        la = build[s]
+        # they simulate the perceiver's own out-of-fold errors (derived from the models,
+        # so the run directory's options need not hold them)
+        la.setdefault("obs_covs", {a: models.perceiver.cov_[a] for a in table.info_actions})
+        # they plan to the task's own horizon and know what not acting is worth there
         # (undecided: nothing gained or lost; failure: the robot must act)
-        mc.setdefault("max_steps", steps)
-        mc.setdefault("no_act_value", 0.0 if spec.no_task_action == "undecided" else None)
+        la.setdefault("max_steps", steps)
+        la.setdefault("no_act_value", 0.0 if spec.no_task_action == "undecided" else None)
         # recorded, so that a resumed run made before these settings existed is refused
-        derived = {"mc": {k: mc[k] for k in ("max_steps", "no_act_value")}}
+        derived[s] = {k: la[k] for k in ("max_steps", "no_act_value")}
     planners = {s: make(s, table, **build[s]) for s in names}
     prior_belief = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
 
     default_n = len(spec.base_trials(models.test_instances))
-    n = default_n if trials is None else check_int("trials", trials, 1)
+    n = default_n if trials is None else check_int("trials", trials, 1, MAX_TRIALS)
     trial_list = make_trials(spec, n, seed, models.test_instances)
     cats = models.categories
     try:

@@ -198,9 +198,12 @@ def make_trials(spec, n: int, seed: int, test_instances) -> list[Trial]:
     return out
 
 
-def check_int(name: str, value, low: int) -> int:
+def check_int(name: str, value, low: int, high: int | None = None) -> int:
+    """``value`` as an int in ``[low, high]``; a typed error naming ``name`` otherwise."""
     if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < low:
         raise InvalidInputError(f"{name} must be an integer >= {low}; got {value!r}")
+    if high is not None and value > high:
+        raise InvalidInputError(f"{name} must be at most {high:,}; got {value:,}")
     return int(value)
 
 

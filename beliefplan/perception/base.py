@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,11 +37,15 @@ class Observation:
         The filter state of a sequential perceiver (one whose ``sequential`` is true):
         pass this observation as ``context`` to its next ``observe`` on the same object.
         Opaque; not validated.
+    meta : mapping, optional
+        What the perceiver reports beside the estimate (e.g. how far the recording lies
+        from the training data); stored as a dict copy, empty by default. Beliefs ignore it.
 
     Raises
     ------
     InvalidInputError
-        On a wrong shape, a NaN/inf, an asymmetric or not positive definite ``cov``.
+        On a wrong shape, a NaN/inf, an asymmetric or not positive definite ``cov``, or a
+        ``meta`` that is not a mapping.
     """
 
     action: str
@@ -49,6 +53,7 @@ class Observation:
     cov: np.ndarray
     latent: np.ndarray | None = None
     state: object = None
+    meta: Mapping | None = None
 
     def __post_init__(self):
         if not isinstance(self.action, str) or not self.action:
@@ -84,9 +89,13 @@ class Observation:
             if not np.all(np.isfinite(latent)):
                 raise InvalidInputError("latent contains NaN or inf")
             latent = _frozen(latent)
+        meta = {} if self.meta is None else self.meta
+        if not isinstance(meta, Mapping):
+            raise InvalidInputError(f"meta must be a mapping; got {type(meta).__name__}")
         object.__setattr__(self, "mean", _frozen(mean))
         object.__setattr__(self, "cov", _frozen(cov))
         object.__setattr__(self, "latent", latent)
+        object.__setattr__(self, "meta", dict(meta))  # a plain dict pickles and deep-copies
 
 
 def check_is_fitted(obj: object, attrs: Iterable[str] | None = None) -> None:

@@ -7,11 +7,18 @@ with a couple of hundred probes per action, most of the 900 features are noise t
 model (on the default data set its best sets reach .11-.16 NRMSE, the RBF model .05-.08).
 Both choose everything (the set, the number of kept features, C and nu) by grouped
 cross-validation on the training data only.
+
+A recording unlike every training recording (a dead sensor, noise, another robot) still gets
+a confident estimate from a regressor, so :meth:`SVRPerceiver.observe` measures how far its
+features lie from the training features and, beyond what held-out training recordings
+reach (:data:`OOD_MARGIN`), warns with an
+:class:`~beliefplan.errors.OutOfDistributionWarning`.
 """
 
 from __future__ import annotations
 
 import tempfile
+import warnings
 from collections.abc import Mapping, Sequence
 from typing import ClassVar
 
@@ -26,7 +33,12 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import NuSVR
 
-from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
+from beliefplan.errors import (
+    InvalidInputError,
+    OutOfDistributionWarning,
+    ParameterRangeError,
+    UnknownNameError,
+)
 from beliefplan.perception.base import (
     Observation,
     Perceiver,
@@ -60,6 +72,68 @@ _DEFAULT_GRIDS = {
     "linear": {"nu": (0.25, 0.5, 0.75), "C": (0.001, 0.01, 0.1)},
     "rbf": {"nu": (0.5,), "C": (1.0, 3.0, 10.0)},
 }
+#: :meth:`SVRPerceiver.observe` warns when a recording's feature distance
+#: (:meth:`SVRPerceiver.feature_distance`) exceeds this; 1 is the farthest a training
+#: recording lies from the other folds' training recordings. Measured per action: held-out
+#: objects reached at most 1.17 on kitchen data (400 probes; tofu, never trained on, 0.80)
+#: and 1.24 on the synthetic test data; white noise (std 0.01 to 100) at least 1.94, an
+#: all-zero recording 9.7.
+OOD_MARGIN = 1.5
+#: Share of the standardized training features' variance the principal axes keep. More
+#: axes (0.99) follow the training folds' own noise: held-out kitchen probes then reach 1.5.
+_OOD_VARIANCE = 0.9
+
+
+def _feature_model(X: np.ndarray) -> dict:
+    """Per-feature mean and std of the rows of ``X``, and their standardized principal axes.
+
+    The axes kept explain :data:`_OOD_VARIANCE` of the standardized rows' variance.
+    """
+    std = X.std(axis=0)
+    mean, std = X.mean(axis=0), np.where(std > 0.0, std, 1.0)  # as StandardScaler's scale_
+    _, sv, axes = np.linalg.svd((X - mean) / std, full_matrices=False)
+    power = np.cumsum(sv**2)
+    k = int(np.searchsorted(power / power[-1], _OOD_VARIANCE)) + 1 if power[-1] > 0 else 0
+    return {"mean": mean, "std": std, "axes": axes[:k]}
+
+
+def _raw_distances(X: np.ndarray, model: dict) -> np.ndarray:
+    """Level and structure distance of each row of ``X``, shape (n, 2).
+
+    Level: the median over features of ``|z|``, ``z`` the row standardized by the training
+    mean and std; it grows when most features sit at levels training never had (a dead or
+    rescaled sensor) and ignores the few that any new object pushes into the tails. Structure:
+    the median of ``|z - P z|``, ``P`` the projection onto the training's principal axes; it
+    grows when the features do not vary together as in training (noise at a sensor's own
+    level).
+    """
+    Z = (X - model["mean"]) / model["std"]
+    axes = model["axes"]
+    R = Z - (Z @ axes.T) @ axes
+    return np.column_stack([np.median(np.abs(Z), axis=1), np.median(np.abs(R), axis=1)])
+
+
+def _feature_spread(X: np.ndarray, folds: list) -> dict:
+    """What an action's training features look like, and how far held-out ones lie.
+
+    Each training row's distances are measured to a model of the other folds, as a new
+    object's would be (in-sample distances are smaller); ``scale`` is their maximum, so the
+    distance (:func:`_distance`) of the farthest held-out training recording is 1.
+    """
+    oof = np.empty((len(X), 2))
+    for train, test in folds:
+        oof[test] = _raw_distances(X[test], _feature_model(X[train]))
+    scale = oof.max(axis=0)
+    scale = np.where(scale > 0.0, scale, 1.0)  # identical training recordings: raw units
+    return {**_feature_model(X), "scale": scale, "oof_distance": (oof / scale).max(axis=1),
+            "limit": OOD_MARGIN}
+
+
+def _distance(X: np.ndarray, spread: dict) -> np.ndarray:
+    """The larger of the level and structure distances in units of ``spread["scale"]``."""
+    return (_raw_distances(X, spread) / spread["scale"]).max(axis=1)
+
+
 def _pipeline() -> Pipeline:
     return Pipeline([("scale", StandardScaler()), ("svr", NuSVR(kernel="linear"))])
 
@@ -140,6 +214,14 @@ class SVRPerceiver(Perceiver):
         Which of the ``fit`` recordings each row of ``oof_`` belongs to.
     set_scores_ : dict of str to dict of str to float
         Per action, the search's cross-validated NRMSE of every set that was evaluated.
+    feature_spread_ : dict of str to dict
+        Per action, what its training features look like: ``"mean"`` and ``"std"``
+        (arrays over the features of its set), ``"axes"`` (their standardized principal
+        axes, shape (k, n_features)), ``"scale"`` (the largest out-of-fold level and
+        structure distances), ``"oof_distance"`` (shape (n_action,), each training
+        recording's :meth:`feature_distance` to the other ``cv_oof`` folds; at most 1) and
+        ``"limit"`` (:data:`OOD_MARGIN`), beyond which :meth:`observe` warns. Absent from
+        perceivers fitted before it existed, which do not warn.
 
     Notes
     -----
@@ -338,7 +420,7 @@ class SVRPerceiver(Perceiver):
         prototypes = np.unique(y, axis=0)
 
         feature_set, channels, models, params, cov, cv_nrmse, set_scores = ({} for _ in range(7))
-        oof_est, oof_idx, selected, scale, terms = {}, {}, {}, {}, {}
+        oof_est, oof_idx, selected, scale, terms, spread = {}, {}, {}, {}, {}, {}
         for action in actions:
             candidates, fixed = self._candidates(action)
             idx = np.flatnonzero(rec_actions == action)
@@ -371,6 +453,7 @@ class SVRPerceiver(Perceiver):
             set_channels = tuple(c for c, m in zip(all_channels, mask, strict=True) if m)
             names = [(c, f) for c in set_channels for f in FEATURE_NAMES]
             oof_folds = grouped_folds(min(int(self.cv_oof), n_groups), ya, ga)
+            spread[action] = _feature_spread(X, oof_folds)
             if self.kernel == "rbf":
                 final = self._final_rbf(prm)
                 oof = cross_val_predict(final, X, ya, groups=ga, cv=oof_folds,
@@ -410,6 +493,7 @@ class SVRPerceiver(Perceiver):
         self.oof_ = oof_est
         self.oof_index_ = oof_idx
         self.set_scores_ = set_scores
+        self.feature_spread_ = spread
         self._rbf_terms = terms
         return self
 
@@ -467,13 +551,43 @@ class SVRPerceiver(Perceiver):
         actions = np.array([r.action for r in recs])
         for action in dict.fromkeys(actions.tolist()):
             idx = np.flatnonzero(actions == action)
-            X = np.stack([rows[i] for i in idx])
-            model = self.models_[action]
-            if isinstance(model, Pipeline):  # RBF: one multi-output pipeline
-                out[idx] = rbf_predict(self._rbf_terms[action], X)
-            else:
-                out[idx] = np.column_stack([m.predict(X) for m in model])
+            out[idx] = self._estimate(action, np.stack([rows[i] for i in idx]))
         return np.clip(out, 0.0, 1.0)
+
+    def _estimate(self, action: str, X: np.ndarray) -> np.ndarray:
+        """Unclipped estimates (n, 6) of one action's feature rows."""
+        model = self.models_[action]
+        if isinstance(model, Pipeline):  # RBF: one multi-output pipeline
+            return rbf_predict(self._rbf_terms[action], X)
+        return np.column_stack([m.predict(X) for m in model])
+
+    def feature_distance(self, recordings: Sequence[HapticRecording]) -> np.ndarray:
+        """How far each recording's features lie from its action's training features.
+
+        Parameters
+        ----------
+        recordings : sequence of HapticRecording, length n
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,)
+            The larger of two medians over the features, each divided by its largest value
+            among held-out training recordings (so 1 is the farthest of those): ``|z|``,
+            ``z`` the features standardized by the training mean and std (their level),
+            and ``|z - P z|``, ``P`` the projection onto the training's principal axes
+            (their structure). :meth:`observe` warns above
+            ``feature_spread_[action]["limit"]``. NaN for a perceiver fitted before
+            ``feature_spread_`` existed.
+        """
+        check_is_fitted(self, ["models_"])
+        recs = list(recordings)
+        rows = [self._features(r) for r in recs]
+        spread = getattr(self, "feature_spread_", {})  # absent from older pickles
+        out = np.full(len(recs), np.nan)
+        for i, (rec, x) in enumerate(zip(recs, rows, strict=True)):
+            if rec.action in spread:
+                out[i] = _distance(x[None], spread[rec.action])[0]
+        return out
 
     def observation_covs(self, actions: Sequence[str], estimates) -> np.ndarray:
         """The covariances :meth:`observe` reports for given estimates.
@@ -511,6 +625,9 @@ class SVRPerceiver(Perceiver):
         Observation
             ``mean`` in [0, 1]^6; ``cov`` calibrated to the estimate's distance from the
             nearest training label, or the action's ``cov_`` (see ``uncertainty``).
+            ``meta`` holds ``"feature_distance"`` (:meth:`feature_distance`),
+            ``"feature_distance_limit"`` and ``"out_of_distribution"`` (the first above
+            the second); empty for a perceiver fitted before ``feature_spread_``.
 
         Raises
         ------
@@ -518,8 +635,32 @@ class SVRPerceiver(Perceiver):
             Before :meth:`fit`.
         UnknownNameError
             For an action that was not fitted.
+
+        Warns
+        -----
+        OutOfDistributionWarning
+            When the recording's features lie farther from the training features than
+            ``feature_spread_[action]["limit"]``: the estimate is an extrapolation.
         """
         check_is_fitted(self, ["models_"])
-        mean = self.predict([recording])[0]
-        cov = self.observation_covs([recording.action], mean[None])[0]
-        return Observation(recording.action, mean, cov)
+        x = self._features(recording)[None]  # checks the recording and its action
+        action = recording.action
+        mean = np.clip(self._estimate(action, x), 0.0, 1.0)[0]  # what predict returns
+        cov = self.observation_covs([action], mean[None])[0]
+        meta = {}
+        spread = getattr(self, "feature_spread_", {}).get(action)  # absent from older pickles
+        if spread is not None:
+            dist = float(_distance(x, spread)[0])
+            far = dist > spread["limit"]
+            meta = {"feature_distance": dist, "feature_distance_limit": spread["limit"],
+                    "out_of_distribution": far}
+            if far:
+                # one text per action, so that the warning filters say it once, not once per
+                # probe; the distance of each probe is in the observation's meta
+                warnings.warn(
+                    f"a recording of action {action!r} lies far outside the training data "
+                    f"(feature distance above {spread['limit']:.3g}, where 1 is the farthest "
+                    "held-out training recording; Observation.meta['feature_distance'] has "
+                    "each probe's): its estimate extrapolates",
+                    OutOfDistributionWarning, stacklevel=2)
+        return Observation(action, mean, cov, meta=meta)

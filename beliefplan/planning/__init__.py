@@ -15,6 +15,9 @@ over a reward table and is built by name with :func:`make`:
 ``"mc"`` (:class:`MCPlanner`)
     Monte-Carlo lookahead over simulated probes: values probes by what they change in
     the decision (value of information), not by a reward of their own.
+``"pouct"`` (:class:`~beliefplan.planning.tree.TreePlanner`)
+    POUCT tree search (:mod:`beliefplan.planning.pomcp`) over the same particles and
+    observation model as ``"mc"``, for horizons the lookahead cannot reach.
 
 User planners plug in with :func:`register`; :mod:`beliefplan.planning.lookahead` plans
 over any :class:`BeliefProblem` (e.g. :class:`~beliefplan.planning.tiger.TigerProblem`).

@@ -275,25 +275,35 @@ class POUCT:
         (simulations that ended or hit the depth limit there add nothing); a rarer node is
         worth its mean return, since a maximum over few noisy samples is biased upwards.
         """
+        return float(np.max(self.backed_up_q(min_visits)))
+
+    def backed_up_q(self, min_visits: int = 20) -> np.ndarray:
+        """The root actions' values with maxima backed up (see :meth:`backed_up_value`).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_actions,)
+            ``-inf`` for an action never tried at the root.
+        """
         n_a, gamma = self.model.n_actions, self.discount
         n_visits, q_visits = self.n_visits, self.q_visits
         worth = list(self.v_value)
+
+        def action_worth(q: int) -> float:
+            nq = q_visits[q]
+            if nq == 0:
+                return -math.inf
+            children = self.q_children[q]
+            cont = 0.0
+            if children:
+                cont = sum(n_visits[ch] * worth[ch] for ch in children.values()) / nq
+            return self.q_reward[q] + gamma * cont
+
         # children are always created after their parents: one pass from the last node back
-        for node in range(len(n_visits) - 1, -1, -1):
-            if n_visits[node] < min_visits:
-                continue
-            best = -math.inf
-            for q in range(node * n_a, node * n_a + n_a):
-                nq = q_visits[q]
-                if nq == 0:
-                    continue
-                children = self.q_children[q]
-                cont = 0.0
-                if children:
-                    cont = sum(n_visits[ch] * worth[ch] for ch in children.values()) / nq
-                best = max(best, self.q_reward[q] + gamma * cont)
-            worth[node] = best
-        return worth[0]
+        for node in range(len(n_visits) - 1, 0, -1):
+            if n_visits[node] >= min_visits:
+                worth[node] = max(action_worth(q) for q in range(node * n_a, node * n_a + n_a))
+        return np.array([action_worth(q) for q in range(n_a)])
 
     def posterior(self, action: int, observation, n: int, rng: np.random.Generator,
                   belief=None, max_tries: int = 100_000) -> ParticleBelief:

@@ -7,7 +7,8 @@ use and calls it as ``entry_point(table, **defaults, **kwargs)``. An entry point
 callable; either way it must return a :class:`~beliefplan.planning.base.Planner`.
 
 Built in: ``"greedy"`` (:class:`GreedyPlanner`), ``"random"`` (:class:`RandomPlanner`),
-``"svr-nn"`` (:class:`SVRNNPlanner`), ``"mc"`` (:class:`~beliefplan.planning.mc.MCPlanner`).
+``"svr-nn"`` (:class:`SVRNNPlanner`), ``"mc"`` (:class:`~beliefplan.planning.mc.MCPlanner`),
+``"pouct"`` (:class:`~beliefplan.planning.tree.TreePlanner`).
 """
 
 from __future__ import annotations
@@ -212,3 +213,4 @@ register("greedy", "beliefplan.planning.greedy:GreedyPlanner")
 register("random", "beliefplan.planning.random:RandomPlanner")
 register("svr-nn", "beliefplan.planning.svrnn:SVRNNPlanner")
 register("mc", "beliefplan.planning.mc:MCPlanner")
+register("pouct", "beliefplan.planning.tree:TreePlanner")

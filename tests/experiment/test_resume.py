@@ -166,6 +166,20 @@ def test_a_truncated_last_record_is_redone(full, cache, tmp_path):
     assert len(read_trials(out)) == N_JOBS
 
 
+def test_json_output_keeps_warnings_on_stderr(full, cache, tmp_path, capsys):
+    # --json used to silence every warning: a dropped record must still be said
+    out = _copy(full, tmp_path)
+    blob = (out / TRIALS_FILE).read_bytes()
+    (out / TRIALS_FILE).write_bytes(blob[:-5000])
+    assert main(["run", "--resume", str(out), "--cache-dir", str(cache), "--workers", "1",
+                 "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["strategies"].keys() == {"greedy", "random"}
+    warned = [ln for ln in captured.err.splitlines() if "damaged or truncated" in ln]
+    assert len(warned) == 1 and warned[0].startswith("beliefplan: warning: ")
+    assert f"line {N_JOBS}: damaged or truncated last record" in warned[0]
+
+
 def test_a_damaged_last_record_is_redone_not_used(full, cache, tmp_path):
     out = _copy(full, tmp_path)
     lines = (out / TRIALS_FILE).read_bytes().splitlines(keepends=True)
@@ -219,6 +233,38 @@ def test_resume_refuses_what_disagrees_with_the_run(full, cache, tmp_path, capsy
         resume_run(out, models=other, progress=False)
     with pytest.raises(RunDirError, match="no such directory"):
         resume_run(tmp_path / "nothing")
+
+
+def _set(cfg, path, value):
+    *head, last = path.split(".")
+    for k in head:
+        cfg = cfg[k]
+    cfg[last] = value(cfg[last]) if callable(value) else value
+
+
+@pytest.mark.parametrize("field, value", [
+    ("seed", 1), ("max_steps", 3), ("trials", 4), ("strategies", ["greedy"]),
+    ("options.planner_options", {"greedy": {"max_info_uses": None}, "random": {}}),
+    ("reward_table", lambda t: {**t, "name": "edited"}),
+    ("components", lambda c: c),  # even an edit that changes nothing but the text's order
+    ("options.task_spec", lambda t: {**t, "name": "salad2"}),
+])
+def test_an_edited_config_is_refused_by_name(full, cache, tmp_path, capsys, field, value):
+    out = _copy(full, tmp_path)
+    path = out / CONFIG_FILE
+    cfg = json.loads(path.read_text())
+    _set(cfg, field, value)
+    if field == "components":  # same content, other key order: not an edit of the run
+        path.write_text(json.dumps(cfg, indent=4, sort_keys=True))
+        assert read_config(out)["components"] == json.loads(path.read_text())["components"]
+        return
+    path.write_text(json.dumps(cfg, indent=2))
+    with pytest.raises(RunDirError, match=r"config.json: was edited after the run started"):
+        resume_run(out, cache_dir=cache, progress=False)
+    assert main(["run", "--resume", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "was edited after the run started" in err[0]
+    assert len((out / TRIALS_FILE).read_bytes().splitlines()) == N_JOBS  # nothing lost
 
 
 def test_a_run_with_given_models_needs_them_again(cache, tmp_path):

@@ -227,6 +227,44 @@ def test_unknown_names_list_the_known_ones(models, tmp_path):
             run_task("salad", models=models, **bad)
 
 
+def test_bad_arguments_fail_before_any_work(tmp_path, monkeypatch, capsys):
+    from beliefplan.experiment.rundir import RunDirError
+
+    def no_training(*a, **k):
+        raise AssertionError("the models were fitted before the arguments were checked")
+
+    monkeypatch.setattr("beliefplan.experiment.runner.fit_models", no_training)
+    a_file = tmp_path / "a-file"
+    a_file.write_text("x")
+    full = tmp_path / "full"
+    full.mkdir()
+    (full / "notes.txt").write_text("mine")
+    for kw, error, match in [
+        ({"strategies": 5}, InvalidInputError, r"strategies must be planner names.*got 5"),
+        ({"strategies": ["greedy", 3]}, InvalidInputError, "strategies must be planner names"),
+        ({"out": 123}, InvalidInputError, r"out must be a path .*got 123"),
+        ({"trials": 10**9}, InvalidInputError, r"trials must be at most 100,000; got 1,000,"),
+        ({"cache_dir": a_file}, InvalidInputError, r"cache_dir .*a-file is a file"),
+        ({"cache_dir": 7}, InvalidInputError, "cache_dir must be a path"),
+        ({"out": full}, RunDirError, r"full: is not empty and holds no run .*'notes.txt'"),
+        ({"out": a_file / "run"}, RunDirError, "run: cannot be written"),
+    ]:
+        with pytest.raises(error, match=match):
+            run_task("salad", **kw)
+    assert (full / "notes.txt").read_text() == "mine" and a_file.read_text() == "x"
+    assert not (tmp_path / "run").exists()
+    monkeypatch.setenv("BELIEFPLAN_CACHE", str(a_file))
+    with pytest.raises(InvalidInputError, match=r"\$BELIEFPLAN_CACHE .* is a file"):
+        run_task("salad")
+    monkeypatch.delenv("BELIEFPLAN_CACHE")
+    for argv, says in [(["--trials", "1000000000"], "trials must be at most"),
+                       (["--cache-dir", str(a_file)], "is a file, not a directory"),
+                       (["--out", str(full)], "is not empty")]:
+        assert main(["run", "salad", *argv]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and says in err[0]
+
+
 def test_lazy_exports():
     assert beliefplan.run_task is run_task and beliefplan.TaskResult is TaskResult
     with pytest.raises(AttributeError):

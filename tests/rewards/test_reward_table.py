@@ -3,6 +3,7 @@
 import copy
 import json
 import pickle
+import warnings
 
 import numpy as np
 import pytest
@@ -11,7 +12,17 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.rewards import BUILTIN_TABLES, RewardFileError, RewardTable, load_table
+from beliefplan.experiment.runner import observable_table
+from beliefplan.properties import PROPERTIES
+from beliefplan.rewards import (
+    BUILTIN_TABLES,
+    MAX_ABS_REWARD,
+    RewardFileError,
+    RewardTable,
+    UnknownRewardTableError,
+    UnknownSubgoalError,
+    load_table,
+)
 from beliefplan.sim.food.catalog import category_names, label_matrix
 
 SUBGOAL_ACTIONS = {
@@ -360,3 +371,147 @@ def test_interpolation_stays_finite_for_extreme_powers_and_distances():
         assert np.all(np.isfinite(out))
         row = table.rewards
         assert np.all(out >= row.min(axis=1) - 1e-12) and np.all(out <= row.max(axis=1) + 1e-12)
+
+
+# ---------------------------------------------------------------------- value ranges
+def _first_nonzero_field(table):
+    i, j = np.argwhere(table.rewards != 0)[0]
+    return f"actions.{table.actions[i]}.rewards.{table.categories[j]}", float(table.rewards[i, j])
+
+
+def test_overflowing_rewards_are_refused_at_load(expert, expert_dict, tmp_path):
+    # every reward times 1e307: finite, but two of them summed overflow
+    data = copy.deepcopy(expert_dict)
+    for spec in data["actions"].values():
+        spec["rewards"] = {c: r * 1e307 for c, r in spec["rewards"].items()}
+    path = _write(tmp_path, data)
+    field, r = _first_nonzero_field(expert)
+    expected = (f"reward table {path}, field {field!r}: expected the reward of action "
+                f"{field.split('.')[1]!r} on category {field.split('.')[3]!r} to be a finite "
+                f"number with |r| <= 1e+06, got {r * 1e307!r}")
+    with pytest.raises(RewardFileError) as err:
+        RewardTable.load(path)
+    assert str(err.value) == expected and err.value.field == field
+    assert isinstance(err.value, InvalidInputError) and "\n" not in str(err.value)
+    with pytest.raises(RewardFileError) as err:
+        RewardTable.from_dict(data, source="mine")
+    assert str(err.value) == expected.replace(str(path), "mine")
+    # the constructor, which every table goes through, names the table when no source is known
+    with pytest.raises(RewardFileError, match=r"^reward table 'expert', field .*1e\+06"):
+        RewardTable("expert", expert.categories, expert.prototypes, expert.actions,
+                    expert.kinds, expert.action_subgoals, expert.rewards * 1e307)
+    with pytest.raises(RewardFileError, match=r"field 'actions\.cut_saw\.rewards\.bread'"):
+        expert.with_rewards("cut_saw", {"bread": 1e307})
+
+
+def test_rewards_at_the_bound_are_accepted_and_interpolate_without_overflow(expert):
+    assert MAX_ABS_REWARD == 1e6
+    sign = np.where(np.arange(expert.rewards.size).reshape(expert.rewards.shape) % 2, 1, -1)
+    big = RewardTable("big", expert.categories, expert.prototypes, expert.actions,
+                      expert.kinds, expert.action_subgoals, sign * MAX_ABS_REWARD)
+    y = np.concatenate([expert.prototypes + 1.3e-12, np.full((1, 6), 1e150),
+                        np.random.default_rng(0).uniform(-2, 3, (50, 6))])
+    with np.errstate(all="raise"):  # no overflow anywhere on the way
+        out = big.rewards_all(y)
+    assert np.all(np.abs(out) <= MAX_ABS_REWARD * (1 + 1e-12))
+    just_over = np.nextafter(MAX_ABS_REWARD, np.inf)
+    with pytest.raises(RewardFileError, match="1e\\+06"):
+        big.with_rewards("cut_saw", {"bread": just_over})
+
+
+@settings(max_examples=40, deadline=None)
+@given(rewards=arrays(np.float64, (3, 4),
+                      elements=st.floats(-MAX_ABS_REWARD, MAX_ABS_REWARD)),
+       y=arrays(np.float64, (4, 6), elements=st.floats(-1e6, 1e6)))
+def test_any_accepted_table_interpolates_finitely(rewards, y):
+    protos = np.array([[0.0] * 6, [1.0] * 6, [0.5] * 6, [0.2, 0.8, 0.1, 0.9, 0.3, 0.7]])
+    t = RewardTable("t", "abcd", protos, ["x", "y", "z"], ["task"] * 3, ["cut"] * 3, rewards)
+    out = t.rewards_all(y)
+    assert np.all(np.isfinite(out))
+    tol = 1e-12 * np.abs(rewards).max(1)  # rounding of a convex combination
+    assert np.all((out >= rewards.min(1) - tol) & (out <= rewards.max(1) + tol))
+
+
+@pytest.mark.parametrize("value", [1.5, -0.1, 1e307])
+def test_prototype_outside_unit_interval_is_refused(expert, expert_dict, tmp_path, value):
+    data = copy.deepcopy(expert_dict)
+    data["categories"]["apple"][2] = value
+    path = _write(tmp_path, data)
+    with pytest.raises(RewardFileError) as err:
+        RewardTable.load(path)
+    assert str(err.value) == (f"reward table {path}, field 'categories.apple[2]': expected "
+                              f"property {PROPERTIES[2]!r} of category 'apple' in [0, 1], "
+                              f"got {value!r}")
+    assert err.value.field == "categories.apple[2]"
+    protos = np.array(expert.prototypes)
+    protos[expert.category_index("apple"), 2] = value
+    with pytest.raises(InvalidInputError, match=r"'elasticity' of category 'apple'"):
+        RewardTable("x", expert.categories, protos, expert.actions, expert.kinds,
+                    expert.action_subgoals, expert.rewards)
+
+
+# ------------------------------------------------------------------ names in errors
+def test_missing_subgoal_names_the_table_and_its_subgoals(expert_dict, tmp_path):
+    data = copy.deepcopy(expert_dict)
+    data["name"] = "no_flip"
+    for a in SUBGOAL_ACTIONS["flip"]:
+        del data["actions"][a]
+    path = _write(tmp_path, data)
+    table = RewardTable.load(path)
+    with pytest.raises(UnknownSubgoalError) as err:
+        table.actions_for("flip")
+    assert str(err.value) == (f"reward table 'no_flip' ({path}) has no task action for "
+                              "subgoal 'flip'; its subgoals: cut, split, move")
+    # still an unknown name (a KeyError) with the known ones, also across processes
+    assert isinstance(err.value, UnknownNameError) and isinstance(err.value, KeyError)
+    assert (err.value.name, err.value.known) == ("flip", ("cut", "split", "move"))
+    again = pickle.loads(pickle.dumps(err.value))
+    assert type(again) is UnknownSubgoalError and str(again) == str(err.value)
+    # the source survives editing and pickling; a table built in code is named alone
+    assert pickle.loads(pickle.dumps(table.with_rewards("cut_saw", {"bread": 0.0}))).label \
+        == f"'no_flip' ({path})"
+    bare = RewardTable("bare", ["a"], [[0.0] * 6], ["go"], ["task"], ["move"], [[1.0]])
+    with pytest.raises(UnknownSubgoalError, match=r"^reward table 'bare' has no .*: move$"):
+        pickle.loads(pickle.dumps(bare)).actions_for("flip")
+
+
+def test_unknown_table_name_lists_built_in_names(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(UnknownRewardTableError) as err:
+        RewardTable.load("expertt")
+    assert str(err.value) == ("no built-in reward table 'expertt' (built-in: "
+                              f"{', '.join(BUILTIN_TABLES)}) and no such file")
+    assert isinstance(err.value, UnknownNameError) and err.value.known == tuple(BUILTIN_TABLES)
+    assert str(pickle.loads(pickle.dumps(err.value))) == str(err.value)
+    # a path-like string that names no file: a file error, and the built-in names too
+    with pytest.raises(RewardFileError) as err:
+        RewardTable.load("expertt.json")
+    assert str(err.value) == ("reward table expertt.json: no such file, and no built-in "
+                              "table of that name (built-in: expert)")
+    # an existing file of that name still loads
+    RewardTable.load("expert").save(tmp_path / "expertt")
+    assert RewardTable.load("expertt").actions == RewardTable.load("expert").actions
+
+
+# ---------------------------------------------------- what the perceiver can observe
+def test_unobservable_info_action_is_dropped_with_a_warning(expert_dict):
+    data = copy.deepcopy(expert_dict)
+    data["actions"]["sniff"] = {"kind": "info", "subgoal": None,
+                                "rewards": dict.fromkeys(data["categories"], 0.2)}
+    table = RewardTable.from_dict(data, source="sniffing.json")
+    fitted_on = list(INFO)  # what a perceiver fitted on the kitchen's probes would list
+    with pytest.warns(UserWarning) as record:
+        seen = observable_table(table, fitted_on)
+    assert len(record) == 1
+    assert str(record[0].message) == (
+        "reward table 'expert' (sniffing.json): dropping the info action(s) sniff, which the "
+        "perceiver cannot observe (it was fitted on pierce, split, bend, cut)")
+    assert record[0].filename == __file__  # stacklevel: points at the caller
+    assert seen.info_actions == INFO and "sniff" not in seen.actions
+    assert seen.task_actions == table.task_actions
+    np.testing.assert_array_equal(seen.rewards, table.rewards[:-1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert observable_table(seen, fitted_on) is seen  # nothing to drop: no warning
+    with pytest.raises(InvalidInputError, match="observes none"):
+        observable_table(table, ["squeeze"])

@@ -121,3 +121,23 @@ def test_bad_seed_and_object_are_typed_errors(kitchen):
         Kitchen(seed=-1)
     with pytest.raises(InvalidInputError, match="FoodObject"):
         kitchen.probe("apple", "pierce")
+
+
+def test_a_closed_kitchen_refuses_to_simulate():
+    from beliefplan.errors import InvalidInputError, KitchenClosedError, SimulationError
+
+    k = Kitchen(seed=0)
+    obj = k.sample_object("apple", rng=np.random.default_rng(0))
+    k.close()
+    k.close()  # idempotent
+    calls = {"probe": lambda: k.probe(obj, "pierce"),
+             "execute": lambda: k.execute(obj, "cut_knife_fork"),
+             "press_knife": lambda: k.press_knife(obj, steady=True)}
+    for name, call in calls.items():
+        with pytest.raises(KitchenClosedError, match=rf"^{name}\(\) on a closed Kitchen") as err:
+            call()
+        # a ValueError like a closed file's, never a physics failure a caller would retry
+        assert isinstance(err.value, InvalidInputError)
+        assert not isinstance(err.value, SimulationError)
+    with pytest.raises(KitchenClosedError, match="closed"):  # even one that needs no physics
+        k.execute(obj, "flip_spatula")

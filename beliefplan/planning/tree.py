@@ -1,0 +1,237 @@
+"""The tree search (POUCT) as a planner of the food and salad tasks (registry id ``"pouct"``).
+
+:class:`TreePlanner` runs :class:`~beliefplan.planning.pomcp.POUCT` over the same belief
+particles and observation model as :class:`~beliefplan.planning.mc.MCPlanner`: particles
+drawn from the belief are the states (an object's properties do not change while it is
+probed), a task action ends the episode with the table's reward at the particle, and a probe
+costs what it costs ``mc`` (``info_rewards="cost"``: the negative part of its table reward
+minus ``info_cost``) and returns an observation.
+
+POUCT's tree branches on observations, so they must be discrete: a simulated estimate (the
+particle plus the perceiver's error, drawn from ``obs_covs``) is read as the table prototype
+nearest to it in that error's Mahalanobis distance, i.e. "which known category the probe
+looked like". ``n_obs`` estimates per particle and probe are drawn once per decision, so a
+simulation's step is a table lookup. The rollout below the tree acts at once with the task
+action (or stop) best in expectation under the root belief: what acting without the
+probes above would give, so a probe's value is what it changes. The choice rests on
+backed-up maxima (:meth:`~beliefplan.planning.pomcp.POUCT.backed_up_q`). Repeated probes of
+one kind are offered at the root only while ``max_info_uses`` allows; deeper in the tree
+they draw fresh, independent errors (a simplification the lookahead of ``mc`` makes too
+when its limit is lifted).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import numbers
+from collections import Counter
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from beliefplan.errors import InvalidInputError
+from beliefplan.planning.base import (
+    Planner,
+    _check_samples,
+    _draw,
+    check_generator,
+    normalize_history,
+)
+from beliefplan.planning.mc import _check_covs, _check_real
+from beliefplan.planning.pomcp import POUCT, GenerativeModel, ParticleBelief, SearchResult
+
+__all__ = ["DEFAULT_HORIZON", "FoodModel", "TreePlanner"]
+
+#: Steps the search looks ahead when the planner has no step limit (``max_steps=None``).
+DEFAULT_HORIZON = 6
+
+
+class FoodModel(GenerativeModel):
+    """One object's decision as a generative model over particle indices and steps.
+
+    A state is ``particle * horizon + steps taken``. A probe that leaves no step to act
+    ends the episode with ``out_of_steps`` on top of its cost (what a trial without a task
+    action is worth), so the search cannot dodge a bad task action by probing to its
+    depth limit.
+
+    Parameters
+    ----------
+    rewards : numpy.ndarray, shape (M, A)
+        Immediate reward of each action at each particle (probes: their cost).
+    terminal : numpy.ndarray of bool, shape (A,)
+        Which actions end the episode (the task actions, and the stop action if any).
+    observations : dict of int to numpy.ndarray of int, shape (M, n_obs)
+        Per info action: pre-drawn discrete observations at each particle.
+    horizon : int
+        Steps left on the object (>= 1).
+    out_of_steps : float
+        Value of running out of steps without a task action.
+    discount : float
+    """
+
+    def __init__(self, rewards: np.ndarray, terminal: np.ndarray, observations: Mapping,
+                 horizon: int, out_of_steps: float, discount: float = 1.0):
+        self.n_actions = int(rewards.shape[1])
+        self.discount = float(discount)
+        self.horizon = int(horizon)
+        # plain lists: the search's hot loop indexes them one at a time
+        self._r = rewards.tolist()
+        self._terminal = [bool(t) for t in terminal]
+        self._obs = {a: o.tolist() for a, o in observations.items()}
+        self._n_obs = next((o.shape[1] for o in observations.values()), 1)
+        self._out = float(out_of_steps)
+
+    def roots(self, n_particles: int) -> np.ndarray:
+        """The states before any step, one per particle."""
+        return np.arange(n_particles) * self.horizon
+
+    def step(self, state, action: int, rng):
+        m, t = divmod(state, self.horizon)
+        reward = self._r[m][action]
+        if self._terminal[action]:
+            return state, 0, reward, True
+        if t + 2 > self.horizon:  # this probe takes the last step: no task action follows
+            return state, 0, reward + self._out, True
+        return state + 1, self._obs[action][m][rng.integers(self._n_obs)], reward, False
+
+
+class TreePlanner(Planner):
+    """POUCT tree search over the belief's particles (registry id ``"pouct"``).
+
+    Parameters
+    ----------
+    table : RewardTable
+    simulations : int
+        Simulations per decision.
+    n_samples : int
+        Particles M drawn from the belief per decision (the search's states).
+    n_obs : int
+        Simulated estimates per particle and probe (drawn once per decision).
+    exploration : float
+        UCB1 constant (of the order of the spread of the table's rewards).
+    obs_covs : mapping of str to array_like, shape (6, 6), optional
+        The perceiver's error covariance per information action (as for ``mc``; the
+        runner passes the perceiver's ``cov_``); default isotropic, standard deviation
+        :data:`~beliefplan.planning.mc.DEFAULT_OBS_STD`.
+    info_cost : float
+        Cost of one probe (>= 0).
+    discount : float
+        In (0, 1].
+    max_info_uses : int or None
+        Uses of one information action per object at the root (see the module notes).
+    max_steps : int or None
+        Actions a trial allows on one object: the horizon of the search is the steps left.
+    no_act_value : float or None
+        Value of ending the trial with no task action: offered as a stop action when set
+        (``choose`` then returns None for it), as for ``mc``.
+
+    Raises
+    ------
+    InvalidInputError, ParameterRangeError
+        For parameters out of range.
+    """
+
+    def __init__(self, table, simulations: int = 4000, n_samples: int = 400, n_obs: int = 8,
+                 exploration: float = 2.0, obs_covs: Mapping | None = None,
+                 info_cost: float = 0.02, discount: float = 1.0,
+                 max_info_uses: int | None = 1, max_steps: int | None = None,
+                 no_act_value: float | None = None):
+        super().__init__(table)
+        self.simulations = _check_samples("simulations", simulations)
+        self.n_samples = _check_samples("n_samples", n_samples)
+        self.n_obs = _check_samples("n_obs", n_obs)
+        self.exploration = _check_real("exploration", exploration, 0.0, np.inf)
+        self.info_cost = _check_real("info_cost", info_cost, 0.0, np.inf)
+        self.discount = _check_real("discount", discount, 0.0, 1.0, low_open=True)
+        for name, v, low in (("max_info_uses", max_info_uses, 0), ("max_steps", max_steps, 1)):
+            if v is not None and (not isinstance(v, numbers.Integral) or isinstance(v, bool)
+                                  or v < low):
+                raise InvalidInputError(f"{name} must be None or an integer >= {low}; "
+                                        f"got {v!r}")
+        self.max_info_uses = max_info_uses
+        self.max_steps = max_steps
+        self.no_act_value = (None if no_act_value is None else
+                             _check_real("no_act_value", no_act_value, -np.inf, np.inf))
+        info = [table.actions[j] for j in self.info_indices()]
+        self.obs_covs = _check_covs(obs_covs, info)
+        self._chol = {a: np.linalg.cholesky(c) for a, c in self.obs_covs.items()}
+        self._prec = {a: np.linalg.inv(c) for a, c in self.obs_covs.items()}
+        self._protos = np.asarray(table.prototypes, dtype=float)
+
+    def _observe(self, action: str, particles: np.ndarray, rng) -> np.ndarray:
+        """Discrete observations (M, n_obs): the prototype nearest to each simulated estimate."""
+        z = rng.standard_normal((len(particles), self.n_obs, particles.shape[1]))
+        est = particles[:, None, :] + z @ self._chol[action].T  # (M, n_obs, 6)
+        d = est[:, :, None, :] - self._protos[None, None, :, :]  # (M, n_obs, K, 6)
+        maha = np.einsum("mokd,de,moke->mok", d, self._prec[action], d)
+        return np.argmin(maha, axis=2)
+
+    def search(self, belief, subgoal: str, rng: np.random.Generator,
+               history: Sequence = ()) -> tuple[SearchResult, tuple]:
+        """One decision's tree search.
+
+        Returns
+        -------
+        result : SearchResult
+            The root's statistics over the searched actions; ``q`` holds the backed-up
+            values (:meth:`~beliefplan.planning.pomcp.POUCT.backed_up_q`) the choice
+            rests on.
+        names : tuple of str or None
+            The action of each of the result's indices (None: stop).
+        """
+        check_generator(rng)
+        hist = normalize_history(history)
+        used = Counter(a for a, _ in hist)
+        rows = [j for j in self.allowed_indices(subgoal)
+                if self.table.kinds[j] == "task" or self.max_info_uses is None
+                or used[self.table.actions[j]] < self.max_info_uses]
+        left = None if self.max_steps is None else self.max_steps - len(hist)
+        if left is not None and left <= 1:  # no step left to act after a probe
+            rows = [j for j in rows if self.table.kinds[j] == "task"]
+        particles = _draw(belief, self.n_samples, rng)
+        r = np.asarray(self.table.rewards_all(particles), dtype=float)[:, rows]
+        terminal = np.array([self.table.kinds[j] == "task" for j in rows])
+        r[:, ~terminal] = np.minimum(r[:, ~terminal], 0.0) - self.info_cost
+        names = [self.table.actions[j] for j in rows]
+        if self.no_act_value is not None:
+            r = np.column_stack([r, np.full(len(particles), self.no_act_value)])
+            terminal = np.append(terminal, True)
+            names.append(None)
+        obs = {i: self._observe(names[i], particles, rng)
+               for i in np.flatnonzero(~terminal)}
+        horizon = max(1, left) if left is not None else DEFAULT_HORIZON
+        # a trial that runs out of steps is undecided (no_act_value) or has failed (the
+        # table's worst outcome)
+        out = (self.no_act_value if self.no_act_value is not None
+               else float(self.table.rewards.min()))
+        model = FoodModel(r, terminal, obs, horizon, out, self.discount)
+        # below the tree: act at once with the action best in expectation under the root
+        # belief (the greedy planner's choice, ignoring what the probes above revealed)
+        mean = r.mean(axis=0)
+        act = int(np.flatnonzero(terminal)[np.argmax(mean[terminal])])
+
+        def act_now(state, stream):
+            return act
+
+        tree = POUCT(model, simulations=self.simulations, depth=horizon,
+                     exploration=self.exploration, discount=self.discount,
+                     rollout_policy=act_now)
+        result = tree.search(ParticleBelief(model.roots(len(particles))), rng)
+        # decide on backed-up maxima: a probe's mean return also averages the exploratory
+        # task actions tried after it, which would undervalue probing
+        q = tree.backed_up_q()
+        best = int(np.argmax(q))
+        result = dataclasses.replace(result, q=q, action=best, value=float(q[best]))
+        if not np.isfinite(result.value):
+            raise InvalidInputError("tree search values are not finite; the belief or the "
+                                    "table is broken")
+        return result, tuple(names)
+
+    def choose(self, belief, subgoal: str, rng: np.random.Generator,
+               history: Sequence = ()) -> str | None:
+        """The root action of highest backed-up value, or None to stop (only with
+        ``no_act_value`` set)."""
+        result, names = self.search(belief, subgoal, rng, history)
+        return names[result.action]
+
+

@@ -1,0 +1,110 @@
+"""Every Python snippet of the README and of docs/ runs, against small configurations.
+
+A page's snippets run in order in one namespace, as a reader would type them. The names a
+snippet takes from the text around it (``model``, ``models``, ``rng``, ``recordings``...)
+are given small real objects, and ``run_task`` and the latent perceivers are held to small
+settings (a couple of trials on a tiny data set, a tiny network): what is checked is that
+each line runs with the package as it is, not the figures.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import beliefplan
+import beliefplan.perception
+from beliefplan.data.dataset import DatasetConfig, load_or_generate
+from beliefplan.experiment import runner
+from beliefplan.experiment.models import LINEAR_SVR_SETTINGS, fit_models
+from beliefplan.perception import latent as latent_module
+
+ROOT = Path(__file__).resolve().parent.parent
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+SNIPPET = re.compile(r"```python\n(.*?)```", re.S)
+
+# every info action: the guide probes with pierce and observes that probe
+TINY = DatasetConfig(n_probes=48, n_instances=12, categories=("apple", "bread", "tomato"),
+                     seed=5)
+FIT = {**LINEAR_SVR_SETTINGS, "nu_grid": [0.5], "C_grid": [0.1], "cv": 2}
+TINY_LATENT = {"length": 186, "epochs": 1, "n_samples": 8, "cv": 2, "batch_size": 8}
+
+
+def _pages_with_snippets():
+    out = []
+    for page in PAGES:
+        blocks = SNIPPET.findall(page.read_text(encoding="utf-8"))
+        if blocks:
+            out.append(pytest.param(page, blocks, id=page.relative_to(ROOT).as_posix()))
+    return out
+
+
+def test_the_pages_have_snippets():
+    # the test below must see the snippets it exists for (a changed fence would hide them)
+    ids = {p.id for p in _pages_with_snippets()}
+    assert {"README.md", "docs/guide.md", "docs/index.md"} <= ids
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("docs-cache")
+
+
+@pytest.fixture(scope="module")
+def small(cache):
+    """The small objects a page's snippets refer to."""
+    ds = load_or_generate(TINY, cache_dir=cache, workers=2, progress=False)
+    models = fit_models(TINY, cache_dir=cache, workers=2, progress=False, perception=FIT)
+    train = ds.subset(ds.train)
+    model = models.perceiver  # an SVRPerceiver fitted on the training split
+    rec = train.recordings[0]
+    same = [r for r, g in zip(train.recordings, train.groups, strict=True)
+            if g == train.groups[0]]
+    return {"models": models, "model": model, "rec": rec, "rec_a": same[0],
+            "rec_b": same[-1], "recordings": train.recordings, "y": train.y,
+            "groups": train.groups}
+
+
+@pytest.fixture
+def held_small(small, cache, monkeypatch, tmp_path):
+    """``run_task`` and the latent perceivers at small settings; files go to tmp_path."""
+    real_run = runner.run_task
+
+    def run_task(name, **kw):
+        kw.setdefault("trials", 2)
+        kw.setdefault("workers", 1)
+        kw.setdefault("progress", False)
+        kw.setdefault("cache_dir", cache)
+        if "perception" in kw:  # a named backend: its tiny configuration
+            kw["perception"] = {"backend": kw["perception"], **TINY_LATENT}
+        else:
+            kw.setdefault("models", small["models"])
+        kw.setdefault("dataset", TINY)
+        return real_run(name, **kw)
+
+    def tiny(cls):
+        def make(**kw):
+            return cls(**{**kw, **TINY_LATENT})
+        return make
+
+    monkeypatch.setattr(beliefplan, "run_task", run_task)
+    monkeypatch.setattr(runner, "run_task", run_task)
+    for name in ("GroupVAEPerceiver", "LatentFilterPerceiver"):
+        monkeypatch.setattr(beliefplan.perception, name,
+                            tiny(getattr(latent_module, name)), raising=False)
+    monkeypatch.chdir(tmp_path)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("page, blocks", _pages_with_snippets())
+def test_every_snippet_runs(page, blocks, small, held_small):
+    namespace = {"rng": np.random.default_rng(0), **small}
+    for i, code in enumerate(blocks):
+        try:
+            exec(compile(code, f"{page.name} snippet {i + 1}", "exec"), namespace)
+        except Exception as exc:  # the page and the snippet, not only the line
+            raise AssertionError(f"{page.relative_to(ROOT)} snippet {i + 1} fails: "
+                                 f"{type(exc).__name__}: {exc}") from exc
