@@ -5,12 +5,10 @@ import functools
 import numpy as np
 import pytest
 
-from beliefplan.belief import HapticCategories, MixtureBelief
 from beliefplan.errors import InvalidInputError, ParameterRangeError
 from beliefplan.planning import GreedyPlanner, MCPlanner, make
 from beliefplan.planning.lookahead import decide, stationary_continuation
 from beliefplan.planning.tiger import TigerProblem
-from beliefplan.rewards import RewardTable
 
 GAMMA, ACC = 0.95, 0.85
 
@@ -97,29 +95,9 @@ def test_lookahead_depth_zero_acts_and_reports_value_of_information():
 # -- food ------------------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def expert():
-    return RewardTable.load("expert")
-
-
-@pytest.fixture(scope="module")
-def cost_only(expert):
-    table = expert
-    for a in expert.info_actions:
-        table = table.with_rewards(a, np.full(len(expert.categories), -0.05))
-    return table
-
-
-def _belief(table, weights, var):
-    k = len(table.categories)
-    cats = HapticCategories(means=table.prototypes, covs=np.tile(np.eye(6) * var, (k, 1, 1)),
-                            counts=np.ones(k, dtype=int), actions=np.array(["pierce"] * k))
-    return MixtureBelief.from_categories(cats, weights=np.asarray(weights, dtype=float))
-
-
-def test_greedy_never_probes_on_a_cost_only_table_but_mc_does(cost_only):
+def test_greedy_never_probes_on_a_cost_only_table_but_mc_does(cost_only, belief_over):
     k = len(cost_only.categories)
-    flat = _belief(cost_only, np.full(k, 1.0 / k), 1e-3)
+    flat = belief_over(cost_only, np.full(k, 1.0 / k), 1e-3)
     rng = np.random.default_rng(0)
     greedy = GreedyPlanner(cost_only, n_samples=400)
     mc = MCPlanner(cost_only, depth=2, n_samples=300, n_obs=6)
@@ -129,24 +107,24 @@ def test_greedy_never_probes_on_a_cost_only_table_but_mc_does(cost_only):
     assert sum(cost_only.kinds[cost_only.action_index(a)] == "info" for a in probes) >= 3
 
 
-def test_mc_acts_on_a_point_belief(cost_only):
+def test_mc_acts_on_a_pointbelief_over(cost_only, belief_over):
     k = cost_only.category_index("cucumber")
     w = np.full(len(cost_only.categories), 1e-9)
     w[k] = 1.0
-    point = _belief(cost_only, w / w.sum(), 1e-5)
+    point = belief_over(cost_only, w / w.sum(), 1e-5)
     mc = MCPlanner(cost_only, depth=2, n_samples=200, n_obs=4)
     assert mc.choose(point, "cut", np.random.default_rng(0)) == "cut_knife_fork"
     out = mc.plan(point, "cut", np.random.default_rng(0))
     assert max(out.value_of_information.values()) < 0  # probing costs and changes nothing
 
 
-def test_mc_stops_where_every_task_action_is_rated_below_not_acting(expert):
+def test_mc_stops_where_every_task_action_is_rated_below_not_acting(expert, belief_over):
     # cream cheese: the table rates both flips below zero, so with not acting worth 0 the
     # robot does not flip it, and where it must act it takes the lesser evil
     k = expert.category_index("cream_cheese")
     w = np.full(len(expert.categories), 1e-9)
     w[k] = 1.0
-    point = _belief(expert, w / w.sum(), 1e-5)
+    point = belief_over(expert, w / w.sum(), 1e-5)
     stopper = MCPlanner(expert, depth=1, n_samples=200, n_obs=4, no_act_value=0.0)
     out = stopper.plan(point, "flip", np.random.default_rng(0))
     assert out.action is None and out.stop == 0.0 and out.act_now < 0
@@ -157,9 +135,9 @@ def test_mc_stops_where_every_task_action_is_rated_below_not_acting(expert):
     assert must.choose(point, "flip", np.random.default_rng(0)) == "flip_gripper"
 
 
-def test_mc_never_plans_a_probe_past_the_step_limit(cost_only):
+def test_mc_never_plans_a_probe_past_the_step_limit(cost_only, belief_over):
     k = len(cost_only.categories)
-    flat = _belief(cost_only, np.full(k, 1.0 / k), 1e-3)
+    flat = belief_over(cost_only, np.full(k, 1.0 / k), 1e-3)
     mc = MCPlanner(cost_only, depth=2, n_samples=200, n_obs=4, max_steps=3)
     assert [mc.plan_depth(h) for h in ([], ["cut"], ["cut", "bend"])] == [2, 1, 0]
     kinds = {cost_only.kinds[cost_only.action_index(mc.choose(flat, s, np.random.default_rng(0),
@@ -169,9 +147,9 @@ def test_mc_never_plans_a_probe_past_the_step_limit(cost_only):
     assert mc.plan_depth(["cut", "bend", "split"]) == 0  # its own budget spent: act now
 
 
-def test_mc_is_deterministic_in_its_generator(expert):
+def test_mc_is_deterministic_in_its_generator(expert, belief_over):
     k = len(expert.categories)
-    flat = _belief(expert, np.full(k, 1.0 / k), 1e-3)
+    flat = belief_over(expert, np.full(k, 1.0 / k), 1e-3)
     mc = make("mc", expert, n_samples=200, n_obs=4)
     a = mc.plan(flat, "split", np.random.default_rng(5), history=["pierce"])
     b = mc.plan(flat, "split", np.random.default_rng(5), history=["pierce"])
