@@ -30,6 +30,7 @@ RESULTS = {
     "food-expert": "beliefplan run food --seeds 1-10 --json",
     "salad-tree": "beliefplan run salad --seeds 1-5 --strategies greedy,mc,pouct "
                   "--no-oracle --json",
+    "perception": "beliefplan perception --json",
 }
 NAMES = {"greedy": "greedy", "svr-nn": "SVR-NN", "random": "Random", "mc": "mc",
          "pouct": "pouct"}
@@ -150,6 +151,31 @@ def tables_compared(a: dict, b: dict) -> str:
     return "\n".join(rows)
 
 
+def table_ii(d: dict, default: str = "rbf C+E+D") -> str:
+    """Table II: test NRMSE per action and row, pooled ellipsoid coverage, the mean
+    predictor; the default row in bold."""
+    actions = sorted(d["mean_predictor"])
+    rows_of = list(dict.fromkeys(r for a in actions for r in d["actions"][a]))
+    out = [f"| row | {' | '.join(actions)} | coverage 50 / 90 |",
+           "|---|" + "---|" * (len(actions) + 1)]
+
+    def num(x: float) -> str:
+        return f"{x:.3f}".lstrip("0")
+
+    for row in rows_of:
+        cov = d.get("coverage", {}).get(row, {}).get("pooled")
+        c = f"{num(cov['0.5'])[:3]} / {num(cov['0.9'])[:3]}" if cov else ""
+        cells = [num(d["actions"][a][row]) for a in actions]
+        if row == default:
+            out.append(f"| **{row}** (default) | " + " | ".join(f"**{x}**" for x in cells)
+                       + f" | **{c}** |")
+        else:
+            out.append(f"| {row} | " + " | ".join(cells) + f" | {c} |")
+    out.append("| mean predictor | " + " | ".join(num(d["mean_predictor"][a]) for a in actions)
+               + " | |")
+    return "\n".join(out)
+
+
 #: Block name -> how to render it.
 RENDER = {
     "salad-expert/headline": lambda: headline(load("salad-expert")),
@@ -162,6 +188,7 @@ RENDER = {
     "food-expert/paired": lambda: paired(load("food-expert")),
     "salad-tree/strategies": lambda: strategies(load("salad-tree")),
     "salad-tree/paired": lambda: paired(load("salad-tree")),
+    "perception/table-ii": lambda: table_ii(load("perception")),
 }
 
 
