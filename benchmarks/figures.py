@@ -164,7 +164,7 @@ def table_ii(d: dict, default: str = "rbf C+E+D") -> str:
 
     for row in rows_of:
         cov = d.get("coverage", {}).get(row, {}).get("pooled")
-        c = f"{num(cov['0.5'])[:3]} / {num(cov['0.9'])[:3]}" if cov else ""
+        c = (f"{cov['0.5']:.2f} / {cov['0.9']:.2f}".replace("0.", ".") if cov else "")
         cells = [num(d["actions"][a][row]) for a in actions]
         if row == default:
             out.append(f"| **{row}** (default) | " + " | ".join(f"**{x}**" for x in cells)
