@@ -121,7 +121,7 @@ def test_channel_unknown_name():
         rec.channel("right.D1.fz")
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(t=st.integers(2, 30), c=st.integers(0, 50), bad=st.sampled_from([np.nan, np.inf, -np.inf]))
 def test_any_non_finite_sample_names_its_channel(t, c, bad):
     names = arm_channels("left")

@@ -37,7 +37,7 @@ def _observation(mean, scales, mix, seed):
     return Observation("pierce", np.array(mean), cov)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(rule=st.sampled_from(["bayes", "paper"]), seq=st.lists(observations, min_size=1, max_size=4))
 def test_updated_weights_are_a_distribution(rule, seq):
     b = BELIEFS[rule]

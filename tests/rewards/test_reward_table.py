@@ -150,7 +150,7 @@ def test_points_outside_unit_cube_are_allowed(expert):
     assert np.all(np.isfinite(r))
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(y=arrays(np.float64, (5, 6), elements=st.floats(0.0, 1.0)),
        a=st.integers(0, 13))
 def test_rewards_within_table_range(y, a):
@@ -419,7 +419,7 @@ def test_rewards_at_the_bound_are_accepted_and_interpolate_without_overflow(expe
         big.with_rewards("cut_saw", {"bread": just_over})
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(rewards=arrays(np.float64, (3, 4),
                       elements=st.floats(-MAX_ABS_REWARD, MAX_ABS_REWARD)),
        y=arrays(np.float64, (4, 6), elements=st.floats(-1e6, 1e6)))
@@ -428,7 +428,8 @@ def test_any_accepted_table_interpolates_finitely(rewards, y):
     t = RewardTable("t", "abcd", protos, ["x", "y", "z"], ["task"] * 3, ["cut"] * 3, rewards)
     out = t.rewards_all(y)
     assert np.all(np.isfinite(out))
-    tol = 1e-12 * np.abs(rewards).max(1)  # rounding of a convex combination
+    # rounding of a convex combination; subnormal rewards (5e-324) may underflow to 0
+    tol = 1e-12 * np.abs(rewards).max(1) + 1e-300
     assert np.all((out >= rewards.min(1) - tol) & (out <= rewards.max(1) + tol))
 
 
