@@ -124,12 +124,11 @@ def headline(d: dict) -> str:
         rows.append(f"| {name} | {_count(g['successes'], n)} | {_ci(g['ci95_success'])} |")
     o = d.get("oracle")
     if o:
-        k = round(o["any_action_rate"] * n)
-        from scipy.stats import binomtest
+        from beliefplan.experiment.results import wilson_interval
 
-        ci = binomtest(k, n).proportion_ci(0.95, method="wilson")
+        k = round(o["any_action_rate"] * n)
         rows.append(f"| oracle (some task action works) | {_count(k, n)} | "
-                    f"{_ci((ci.low, ci.high))} |")
+                    f"{_ci(wilson_interval(k, n))} |")
     return "\n".join(rows)
 
 

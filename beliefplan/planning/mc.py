@@ -178,17 +178,8 @@ class MCPlanner(Planner):
         self.info_rewards = info_rewards
         self.info_cost = _check_real("info_cost", info_cost, 0.0, np.inf)
         self.discount = _check_real("discount", discount, 0.0, 1.0, low_open=True)
-        if max_info_uses is not None and (not isinstance(max_info_uses, numbers.Integral)
-                                          or isinstance(max_info_uses, bool)
-                                          or max_info_uses < 0):
-            raise InvalidInputError(
-                f"max_info_uses must be None or an integer >= 0; got {max_info_uses!r}")
-        self.max_info_uses = max_info_uses
-        if max_steps is not None and (not isinstance(max_steps, numbers.Integral)
-                                      or isinstance(max_steps, bool) or max_steps < 1):
-            raise InvalidInputError(
-                f"max_steps must be None or an integer >= 1; got {max_steps!r}")
-        self.max_steps = None if max_steps is None else int(max_steps)
+        self.max_info_uses = _check_optional_int("max_info_uses", max_info_uses, 0)
+        self.max_steps = _check_optional_int("max_steps", max_steps, 1)
         self.no_act_value = (None if no_act_value is None else
                              _check_real("no_act_value", no_act_value, -np.inf, np.inf))
         self.obs_covs = _check_covs(obs_covs, [table.actions[j] for j in self.info_indices()])
@@ -228,6 +219,15 @@ class MCPlanner(Planner):
         """The allowed action of highest lookahead value, or None to stop (see
         :meth:`plan`; only with ``no_act_value`` set)."""
         return self.plan(belief, subgoal, rng, history).action
+
+
+def _check_optional_int(name: str, value, low: int) -> int | None:
+    """None, or ``value`` as an int >= ``low``; a typed error naming ``name`` otherwise."""
+    if value is None:
+        return None
+    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < low:
+        raise InvalidInputError(f"{name} must be None or an integer >= {low}; got {value!r}")
+    return int(value)
 
 
 def _check_real(name, value, low, high, low_open=False) -> float:

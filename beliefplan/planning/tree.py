@@ -23,7 +23,6 @@ when its limit is lifted).
 from __future__ import annotations
 
 import dataclasses
-import numbers
 from collections import Counter
 from collections.abc import Mapping, Sequence
 
@@ -37,7 +36,7 @@ from beliefplan.planning.base import (
     check_generator,
     normalize_history,
 )
-from beliefplan.planning.mc import _check_covs, _check_real
+from beliefplan.planning.mc import FoodProblem, _check_covs, _check_optional_int, _check_real
 from beliefplan.planning.pomcp import POUCT, GenerativeModel, ParticleBelief, SearchResult
 
 __all__ = ["DEFAULT_HORIZON", "FoodModel", "TreePlanner"]
@@ -143,27 +142,22 @@ class TreePlanner(Planner):
         self.exploration = _check_real("exploration", exploration, 0.0, np.inf)
         self.info_cost = _check_real("info_cost", info_cost, 0.0, np.inf)
         self.discount = _check_real("discount", discount, 0.0, 1.0, low_open=True)
-        for name, v, low in (("max_info_uses", max_info_uses, 0), ("max_steps", max_steps, 1)):
-            if v is not None and (not isinstance(v, numbers.Integral) or isinstance(v, bool)
-                                  or v < low):
-                raise InvalidInputError(f"{name} must be None or an integer >= {low}; "
-                                        f"got {v!r}")
-        self.max_info_uses = max_info_uses
-        self.max_steps = max_steps
+        self.max_info_uses = _check_optional_int("max_info_uses", max_info_uses, 0)
+        self.max_steps = _check_optional_int("max_steps", max_steps, 1)
         self.no_act_value = (None if no_act_value is None else
                              _check_real("no_act_value", no_act_value, -np.inf, np.inf))
         info = [table.actions[j] for j in self.info_indices()]
         self.obs_covs = _check_covs(obs_covs, info)
-        self._chol = {a: np.linalg.cholesky(c) for a, c in self.obs_covs.items()}
-        self._prec = {a: np.linalg.inv(c) for a, c in self.obs_covs.items()}
         self._protos = np.asarray(table.prototypes, dtype=float)
 
-    def _observe(self, action: str, particles: np.ndarray, rng) -> np.ndarray:
-        """Discrete observations (M, n_obs): the prototype nearest to each simulated estimate."""
+    def _observe(self, problem: FoodProblem, a: int, rng) -> np.ndarray:
+        """Discrete observations (M, n_obs) of probe ``a`` of ``problem``: the prototype
+        nearest to each estimate simulated with the lookahead's own error model."""
+        particles = problem.particles
         z = rng.standard_normal((len(particles), self.n_obs, particles.shape[1]))
-        est = particles[:, None, :] + z @ self._chol[action].T  # (M, n_obs, 6)
+        est = particles[:, None, :] + z @ problem._chol[a].T  # (M, n_obs, 6)
         d = est[:, :, None, :] - self._protos[None, None, :, :]  # (M, n_obs, K, 6)
-        maha = np.einsum("mokd,de,moke->mok", d, self._prec[action], d)
+        maha = np.einsum("mokd,de,moke->mok", d, problem._prec[a], d)
         return np.argmin(maha, axis=2)
 
     def search(self, belief, subgoal: str, rng: np.random.Generator,
@@ -189,16 +183,15 @@ class TreePlanner(Planner):
         if left is not None and left <= 1:  # no step left to act after a probe
             rows = [j for j in rows if self.table.kinds[j] == "task"]
         particles = _draw(belief, self.n_samples, rng)
-        r = np.asarray(self.table.rewards_all(particles), dtype=float)[:, rows]
-        terminal = np.array([self.table.kinds[j] == "task" for j in rows])
-        r[:, ~terminal] = np.minimum(r[:, ~terminal], 0.0) - self.info_cost
-        names = [self.table.actions[j] for j in rows]
+        # the lookahead's problem holds the rewards (probes: their cost) and error model
+        problem = FoodProblem(self.table, rows, particles, self.obs_covs, "cost",
+                              self.info_cost)
+        obs = {i: self._observe(problem, i, rng) for i in np.flatnonzero(~problem.terminal)}
+        r, terminal, names = problem.r, problem.terminal, list(problem.actions)
         if self.no_act_value is not None:
             r = np.column_stack([r, np.full(len(particles), self.no_act_value)])
             terminal = np.append(terminal, True)
             names.append(None)
-        obs = {i: self._observe(names[i], particles, rng)
-               for i in np.flatnonzero(~terminal)}
         horizon = max(1, left) if left is not None else DEFAULT_HORIZON
         # a trial that runs out of steps is undecided (no_act_value) or has failed (the
         # table's worst outcome)
