@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import math
+from itertools import chain
 
 import numpy as np
 
@@ -398,6 +399,8 @@ class Kitchen:
         tau = list(tau_ff[0])
         e1_log, e2_log = [], []
         rec = [i for i, n in enumerate(ARMS) if n in spec.recorded]
+        read = [joints + [FT_JOINT] if i in rec else joints for i in range(len(ARMS))]
+        ft0, ft1 = 0 in rec, 1 in rec
         work = [i for i, n in enumerate(ARMS) if n in tips]
         sensed = sorted(set(rec) | set(work))
         pose_log = {i: [] for i in rec}
@@ -443,17 +446,23 @@ class Kitchen:
                     p.changeConstraint(cons[i], jointChildPivot=[0.0, 0.0, d],
                                        physicsClientId=c)
                     tip_len[i] = length
-            states = get_states(robots[0], joints, physicsClientId=c) + get_states(
-                robots[1], joints, physicsClientId=c)
+            # a recorded arm's wrist F/T reading of the previous step comes with its joint
+            # states (one call, not two)
+            js0 = get_states(robots[0], read[0], physicsClientId=c)
+            js1 = get_states(robots[1], read[1], physicsClientId=c)
+            if k:
+                if ft0:
+                    wrench_log[0].append(js0[nj][2])
+                if ft1:
+                    wrench_log[1].append(js1[nj][2])
             ff, qk, qdk = tau_ff[k], q_des[k], qd_des[k]
-            e1 = [ff[j] + kp[j] * (qk[j] - states[j][0]) + kd[j] * (qdk[j] - states[j][1])
-                  for j in range(2 * nj)]
-            for j in range(2 * nj):  # actuator: first-order lag, then the torque limit
-                t = tau[j] + alpha * (e1[j] - tau[j])
-                lim = limit[j]
-                tau[j] = lim if t > lim else (-lim if t < -lim else t)
+            e1 = [f + g * (q - st[0]) + d * (qd - st[1]) for f, g, q, st, d, qd
+                  in zip(ff, kp, qk, chain(js0[:nj], js1[:nj]), kd, qdk, strict=True)]
+            # actuator: first-order lag, then the torque limit
+            tau = [lim if (t := u + alpha * (e - u)) > lim else (-lim if t < -lim else t)
+                   for u, e, lim in zip(tau, e1, limit, strict=True)]
             e1_log.append(e1)
-            e2_log.append(list(tau))
+            e2_log.append(tau)
             set_motors(robots[0], joints, torque, forces=tau[:nj], physicsClientId=c)
             set_motors(robots[1], joints, torque, forces=tau[nj:], physicsClientId=c)
             for i in sensed:
@@ -532,9 +541,10 @@ class Kitchen:
             # reaction forces exist only after a step: a reading before the first one would
             # be left over from the previous probe
             for i in rec:
-                wrench_log[i].append(joint_state(robots[i], FT_JOINT, physicsClientId=c)[2])
                 load_log[i].append(constraint_state(cons[i], physicsClientId=c)
                                    if i in cons else (0.0,) * 6)
+        for i in rec:  # the last step's wrist reading
+            wrench_log[i].append(joint_state(robots[i], FT_JOINT, physicsClientId=c)[2])
         e1_arr, e2_arr = np.array(e1_log), np.array(e2_log)
         out = {}
         for i in rec:

@@ -21,6 +21,53 @@ SMALL = DatasetConfig(n_probes=120, n_instances=60, seed=2)
 FIT = {"perception": {**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1]}}
 TRIALS = 12
 
+#: Each trial's actions and result (+ success, - failure) on this run, recorded before the
+#: probe loop's speed-up: a faster kitchen or planner must make the same decisions.
+PINNED = {
+    'greedy': [
+        'cut split bend pierce cut_saw +',
+        'cut move_gripper +',
+        'cut split pierce bend split_hands +',
+        'cut split pierce bend flip_gripper +',
+        'cut cut_saw +',
+        'cut split_forks +',
+        'cut move_gripper +',
+        'cut split bend cut_saw +',
+        'cut split pierce bend split_hands +',
+        'cut bend split pierce cut_knife_fork +',
+        'cut pierce bend split flip_spatula +',
+        'cut cut_knife_fork +',
+    ],
+    'svr-nn': [
+        'pierce cut_saw +',
+        'pierce move_gripper +',
+        'pierce split_hands +',
+        'pierce flip_gripper +',
+        'bend cut_saw +',
+        'pierce split_hands +',
+        'pierce move_gripper +',
+        'cut cut_knife_fork +',
+        'pierce split_hands +',
+        'pierce cut_saw +',
+        'cut flip_gripper -',
+        'cut cut_knife_fork +',
+    ],
+    'random': [
+        'pierce cut cut_knife_gripper +',
+        'pierce split pierce move_gripper +',
+        'split split split split split_knife_lever +',
+        'pierce cut flip_spatula -',
+        'cut_knife_fork -',
+        'pierce split_knife_lever +',
+        'pierce bend pierce move_gripper +',
+        'cut_knife_gripper +',
+        'pierce pierce split cut pierce cut -',
+        'pierce cut_knife_gripper +',
+        'flip_gripper -',
+        'cut_knife_gripper +',
+    ],
+}
+
 
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):
@@ -35,6 +82,12 @@ def models(cache):
 @pytest.fixture(scope="module")
 def salad(models):
     return run_task("salad", trials=TRIALS, seed=0, models=models, workers=2, progress=False)
+
+
+def test_small_salad_run_makes_the_pinned_decisions(salad):
+    got = {name: [" ".join(r.actions) + (" +" if r.result == "success" else " -")
+                  for r in recs] for name, recs in salad.records.items()}
+    assert got == PINNED
 
 
 def test_small_salad_run_completes_for_every_strategy(salad):

@@ -141,3 +141,23 @@ def test_a_closed_kitchen_refuses_to_simulate():
         assert not isinstance(err.value, SimulationError)
     with pytest.raises(KitchenClosedError, match="closed"):  # even one that needs no physics
         k.execute(obj, "flip_spatula")
+
+
+#: A fresh kitchen's four probes of one cheddar, recorded before the probe loop's speed-up:
+#: physics steps and the sum of every sample's magnitude (the recordings are quantized
+#: sensor counts, so a changed step anywhere moves the sum).
+PINNED_PROBES = {"pierce": (769, 8383060.32983), "split": (1450, 15276446.73545),
+                 "bend": (902, 9863567.68401), "cut": (1129, 5972124.03341)}
+
+
+def test_probes_make_the_pinned_recordings():
+    k = Kitchen(seed=11)
+    try:
+        obj = k.sample_object("cheddar", rng=np.random.default_rng(3))
+        rng = np.random.default_rng(4)
+        for action, (steps, total) in PINNED_PROBES.items():
+            rec = k.probe(obj, action, rng=rng)
+            assert rec.meta["sim_steps"] == steps
+            assert float(np.abs(rec.data).sum()) == pytest.approx(total, rel=1e-12), action
+    finally:
+        k.close()
