@@ -31,6 +31,9 @@ RESULTS = {
     "salad-tree": "beliefplan run salad --seeds 1-5 --strategies greedy,mc,pouct "
                   "--no-oracle --json",
     "perception": "beliefplan perception --json",
+    "outcomes": "beliefplan learn-rewards --out learned.json && "
+                "python benchmarks/bench_outcomes.py --tables expert,learned.json --json",
+    "unseen": "python benchmarks/bench_unseen.py --seeds 1-3 --reps 3 --json",
 }
 NAMES = {"greedy": "greedy", "svr-nn": "SVR-NN", "random": "Random", "mc": "mc",
          "pouct": "pouct"}
@@ -175,6 +178,107 @@ def table_ii(d: dict, default: str = "rbf C+E+D") -> str:
     return "\n".join(out)
 
 
+def _food(c: str) -> str:
+    return c.replace("_", " ")
+
+
+def outcome_matrix(d: dict) -> str:
+    """Success (%) of every task action on every training category's instances."""
+    m = d["matrix"]
+    actions = list(next(iter(m.values())))
+    rows = [f"| category | {' | '.join(a.replace('_', ' ') for a in actions)} |",
+            "|---|" + "---|" * len(actions)]
+    for c, row in m.items():
+        rows.append(f"| {_food(c)} | "
+                    + " | ".join(f"{100 * row[a]['success_rate']:.0f}" for a in actions) + " |")
+    return "\n".join(rows)
+
+
+def outcome_summary(d: dict) -> str:
+    """A blind pick's success, each table's best action's, and where the best one fails."""
+    rows = ["| pick | succeeds on (mean over categories and subgoals) | "
+            "best action below 75 % |", "|---|---|---|"]
+    rows.append(f"| blind: any of the subgoal's task actions | {_pct(d['blind_success_mean'])} "
+                "| |")
+    for name, t in d["tables"].items():
+        weak = ", ".join(f"{_food(c)} {sg} ({a.replace('_', ' ')}: {100 * r:.0f} %)"
+                         for c, sg, a, r in t["weak"]) or "none"
+        rows.append(f"| the {name} table's best action for the prototype | "
+                    f"{_pct(t['mean'])} | {weak} |")
+    return "\n".join(rows)
+
+
+def outcome_failures(d: dict, below: float = 0.75) -> str:
+    """The physical reasons behind every category and action that succeeds on fewer than
+    75 % of the instances, one row per reason (its commonest failure there)."""
+    by_reason: dict[str, list[str]] = {}
+    for c, row in d["matrix"].items():
+        for a, cell in row.items():
+            if cell["success_rate"] < below:
+                # the kitchen's reason ends with its masked figure, "(saw tear ratio #)"
+                reason = re.sub(r"\s*\([^()]*#\)$", "", cell["commonest_failure"])
+                by_reason.setdefault(reason, []).append(
+                    f"{_food(c)} {a.replace('_', ' ')} {100 * cell['success_rate']:.0f} %")
+    rows = ["| commonest failure | where (category, task action, success) |", "|---|---|"]
+    for reason, where in sorted(by_reason.items(), key=lambda kv: -len(kv[1])):
+        rows.append(f"| {reason} | {', '.join(where)} |")
+    return "\n".join(rows)
+
+
+def _training(d: dict) -> dict:
+    return {c: r for c, r in d["categories"].items() if "in_training" in r}
+
+
+def unseen_table(d: dict) -> str:
+    """Leave one category out: successes held out, in training, and the oracle's bound."""
+    strategies = [s for s in NAMES if s in next(iter(d["categories"].values()))["held_out"]]
+    n = next(iter(d["categories"].values()))["held_out"][strategies[0]]["trials"]
+    trained = [s for s in strategies if s != "random"]
+    rows = [f"| held-out category (successes of {n}) | "
+            + " | ".join(NAMES[s] for s in strategies) + " | "
+            + " | ".join(f"{NAMES[s]}, in training" for s in trained)
+            + " | oracle (some action) |", "|---|" + "---|" * (len(strategies)
+                                                              + len(trained) + 1)]
+    for c, r in d["categories"].items():
+        h, i = r["held_out"], r.get("in_training")
+        name = _food(c) if i else f"**{_food(c)}** (never in training)"
+        rows.append(f"| {name} | " + " | ".join(str(h[s]["success"]) for s in strategies)
+                    + " | " + " | ".join(str(i[s]["success"]) if i else "—" for s in trained)
+                    + f" | {100 * h['oracle_any']:.0f} % |")
+    return "\n".join(rows)
+
+
+def unseen_totals(d: dict) -> str:
+    """Pooled over the held-out training categories: held out against in training."""
+    rows = ["| strategy | held out | 95 % CI | in training | 95 % CI |", "|---|---|---|---|---|"]
+    cats = _training(d)
+    from beliefplan.experiment.results import wilson_interval
+
+    for s in next(iter(cats.values()))["held_out"]:
+        if s not in NAMES:
+            continue
+        cells = []
+        for where in ("held_out", "in_training"):
+            k = sum(r[where][s]["success"] for r in cats.values())
+            n = sum(r[where][s]["trials"] for r in cats.values())
+            cells += [_count(k, n), _ci(wilson_interval(k, n))]
+        rows.append(f"| {NAMES[s]} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def unseen_paired(d: dict) -> str:
+    """Held out: greedy against each baseline, per category (discordant trials, McNemar p)."""
+    first = next(iter(d["categories"].values()))["held_out"]["paired"]
+    rows = ["| held-out category | " + " | ".join(f"greedy vs {NAMES.get(p['b'], p['b'])}"
+                                                 for p in first) + " |",
+            "|---|" + "---|" * len(first)]
+    for c, r in d["categories"].items():
+        rows.append(f"| {_food(c)} | " + " | ".join(
+            f"{p['a_only']} / {p['b_only']}, p = {_p(p['p_value'])}"
+            for p in r["held_out"]["paired"]) + " |")
+    return "\n".join(rows)
+
+
 #: Block name -> how to render it.
 RENDER = {
     "salad-expert/headline": lambda: headline(load("salad-expert")),
@@ -188,6 +292,12 @@ RENDER = {
     "salad-tree/strategies": lambda: strategies(load("salad-tree")),
     "salad-tree/paired": lambda: paired(load("salad-tree")),
     "perception/table-ii": lambda: table_ii(load("perception")),
+    "outcomes/matrix": lambda: outcome_matrix(load("outcomes")),
+    "outcomes/summary": lambda: outcome_summary(load("outcomes")),
+    "outcomes/failures": lambda: outcome_failures(load("outcomes")),
+    "unseen/held-out": lambda: unseen_table(load("unseen")),
+    "unseen/totals": lambda: unseen_totals(load("unseen")),
+    "unseen/paired": lambda: unseen_paired(load("unseen")),
 }
 
 
