@@ -90,6 +90,21 @@ def test_small_salad_run_makes_the_pinned_decisions(salad):
     assert got == PINNED
 
 
+#: The lookahead planner on the same trials, recorded before its level-by-level evaluation.
+PINNED_MC = ['cut cut_saw +', 'pierce move_gripper +', 'bend split split_hands +',
+             'bend cut flip_gripper +', 'cut split cut_saw +', 'split cut split_forks +',
+             'pierce cut move_gripper +', 'pierce cut cut_saw +', 'split bend cut split_hands +',
+             'cut split cut_knife_fork +', 'split pierce cut flip_spatula +',
+             'pierce bend split cut cut_knife_fork +']
+
+
+def test_small_salad_run_of_mc_makes_the_pinned_decisions(models):
+    res = run_task("salad", trials=TRIALS, seed=0, strategies=["mc"], models=models,
+                   workers=2, progress=False)
+    assert [" ".join(r.actions) + (" +" if r.result == "success" else " -")
+            for r in res.records["mc"]] == PINNED_MC
+
+
 def test_small_salad_run_completes_for_every_strategy(salad):
     assert salad.strategies == ("greedy", "svr-nn", "random")
     for name, recs in salad.records.items():

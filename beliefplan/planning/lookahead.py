@@ -79,6 +79,11 @@ class BeliefProblem(ABC):
         """Value of ending the episode without a terminal action (``-inf``: not allowed)."""
         return -np.inf
 
+    def root_q(self, belief, depth: int, n: int, rng: np.random.Generator) -> np.ndarray:
+        """:func:`q_values` at ``belief``, the values a decision rests on; a problem may
+        compute them faster (the same values, the same draws from ``rng``)."""
+        return q_values(self, belief, depth, n, rng)
+
 
 def _check_depth(depth) -> int:
     if not isinstance(depth, int | np.integer) or isinstance(depth, bool):
@@ -160,7 +165,7 @@ def decide(problem: BeliefProblem, belief, depth: int, n: int,
     """The best action and its lookahead values (ties go to the earlier action, and an
     action to stopping)."""
     depth = _check_depth(depth)
-    q = q_values(problem, belief, depth, n, rng)
+    q = np.asarray(problem.root_q(belief, depth, n, rng), dtype=float)
     stop = float(problem.stop_value(belief))
     finite = np.isfinite(q)
     action = None

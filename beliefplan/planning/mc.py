@@ -15,6 +15,7 @@ from __future__ import annotations
 import numbers
 from collections import Counter
 from collections.abc import Mapping, Sequence
+from functools import lru_cache
 
 import numpy as np
 
@@ -26,13 +27,23 @@ from beliefplan.planning.base import (
     check_generator,
     normalize_history,
 )
-from beliefplan.planning.lookahead import BeliefProblem, Lookahead, _check_depth, decide
+from beliefplan.planning.lookahead import (
+    BeliefProblem,
+    Lookahead,
+    _check_depth,
+    decide,
+    q_values,
+)
 from beliefplan.properties import N_PROPERTIES
 
 __all__ = ["FoodProblem", "MCPlanner"]
 
 #: Perceiver error assumed when no observation model is given (std 0.1 per property).
 DEFAULT_OBS_STD = 0.1
+
+#: Most particle weights :meth:`FoodProblem.root_q` holds at once (8 bytes each); larger
+#: trees are evaluated by the recursion, node by node.
+BATCH_LIMIT = 20_000_000
 
 
 class FoodProblem(BeliefProblem):
@@ -80,10 +91,13 @@ class FoodProblem(BeliefProblem):
         self.r = r
         self.max_info_uses = max_info_uses
         self._chol, self._prec = {}, {}
+        self._quad = {}
         for a in np.flatnonzero(info):
             cov = obs_covs[self.actions[a]]
             self._chol[a] = np.linalg.cholesky(cov)
             self._prec[a] = np.linalg.inv(cov)
+            pp = particles @ self._prec[a]  # (M, 6): P p_m, and p_m' P p_m below
+            self._quad[a] = (pp, np.einsum("mi,mi->m", pp, particles))
         start = used or Counter()
         self.root_uses = tuple(int(start.get(a, 0)) for a in self.actions)
         self.no_act_value = -np.inf if no_act_value is None else float(no_act_value)
@@ -105,6 +119,8 @@ class FoodProblem(BeliefProblem):
         return self.terminal | (uses < self.max_info_uses)
 
     def branches(self, belief, action, n, rng):
+        """The recursion's branches, node by node (:meth:`root_q` simulates the same draws
+        for a whole level at once)."""
         w, uses = belief
         idx = rng.choice(len(w), size=n, p=w)
         z = rng.standard_normal((n, N_PROPERTIES))
@@ -118,6 +134,125 @@ class FoodProblem(BeliefProblem):
         post /= post.sum(axis=1, keepdims=True)
         new_uses = tuple(u + (k == action) for k, u in enumerate(uses))
         return np.full(n, 1.0 / n), [(row, new_uses) for row in post]
+
+    def _posteriors(self, w, action, u, z):
+        """Beliefs after ``n`` simulated estimates of one probe from each of ``E`` beliefs.
+
+        Parameters
+        ----------
+        w : numpy.ndarray, shape (E, M)
+            Particle weights of the beliefs the probe starts from.
+        action : int
+        u : numpy.ndarray, shape (E, n)
+            Uniforms that pick the true particle of each estimate (by inverse CDF, as
+            ``Generator.choice(M, p=w)`` does with the same draws).
+        z : numpy.ndarray, shape (E, n, 6)
+            Standard normals of the perceiver's error.
+
+        Returns
+        -------
+        numpy.ndarray, shape (E, n, M)
+            Normalized posterior weights.
+        """
+        cdf = np.cumsum(w, axis=1)
+        cdf /= cdf[:, -1:]
+        # searchsorted(cdf, u, side="right") row by row: the number of cdf entries <= u
+        idx = (cdf[:, None, :] <= u[:, :, None]).sum(axis=2)
+        obs = (self.particles[idx] + z @ self._chol[action].T).reshape(-1, N_PROPERTIES)
+        # (o - p)' P (o - p) expanded: one (E n, 6) x (6, M) product instead of an
+        # (E, n, M, 6) difference; the same to rounding (terms of at most a few hundred)
+        pp, pq = self._quad[action]
+        maha = (np.einsum("ki,ki->k", obs @ self._prec[action], obs)[:, None]
+                - 2.0 * (obs @ pp.T) + pq[None, :]).reshape(idx.shape + (-1,))
+        with np.errstate(divide="ignore"):
+            logw = np.log(w)[:, None, :] - 0.5 * maha
+        logw -= logw.max(axis=2, keepdims=True)
+        post = np.exp(logw)
+        post /= post.sum(axis=2, keepdims=True)
+        return post
+
+    def root_q(self, belief, depth: int, n: int, rng: np.random.Generator) -> np.ndarray:
+        """:func:`~beliefplan.planning.lookahead.q_values` at ``belief``, level by level.
+
+        The tree's shape depends only on the uses along each path, so every node's random
+        draws are taken first, in the recursion's depth-first order (the same stream),
+        and each level's probes are then simulated for all of its beliefs at once. The
+        values agree with the recursion to rounding; trees too large to hold at once
+        (over :data:`BATCH_LIMIT` particle weights) take the recursion itself.
+        """
+        with _blas_controller().limit(limits=1, user_api="blas"):
+            return self._root_q(belief, depth, n, rng)
+
+    def _root_q(self, belief, depth, n, rng):
+        uses0 = belief[1]
+        if self._tree_size(uses0, depth, n) * len(self.particles) > BATCH_LIMIT:
+            return q_values(self, belief, depth, n, rng)
+        # expansions[L]: (parent index at L, action, first child index at L + 1, u, z)
+        expansions = [[] for _ in range(depth)]
+        counts = [1] + [0] * depth
+
+        def visit(level, node, uses, left):
+            if not left:
+                return
+            for a in self._expandable(uses):
+                u = rng.random(n)
+                z = rng.standard_normal((n, N_PROPERTIES))
+                first = counts[level + 1]
+                counts[level + 1] += n
+                expansions[level].append((node, a, first, u, z))
+                if left > 1:
+                    child = self._bump(uses, a)
+                    for j in range(n):
+                        visit(level + 1, first + j, child, left - 1)
+
+        visit(0, 0, uses0, depth)
+        weights = [belief[0][None, :]]
+        for level in range(depth):
+            w_next = np.empty((counts[level + 1], len(self.particles)))
+            by_action = {}
+            for e in expansions[level]:
+                by_action.setdefault(e[1], []).append(e)
+            for a, group in by_action.items():
+                parents = np.array([e[0] for e in group])
+                post = self._posteriors(weights[level][parents], a,
+                                        np.stack([e[3] for e in group]),
+                                        np.stack([e[4] for e in group]))
+                for e, rows in zip(group, post, strict=True):
+                    w_next[e[2]:e[2] + n] = rows
+            weights.append(w_next)
+        term, stop, p = self.terminal, self.no_act_value, 1.0 / n
+        value = None
+        for level in range(depth, -1, -1):
+            r = weights[level] @ self.r  # (K, A)
+            q = np.full(r.shape, -np.inf)
+            q[:, term] = r[:, term]
+            if level < depth and expansions[level]:
+                nodes, acts, firsts = (np.array([e[i] for e in expansions[level]])
+                                       for i in range(3))
+                v = 0
+                for j in range(n):  # the recursion's sum over the branches, in its order
+                    v = v + p * value[firsts + j]
+                q[nodes, acts] = r[nodes, acts] + self.discount * v
+            if level == 0:
+                return q[0]
+            value = np.maximum(q.max(axis=1), stop)
+        raise AssertionError("unreachable")
+
+    def _tree_size(self, uses, left: int, n: int) -> int:
+        """Nodes of the lookahead tree below ``uses`` with ``left`` probes to go."""
+        if not left:
+            return 1
+        return 1 + sum(n * self._tree_size(self._bump(uses, a), left - 1, n)
+                       for a in self._expandable(uses))
+
+    def _expandable(self, uses) -> list:
+        """Information actions allowed after ``uses``, in order."""
+        lim = self.max_info_uses
+        return [a for a in np.flatnonzero(~self.terminal) if lim is None or uses[a] < lim]
+
+    @staticmethod
+    def _bump(uses, a) -> tuple:
+        return tuple(u + (k == a) for k, u in enumerate(uses))
 
 
 class MCPlanner(Planner):
@@ -219,6 +354,16 @@ class MCPlanner(Planner):
         """The allowed action of highest lookahead value, or None to stop (see
         :meth:`plan`; only with ``no_act_value`` set)."""
         return self.plan(belief, subgoal, rng, history).action
+
+
+@lru_cache(maxsize=1)
+def _blas_controller():
+    """The BLAS thread pools of this process (found once). The lookahead's products are
+    small: on two busy cores OpenBLAS's threads made one of them 200 times slower than a
+    single thread."""
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
 
 
 def _check_optional_int(name: str, value, low: int) -> int | None:

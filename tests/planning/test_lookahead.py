@@ -166,3 +166,50 @@ def test_mc_is_deterministic_in_its_generator(expert, belief_over):
 def test_bad_parameters_are_named(expert, kwargs, name):
     with pytest.raises((InvalidInputError, ParameterRangeError), match=name):
         MCPlanner(expert, **kwargs)
+
+
+def _random_belief(k, rng):
+    from beliefplan.belief import MixtureBelief
+
+    a = rng.normal(scale=0.05, size=(k, 6, 6))
+    return MixtureBelief(weights=rng.dirichlet(np.ones(k)), means=rng.uniform(0.1, 0.9, (k, 6)),
+                         covs=a @ a.transpose(0, 2, 1) + 0.01 * np.eye(6))
+
+
+@pytest.mark.parametrize("depth, uses", [(0, 1), (1, 1), (2, 1), (2, None), (3, 1)])
+def test_mc_level_by_level_values_are_the_recursions(expert, depth, uses):
+    from beliefplan.planning.lookahead import q_values
+
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        belief = _random_belief(int(rng.integers(1, 25)), rng)
+        planner = MCPlanner(expert, depth=depth, n_samples=int(rng.integers(20, 300)),
+                            n_obs=int(rng.integers(1, 7)), max_info_uses=uses)
+        for subgoal in ("cut", "flip"):
+            r1, r2 = np.random.default_rng(seed + 9), np.random.default_rng(seed + 9)
+            prob = planner.problem(belief, subgoal, r1, history=["cut"] if seed % 2 else ())
+            planner.problem(belief, subgoal, r2, history=["cut"] if seed % 2 else ())
+            ref = q_values(prob, prob.root(), depth, planner.n_obs, r1)
+            got = prob.root_q(prob.root(), depth, planner.n_obs, r2)
+            finite = np.isfinite(ref)
+            assert np.array_equal(finite, np.isfinite(got))
+            np.testing.assert_allclose(got[finite], ref[finite], rtol=0, atol=1e-12)
+            assert np.argmax(got) == np.argmax(ref)
+            assert r1.random() == r2.random()  # the same draws, in the same order
+
+
+def test_mc_too_large_a_tree_takes_the_recursion(expert, monkeypatch):
+    import beliefplan.planning.mc as mc
+
+    rng = np.random.default_rng(0)
+    belief = _random_belief(5, rng)
+    planner = MCPlanner(expert, depth=2, n_samples=50, n_obs=3)
+    fast = planner.plan(belief, "cut", np.random.default_rng(1))
+    monkeypatch.setattr(mc, "BATCH_LIMIT", 0)
+    calls = []
+    monkeypatch.setattr(mc.FoodProblem, "branches",
+                        lambda self, *a, _b=mc.FoodProblem.branches: calls.append(1) or _b(
+                            self, *a))
+    slow = planner.plan(belief, "cut", np.random.default_rng(1))
+    assert calls and slow.action == fast.action
+    assert slow.q == pytest.approx(fast.q, abs=1e-12)
