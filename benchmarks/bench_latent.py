@@ -6,14 +6,24 @@ latent backends' default data set (355 instances, four probes each) and times ea
 on a GPU as well when torch sees one. Then times ``observe`` for one probe (the planner's
 call) on the CPU, median and 90th percentile, with and without a context.
 
-    python benchmarks/bench_latent.py [--epochs 2] [--repeats 200] [--threads N]
+    python benchmarks/bench_latent.py [--epochs 2] [--repeats 200] [--threads N] [--full]
+        [--json]
 
-Target: inference for one probe at most 5 ms on the CPU.
+``--full`` also trains one default model of each backend end to end (``fit``, all its
+epochs and its property head), which takes minutes on the CPU. ``--json`` prints one object:
+``{"fit_s": {backend: seconds for one default model}, "fit_measured": bool, "epoch_s":
+{backend: {device: median}}, "observe_ms": {backend: {"first probe", "with context"}}}``;
+without ``--full``, ``fit_s`` is the default epochs times the median epoch (the head's fit
+left out) and ``fit_measured`` is false.
+
+Targets: inference for one probe at most 5 ms on the CPU; one default model in at most
+3 minutes on 2 cores.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
 import numpy as np
@@ -46,7 +56,10 @@ def main() -> None:
     ap.add_argument("--epochs", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=200)
     ap.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    ap.add_argument("--full", action="store_true", help="also fit one default model each")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
     args = ap.parse_args()
+    say = (lambda *a, **k: None) if args.json else print
     if args.threads:
         torch.set_num_threads(args.threads)
     ds = load_or_generate(default_dataset("group-vae").resolved(), progress=False)
@@ -56,8 +69,10 @@ def main() -> None:
     present = sh.present(train.recordings)
     acts = np.array([r.action for r in train.recordings])
     devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
-    print(f"training on {len(x)} probes of {len(np.unique(train.groups))} objects, "
-          f"input {x.shape[1]} x {x.shape[2]}, torch threads {torch.get_num_threads()}")
+    out = {"threads": torch.get_num_threads(), "train_probes": len(x), "epoch_s": {},
+           "observe_ms": {}, "fit_s": {}, "fit_measured": bool(args.full)}
+    say(f"training on {len(x)} probes of {len(np.unique(train.groups))} objects, "
+        f"input {x.shape[1]} x {x.shape[2]}, torch threads {torch.get_num_threads()}")
     # the paper's y objective as the baseline of the default's extra terms, in the same run
     models = {"group-vae": GroupVAEPerceiver(), "latent-filter": LatentFilterPerceiver(),
               "  y_evidence=current": LatentFilterPerceiver(y_evidence="current")}
@@ -65,13 +80,24 @@ def main() -> None:
         per = {}
         for label, proto in models.items():
             t = epoch_seconds(proto, x, a, present, train.groups, acts, args.epochs, dev)
-            per[label] = np.median(t)
-            print(f"  {label:<21} {dev:<5} s/epoch: " + ", ".join(f"{v:.2f}" for v in t))
+            per[label] = float(np.median(t))
+            out["epoch_s"].setdefault(label.strip(), {})[dev] = per[label]
+            say(f"  {label:<21} {dev:<5} s/epoch: " + ", ".join(f"{v:.2f}" for v in t))
         base, lf = per["  y_evidence=current"], per["latent-filter"]
-        print(f"  latent-filter / y_evidence=current {dev}: {lf / base:.2f}x")
+        say(f"  latent-filter / y_evidence=current {dev}: {lf / base:.2f}x")
+    for backend in ("group-vae", "latent-filter"):
+        out["fit_s"][backend] = models[backend].epochs * out["epoch_s"][backend]["cpu"]
+    if args.full:
+        for backend, cls in (("group-vae", GroupVAEPerceiver),
+                             ("latent-filter", LatentFilterPerceiver)):
+            t0 = time.perf_counter()
+            cls().fit(train.recordings, train.y, train.groups)
+            out["fit_s"][backend] = time.perf_counter() - t0
+            say(f"  {backend:<21} one default model: {out['fit_s'][backend]:.0f} s "
+                "(target 180 s)")
     # inference: a model with one epoch is as fast as a trained one
     small = ds.subset(np.isin(ds.groups, np.unique(ds.groups)[:40]))
-    print(f"inference per probe on the CPU ({args.repeats} calls):")
+    say(f"inference per probe on the CPU ({args.repeats} calls):")
     for cls in (GroupVAEPerceiver, LatentFilterPerceiver):
         p = cls(epochs=1, progress=False).fit(small.recordings, small.y, small.groups)
         rec = small.recordings[0]
@@ -83,8 +109,11 @@ def main() -> None:
                 t0 = time.perf_counter()
                 p.observe(rec, **kw)
                 ts[i] = time.perf_counter() - t0
-            print(f"  {cls.backend:<14} {label:<13} median {1e3 * np.median(ts):.2f} ms, "
-                  f"p90 {1e3 * np.percentile(ts, 90):.2f} ms (target 5 ms)")
+            out["observe_ms"].setdefault(cls.backend, {})[label] = 1e3 * float(np.median(ts))
+            say(f"  {cls.backend:<14} {label:<13} median {1e3 * np.median(ts):.2f} ms, "
+                f"p90 {1e3 * np.percentile(ts, 90):.2f} ms (target 5 ms)")
+    if args.json:
+        print(json.dumps(out))
 
 
 if __name__ == "__main__":

@@ -11,14 +11,16 @@ linear nu-SVR on the wrist force/torque channels (D1, D2) alone.
 
 With ``--speed`` it prints only the fit time of the default perceiver (RBF) and of the
 paper's linear configuration on the training split, measured in the same run, and the
-median time of one ``observe``.
+median time of one ``observe``; with ``--json`` as one object, ``{"fit_s": {name:
+seconds}, "observe_ms": {name: median}, "workers": ...}``.
 
-    python benchmarks/bench_perception.py [--workers 2] [--headroom] [--speed]
+    python benchmarks/bench_perception.py [--workers 2] [--headroom] [--speed [--json]]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
 import numpy as np
@@ -38,12 +40,13 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--headroom", action="store_true")
     parser.add_argument("--speed", action="store_true")
+    parser.add_argument("--json", action="store_true", help="with --speed: one JSON object")
     args = parser.parse_args()
     t0 = time.perf_counter()
     ds = load_or_generate(DatasetConfig(), workers=args.workers, progress=False)
     train, test = ds.subset(ds.train), ds.subset(~ds.train)
     if args.speed:
-        speed(train, test, args.workers)
+        speed(train, test, args.workers, args.json)
         return
     table = perception_table(train.recordings, train.y, train.groups, test.recordings, test.y,
                              n_jobs=args.workers)
@@ -71,11 +74,11 @@ def main() -> None:
     print(f"({time.perf_counter() - t0:.0f} s)")
 
 
-def speed(train, test, workers: int) -> None:
+def speed(train, test, workers: int, as_json: bool = False) -> None:
     """Fit seconds of the default and the linear perceiver; median observe in ms."""
     from beliefplan.experiment.models import LINEAR_SVR_SETTINGS
 
-    fits = {}
+    fits, observes = {}, {}
     for name, kw in (("default (rbf)", {}), ("linear", LINEAR_SVR_SETTINGS)):
         t = time.perf_counter()
         model = SVRPerceiver(n_jobs=workers, **kw).fit(train.recordings, train.y, train.groups)
@@ -85,8 +88,14 @@ def speed(train, test, workers: int) -> None:
             t = time.perf_counter()
             model.observe(rec)
             times.append(time.perf_counter() - t)
-        print(f"{name:14s} fit {fits[name]:5.1f} s   observe {1e3 * np.median(times):.2f} ms "
-              f"(median of {len(times)})")
+        observes[name] = 1e3 * float(np.median(times))
+        if not as_json:
+            print(f"{name:14s} fit {fits[name]:5.1f} s   observe {observes[name]:.2f} ms "
+                  f"(median of {len(times)})")
+    if as_json:
+        print(json.dumps({"fit_s": fits, "observe_ms": observes, "workers": workers,
+                          "train_probes": len(train)}))
+        return
     print(f"fit ratio default / linear: {fits['default (rbf)'] / fits['linear']:.2f}")
 
 

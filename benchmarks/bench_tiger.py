@@ -12,7 +12,11 @@ repeated Tiger (pomdp_py's form: the tiger is placed anew after a door opens).
   histogram belief; both keep the subtree of the real action and observation.
 
     python benchmarks/bench_tiger.py [--sims 2000] [--repeats 5] [--episodes 300]
-        [--episode-sims 500]
+        [--episode-sims 500] [--json]
+
+``--json`` prints one object: ``{"speedup": {depth: ours/pomdp_py sims per second},
+"sims_per_s": {"ours": {depth: ...}, "pomdp_py": {...}}, "value": {"ours": {depth: [mean,
+standard error]}, "pomdp_py": {...}}, ...}`` (pomdp_py's entries absent without it).
 
 pomdp_py is installed only for this benchmark (``pip install pomdp-py``), not a project
 dependency; without it the table shows ours only. pomdp_py draws from the global
@@ -24,6 +28,7 @@ also orders its actions by Python's string hashing, so its figures repeat only u
 from __future__ import annotations
 
 import argparse
+import json
 import random
 import time
 
@@ -147,30 +152,46 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--episode-sims", type=int, default=500)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
-    if pomdp_py is None:
-        print(f"pomdp_py unavailable ({POMDP_PY_ERROR}); reporting ours only")
-
-    print(f"Tiger (repeated), exploration {EXPLORATION}, random rollouts; speed at "
-          f"{args.sims} sims x {args.repeats}; value: {args.episodes} episodes x {STEPS} "
-          f"steps at {args.episode_sims} sims/decision (finite-horizon optimum 11.88)")
-    head = f"{'depth':>5} | {'ours sims/s':>12} | {'pomdp_py sims/s':>15} | {'ratio':>6} | " \
-           f"{'ours value':>13} | {'pomdp_py value':>14}"
-    print(head)
-    print("-" * len(head))
+    out = {"sims": args.sims, "repeats": args.repeats, "episodes": args.episodes,
+           "episode_sims": args.episode_sims, "speedup": {},
+           "sims_per_s": {"ours": {}, "pomdp_py": {}}, "value": {"ours": {}, "pomdp_py": {}}}
+    if not args.json:
+        if pomdp_py is None:
+            print(f"pomdp_py unavailable ({POMDP_PY_ERROR}); reporting ours only")
+        print(f"Tiger (repeated), exploration {EXPLORATION}, random rollouts; speed at "
+              f"{args.sims} sims x {args.repeats}; value: {args.episodes} episodes x {STEPS} "
+              f"steps at {args.episode_sims} sims/decision (finite-horizon optimum 11.88)")
+        head = (f"{'depth':>5} | {'ours sims/s':>12} | {'pomdp_py sims/s':>15} | "
+                f"{'ratio':>6} | {'ours value':>13} | {'pomdp_py value':>14}")
+        print(head)
+        print("-" * len(head))
     for depth in DEPTHS:
         ours = ours_speed(depth, args.sims, args.repeats)
-        v_ours = "{:.2f} ± {:.2f}".format(*ours_value(depth, args.episode_sims, args.episodes,
-                                                       args.seed))
+        out["sims_per_s"]["ours"][depth] = ours
+        if args.episodes:
+            out["value"]["ours"][depth] = list(ours_value(depth, args.episode_sims,
+                                                          args.episodes, args.seed))
+        v_ours = "{:.2f} ± {:.2f}".format(*out["value"]["ours"].get(depth, (np.nan, np.nan)))
         if pomdp_py is not None:
             theirs = theirs_speed(depth, args.sims, args.repeats)
-            v_theirs = "{:.2f} ± {:.2f}".format(*theirs_value(
-                depth, args.episode_sims, args.episodes, args.seed))
-            print(f"{depth:>5} | {ours:>12,.0f} | {theirs:>15,.0f} | {ours / theirs:>6.1f} | "
-                  f"{v_ours:>13} | {v_theirs:>14}", flush=True)
+            out["sims_per_s"]["pomdp_py"][depth] = theirs
+            out["speedup"][depth] = ours / theirs
+            if args.episodes:
+                out["value"]["pomdp_py"][depth] = list(theirs_value(
+                    depth, args.episode_sims, args.episodes, args.seed))
+            v_theirs = "{:.2f} ± {:.2f}".format(
+                *out["value"]["pomdp_py"].get(depth, (np.nan, np.nan)))
+            row = (f"{depth:>5} | {ours:>12,.0f} | {theirs:>15,.0f} | {ours / theirs:>6.1f} | "
+                   f"{v_ours:>13} | {v_theirs:>14}")
         else:
-            print(f"{depth:>5} | {ours:>12,.0f} | {'-':>15} | {'-':>6} | {v_ours:>13} | "
-                  f"{'-':>14}", flush=True)
+            row = (f"{depth:>5} | {ours:>12,.0f} | {'-':>15} | {'-':>6} | {v_ours:>13} | "
+                   f"{'-':>14}")
+        if not args.json:
+            print(row, flush=True)
+    if args.json:
+        print(json.dumps(out))
 
 
 if __name__ == "__main__":
