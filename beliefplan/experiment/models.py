@@ -224,6 +224,8 @@ def _models_key(cfg, perception: dict, categories: dict, held: list | None = Non
         import torch
 
         versions["torch"] = torch.__version__
+        if torch.cuda.is_available():  # trained on the GPU ("auto"): not the CPU's model
+            versions["device"] = "cuda"
     # held-out categories enter the key only when there are some: earlier keys stay valid
     blob = json.dumps({"dataset": cfg.key(), "perception": perception,
                        "categories": categories, "version": __version__,
@@ -268,7 +270,8 @@ def perception_settings(perception) -> dict:
     if backend == "svr":
         return _settings(given, DEFAULT_SVR_SETTINGS, _PERCEPTION_KEYS, "perception")
     cls = _latent_class(backend)
-    defaults = {k: v for k, v in cls().get_params().items() if k != "progress"}
+    # where the models train and whether a bar shows are not settings of the models
+    defaults = {k: v for k, v in cls().get_params().items() if k not in ("progress", "device")}
     out = _settings(given, defaults, tuple(defaults), f"perception ({backend})")
     return {"backend": backend, **out}
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import hashlib
 import numbers
+import re
 import warnings
 from abc import abstractmethod
 from collections.abc import Sequence
@@ -97,6 +98,44 @@ class LatentState:
     token: str = ""
 
 
+def resolve_device(device, available: bool = True) -> str:
+    """The torch device a latent perceiver trains on.
+
+    Parameters
+    ----------
+    device : str
+        ``"auto"``, ``"cpu"``, ``"cuda"`` or ``"cuda:N"``.
+    available : bool
+        Also check that a CUDA device asked for exists here (False: the form only, as for
+        a checkpoint trained elsewhere).
+
+    Returns
+    -------
+    str
+        ``"cpu"`` or a CUDA device; ``"auto"`` is CUDA when torch sees a GPU.
+
+    Raises
+    ------
+    InvalidInputError
+        For another value, or CUDA asked for where torch sees none.
+    """
+    if not isinstance(device, str) or not (
+            device in ("auto", "cpu", "cuda") or re.fullmatch(r"cuda:\d+", device)):
+        raise InvalidInputError(f"device must be 'auto', 'cpu', 'cuda' or 'cuda:N'; got "
+                                f"{device!r}")
+    if device == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if device.startswith("cuda") and available:
+        if not torch.cuda.is_available():
+            raise InvalidInputError(f"device {device!r}: torch sees no CUDA GPU here (torch "
+                                    f"{torch.__version__}); use 'auto' or 'cpu'")
+        index = int(device.partition(":")[2] or 0)
+        if index >= torch.cuda.device_count():
+            raise InvalidInputError(f"device {device!r}: torch sees "
+                                    f"{torch.cuda.device_count()} CUDA GPU(s)")
+    return device
+
+
 def _check_range(name, value, low, high=None, integer=True):
     ok_type = isinstance(value, int | np.integer) and not isinstance(value, bool) if integer \
         else isinstance(value, int | float | np.number) and not isinstance(value, bool)
@@ -126,6 +165,10 @@ class LatentPerceiver(Perceiver):
         A progress bar while training.
     uncertainty : {"calibrated", "residual"}
         The observation covariance (see the module notes).
+    device : str
+        Where to train: ``"auto"`` (CUDA when torch sees a GPU, else the CPU), ``"cpu"``,
+        ``"cuda"`` or ``"cuda:N"``. The fitted model is moved to the CPU, where it observes
+        (one probe at a time). The same seed gives bit-identical models on the CPU only.
     """
 
     sequential = True
@@ -135,11 +178,13 @@ class LatentPerceiver(Perceiver):
     added_params: ClassVar[dict] = {"uncertainty": "residual"}
 
     def __init__(self, length=256, epochs=20, batch_size=32, lr=1e-3, max_len=4,
-                 n_samples=64, cv=5, seed=0, progress=False, uncertainty="residual"):
+                 n_samples=64, cv=5, seed=0, progress=False, uncertainty="residual",
+                 device="auto"):
         self.length, self.epochs, self.batch_size, self.lr = length, epochs, batch_size, lr
         self.max_len, self.n_samples, self.cv, self.seed = max_len, n_samples, cv, seed
         self.progress = progress
         self.uncertainty = uncertainty
+        self.device = device
 
     # ------------------------------------------------------------------ per backend
     @abstractmethod
@@ -165,7 +210,9 @@ class LatentPerceiver(Perceiver):
     def _token(self) -> str:
         """A fingerprint of this fitted model: its settings and its training losses."""
         if not hasattr(self, "_token_cache"):
-            blob = repr((sorted(self.get_params().items()), list(self.loss_history_)))
+            # where it trained is not part of what the model is
+            params = {k: v for k, v in self.get_params().items() if k != "device"}
+            blob = repr((sorted(params.items()), list(self.loss_history_)))
             self._token_cache = hashlib.sha256(blob.encode()).hexdigest()[:16]
         return self._token_cache
 
@@ -180,6 +227,8 @@ class LatentPerceiver(Perceiver):
         if self.uncertainty not in UNCERTAINTIES:
             raise InvalidInputError(f"uncertainty must be one of {', '.join(UNCERTAINTIES)}; "
                                     f"got {self.uncertainty!r}")
+        resolve_device(self.device, available=False)
+
 
     def fit(self, recordings: Sequence[HapticRecording], y, groups=None,
             labels=None) -> LatentPerceiver:
@@ -225,14 +274,18 @@ class LatentPerceiver(Perceiver):
         acts = np.array([r.action for r in recs])
         self.actions_ = self.shaper_.actions_
         self.dims_ = (x.shape[2], x.shape[1], a.shape[1], int(labels.max()) + 1)
-        with seeded(self.seed):
-            self.model_ = self._make_model(*self.dims_)
-        self.loss_history_ = train_sequences(
-            self.model_, x, a, groups, acts, epochs=self.epochs, batch_size=self.batch_size,
-            lr=self.lr, seed=self.seed, max_len=self.max_len,
-            labels=labels if self._uses_labels() else None,
-            present=self.shaper_.present(recs), progress=self.progress,
-            desc=f"training {self.backend}")
+        self.device_ = resolve_device(self.device)
+        with seeded(self.seed):  # initial weights from the CPU generator, wherever it trains
+            self.model_ = self._make_model(*self.dims_).to(self.device_)
+        try:
+            self.loss_history_ = train_sequences(
+                self.model_, x, a, groups, acts, epochs=self.epochs,
+                batch_size=self.batch_size, lr=self.lr, seed=self.seed, max_len=self.max_len,
+                labels=labels if self._uses_labels() else None,
+                present=self.shaper_.present(recs), progress=self.progress,
+                desc=f"training {self.backend}", device=self.device_)
+        finally:
+            self.model_.to("cpu")
         self._fit_head(x, a, y, groups, acts)
         return self
 
@@ -553,7 +606,7 @@ class GroupVAEPerceiver(LatentPerceiver):
     accumulate : {"context", "kalman"}
         How probes accumulate: the learned context update, or a Kalman filter over a static
         latent state fed with each probe's context-free encoding (filterpy).
-    length, epochs, batch_size, lr, max_len, n_samples, cv, seed, progress, uncertainty
+    length, epochs, batch_size, lr, max_len, n_samples, cv, seed, progress, uncertainty, device
         See :class:`LatentPerceiver`.
     """
 
@@ -562,9 +615,9 @@ class GroupVAEPerceiver(LatentPerceiver):
     def __init__(self, content_dim=10, style_dim=10, beta_c=0.0033, beta_s=0.0165,
                  beta_nll=0.5, accumulate="context", length=256, epochs=20, batch_size=32,
                  lr=1e-3, max_len=4, n_samples=64, cv=5, seed=0, progress=False,
-                 uncertainty="residual"):
+                 uncertainty="residual", device="auto"):
         super().__init__(length, epochs, batch_size, lr, max_len, n_samples, cv, seed,
-                         progress, uncertainty)
+                         progress, uncertainty, device)
         self.content_dim, self.style_dim = content_dim, style_dim
         self.beta_c, self.beta_s, self.beta_nll = beta_c, beta_s, beta_nll
         self.accumulate = accumulate
@@ -646,7 +699,7 @@ class LatentFilterPerceiver(LatentPerceiver):
         default data set (report, ``y_dim=10``, four test probes) "prefix" gave a content
         MSE of .0108 against .0159, a content std falling from .89 to .80 against a flat
         .99, and a category accuracy of 96.8 % against 88.7 %.
-    length, epochs, batch_size, lr, max_len, n_samples, cv, seed, progress, uncertainty
+    length, epochs, batch_size, lr, max_len, n_samples, cv, seed, progress, uncertainty, device
         See :class:`LatentPerceiver`.
     """
 
@@ -656,9 +709,9 @@ class LatentFilterPerceiver(LatentPerceiver):
     def __init__(self, y_dim=16, z_dim=10, hierarchical_prior=True, beta_start=0.05,
                  beta_end=1.0, beta_nll=0.5, transition_z=True, y_evidence="prefix",
                  length=256, epochs=20, batch_size=32, lr=1e-3, max_len=4, n_samples=64,
-                 cv=5, seed=0, progress=False, uncertainty="residual"):
+                 cv=5, seed=0, progress=False, uncertainty="residual", device="auto"):
         super().__init__(length, epochs, batch_size, lr, max_len, n_samples, cv, seed,
-                         progress, uncertainty)
+                         progress, uncertainty, device)
         self.y_dim, self.z_dim = y_dim, z_dim
         self.hierarchical_prior = hierarchical_prior
         self.beta_start, self.beta_end, self.beta_nll = beta_start, beta_end, beta_nll

@@ -314,6 +314,34 @@ def test_the_same_seed_gives_bit_identical_models(synthetic, cls):
 
 
 @pytest.mark.parametrize("cls", [GroupVAEPerceiver, LatentFilterPerceiver])
+def test_auto_device_trains_where_torch_says_and_the_cpu_model_is_the_same(synthetic, cls):
+    import torch
+
+    recs, y, groups = synthetic
+    auto = cls(**TINY).fit(recs[:24], y[:24], groups[:24])
+    assert auto.device == "auto"
+    assert auto.device_ == ("cuda" if torch.cuda.is_available() else "cpu")
+    assert all(p.device.type == "cpu" for p in auto.model_.parameters())  # observes there
+    cpu = cls(device="cpu", **TINY).fit(recs[:24], y[:24], groups[:24])
+    assert cpu.device_ == "cpu" and cpu._token() == cls(**TINY).fit(
+        recs[:24], y[:24], groups[:24])._token()
+    if auto.device_ == "cpu":
+        assert auto.loss_history_ == cpu.loss_history_
+        np.testing.assert_array_equal(auto.observe(recs[0]).mean, cpu.observe(recs[0]).mean)
+
+
+def test_a_device_torch_cannot_use_is_refused_by_name(synthetic):
+    import torch
+
+    recs, y, groups = synthetic
+    with pytest.raises(InvalidInputError, match="device must be 'auto', 'cpu'.*'gpu'"):
+        GroupVAEPerceiver(device="gpu", **TINY).fit(recs[:24], y[:24], groups[:24])
+    if not torch.cuda.is_available():
+        with pytest.raises(InvalidInputError, match="device 'cuda:0': torch sees no CUDA"):
+            GroupVAEPerceiver(device="cuda:0", **TINY).fit(recs[:24], y[:24], groups[:24])
+
+
+@pytest.mark.parametrize("cls", [GroupVAEPerceiver, LatentFilterPerceiver])
 def test_latent_perceivers_are_scikit_learn_estimators(fitted, cls):
     from sklearn.base import clone
 
