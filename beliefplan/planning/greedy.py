@@ -25,6 +25,7 @@ from beliefplan.planning.base import (
     expected_rewards,
     normalize_history,
 )
+from beliefplan.planning.mc import _check_optional_int, _check_real
 
 __all__ = ["GreedyPlanner"]
 
@@ -50,6 +51,14 @@ class GreedyPlanner(Planner):
         Clip the belief samples to the property range [0, 1] before interpolating
         (default False: the interpolation is defined everywhere, and clipping would pile
         the Gaussian tails onto the faces of the cube).
+    max_steps : int or None
+        Actions a trial allows on one object. With a limit, the last step offers no info
+        action (nothing could follow the probe); ``None`` (default, the paper's planner):
+        the planner does not know the horizon and may probe at the last step.
+    no_act_value : float or None
+        With ``max_steps``: where the action the planner would take is a task action whose
+        expected reward is below this value (at the last step, or with every probe used
+        up), :meth:`choose` returns None (stop). ``None`` (default): act.
 
     Raises
     ------
@@ -65,7 +74,8 @@ class GreedyPlanner(Planner):
     """
 
     def __init__(self, table, n_samples: int = DEFAULT_SAMPLES,
-                 max_info_uses: int | None = 1, clip: bool = False):
+                 max_info_uses: int | None = 1, clip: bool = False,
+                 max_steps: int | None = None, no_act_value: float | None = None):
         super().__init__(table)
         self.n_samples = _check_samples("n_samples", n_samples)
         if max_info_uses is not None and (
@@ -79,6 +89,9 @@ class GreedyPlanner(Planner):
         if not isinstance(clip, bool | np.bool_):
             raise InvalidInputError(f"clip must be True or False; got {clip!r}")
         self.clip = bool(clip)
+        self.max_steps = _check_optional_int("max_steps", max_steps, 1)
+        self.no_act_value = (None if no_act_value is None else
+                             _check_real("no_act_value", no_act_value, -np.inf, np.inf))
 
     def candidates(self, subgoal: str, history: Sequence = ()) -> np.ndarray:
         """Rows of ``table.actions`` the planner may choose now, in table order.
@@ -96,6 +109,8 @@ class GreedyPlanner(Planner):
         """
         idx = self.allowed_indices(subgoal)
         entries = normalize_history(history)
+        if self.max_steps is not None and len(entries) >= self.max_steps - 1:
+            return idx[[self.table.kinds[j] != "info" for j in idx]]  # the last step: act
         if self.max_info_uses is None:
             return idx
         used = Counter(action for action, _ in entries)
@@ -104,7 +119,7 @@ class GreedyPlanner(Planner):
         return idx[keep]
 
     def choose(self, belief, subgoal: str, rng: np.random.Generator,
-               history: Sequence = ()) -> str:
+               history: Sequence = ()) -> str | None:
         """The allowed action with the highest Monte-Carlo expected reward.
 
         Parameters
@@ -119,7 +134,8 @@ class GreedyPlanner(Planner):
 
         Returns
         -------
-        str
+        str or None
+            None: stop (only with ``max_steps`` and ``no_act_value``).
 
         Raises
         ------
@@ -135,4 +151,8 @@ class GreedyPlanner(Planner):
             raise InvalidInputError(
                 "expected rewards are not finite; the belief's samples or the table are broken")
         # argmax returns the first maximum: ties go to the earlier action in table order
-        return self.table.actions[int(idx[np.argmax(values[idx])])]
+        best = int(idx[np.argmax(values[idx])])
+        if (self.no_act_value is not None and self.max_steps is not None
+                and self.table.kinds[best] != "info" and values[best] < self.no_act_value):
+            return None  # the last step, or only task actions left: none beats not acting
+        return self.table.actions[best]

@@ -131,12 +131,42 @@ def test_greedy_max_info_uses_excludes_performed_info_actions(table):
                                               once.candidates("cut", used_up))
 
 
+def test_greedy_with_a_horizon_acts_at_the_last_step_or_stops(table):
+    belief = _belief(table, var=0.05)  # flat: the paper's greedy would probe
+    paper = GreedyPlanner(table)
+    assert paper.max_steps is None and paper.no_act_value is None
+    probed = ["pierce", "split"]
+    assert paper.choose(belief, "cut", np.random.default_rng(3), probed) in table.info_actions
+    aware = GreedyPlanner(table, max_steps=3)
+    assert aware.choose(belief, "cut", np.random.default_rng(3), probed[:1]) in (
+        table.info_actions)  # a step is left after the next one: probing is still allowed
+    last = aware.choose(belief, "cut", np.random.default_rng(3), probed)
+    assert last in table.actions_for("cut")
+    assert set(table.info_actions).isdisjoint(table.actions[j] for j in
+                                              aware.candidates("cut", probed))
+    # cream cheese cannot be flipped: every flip is rated below zero, so it stops there
+    k = table.category_index("cream_cheese")
+    cheese = _point_belief(table, k)
+    stopper = GreedyPlanner(table, max_steps=3, no_act_value=0.0)
+    assert stopper.choose(cheese, "flip", np.random.default_rng(4), probed) is None
+    assert aware.choose(cheese, "flip", np.random.default_rng(4), probed) in (
+        table.actions_for("flip"))  # without no_act_value it must act
+    # where a task action is worth more than not acting it acts, as the paper's does
+    k = table.category_index("tomato")
+    assert stopper.choose(_point_belief(table, k), "cut", np.random.default_rng(5), probed) == (
+        _best_task(table, "cut", k))
+
+
 def test_greedy_rejects_bad_parameters(table):
     for bad in (0, -3, 2.5, True, "500"):
         with pytest.raises(InvalidInputError, match="n_samples"):
             GreedyPlanner(table, n_samples=bad)
     with pytest.raises(InvalidInputError, match="max_info_uses"):
         GreedyPlanner(table, max_info_uses=-1)
+    with pytest.raises(InvalidInputError, match="max_steps"):
+        GreedyPlanner(table, max_steps=0)
+    with pytest.raises(InvalidInputError, match="no_act_value"):
+        GreedyPlanner(table, no_act_value="zero")
     with pytest.raises(InvalidInputError, match="table"):
         GreedyPlanner(object())
     planner = GreedyPlanner(table)
