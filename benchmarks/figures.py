@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 import sys
 from pathlib import Path
@@ -34,6 +35,19 @@ RESULTS = {
     "outcomes": "beliefplan learn-rewards --out learned.json && "
                 "python benchmarks/bench_outcomes.py --tables expert,learned.json --json",
     "unseen": "python benchmarks/bench_unseen.py --seeds 1-3 --reps 3 --json",
+    "perception-seed1": "beliefplan perception --seed 1 --kernels rbf --json",
+    "perception-seed2": "beliefplan perception --seed 2 --kernels rbf --json",
+    "group-vae": "beliefplan perception --perception group-vae --json",
+    "latent-filter": "beliefplan perception --perception latent-filter --json",
+    "salad-group-vae": "beliefplan run salad --seeds 1-10 --perception group-vae "
+                       "--strategies greedy,svr-nn --no-oracle --json",
+    "salad-latent-filter": "beliefplan run salad --seeds 1-10 --perception latent-filter "
+                           "--strategies greedy,svr-nn --no-oracle --json",
+    "bench-probe": "python benchmarks/bench_probe.py --dataset --json",
+    "bench-planner": "python benchmarks/bench_planner.py --json",
+    "bench-tiger": "PYTHONHASHSEED=0 python benchmarks/bench_tiger.py --episodes 100 --json",
+    "bench-perception": "python benchmarks/bench_perception.py --speed --json",
+    "bench-latent": "python benchmarks/bench_latent.py --json",
 }
 NAMES = {"greedy": "greedy", "svr-nn": "SVR-NN", "random": "Random", "mc": "mc",
          "pouct": "pouct"}
@@ -135,6 +149,51 @@ def headline(d: dict) -> str:
     return "\n".join(rows)
 
 
+def _pair(d: dict, a: str, b: str, key: str = "paired") -> dict:
+    return next(p for p in d[key] if {p["a"], p["b"]} == {a, b})
+
+
+def _versus(d: dict, a: str, b: str, key: str = "paired") -> str:
+    """'x against y discordant trials, p = ...' with a's count first."""
+    p = _pair(d, a, b, key)
+    mine, theirs = (p["a_only"], p["b_only"]) if p["a"] == a else (p["b_only"], p["a_only"])
+    return f"{mine} against {theirs} discordant trials, p = {_p(p['p_value'])}"
+
+
+def _beats(d: dict, a: str, b: str) -> bool:
+    p = _pair(d, a, b)
+    mine, theirs = (p["a_only"], p["b_only"]) if p["a"] == a else (p["b_only"], p["a_only"])
+    return p["p_value"] < 0.05 and mine > theirs
+
+
+def readme_summary(salad: dict, learned: dict, food: dict) -> str:
+    """The README's paragraph under the headline table, in words."""
+    g, s = salad["strategies"]["greedy"], salad["strategies"]["svr-nn"]
+    n = salad["trials"]
+    own_g = g["successes"] - g["successes_by_probe"]
+    own_s = s["successes"] - s["successes_by_probe"]
+    verb = lambda b: "beats" if _beats(salad, "greedy", b) else "does not beat"  # noqa: E731
+    lg, ls = learned["strategies"]["greedy"], learned["strategies"]["svr-nn"]
+    fg, fs, fr = (food["strategies"][k] for k in ("greedy", "svr-nn", "random"))
+    least = fg["failure_rate"] < min(fs["failure_rate"], fr["failure_rate"])
+    return (
+        f"Greedy {verb('random')} Random ({_versus(salad, 'greedy', 'random')}) and "
+        f"{verb('svr-nn')} SVR-NN ({_versus(salad, 'greedy', 'svr-nn')}); "
+        f"{s['successes_by_probe']} of SVR-NN's successes are objects its random probe had "
+        f"already torn or broken, and counting only successes the task action made greedy "
+        f"has {own_g} against {own_s} "
+        f"({_versus(salad, 'greedy', 'svr-nn', 'paired_by_task_action')}).\n"
+        f"With a reward table learned from the kitchen's outcomes instead of the expert's "
+        f"(`beliefplan learn-rewards`), greedy reaches {_count(lg['successes'], n)}, "
+        f"{_ci(lg['ci95_success'])}, against SVR-NN's {_count(ls['successes'], n)} "
+        f"({_versus(learned, 'greedy', 'svr-nn')}). On `food` "
+        f"({food['trials']:,} trials per strategy, expert table) greedy fails "
+        f"{'least, ' if least else ''}{_pct(fg['failure_rate'])} {_ci(fg['ci95_failure'])} "
+        f"against SVR-NN's {_pct(fs['failure_rate'])} and Random's "
+        f"{_pct(fr['failure_rate'])}, leaving {_pct(fg['undecided_rate'])} of its trials "
+        f"undecided.")
+
+
 def tables_compared(a: dict, b: dict) -> str:
     """Success with the expert table and with the learned one, side by side."""
     n = a["trials"]
@@ -175,6 +234,161 @@ def table_ii(d: dict, default: str = "rbf C+E+D") -> str:
             out.append(f"| {row} | " + " | ".join(cells) + f" | {c} |")
     out.append("| mean predictor | " + " | ".join(num(d["mean_predictor"][a]) for a in actions)
                + " | |")
+    return "\n".join(out)
+
+
+def _num(x: float) -> str:
+    return f"{x:.3f}".lstrip("0") if x < 1 else f"{x:.3f}"
+
+
+def default_seeds(rows: list[tuple[str, dict]], default: str = "rbf C+E+D") -> str:
+    """The default perceiver's test NRMSE and pooled coverage on several data-set seeds."""
+    actions = sorted(rows[0][1]["mean_predictor"])
+    out = [f"| data set | {' | '.join(actions)} | coverage 50 / 90 |",
+           "|---|" + "---|" * (len(actions) + 1)]
+    for name, d in rows:
+        cov = d["coverage"][default]["pooled"]
+        out.append(f"| {name} | " + " | ".join(_num(d["actions"][a][default]) for a in actions)
+                   + f" | {_num(cov['0.5'])[:3]} / {_num(cov['0.9'])[:3]} |")
+    return "\n".join(out)
+
+
+def feature_usage(d: dict) -> str:
+    """Per action, the kept features and their share per Table I input (both arms)."""
+    out = ["| action | kept features | share per input |", "|---|---|---|"]
+    for a, u in sorted(d["feature_usage"].items()):
+        shares = sorted(u["inputs"].items(), key=lambda kv: -kv[1])
+        out.append(f"| {a} | {u['n_features']} | "
+                   + ", ".join(f"{k} {v:.2f}".replace("0.", ".") for k, v in shares) + " |")
+    return "\n".join(out)
+
+
+def coverage_by_action(d: dict, default: str = "rbf C+E+D") -> str:
+    """The default's share of test labels inside the 50 % and 90 % ellipsoids, per action."""
+    cov = d["coverage"][default]
+    out = ["| action | test probes | inside 50 % | inside 90 % |", "|---|---|---|---|"]
+    for a, c in sorted(cov["actions"].items()):
+        out.append(f"| {a} | {c['n']} | {c['0.5']:.2f} | {c['0.9']:.2f} |")
+    p = cov["pooled"]
+    out.append(f"| pooled | {p['n']} | {p['0.5']:.2f} | {p['0.9']:.2f} |")
+    return "\n".join(out)
+
+
+#: Latent report rows: (JSON key, label), per backend.
+LATENT_ROWS = {
+    "group-vae": [("content_mse", "content MSE"), ("style_mse", "style MSE"),
+                  ("plain_vae_mse", "plain sequential VAE (20-D) MSE"),
+                  ("kalman_content_mse", "content MSE, Kalman accumulation"),
+                  ("content_std", "content std (context)"),
+                  ("kalman_content_std", "content std (Kalman)")],
+    "latent-filter": [("content_mse", "content y MSE"), ("style_mse", "style z (filtered) MSE"),
+                      ("plain_vae_mse", "plain sequential VAE (26-D) MSE"),
+                      ("content_std", "y std")],
+}
+
+
+def latent_report(d: dict) -> str:
+    """MSE over the six labels and the latent spread after each probe; coverage."""
+    its = d["iterations"]
+    out = ["| after probe | " + " | ".join(str(i["probe"]) for i in its) + " |",
+           "|---|" + "---|" * len(its)]
+    for key, label in LATENT_ROWS[d["backend"]]:
+        if key in its[0]:
+            fmt = (lambda v: f"{v:.4f}".lstrip("0")) if key.endswith("mse") else (
+                lambda v: f"{v:.3f}".lstrip("0"))
+            out.append(f"| {label} | " + " | ".join(fmt(i[key]) for i in its) + " |")
+    out.append("| labels inside the 50 % / 90 % ellipsoid | " + " | ".join(
+        f"{i['coverage_50']:.2f} / {i['coverage_90']:.2f}" for i in its) + " |")
+    out.append("| test sequences | " + " | ".join(str(i["sequences"]) for i in its) + " |")
+    return "\n".join(out)
+
+
+def latent_summary(rows: list[dict]) -> str:
+    """Category accuracy and silhouette of the final content; the nu-SVR beside it."""
+    out = ["| backend | category accuracy (logistic regression on the final content) | "
+           "silhouette | the default nu-SVR on the same test probes (one each): MSE / NRMSE |",
+           "|---|---|---|---|"]
+    for d in rows:
+        sil = "—" if d["silhouette"] is None else f"{d['silhouette']:.2f}"
+        out.append(f"| {d['backend']} | {100 * d['classification_accuracy']:.1f} % | {sil} | "
+                   f"{d['svr_mse']:.4f} / {d['svr_nrmse']:.3f} |")
+    return "\n".join(out)
+
+
+def by_perception(rows: list[tuple[str, dict]]) -> str:
+    """Salad success per perception backend (the same trials and seeds), the strategies
+    every row ran, greedy's probe-made successes and its paired test against SVR-NN."""
+    strategies = [s for s in NAMES if all(s in d["strategies"] for _, d in rows)]
+    n = rows[0][1]["trials"]
+    out = ["| perception | " + " | ".join(f"{NAMES[s]}" for s in strategies)
+           + " | greedy: successes a probe made | greedy vs SVR-NN (discordant, p) |",
+           "|---|" + "---|" * (len(strategies) + 2)]
+    for name, d in rows:
+        g = d["strategies"]
+        p = _pair(d, "greedy", "svr-nn")
+        mine, theirs = ((p["a_only"], p["b_only"]) if p["a"] == "greedy"
+                        else (p["b_only"], p["a_only"]))
+        out.append(f"| {name} | " + " | ".join(
+            f"{_count(g[s]['successes'], n)} {_ci(g[s]['ci95_success'])}" for s in strategies)
+            + f" | {g['greedy']['successes_by_probe']} | {mine} / {theirs}, "
+              f"p = {_p(p['p_value'])} |")
+    return "\n".join(out)
+
+
+def probe_speed(d: dict) -> str:
+    """Probe cost per physics step against bare stepping, and the API floor."""
+    out = ["| action | probe µs/step | bare µs/step | probe / bare (target ≤ 1.5) | "
+           "floor / bare |", "|---|---|---|---|---|"]
+    for a, r in d["ratio"].items():
+        out.append(f"| {a} | {d['probe_us_per_step'][a]:.0f} | {d['bare_us_per_step'][a]:.0f} "
+                   f"| {r:.2f} | {d['floor'][a]:.2f} |")
+    if "dataset_s" in d:
+        out.append(f"| the 941-probe data set, 2 workers | {d['dataset_s']:.0f} s | | | |")
+    return "\n".join(out)
+
+
+def planner_speed(d: dict) -> str:
+    """Lookahead decisions against the recursion they replaced, in the same run."""
+    out = ["| mc decision (20 components, 8 observations per probe) | median ms | "
+           "the recursion (reference), ms | speed-up |", "|---|---|---|---|"]
+    for k, ms in d["mc_ms"].items():
+        ref = d["mc_reference_ms"][k]
+        out.append(f"| {k} | {ms:.1f} | {ref:.1f} | {ref / ms:.1f} |")
+    g = d["greedy_ms"].get("20 components, 1000 samples")
+    if g is not None:
+        out.append(f"| greedy, 20 components, 1000 samples | {g:.2f} | | |")
+    return "\n".join(out)
+
+
+def tiger_speed(d: dict) -> str:
+    """Simulations per second against pomdp_py's POUCT, and the values reached."""
+    out = ["| depth | ours sims/s | pomdp_py sims/s | ours / pomdp_py (target ≥ 10) | "
+           "value, ours | value, pomdp_py | difference / combined SE |",
+           "|---|---|---|---|---|---|---|"]
+    for depth, ours in d["sims_per_s"]["ours"].items():
+        theirs = d["sims_per_s"]["pomdp_py"].get(depth)
+        v = {k: d["value"][k].get(depth) for k in ("ours", "pomdp_py")}
+        val = {k: f"{x[0]:.2f} ± {x[1]:.2f}" if x else "—" for k, x in v.items()}
+        z = "—"
+        if v["ours"] and v["pomdp_py"]:
+            (m1, s1), (m2, s2) = v["ours"], v["pomdp_py"]
+            z = f"{(m1 - m2) / math.hypot(s1, s2):+.2f}"
+        out.append(f"| {depth} | {ours:,.0f} | "
+                   + (f"{theirs:,.0f} | {ours / theirs:.1f}" if theirs else "— | —")
+                   + f" | {val['ours']} | {val['pomdp_py']} | {z} |")
+    return "\n".join(out)
+
+
+def fit_speed(p: dict, lat: dict) -> str:
+    """Fit time of each default model and one observe."""
+    out = ["| model | fit (s, 2 cores) | observe one probe (ms) |", "|---|---|---|"]
+    for name, t in p["fit_s"].items():
+        out.append(f"| nu-SVR, {name} | {t:.0f} | {p['observe_ms'][name]:.2f} |")
+    how = "" if lat.get("fit_measured") else " (epochs × median epoch)"
+    for b, t in lat["fit_s"].items():
+        obs = lat["observe_ms"].get(b, {})
+        out.append(f"| {b}{how} | {t:.0f} | {obs.get('first probe', float('nan')):.2f} "
+                   f"({obs.get('with context', float('nan')):.2f} with a context) |")
     return "\n".join(out)
 
 
@@ -282,6 +496,8 @@ def unseen_paired(d: dict) -> str:
 #: Block name -> how to render it.
 RENDER = {
     "salad-expert/headline": lambda: headline(load("salad-expert")),
+    "salad-expert/summary": lambda: readme_summary(load("salad-expert"), load("salad-learned"),
+                                                   load("food-expert")),
     "salad-expert/strategies": lambda: strategies(load("salad-expert")),
     "salad-expert/paired": lambda: paired(load("salad-expert")),
     "salad-learned/compared": lambda: tables_compared(load("salad-expert"),
@@ -298,6 +514,21 @@ RENDER = {
     "unseen/held-out": lambda: unseen_table(load("unseen")),
     "unseen/totals": lambda: unseen_totals(load("unseen")),
     "unseen/paired": lambda: unseen_paired(load("unseen")),
+    "perception/seeds": lambda: default_seeds([("seed 0 (development)", load("perception")),
+                                               ("seed 1", load("perception-seed1")),
+                                               ("seed 2", load("perception-seed2"))]),
+    "perception/feature-usage": lambda: feature_usage(load("perception")),
+    "perception/coverage": lambda: coverage_by_action(load("perception")),
+    "group-vae/report": lambda: latent_report(load("group-vae")),
+    "latent-filter/report": lambda: latent_report(load("latent-filter")),
+    "latent/summary": lambda: latent_summary([load("group-vae"), load("latent-filter")]),
+    "speed/probe": lambda: probe_speed(load("bench-probe")),
+    "speed/planner": lambda: planner_speed(load("bench-planner")),
+    "speed/tiger": lambda: tiger_speed(load("bench-tiger")),
+    "speed/fit": lambda: fit_speed(load("bench-perception"), load("bench-latent")),
+    "latent/salad": lambda: by_perception([("svr (the default nu-SVR)", load("salad-expert")),
+                                           ("group-vae", load("salad-group-vae")),
+                                           ("latent-filter", load("salad-latent-filter"))]),
 }
 
 

@@ -31,7 +31,16 @@ def test_every_block_on_the_pages_is_rendered_from_a_stored_result():
     names = {m["name"] for page in fig.PAGES for m in fig.BLOCK.finditer(page.read_text())}
     assert names and names <= set(fig.RENDER)
     stored = {p.stem for p in fig.RESULTS_DIR.glob("*.json")}
-    assert stored <= set(fig.RESULTS) and {n.split("/")[0] for n in names} <= stored
+    assert stored <= set(fig.RESULTS)  # each stored output names the command behind it
+    read = []
+    real_load = fig.load
+    fig.load = lambda name: read.append(name) or real_load(name)
+    try:
+        for name in sorted(names):
+            assert fig.RENDER[name](), name  # rendered from stored results
+    finally:
+        fig.load = real_load
+    assert set(read) <= stored and set(read) == stored  # and every stored output is shown
 
 
 def test_a_table_is_the_result_it_renders(tmp_path):

@@ -334,7 +334,7 @@ def test_a_device_torch_cannot_use_is_refused_by_name(synthetic):
     import torch
 
     recs, y, groups = synthetic
-    with pytest.raises(InvalidInputError, match="device must be 'auto', 'cpu'.*'gpu'"):
+    with pytest.raises(InvalidInputError, match=r"device must be 'auto', 'cpu'.*'gpu'"):
         GroupVAEPerceiver(device="gpu", **TINY).fit(recs[:24], y[:24], groups[:24])
     if not torch.cuda.is_available():
         with pytest.raises(InvalidInputError, match="device 'cuda:0': torch sees no CUDA"):
