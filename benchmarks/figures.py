@@ -153,17 +153,22 @@ def _pair(d: dict, a: str, b: str, key: str = "paired") -> dict:
     return next(p for p in d[key] if {p["a"], p["b"]} == {a, b})
 
 
-def _versus(d: dict, a: str, b: str, key: str = "paired") -> str:
-    """'x against y discordant trials, p = ...' with a's count first."""
+def _discordant(d: dict, a: str, b: str, key: str = "paired") -> tuple[int, int, float]:
+    """Trials only ``a`` succeeded on, only ``b`` did, and the exact McNemar p."""
     p = _pair(d, a, b, key)
     mine, theirs = (p["a_only"], p["b_only"]) if p["a"] == a else (p["b_only"], p["a_only"])
-    return f"{mine} against {theirs} discordant trials, p = {_p(p['p_value'])}"
+    return mine, theirs, p["p_value"]
+
+
+def _versus(d: dict, a: str, b: str, key: str = "paired") -> str:
+    """'x against y discordant trials, p = ...' with a's count first."""
+    mine, theirs, p = _discordant(d, a, b, key)
+    return f"{mine} against {theirs} discordant trials, p = {_p(p)}"
 
 
 def _beats(d: dict, a: str, b: str) -> bool:
-    p = _pair(d, a, b)
-    mine, theirs = (p["a_only"], p["b_only"]) if p["a"] == a else (p["b_only"], p["a_only"])
-    return p["p_value"] < 0.05 and mine > theirs
+    mine, theirs, p = _discordant(d, a, b)
+    return p < 0.05 and mine > theirs
 
 
 def readme_summary(salad: dict, learned: dict, food: dict) -> str:
@@ -325,13 +330,10 @@ def by_perception(rows: list[tuple[str, dict]]) -> str:
            "|---|" + "---|" * (len(strategies) + 2)]
     for name, d in rows:
         g = d["strategies"]
-        p = _pair(d, "greedy", "svr-nn")
-        mine, theirs = ((p["a_only"], p["b_only"]) if p["a"] == "greedy"
-                        else (p["b_only"], p["a_only"]))
+        mine, theirs, p = _discordant(d, "greedy", "svr-nn")
         out.append(f"| {name} | " + " | ".join(
             f"{_count(g[s]['successes'], n)} {_ci(g[s]['ci95_success'])}" for s in strategies)
-            + f" | {g['greedy']['successes_by_probe']} | {mine} / {theirs}, "
-              f"p = {_p(p['p_value'])} |")
+            + f" | {g['greedy']['successes_by_probe']} | {mine} / {theirs}, p = {_p(p)} |")
     return "\n".join(out)
 
 
