@@ -16,7 +16,7 @@ nav:
   - Home: index.md
   - User guide: guide.md
   - Benchmark protocol: protocol.md
-  - Perception figures: figures.md
+  - Figures (perception, speed): figures.md
   - Layers and the simulation: design.md
   - API reference:
       - The package: api/beliefplan.md
