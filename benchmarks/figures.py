@@ -43,6 +43,10 @@ RESULTS = {
                        "--strategies greedy,svr-nn --no-oracle --json",
     "salad-latent-filter": "beliefplan run salad --seeds 1-10 --perception latent-filter "
                            "--strategies greedy,svr-nn --no-oracle --json",
+    "food-greedy-horizon": "python -c 'import json, beliefplan; print(json.dumps(beliefplan."
+                           "run_task(\"food\", strategies=[\"greedy\"], seeds=\"1-10\", "
+                           "oracle=False, planner_options={\"greedy\": {\"max_info_uses\": 1, "
+                           "\"max_steps\": 3, \"no_act_value\": 0.0}}).to_dict()))'",
     "bench-probe": "python benchmarks/bench_probe.py --dataset --json",
     "bench-planner": "python benchmarks/bench_planner.py --json",
     "bench-tiger": "PYTHONHASHSEED=0 python benchmarks/bench_tiger.py --episodes 100 --json",
@@ -197,6 +201,19 @@ def readme_summary(salad: dict, learned: dict, food: dict) -> str:
         f"against SVR-NN's {_pct(fs['failure_rate'])} and Random's "
         f"{_pct(fr['failure_rate'])}, leaving {_pct(fg['undecided_rate'])} of its trials "
         f"undecided.")
+
+
+def horizon(paper: dict, aware: dict) -> str:
+    """Food on the evaluation seeds: the paper's greedy, greedy that knows the horizon, and
+    SVR-NN (the same trials)."""
+    rows = ["| strategy | success | failure | 95 % CI of failure | undecided | "
+            "best task action by step 3 |", "|---|---|---|---|---|---|"]
+    for name, g in (("greedy (the paper's)", paper["strategies"]["greedy"]),
+                    ("greedy, knowing the horizon", aware["strategies"]["greedy"]),
+                    ("SVR-NN", paper["strategies"]["svr-nn"])):
+        rows.append(f"| {name} | {_pct(g['success_rate'])} | {_pct(g['failure_rate'])} | "
+                    f"{_ci(g['ci95_failure'])} | {_pct(g['undecided_rate'])} | {_step3(g)} |")
+    return "\n".join(rows)
 
 
 def tables_compared(a: dict, b: dict) -> str:
@@ -507,6 +524,8 @@ RENDER = {
     "salad-learned/paired": lambda: paired(load("salad-learned")),
     "food-expert/outcomes": lambda: outcomes(load("food-expert")),
     "food-expert/paired": lambda: paired(load("food-expert")),
+    "food-greedy-horizon/compared": lambda: horizon(load("food-expert"),
+                                                    load("food-greedy-horizon")),
     "salad-tree/strategies": lambda: strategies(load("salad-tree")),
     "salad-tree/paired": lambda: paired(load("salad-tree")),
     "perception/table-ii": lambda: table_ii(load("perception")),
