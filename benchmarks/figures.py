@@ -108,14 +108,22 @@ def strategies(d: dict) -> str:
     return "\n".join(rows)
 
 
+def _outcome_row(name: str, g: dict, counts: bool = False) -> str:
+    """A strategy's success, failure (with its interval), undecided and best by step 3."""
+    def cell(count: str, rate: str) -> str:
+        return f"{g[count]} ({_pct(g[rate])})" if counts else _pct(g[rate])
+
+    return (f"| {name} | {cell('successes', 'success_rate')} | "
+            f"{cell('failures', 'failure_rate')} | {_ci(g['ci95_failure'])} | "
+            f"{cell('undecided', 'undecided_rate')} | {_step3(g)} |")
+
+
 def outcomes(d: dict) -> str:
     """Success, failure (with its interval) and undecided: the food task's table."""
     rows = ["| strategy | success | failure | 95 % CI of failure | undecided | "
             "best task action by step 3 |", "|---|---|---|---|---|---|"]
     for s, g in d["strategies"].items():
-        rows.append(f"| {NAMES.get(s, s)} | {g['successes']} ({_pct(g['success_rate'])}) | "
-                    f"{g['failures']} ({_pct(g['failure_rate'])}) | {_ci(g['ci95_failure'])} | "
-                    f"{g['undecided']} ({_pct(g['undecided_rate'])}) | {_step3(g)} |")
+        rows.append(_outcome_row(NAMES.get(s, s), g, counts=True))
     o = d.get("oracle")
     if o:
         rows.append(f"| oracle | some task action works on {_pct(o['any_action_rate'])}, the "
@@ -211,8 +219,7 @@ def horizon(paper: dict, aware: dict) -> str:
     for name, g in (("greedy (the paper's)", paper["strategies"]["greedy"]),
                     ("greedy, knowing the horizon", aware["strategies"]["greedy"]),
                     ("SVR-NN", paper["strategies"]["svr-nn"])):
-        rows.append(f"| {name} | {_pct(g['success_rate'])} | {_pct(g['failure_rate'])} | "
-                    f"{_ci(g['ci95_failure'])} | {_pct(g['undecided_rate'])} | {_step3(g)} |")
+        rows.append(_outcome_row(name, g))
     return "\n".join(rows)
 
 

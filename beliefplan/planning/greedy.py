@@ -25,7 +25,7 @@ from beliefplan.planning.base import (
     expected_rewards,
     normalize_history,
 )
-from beliefplan.planning.mc import _check_optional_int, _check_real
+from beliefplan.planning.mc import check_horizon
 
 __all__ = ["GreedyPlanner"]
 
@@ -89,9 +89,7 @@ class GreedyPlanner(Planner):
         if not isinstance(clip, bool | np.bool_):
             raise InvalidInputError(f"clip must be True or False; got {clip!r}")
         self.clip = bool(clip)
-        self.max_steps = _check_optional_int("max_steps", max_steps, 1)
-        self.no_act_value = (None if no_act_value is None else
-                             _check_real("no_act_value", no_act_value, -np.inf, np.inf))
+        self.max_steps, self.no_act_value = check_horizon(max_steps, no_act_value)
 
     def candidates(self, subgoal: str, history: Sequence = ()) -> np.ndarray:
         """Rows of ``table.actions`` the planner may choose now, in table order.

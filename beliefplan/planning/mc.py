@@ -314,9 +314,7 @@ class MCPlanner(Planner):
         self.info_cost = _check_real("info_cost", info_cost, 0.0, np.inf)
         self.discount = _check_real("discount", discount, 0.0, 1.0, low_open=True)
         self.max_info_uses = _check_optional_int("max_info_uses", max_info_uses, 0)
-        self.max_steps = _check_optional_int("max_steps", max_steps, 1)
-        self.no_act_value = (None if no_act_value is None else
-                             _check_real("no_act_value", no_act_value, -np.inf, np.inf))
+        self.max_steps, self.no_act_value = check_horizon(max_steps, no_act_value)
         self.obs_covs = _check_covs(obs_covs, [table.actions[j] for j in self.info_indices()])
 
     def problem(self, belief, subgoal: str, rng: np.random.Generator,
@@ -364,6 +362,14 @@ def _blas_controller():
     from threadpoolctl import ThreadpoolController
 
     return ThreadpoolController()
+
+
+def check_horizon(max_steps, no_act_value) -> tuple[int | None, float | None]:
+    """A planner's step limit (None or an int >= 1) and value of not acting (None or a
+    number), checked; a typed error naming the parameter otherwise."""
+    return (_check_optional_int("max_steps", max_steps, 1),
+            None if no_act_value is None else
+            _check_real("no_act_value", no_act_value, -np.inf, np.inf))
 
 
 def _check_optional_int(name: str, value, low: int) -> int | None:

@@ -36,7 +36,13 @@ from beliefplan.planning.base import (
     check_generator,
     normalize_history,
 )
-from beliefplan.planning.mc import FoodProblem, _check_covs, _check_optional_int, _check_real
+from beliefplan.planning.mc import (
+    FoodProblem,
+    _check_covs,
+    _check_optional_int,
+    _check_real,
+    check_horizon,
+)
 from beliefplan.planning.pomcp import POUCT, GenerativeModel, ParticleBelief, SearchResult
 
 __all__ = ["DEFAULT_HORIZON", "FoodModel", "TreePlanner"]
@@ -143,9 +149,7 @@ class TreePlanner(Planner):
         self.info_cost = _check_real("info_cost", info_cost, 0.0, np.inf)
         self.discount = _check_real("discount", discount, 0.0, 1.0, low_open=True)
         self.max_info_uses = _check_optional_int("max_info_uses", max_info_uses, 0)
-        self.max_steps = _check_optional_int("max_steps", max_steps, 1)
-        self.no_act_value = (None if no_act_value is None else
-                             _check_real("no_act_value", no_act_value, -np.inf, np.inf))
+        self.max_steps, self.no_act_value = check_horizon(max_steps, no_act_value)
         info = [table.actions[j] for j in self.info_indices()]
         self.obs_covs = _check_covs(obs_covs, info)
         self._protos = np.asarray(table.prototypes, dtype=float)
