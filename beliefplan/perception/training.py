@@ -6,12 +6,53 @@ A model plugs in with ``sequence_loss(x, a, mask, generator, progress) -> scalar
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from beliefplan.errors import InvalidInputError
 from beliefplan.perception.nets import flush_denormals
 from beliefplan.perception.sequences import training_sequences
+
+
+def resolve_device(device, available: bool = True) -> str:
+    """The torch device a latent perceiver trains on.
+
+    Parameters
+    ----------
+    device : str
+        ``"auto"``, ``"cpu"``, ``"cuda"`` or ``"cuda:N"``.
+    available : bool
+        Also check that a CUDA device asked for exists here (False: the form only, as for
+        a checkpoint trained elsewhere).
+
+    Returns
+    -------
+    str
+        ``"cpu"`` or a CUDA device; ``"auto"`` is CUDA when torch sees a GPU.
+
+    Raises
+    ------
+    InvalidInputError
+        For another value, or CUDA asked for where torch sees none.
+    """
+    if not isinstance(device, str) or not (
+            device in ("auto", "cpu", "cuda") or re.fullmatch(r"cuda:\d+", device)):
+        raise InvalidInputError(f"device must be 'auto', 'cpu', 'cuda' or 'cuda:N'; got "
+                                f"{device!r}")
+    if device == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if device.startswith("cuda") and available:
+        if not torch.cuda.is_available():
+            raise InvalidInputError(f"device {device!r}: torch sees no CUDA GPU here (torch "
+                                    f"{torch.__version__}); use 'auto' or 'cpu'")
+        index = int(device.partition(":")[2] or 0)
+        if index >= torch.cuda.device_count():
+            raise InvalidInputError(f"device {device!r}: torch sees "
+                                    f"{torch.cuda.device_count()} CUDA GPU(s)")
+    return device
 
 
 @flush_denormals()
