@@ -1,8 +1,9 @@
 """Reward tables: their file format, the built-in expert tables, interpolation, calibration.
 
 A :class:`RewardTable` gives every action (information gathering or task-oriented) a reward
-on each food category; :meth:`RewardTable.reward` interpolates those rewards over the 6-D
-property space by inverse distance weighting over the ``k`` nearest category prototypes
+on each food category; :meth:`RewardTable.reward` interpolates those rewards over the
+property space (the paper's six properties on [0, 1], or a space of the table's own, of any
+dimension d >= 1) by inverse distance weighting over the ``k`` nearest category prototypes
 (Gemici & Saxena, Sec. VII-B). Built-in tables load by name (:data:`BUILTIN_TABLES`,
 ``"expert"``); user tables load by path.
 
@@ -26,9 +27,18 @@ A UTF-8 JSON object::
     }
 
 - ``name`` (string; default: the file's stem).
-- ``categories``: category name -> list of 6 numbers in [0, 1] (:data:`PROTOTYPE_RANGE`) in
-  the order of :data:`beliefplan.properties.PROPERTIES` (hardness, plasticity, elasticity,
-  tensile_strength, brittleness, adhesiveness). No two categories may share a prototype.
+- ``properties`` (optional): the property space of the prototypes, in
+  :meth:`beliefplan.properties.PropertySpace.to_dict` form, e.g.
+  ``{"names": ["break_force", "stiffness"], "low": [0, 0], "high": [40, 1],
+  "units": ["N", ""]}`` (``low``/``high`` a number for all properties or one per property,
+  default 0 and 1; ``units`` optional). Absent: the default six properties on [0, 1].
+  Interpolation distances are measured in normalized coordinates ``(y - low) / (high -
+  low)``, so units do not distort them.
+- ``categories``: category name -> list of d numbers, in the order and units of the
+  ``properties`` names and within their bounds; without ``properties``, 6 numbers in [0, 1]
+  (:data:`PROTOTYPE_RANGE`) in the order of :data:`beliefplan.properties.PROPERTIES`
+  (hardness, plasticity, elasticity, tensile_strength, brittleness, adhesiveness). No two
+  categories may share a prototype.
 - ``actions``: action name -> object with
   ``kind`` (``"info"`` or ``"task"``), ``subgoal`` (a string for a task action, ``null`` for
   an info action) and ``rewards`` (category name -> finite number of magnitude at most

@@ -26,7 +26,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from beliefplan.errors import InvalidInputError, ParameterRangeError
-from beliefplan.properties import N_PROPERTIES
 
 __all__ = ["Calibration", "calibrate", "calibration_targets", "check_unit"]
 
@@ -87,11 +86,13 @@ def calibration_targets(table, samples: Sequence[np.ndarray], threshold: float):
     best = np.empty((len(samples), len(subgoals)))
     probe = np.zeros_like(best, dtype=bool)
     weights = np.empty((len(samples), len(table.categories)))
+    d = np.asarray(table.prototypes).shape[1]  # the table's property space sets d
     for n, y in enumerate(samples):
         y = np.asarray(y, dtype=float)
-        if y.ndim != 2 or y.shape[1] != N_PROPERTIES or len(y) == 0:
+        if y.ndim != 2 or y.shape[1] != d or len(y) == 0:
             raise InvalidInputError(f"calibration belief {n}: samples must have shape "
-                                    f"(S, {N_PROPERTIES}); got {y.shape}")
+                                    f"(S, {d}) for a table over d = {d} properties; "
+                                    f"got {y.shape}")
         r = table.rewards_all(y)  # (S, A)
         weights[n] = table.interpolation_weights(y).mean(axis=0)
         for g, sg in enumerate(subgoals):
@@ -118,8 +119,9 @@ def calibrate(table, samples: Sequence[np.ndarray], *, threshold: float = 0.2,
     ----------
     table : RewardTable
         The starting table; its task rewards are kept.
-    samples : sequence of numpy.ndarray, each of shape (S, 6)
-        Samples of each calibration belief.
+    samples : sequence of numpy.ndarray, each of shape (S, d)
+        Samples of each calibration belief, in the table's property space (d its
+        dimension).
     threshold : float
         Failure risk in [0, 1) above which the robot must look before it acts.
     margin : float

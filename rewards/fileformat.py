@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from beliefplan.errors import FileFieldError
+from beliefplan.errors import FileFieldError, InvalidInputError
 from beliefplan.jsonfile import is_comment as _ignored
-from beliefplan.properties import N_PROPERTIES, PROPERTIES
+from beliefplan.properties import DEFAULT_SPACE, PropertySpace
 
 #: Action kinds: information gathering or task-oriented.
 KINDS: tuple[str, ...] = ("info", "task")
@@ -27,14 +27,17 @@ DEFAULT_POWER = 2.0
 #: The interpolated reward is a convex combination of one row, so it obeys the same bound.
 MAX_ABS_REWARD = 1e6
 
-#: Closed range of every prototype property (the property space is the unit cube).
+#: Closed range of every prototype property of the default space (the unit cube); a table
+#: with its own ``"properties"`` checks its prototypes against that space's bounds instead.
 PROTOTYPE_RANGE = (0.0, 1.0)
 
-# Points this close to a prototype (Euclidean distance) count as an exact match; avoids
+# Points this close to a prototype (Euclidean distance in normalized coordinates, which are
+# the values themselves in the default space) count as an exact match; avoids
 # dividing by zero and makes r(P[i]) == R[:, i] bit for bit.
 _EXACT_ATOL = 1e-12
 
-_TOP_KEYS = ("name", "categories", "actions", "interpolation", "learned_from")
+_TOP_KEYS = ("name", "properties", "categories", "actions", "interpolation", "learned_from")
+_SPACE_KEYS = ("names", "low", "high", "units")
 _ACTION_KEYS = ("kind", "subgoal", "rewards")
 _INTERP_KEYS = ("k", "power")
 
@@ -52,18 +55,20 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 
 def _check_values(where: str, categories, prototypes: np.ndarray, actions,
-                  rewards: np.ndarray) -> None:
-    """Refuse prototypes outside :data:`PROTOTYPE_RANGE` and rewards beyond
-    :data:`MAX_ABS_REWARD` (NaN included), naming ``where`` and the first offending field.
+                  rewards: np.ndarray, space: PropertySpace = DEFAULT_SPACE) -> None:
+    """Refuse prototypes outside the bounds of ``space`` (:data:`PROTOTYPE_RANGE` for the
+    default one) and rewards beyond :data:`MAX_ABS_REWARD` (NaN included), naming ``where``
+    and the first offending field.
     """
-    lo, hi = PROTOTYPE_RANGE
-    bad = ~((prototypes >= lo) & (prototypes <= hi))  # written so that NaN counts as bad
+    low, high = space.low, space.high
+    bad = ~((prototypes >= low) & (prototypes <= high))  # written so that NaN counts as bad
     if bad.any():
         i, j = np.argwhere(bad)[0]
+        unit = f" {space.units[j]}" if space.units[j] else ""
         raise RewardFileError(
             where, f"categories.{categories[i]}[{j}]",
-            f"expected property {PROPERTIES[j]!r} of category {categories[i]!r} in "
-            f"[{lo:g}, {hi:g}], got {float(prototypes[i, j])!r}")
+            f"expected property {space.names[j]!r} of category {categories[i]!r} in "
+            f"[{low[j]:g}, {high[j]:g}]{unit}, got {float(prototypes[i, j])!r}")
     bad = ~(np.abs(rewards) <= MAX_ABS_REWARD)
     if bad.any():
         i, j = np.argwhere(bad)[0]
@@ -116,11 +121,43 @@ class _Checker:
         return value
 
 
+def _parse_space(c: _Checker, raw) -> PropertySpace | None:
+    """The table's ``"properties"`` entry as a space; None (the default six) when absent."""
+    if "properties" not in raw:
+        return None
+    spec = c.obj(raw["properties"], "properties", required=("names",), allowed=_SPACE_KEYS)
+    names = spec["names"]
+    if not isinstance(names, list) or not names:
+        c.fail("properties.names", f"expected a non-empty list of property names, got "
+                                   f"{json.dumps(names)}")
+    for j, n in enumerate(names):
+        c.name(n, f"properties.names[{j}]")
+    for key in ("low", "high"):  # a list of numbers, one per property, or one for all
+        if key in spec:
+            v = spec[key]
+            if isinstance(v, list):
+                for j, x in enumerate(v):
+                    c.number(x, f"properties.{key}[{j}]")
+            else:
+                c.number(v, f"properties.{key}")
+    units = spec.get("units")
+    if units is not None and not isinstance(units, str) and not (
+            isinstance(units, list) and all(isinstance(u, str) for u in units)):
+        c.fail("properties.units", f"expected a list of unit strings (\"\" where unitless), "
+                                   f"got {json.dumps(units)}")
+    try:
+        return PropertySpace.from_dict({k: spec[k] for k in _SPACE_KEYS if k in spec})
+    except InvalidInputError as e:  # the space's own checks (lengths, low < high, ...)
+        c.fail("properties", str(e))
+
+
 def _parse(raw, source: str) -> dict:
     """Check a parsed table and return the constructor's arguments."""
     c = _Checker(source)
     c.obj(raw, None, required=("categories", "actions"), allowed=_TOP_KEYS)
     name = c.name(raw.get("name", Path(source).stem), "name")
+    given = _parse_space(c, raw)
+    space = DEFAULT_SPACE if given is None else given
 
     cats = c.obj(raw["categories"], "categories")
     categories = [k for k in cats if not _ignored(k)]
@@ -130,9 +167,9 @@ def _parse(raw, source: str) -> dict:
     for cat in categories:
         field = f"categories.{cat}"
         v = cats[cat]
-        if not isinstance(v, list) or len(v) != N_PROPERTIES:
+        if not isinstance(v, list) or len(v) != space.dim:
             got = f"{len(v)} values" if isinstance(v, list) else json.dumps(v)
-            c.fail(field, f"expected a list of {N_PROPERTIES} property values {PROPERTIES}, "
+            c.fail(field, f"expected a list of {space.dim} property values {space.names}, "
                           f"got {got}")
         protos.append([c.number(x, f"{field}[{j}]") for j, x in enumerate(v)])
 
@@ -180,6 +217,7 @@ def _parse(raw, source: str) -> dict:
                                 or not all(isinstance(x, str) for x in learned)):
         c.fail("learned_from", f"expected a list of category names, got {json.dumps(learned)}")
     return dict(name=name, categories=categories, prototypes=protos, actions=actions,
+                properties=given,
                 kinds=kinds, subgoals=subgoals, rewards=rows, k=min(k, len(categories)),
                 power=power, notes=notes,
                 table_notes=raw["notes"] if isinstance(raw.get("notes"), str) else None,

@@ -22,6 +22,7 @@ import warnings
 import numpy as np
 
 from beliefplan.errors import InvalidInputError
+from beliefplan.properties import as_space
 from beliefplan.rewards.table import RewardTable
 
 __all__ = ["learn_table", "outcome_probabilities"]
@@ -70,19 +71,19 @@ def outcome_probabilities(X, success, at, *, random_state: int = 0) -> np.ndarra
 
 def learn_table(X, success, actions, subgoals, info_actions, prototypes, categories, *,
                 name: str = "learned", margin: float = 0.05, notes: str | None = None,
-                learned_from=None, random_state: int = 0) -> RewardTable:
+                learned_from=None, random_state: int = 0, properties=None) -> RewardTable:
     """A reward table from task outcomes.
 
     Parameters
     ----------
-    X : array_like, shape (n, 6)
-        True properties of the instances.
+    X : array_like, shape (n, d)
+        True properties of the instances (in the units of ``properties``).
     success : array_like of bool, shape (n, A)
         Whether each task action succeeded on each instance.
     actions, subgoals : sequence of str, length A
         The task actions and the subgoal each serves.
     info_actions : sequence of str
-    prototypes : array_like, shape (K, 6)
+    prototypes : array_like, shape (K, d)
         Where the table's columns sit (the training categories' labels).
     categories : sequence of str, length K
     name : str
@@ -94,6 +95,10 @@ def learn_table(X, success, actions, subgoals, info_actions, prototypes, categor
         The categories of the instances behind ``X`` (default: ``categories``); recorded in
         the table, so that a run holding one of them out can refuse it.
     random_state : int
+    properties : PropertySpace, optional
+        The property space of ``X`` and ``prototypes`` (default: the six properties on
+        [0, 1]). The outcome models are fitted in its normalized coordinates, where the
+        kernel's length scales are meant, and the table records it.
 
     Returns
     -------
@@ -108,7 +113,11 @@ def learn_table(X, success, actions, subgoals, info_actions, prototypes, categor
                                 f"subgoal per action; got {success.shape}")
     if not 0.0 <= margin < 1.0:
         raise InvalidInputError(f"margin must lie in [0, 1); got {margin}")
-    task = np.array([2.0 * outcome_probabilities(X, success[:, j], protos,
+    space = as_space(properties)
+    fit_x, fit_at = X, protos
+    if not space.is_default:  # the kernel's length scales are in units of the span
+        fit_x, fit_at = space.normalize(X), space.normalize(protos)
+    task = np.array([2.0 * outcome_probabilities(fit_x, success[:, j], fit_at,
                                                  random_state=random_state) - 1.0
                      for j in range(len(actions))])
     best = np.array([task[[j for j, s in enumerate(subgoals) if s == sg]].max(0)
@@ -118,6 +127,8 @@ def learn_table(X, success, actions, subgoals, info_actions, prototypes, categor
             "categories": {c: [float(v) for v in p]
                            for c, p in zip(categories, protos, strict=True)},
             "actions": {}, "learned_from": [str(c) for c in learned_from]}
+    if not space.is_default:
+        data["properties"] = space.to_dict()
     for a in info_actions:
         data["actions"][a] = {"kind": "info", "subgoal": None,
                               "rewards": {c: round(float(r), 4)

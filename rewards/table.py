@@ -9,10 +9,14 @@ rewards of neighbouring object categories"):
 .. math::
 
     r_a(y) = \\frac{\\sum_{i \\in N_k(y)} d_i^{-p} R[a, i]}{\\sum_{i \\in N_k(y)} d_i^{-p}},
-    \\qquad d_i = \\lVert y - P[i] \\rVert_2 ,
+    \\qquad d_i = \\lVert u(y) - u(P[i]) \\rVert_2 ,
 
-and ``r_a(P[i]) = R[a, i]`` exactly. Being a convex combination, ``r_a(y)`` always lies within
-the range of the row ``R[a]``. The file format is described in :mod:`beliefplan.rewards`.
+where ``u(y) = (y - low) / (high - low)`` normalizes each property by the range of the table's
+property space (:attr:`RewardTable.properties`), so that a property measured in newtons does
+not outweigh one measured on [0, 1]; for the default space (six properties on [0, 1]) ``u``
+is the identity. ``r_a(P[i]) = R[a, i]`` exactly. Being a convex combination, ``r_a(y)``
+always lies within the range of the row ``R[a]``. The file format is described in
+:mod:`beliefplan.rewards`.
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ import numpy as np
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.jsonfile import pairs_hook as _pairs_hook
-from beliefplan.properties import N_PROPERTIES, PROPERTIES
+from beliefplan.properties import DEFAULT_SPACE, PropertySpace, as_space
 from beliefplan.rewards.fileformat import (
     _EXACT_ATOL,
     DEFAULT_K,
@@ -99,8 +103,9 @@ class RewardTable:
 
     Immutable: the arrays are read-only and :meth:`with_rewards` returns a modified copy.
     Build one with :meth:`load` (a built-in name or a JSON file) or :meth:`from_dict`.
-    Every table, however built, is checked here: prototype properties must lie in
-    :data:`PROTOTYPE_RANGE` and rewards be finite with magnitude at most
+    Every table, however built, is checked here: prototype properties must lie in the
+    bounds of its property space (:data:`PROTOTYPE_RANGE` for the default one) and rewards
+    be finite with magnitude at most
     :data:`MAX_ABS_REWARD`, so that the interpolation cannot overflow.
 
     Parameters
@@ -109,9 +114,9 @@ class RewardTable:
         The table's name.
     categories : sequence of str, length K
         Food category names.
-    prototypes : array_like, shape (K, 6)
-        Prototype property vector of each category (axes as in
-        :data:`beliefplan.properties.PROPERTIES`).
+    prototypes : array_like, shape (K, d)
+        Prototype property vector of each category, in the units of ``properties`` (axes as
+        in its ``names``; :data:`beliefplan.properties.PROPERTIES` by default).
     actions : sequence of str, length A
         Action names.
     kinds : sequence of str, length A
@@ -134,20 +139,28 @@ class RewardTable:
     source : str, optional
         Where the table came from (a file, ``"<built-in expert>"``, ...), named in errors;
         None for a table built in code.
+    properties : PropertySpace, optional
+        The property space of the prototypes (names, bounds, units); its dimension must be
+        the prototypes' d. Default: :data:`~beliefplan.properties.DEFAULT_SPACE` for d = 6,
+        and for another d a unitless space on [0, 1] with names ``property_0``, ...
 
     Raises
     ------
     RewardFileError
-        For a prototype property outside :data:`PROTOTYPE_RANGE` or a reward that is not
+        For a prototype property outside the space's bounds or a reward that is not
         finite or exceeds :data:`MAX_ABS_REWARD` in magnitude; names ``source`` (or the
         table's name), the field and the value.
     InvalidInputError
-        For names, shapes, kinds or interpolation settings that do not fit together.
+        For names, shapes (prototypes of another dimension than ``properties``), kinds or
+        interpolation settings that do not fit together.
 
     Attributes
     ----------
     categories : tuple of str, length K
-    prototypes : numpy.ndarray, shape (K, 6), read-only
+    prototypes : numpy.ndarray, shape (K, d), read-only
+    properties : PropertySpace
+        The space of dimension d the prototypes (and the points :meth:`reward` takes)
+        live in.
     actions : tuple of str, length A
     kinds : tuple of str, length A
     action_subgoals : tuple of (str or None), length A
@@ -158,13 +171,13 @@ class RewardTable:
     source : str or None
     """
 
-    __slots__ = ("_a_index", "_c_index", "action_subgoals", "actions", "categories",
-                 "k", "kinds", "learned_from", "name", "notes", "power", "prototypes",
-                 "rewards", "source", "table_notes")
+    __slots__ = ("_a_index", "_c_index", "_unit_protos", "action_subgoals", "actions",
+                 "categories", "k", "kinds", "learned_from", "name", "notes", "power",
+                 "properties", "prototypes", "rewards", "source", "table_notes")
 
     def __init__(self, name, categories, prototypes, actions, kinds, subgoals, rewards, *,
                  k=DEFAULT_K, power=DEFAULT_POWER, notes=None, table_notes=None,
-                 learned_from=None, source=None):
+                 learned_from=None, source=None, properties=None):
         set_ = object.__setattr__
         cats = tuple(str(c) for c in categories)
         acts = tuple(str(a) for a in actions)
@@ -179,14 +192,19 @@ class RewardTable:
         if K == 0 or A == 0:
             raise InvalidInputError(f"a reward table needs categories and actions; got K={K}, "
                                     f"A={A}")
-        if protos.shape != (K, N_PROPERTIES):
-            raise InvalidInputError(f"prototypes must have shape (K, 6) = ({K}, 6); "
+        space = _table_space(properties, protos)
+        d = space.dim
+        if protos.shape != (K, d):
+            what = ("" if protos.ndim != 2 or properties is None else
+                    f" (the prototypes have d = {protos.shape[1]} properties, the property "
+                    f"space {space.names} d = {d})")
+            raise InvalidInputError(f"prototypes must have shape (K, d) = ({K}, {d}){what}; "
                                     f"got {protos.shape}")
         if rew.shape != (A, K):
             raise InvalidInputError(f"rewards must have shape (A, K) = ({A}, {K}); "
                                     f"got {rew.shape}")
         _check_values(repr(str(name)) if source is None else str(source), cats, protos, acts,
-                      rew)
+                      rew, space)
         if len(kinds) != A or len(subs) != A:
             raise InvalidInputError(f"kinds and subgoals need one entry per action ({A}); "
                                     f"got {len(kinds)} and {len(subs)}")
@@ -196,8 +214,11 @@ class RewardTable:
             if (kd == "task") != isinstance(s, str):
                 raise InvalidInputError(f"action {a!r}: a task action needs a subgoal name and "
                                         f"an info action None; got kind {kd!r}, subgoal {s!r}")
+        # Distances are measured in normalized coordinates (see the module docstring); the
+        # default space's are the prototypes themselves, so its results stay bit for bit.
+        unit = protos if space.is_default else _readonly(space.normalize(protos))
         # Two categories on one point would make "the reward at a prototype" ambiguous.
-        d2 = ((protos[:, None, :] - protos[None, :, :]) ** 2).sum(-1)
+        d2 = ((unit[:, None, :] - unit[None, :, :]) ** 2).sum(-1)
         i, j = np.nonzero(np.triu(d2 <= _EXACT_ATOL**2, 1))
         if len(i):
             raise InvalidInputError(f"categories {cats[i[0]]!r} and {cats[j[0]]!r} have the "
@@ -210,6 +231,8 @@ class RewardTable:
         set_(self, "name", str(name))
         set_(self, "categories", cats)
         set_(self, "prototypes", protos)
+        set_(self, "properties", space)
+        set_(self, "_unit_protos", unit)
         set_(self, "actions", acts)
         set_(self, "kinds", kinds)
         set_(self, "action_subgoals", subs)
@@ -344,6 +367,8 @@ class RewardTable:
         out = {"name": self.name}
         if self.table_notes is not None:
             out["notes"] = self.table_notes
+        if not self.properties.is_default:  # absent means the default six: files stay as they are
+            out["properties"] = self.properties.to_dict()
         out["categories"] = {c: [float(x) for x in p]
                              for c, p in zip(self.categories, self.prototypes, strict=True)}
         out["actions"] = actions
@@ -435,31 +460,40 @@ class RewardTable:
             arr = None if np.iscomplexobj(arr) else np.asarray(arr, dtype=float)
         except (TypeError, ValueError):  # strings, ragged lists, None
             arr = None
+        space = self.properties
+        d = space.dim
         if arr is None:
-            raise InvalidInputError(f"y must be a real array of shape (6,) or (n, 6); got "
+            raise InvalidInputError(f"y must be a real array of shape ({d},) or (n, {d}); got "
                                     f"{type(y).__name__} {y!r:.60}")
         single = arr.ndim == 1
-        if arr.ndim not in (1, 2) or arr.shape[-1] != N_PROPERTIES:
-            raise InvalidInputError(f"y must have shape (6,) or (n, 6) over {PROPERTIES}; "
-                                    f"got shape {arr.shape}")
+        if arr.ndim not in (1, 2) or arr.shape[-1] != d:
+            # name both dimensions: the likeliest cause is a belief of another space
+            why = (f"y has d = {arr.shape[-1]} properties per point but reward table "
+                   f"{self.label} is over d = {d}: " if arr.ndim in (1, 2) else "")
+            raise InvalidInputError(f"{why}y must have shape ({d},) or (n, {d}) over "
+                                    f"{space.names}; got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):
             raise InvalidInputError("y contains NaN or inf")
-        # Points outside [0, 1]^6 are allowed: Gaussian belief samples can fall there.
-        arr = arr.reshape(-1, N_PROPERTIES)
-        # Squared distances, one property at a time: faster than an (n, K, 6) temporary, and
+        # Points outside the space's bounds are allowed: Gaussian belief samples can fall
+        # there.
+        arr = arr.reshape(-1, d)
+        if not space.is_default:  # distances in normalized coordinates, as the prototypes'
+            arr = space.normalize(arr)
+        protos = self._unit_protos
+        # Squared distances, one property at a time: faster than an (n, K, d) temporary, and
         # exact (unlike |y|^2 - 2 y.P + |P|^2), which the exact-match test below relies on.
         d2 = np.zeros((arr.shape[0], len(self.categories)))
         with np.errstate(over="ignore"):
-            for j in range(N_PROPERTIES):
-                diff = arr[:, j, None] - self.prototypes[None, :, j]
+            for j in range(d):
+                diff = arr[:, j, None] - protos[None, :, j]
                 d2 += diff * diff
         far = ~np.isfinite(d2).all(axis=1)
         if far.any():
             # points so far out (|y| ~ 1e154) that squared distances overflow: only their
             # ratios matter below, so measure them in units of the largest coordinate
-            scale = np.maximum(np.abs(arr[far]).max(axis=1), np.abs(self.prototypes).max())
+            scale = np.maximum(np.abs(arr[far]).max(axis=1), np.abs(protos).max())
             rel = arr[far, None, :] / scale[:, None, None] - (
-                self.prototypes[None] / scale[:, None, None])
+                protos[None] / scale[:, None, None])
             d2[far] = np.einsum("nkj,nkj->nk", rel, rel)
         # weights relative to the nearest prototype, (d_min / d)^p in (0, 1]: the same
         # normalized weights as d^-p, without overflow near a prototype or underflow far away
@@ -477,7 +511,7 @@ class RewardTable:
         return w, single
 
     def interpolation_weights(self, y) -> np.ndarray:
-        """The inverse-distance weights over the prototypes, shape (n, K), for y (n, 6).
+        """The inverse-distance weights over the prototypes, shape (n, K), for y (n, d).
 
         Every interpolated reward is linear in them: ``reward(a, y) = weights @
         rewards[a]`` (what :mod:`beliefplan.rewards.calibrate` relies on).
@@ -490,19 +524,21 @@ class RewardTable:
         Parameters
         ----------
         action : str
-        y : array_like, shape (n, 6) or (6,)
-            Points in property space (finite; need not lie in [0, 1]).
+        y : array_like, shape (n, d) or (d,)
+            Points in the table's property space, in its units (finite; need not lie in its
+            bounds). A (d,) array is one point, also for d = 1.
 
         Returns
         -------
-        numpy.ndarray, shape (n,), or float for y of shape (6,)
+        numpy.ndarray, shape (n,), or float for y of shape (d,)
 
         Raises
         ------
         UnknownNameError
             For an unknown action (lists the table's actions).
         InvalidInputError
-            For y of the wrong shape or with non-finite values.
+            For y of the wrong shape (another dimension than the table's: naming both) or
+            with non-finite values.
         """
         row = self.rewards[self.action_index(action)]
         w, single = self._weights(y)
@@ -514,11 +550,11 @@ class RewardTable:
 
         Parameters
         ----------
-        y : array_like, shape (n, 6) or (6,)
+        y : array_like, shape (n, d) or (d,)
 
         Returns
         -------
-        numpy.ndarray, shape (n, A), or (A,) for y of shape (6,)
+        numpy.ndarray, shape (n, A), or (A,) for y of shape (d,)
             Column ``j`` is ``reward(actions[j], y)``.
         """
         w, single = self._weights(y)
@@ -559,7 +595,8 @@ class RewardTable:
         return RewardTable(self.name, self.categories, self.prototypes, self.actions,
                            self.kinds, self.action_subgoals, new, k=self.k, power=self.power,
                            notes=self.notes, table_notes=self.table_notes,
-                           learned_from=self.learned_from, source=self.source)
+                           learned_from=self.learned_from, source=self.source,
+                           properties=self.properties)
 
     def without_categories(self, names) -> RewardTable:
         """A copy without some categories' prototypes and reward columns.
@@ -591,7 +628,18 @@ class RewardTable:
                            self.prototypes[keep], self.actions, self.kinds,
                            self.action_subgoals, self.rewards[:, keep], k=self.k,
                            power=self.power, notes=self.notes, table_notes=self.table_notes,
-                           learned_from=self.learned_from, source=self.source)
+                           learned_from=self.learned_from, source=self.source,
+                           properties=self.properties)
+
+
+def _table_space(properties, protos: np.ndarray) -> PropertySpace:
+    """The table's property space: ``properties``, or one inferred from the prototypes'
+    dimension (the default space for d = 6, a unitless unit cube otherwise)."""
+    if properties is not None:
+        return as_space(properties)
+    if protos.ndim != 2 or protos.shape[1] in (0, DEFAULT_SPACE.dim):
+        return DEFAULT_SPACE  # the shape check that follows reports a malformed array
+    return PropertySpace([f"property_{j}" for j in range(protos.shape[1])])
 
 
 def _rebuild(data: dict, source: str | None = None) -> RewardTable:

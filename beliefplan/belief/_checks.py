@@ -7,7 +7,6 @@ import numbers
 import numpy as np
 
 from beliefplan.errors import InvalidInputError
-from beliefplan.properties import N_PROPERTIES
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:
@@ -51,13 +50,17 @@ def _check_count(name: str, n, low: int) -> int:
     return int(n)
 
 
-def _check_observation(obs) -> tuple[np.ndarray, np.ndarray]:
-    """Validate an Observation-like object; return its mean (6,) and cov (6, 6) as copies."""
+def _check_observation(obs, dim: int) -> tuple[np.ndarray, np.ndarray]:
+    """Validate an Observation-like object of a belief over ``dim`` properties.
+
+    Returns its mean (d,) and cov (d, d) as copies; an observation of another dimension is
+    an InvalidInputError naming both dimensions.
+    """
     try:
         mean, cov = obs.mean, obs.cov
     except AttributeError:
         raise InvalidInputError(
-            f"obs must have .mean ({N_PROPERTIES},) and .cov ({N_PROPERTIES}, {N_PROPERTIES}) "
+            f"obs must have .mean ({dim},) and .cov ({dim}, {dim}) "
             f"like an Observation; got {type(obs).__name__}"
         ) from None
     try:
@@ -71,13 +74,16 @@ def _check_observation(obs) -> tuple[np.ndarray, np.ndarray]:
         raise InvalidInputError("obs.mean and obs.cov must be numeric arrays") from None
     if not real:
         raise InvalidInputError("obs.mean and obs.cov must be real; got complex values")
-    if mean.shape != (N_PROPERTIES,):
+    if mean.shape != (dim,):
+        # the likeliest mistake: an estimate from a perceiver of another property space
+        both = (f" (the observation has d = {mean.shape[0]} properties, the belief d = {dim})"
+                if mean.ndim == 1 else "")
         raise InvalidInputError(
-            f"obs.mean must have shape ({N_PROPERTIES},); got shape {mean.shape}"
+            f"obs.mean must have shape ({dim},){both}; got shape {mean.shape}"
         )
-    if cov.shape != (N_PROPERTIES, N_PROPERTIES):
+    if cov.shape != (dim, dim):
         raise InvalidInputError(
-            f"obs.cov must have shape ({N_PROPERTIES}, {N_PROPERTIES}); got shape {cov.shape}"
+            f"obs.cov must have shape ({dim}, {dim}); got shape {cov.shape}"
         )
     if not np.all(np.isfinite(mean)):
         raise InvalidInputError("obs.mean contains NaN or inf")

@@ -3,7 +3,8 @@
 Gemici & Saxena (Section VI-D) discover "haptic categories" by running a Dirichlet-process
 (Chinese-restaurant) assignment, their eq. 1, over the property estimates of the training
 recordings of each information-gathering action; every category is a Gaussian
-``N(y; mu_z, Sigma_z)`` in the 6-D property space, and the union over actions is the basis of
+``N(y; mu_z, Sigma_z)`` in the property space (6-D in the paper; any d >= 1 here, taken
+from the estimates), and the union over actions is the basis of
 the mixture belief.
 
 Why a variational DP mixture instead of eq. 1
@@ -40,7 +41,6 @@ from sklearn.mixture import BayesianGaussianMixture
 
 from beliefplan.belief._checks import _check_spd, _readonly
 from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
-from beliefplan.properties import N_PROPERTIES
 
 __all__ = ["HapticCategories", "discover_categories", "regularize_covariances"]
 
@@ -77,9 +77,9 @@ class HapticCategories:
 
     Parameters
     ----------
-    means : numpy.ndarray, shape (K, 6)
-        Category means in property space.
-    covs : numpy.ndarray, shape (K, 6, 6)
+    means : numpy.ndarray, shape (K, d)
+        Category means in property space; d >= 1 is taken from them (:attr:`dim`).
+    covs : numpy.ndarray, shape (K, d, d)
         Category covariances, symmetric positive definite.
     counts : numpy.ndarray of int, shape (K,)
         Training samples assigned to each category (>= 0).
@@ -104,15 +104,15 @@ class HapticCategories:
 
     def __post_init__(self):
         means = np.array(self.means, dtype=float)
-        if means.ndim != 2 or means.shape[1] != N_PROPERTIES or means.shape[0] < 1:
+        if means.ndim != 2 or means.shape[1] < 1 or means.shape[0] < 1:
             raise InvalidInputError(
-                f"means must have shape (K, {N_PROPERTIES}) with K >= 1; got shape {means.shape}"
+                f"means must have shape (K, d) with K >= 1 and d >= 1; got shape {means.shape}"
             )
-        k = means.shape[0]
+        k, d = means.shape
         covs = np.array(self.covs, dtype=float)
-        if covs.shape != (k, N_PROPERTIES, N_PROPERTIES):
+        if covs.shape != (k, d, d):
             raise InvalidInputError(
-                f"covs must have shape ({k}, {N_PROPERTIES}, {N_PROPERTIES}); "
+                f"covs must have shape ({k}, {d}, {d}) to match the means; "
                 f"got shape {covs.shape}"
             )
         counts = np.array(self.counts)
@@ -146,6 +146,11 @@ class HapticCategories:
     def n_components(self) -> int:
         """Number of categories K."""
         return int(self.means.shape[0])
+
+    @property
+    def dim(self) -> int:
+        """Number of properties d of the space the categories live in."""
+        return int(self.means.shape[1])
 
     def __len__(self) -> int:
         return self.n_components
@@ -209,21 +214,30 @@ def _seed(random_state) -> int:
 def _check_estimates(estimates) -> dict[str, np.ndarray]:
     if not isinstance(estimates, Mapping):
         raise InvalidInputError(
-            f"estimates must be a mapping action -> array (n, {N_PROPERTIES}); "
+            f"estimates must be a mapping action -> array (n, d); "
             f"got {type(estimates).__name__}"
         )
     if not estimates:
         raise InvalidInputError("estimates is empty; give at least one action")
     out = {}
+    dim = None  # every action's estimates must lie in one space: d from the first one
     for action in sorted(estimates, key=str):
         if not isinstance(action, str) or not action:
             raise InvalidInputError(
                 f"estimates keys must be non-empty action names; got {action!r}"
             )
         arr = np.array(estimates[action], dtype=float)
-        if arr.ndim != 2 or arr.shape[1] != N_PROPERTIES:
+        if arr.ndim != 2 or arr.shape[1] < 1:
             raise InvalidInputError(
-                f"estimates[{action!r}] must have shape (n, {N_PROPERTIES}); got shape {arr.shape}"
+                f"estimates[{action!r}] must have shape (n, d) with d >= 1; "
+                f"got shape {arr.shape}"
+            )
+        if dim is None:
+            dim, first = arr.shape[1], action
+        elif arr.shape[1] != dim:
+            raise InvalidInputError(
+                f"estimates[{action!r}] has d = {arr.shape[1]} properties but "
+                f"estimates[{first!r}] has d = {dim}; all actions must share one space"
             )
         if arr.shape[0] < 2:
             raise InvalidInputError(
@@ -239,7 +253,7 @@ def _check_estimates(estimates) -> dict[str, np.ndarray]:
 def _fit_action(
     y: np.ndarray, concentration: float, max_components: int, reg_covar: float, seed: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Fit one action's DP mixture; return kept means (k, 6), covs (k, 6, 6), counts (k,)."""
+    """Fit one action's DP mixture; return kept means (k, d), covs (k, d, d), counts (k,)."""
     n = y.shape[0]
     bgm = BayesianGaussianMixture(
         n_components=min(max_components, n),
@@ -276,9 +290,10 @@ def discover_categories(
 
     Parameters
     ----------
-    estimates : mapping of str to array_like, shape (n_a, 6)
+    estimates : mapping of str to array_like, shape (n_a, d)
         Per action, out-of-fold property estimates of its training recordings (e.g.
-        :attr:`~beliefplan.perception.SVRPerceiver.oof_`); finite, ``n_a >= 2``.
+        :attr:`~beliefplan.perception.SVRPerceiver.oof_`); finite, ``n_a >= 2``; every
+        action's arrays share one dimension d >= 1, which the categories take.
     concentration : float
         Dirichlet-process concentration ``alpha`` (> 0); larger values favour more
         categories.
@@ -287,7 +302,8 @@ def discover_categories(
         ``min(max_components, n_a)``.
     reg_covar : float
         Added to the covariance diagonal during fitting and the floor on every
-        category covariance's eigenvalues afterwards (> 0, variance units of [0, 1] labels).
+        category covariance's eigenvalues afterwards (> 0, in the squared units of the
+        estimates: of [0, 1] labels in the default space).
     random_state : int or numpy.random.Generator
         Seed of the variational initialization; the same seed is used for every action,
         so the result does not depend on the order of ``estimates``. A Generator is drawn
@@ -301,8 +317,8 @@ def discover_categories(
     Raises
     ------
     InvalidInputError
-        On an empty mapping, a bad shape, NaN/inf, fewer than 2 samples for an action,
-        or a bad ``random_state``.
+        On an empty mapping, a bad shape (actions of different d included), NaN/inf, fewer
+        than 2 samples for an action, or a bad ``random_state``.
     ParameterRangeError
         On a non-positive ``concentration`` or ``reg_covar``, or ``max_components < 1``.
     """

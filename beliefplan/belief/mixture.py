@@ -1,6 +1,7 @@
 """The mixture belief over an object's properties and its two update rules.
 
-A belief is a Gaussian mixture over the 6-D property space,
+A belief is a Gaussian mixture over a property space of any dimension d >= 1 (the paper's
+six properties by default; d is taken from the component means),
 ``b(y) = sum_k w_k N(y; mu_k, Sigma_k)``, whose components start as the haptic categories
 (:mod:`beliefplan.belief.categories`). An object that matches no single category (the paper's
 unseen tofu) is represented as a combination of the categories it resembles.
@@ -45,7 +46,7 @@ from beliefplan.belief._checks import (
 )
 from beliefplan.belief.categories import HapticCategories
 from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
-from beliefplan.properties import N_PROPERTIES
+from beliefplan.properties import PropertySpace
 
 __all__ = ["RULES", "MixtureBelief"]
 
@@ -53,8 +54,6 @@ __all__ = ["RULES", "MixtureBelief"]
 RULES: tuple[str, ...] = ("bayes", "paper")
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
-_EYE = np.eye(N_PROPERTIES)
-_EYE.setflags(write=False)
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,9 +64,9 @@ class MixtureBelief:
     ----------
     weights : array_like, shape (K,)
         Mixture weights, non-negative, summing to 1 (within 1e-6; renormalized exactly).
-    means : array_like, shape (K, 6)
-        Component means.
-    covs : array_like, shape (K, 6, 6)
+    means : array_like, shape (K, d)
+        Component means; their length d >= 1 is the belief's dimension (:attr:`dim`).
+    covs : array_like, shape (K, d, d)
         Component covariances, symmetric positive definite.
     rule : {"bayes", "paper"}
         Update rule of :meth:`update` (see the module docstring).
@@ -76,21 +75,22 @@ class MixtureBelief:
     prior_weights : array_like, shape (K,), optional
         Weights of the prior belief that :meth:`prior` returns and a degenerate update
         falls back to; default ``weights``.
-    prior_means : array_like, shape (K, 6), optional
+    prior_means : array_like, shape (K, d), optional
         Means of the prior; default ``means``. The paper rule scores observations
         against these.
-    prior_covs : array_like, shape (K, 6, 6), optional
+    prior_covs : array_like, shape (K, d, d), optional
         Covariances of the prior; default ``covs``.
-    history_means : array_like, shape (m, 6), optional
+    history_means : array_like, shape (m, d), optional
         Means of the observations integrated so far, oldest first; default none.
-    history_covs : array_like, shape (m, 6, 6), optional
+    history_covs : array_like, shape (m, d, d), optional
         Their covariances; default none.
 
     Raises
     ------
     InvalidInputError
-        On mismatched shapes, NaN/inf, negative or unnormalized weights, a covariance that
-        is not symmetric positive definite.
+        On mismatched shapes (the prior and the history must share the means' d), NaN/inf,
+        negative or unnormalized weights, a covariance that is not symmetric positive
+        definite.
     UnknownNameError
         On an unknown ``rule``.
     ParameterRangeError
@@ -130,7 +130,7 @@ class MixtureBelief:
         if not (np.isfinite(decay) and 0.0 < decay <= 1.0):
             raise ParameterRangeError("decay", self.decay, 0.0, 1.0, "MixtureBelief")
         weights, means, covs = self._check_components(self.weights, self.means, self.covs, "")
-        k = weights.shape[0]
+        k, d = means.shape
         if self.prior_weights is None and self.prior_means is None and self.prior_covs is None:
             pw, pm, pc = weights, means, covs  # shared, so the paper rule reuses the factors
         else:
@@ -139,28 +139,28 @@ class MixtureBelief:
                 means if self.prior_means is None else self.prior_means,
                 covs if self.prior_covs is None else self.prior_covs,
                 "prior_",
+                dim=d,
             )
         if pw.shape[0] != k:
             raise InvalidInputError(
                 f"the prior must have the belief's K = {k} components; got {pw.shape[0]}"
             )
-        hm = np.zeros((0, N_PROPERTIES)) if self.history_means is None else self.history_means
+        hm = np.zeros((0, d)) if self.history_means is None else self.history_means
         hm = np.array(hm, dtype=float)
-        if hm.ndim != 2 or hm.shape[1] != N_PROPERTIES:
+        if hm.ndim != 2 or hm.shape[1] != d:
             raise InvalidInputError(
-                f"history_means must have shape (m, {N_PROPERTIES}); got shape {hm.shape}"
+                f"history_means must have shape (m, {d}) like the means; got shape {hm.shape}"
             )
         m = hm.shape[0]
         if self.history_covs is None:
             if m:
                 raise InvalidInputError("history_covs is required when history_means is given")
-            hc = np.zeros((0, N_PROPERTIES, N_PROPERTIES))
+            hc = np.zeros((0, d, d))
         else:
             hc = np.array(self.history_covs, dtype=float)
-        if hc.shape != (m, N_PROPERTIES, N_PROPERTIES):
+        if hc.shape != (m, d, d):
             raise InvalidInputError(
-                f"history_covs must have shape ({m}, {N_PROPERTIES}, {N_PROPERTIES}); "
-                f"got shape {hc.shape}"
+                f"history_covs must have shape ({m}, {d}, {d}); got shape {hc.shape}"
             )
         if not (np.all(np.isfinite(hm)) and np.all(np.isfinite(hc))):
             raise InvalidInputError("history_means and history_covs must be finite")
@@ -178,7 +178,9 @@ class MixtureBelief:
         )
 
     @staticmethod
-    def _check_components(weights, means, covs, prefix: str):
+    def _check_components(weights, means, covs, prefix: str, dim: int | None = None):
+        """Validated (weights (K,), means (K, d), covs (K, d, d)); d from the means, and it
+        must equal ``dim`` where one is given (the prior's d is the belief's)."""
         w = np.array(weights, dtype=float)
         if w.ndim != 1 or w.shape[0] < 1:
             raise InvalidInputError(
@@ -187,21 +189,26 @@ class MixtureBelief:
         try:
             mu = np.array(means, dtype=float)
         except (TypeError, ValueError):
-            raise InvalidInputError(f"{prefix}means must be a numeric (K, 6) array") from None
-        if mu.ndim != 2 or mu.shape[1] != N_PROPERTIES:
+            raise InvalidInputError(f"{prefix}means must be a numeric (K, d) array") from None
+        if mu.ndim != 2 or mu.shape[1] < 1:
             raise InvalidInputError(
-                f"{prefix}means must have shape (K, {N_PROPERTIES}); got shape {mu.shape}"
+                f"{prefix}means must have shape (K, d) with d >= 1; got shape {mu.shape}"
             )
-        k = mu.shape[0]  # the components are the means; weights and covs must match them
+        if dim is not None and mu.shape[1] != dim:
+            raise InvalidInputError(
+                f"{prefix}means have d = {mu.shape[1]} properties but the belief's means have "
+                f"d = {dim}; expected shape (K, {dim})"
+            )
+        # the components are the means; weights and covs must match them
+        k, d = mu.shape
         if w.shape[0] != k:
             raise InvalidInputError(
                 f"{prefix}weights must have one entry per component ({k}); got {w.shape[0]}"
             )
         cov = np.array(covs, dtype=float)
-        if cov.shape != (k, N_PROPERTIES, N_PROPERTIES):
+        if cov.shape != (k, d, d):
             raise InvalidInputError(
-                f"{prefix}covs must have shape ({k}, {N_PROPERTIES}, {N_PROPERTIES}); "
-                f"got shape {cov.shape}"
+                f"{prefix}covs must have shape ({k}, {d}, {d}); got shape {cov.shape}"
             )
         for name, arr in (("weights", w), ("means", mu), ("covs", cov)):
             if not np.all(np.isfinite(arr)):
@@ -220,7 +227,7 @@ class MixtureBelief:
             if isinstance(value, np.ndarray):
                 value = _readonly(value)
             object.__setattr__(self, name, value)
-        chol = np.linalg.cholesky(self.covs)  # (K, 6, 6) lower
+        chol = np.linalg.cholesky(self.covs)  # (K, d, d) lower
         object.__setattr__(self, "_chol", _readonly(chol))
         object.__setattr__(self, "_chol_inv", _readonly(np.linalg.inv(chol)))
         logdet = 2.0 * np.log(np.diagonal(chol, axis1=1, axis2=2)).sum(axis=1)
@@ -279,6 +286,11 @@ class MixtureBelief:
         return int(self.weights.shape[0])
 
     @property
+    def dim(self) -> int:
+        """Number of properties d the belief is over (from its means)."""
+        return int(self.means.shape[1])
+
+    @property
     def n_observations(self) -> int:
         """Number of observations integrated since the prior."""
         return int(self.history_means.shape[0])
@@ -299,8 +311,8 @@ class MixtureBelief:
             prior_weights=self.prior_weights,
             prior_means=self.prior_means,
             prior_covs=self.prior_covs,
-            history_means=np.zeros((0, N_PROPERTIES)),
-            history_covs=np.zeros((0, N_PROPERTIES, N_PROPERTIES)),
+            history_means=np.zeros((0, self.dim)),
+            history_covs=np.zeros((0, self.dim, self.dim)),
         )
 
     def __repr__(self) -> str:
@@ -317,8 +329,9 @@ class MixtureBelief:
 
         Parameters
         ----------
-        y : array_like, shape (6,) or (n, 6)
-            Points in property space (finite; values outside [0, 1] are allowed).
+        y : array_like, shape (d,) or (n, d)
+            Points in property space (finite; values outside the property ranges are
+            allowed). A (d,) array is one point, also for d = 1.
 
         Returns
         -------
@@ -326,7 +339,7 @@ class MixtureBelief:
             ``log N(y_i; mu_k, Sigma_k)``; ``n = 1`` for a single point. May hold ``-inf``
             for points so far away that the squared Mahalanobis distance overflows.
         """
-        y = self._check_points(y)
+        y = self._check_points(y, self.dim)
         return self._component_loglik(y, self.means, self._chol_inv, self._logdet)
 
     def log_pdf(self, y) -> np.ndarray:
@@ -334,7 +347,7 @@ class MixtureBelief:
 
         Parameters
         ----------
-        y : array_like, shape (6,) or (n, 6)
+        y : array_like, shape (d,) or (n, d)
 
         Returns
         -------
@@ -345,17 +358,17 @@ class MixtureBelief:
             return logsumexp(ll + np.log(self.weights), axis=1)
 
     @staticmethod
-    def _check_points(y) -> np.ndarray:
+    def _check_points(y, dim: int) -> np.ndarray:
         try:
             arr = np.array(y, dtype=float)
         except (TypeError, ValueError):
             raise InvalidInputError("y must be a numeric array") from None
         if arr.ndim == 1:
             arr = arr[None]
-        if arr.ndim != 2 or arr.shape[1] != N_PROPERTIES:
+        if arr.ndim != 2 or arr.shape[1] != dim:
             raise InvalidInputError(
-                f"y must have shape ({N_PROPERTIES},) or (n, {N_PROPERTIES}); "
-                f"got shape {np.shape(y)}"
+                f"y must have shape ({dim},) or (n, {dim}) for a belief over d = {dim} "
+                f"properties; got shape {np.shape(y)}"
             )
         if not np.all(np.isfinite(arr)):
             raise InvalidInputError("y contains NaN or inf")
@@ -363,14 +376,14 @@ class MixtureBelief:
 
     @staticmethod
     def _component_loglik(y, means, chol_inv, logdet) -> np.ndarray:
-        """log N(y_n; means_k, L_k L_k^T) for y (n, 6), via L^-1 (K, 6, 6); returns (n, K)."""
-        diff = y[:, None, :] - means[None, :, :]  # (n, K, 6)
+        """log N(y_n; means_k, L_k L_k^T) for y (n, d), via L^-1 (K, d, d); returns (n, K)."""
+        diff = y[:, None, :] - means[None, :, :]  # (n, K, d)
         with np.errstate(over="ignore", invalid="ignore"):
             z = np.einsum("kij,nkj->nki", chol_inv, diff)
             maha = np.einsum("nki,nki->nk", z, z)  # overflows to +inf far away
         # an overflowed diff (inf) times a zero of L^-1 gives NaN: it means infinitely far
         maha = np.where(np.isnan(maha), np.inf, maha)
-        return -0.5 * (N_PROPERTIES * _LOG_2PI + logdet[None, :] + maha)
+        return -0.5 * (y.shape[1] * _LOG_2PI + logdet[None, :] + maha)
 
     # -- moments, sampling, entropy ---------------------------------------------------------
 
@@ -379,7 +392,7 @@ class MixtureBelief:
 
         Returns
         -------
-        numpy.ndarray, shape (6,)
+        numpy.ndarray, shape (d,)
         """
         return self.weights @ self.means
 
@@ -388,7 +401,7 @@ class MixtureBelief:
 
         Returns
         -------
-        numpy.ndarray, shape (6, 6)
+        numpy.ndarray, shape (d, d)
         """
         mu = self.mean()
         d = self.means - mu
@@ -397,7 +410,7 @@ class MixtureBelief:
         out = within + between
         return 0.5 * (out + out.T)
 
-    def sample(self, n: int, rng, clip: bool = False) -> np.ndarray:
+    def sample(self, n: int, rng, clip: bool | PropertySpace = False) -> np.ndarray:
         """Draw property vectors from the belief.
 
         Parameters
@@ -406,18 +419,32 @@ class MixtureBelief:
             Number of samples (>= 0).
         rng : numpy.random.Generator or int
             Random source (an int is a seed for :func:`numpy.random.default_rng`).
-        clip : bool
-            Clip the samples to the property range [0, 1].
+        clip : bool or PropertySpace
+            ``True``: clip the samples to [0, 1] per property (the default space's range);
+            a :class:`~beliefplan.properties.PropertySpace` of the belief's dimension: clip
+            to its bounds (the belief itself does not know its units).
 
         Returns
         -------
-        numpy.ndarray, shape (n, 6)
+        numpy.ndarray, shape (n, d)
+
+        Raises
+        ------
+        InvalidInputError
+            For a bad ``n``, ``rng`` or ``clip`` (a space of another dimension).
         """
         n = _check_count("n", n, 0)
         gen = _as_generator(rng)
+        if isinstance(clip, PropertySpace) and clip.dim != self.dim:
+            raise InvalidInputError(
+                f"clip: the property space has d = {clip.dim} properties {clip.names} but the "
+                f"belief is over d = {self.dim}"
+            )
         idx = gen.choice(self.n_components, size=n, p=self.weights)
-        eps = gen.standard_normal((n, N_PROPERTIES))
+        eps = gen.standard_normal((n, self.dim))
         out = self.means[idx] + np.einsum("nij,nj->ni", self._chol[idx], eps)
+        if isinstance(clip, PropertySpace):
+            return np.clip(out, clip.low, clip.high)
         return np.clip(out, 0.0, 1.0) if clip else out
 
     def entropy(self, n_samples: int = 4096, rng=0, method: str = "mc") -> float:
@@ -445,7 +472,7 @@ class MixtureBelief:
         if method == "upper":
             w = self.weights[self.weights > 0]
             h_w = float(-(w * np.log(w)).sum())
-            h_k = 0.5 * (N_PROPERTIES * (1.0 + _LOG_2PI) + self._logdet)
+            h_k = 0.5 * (self.dim * (1.0 + _LOG_2PI) + self._logdet)
             return h_w + float(self.weights @ h_k)
         if method != "mc":
             raise UnknownNameError("entropy method", method, ("mc", "upper"))
@@ -463,8 +490,9 @@ class MixtureBelief:
 
         Parameters
         ----------
-        obs : Observation or object with ``.mean`` (6,) and ``.cov`` (6, 6)
-            A property estimate and its error covariance (symmetric positive definite).
+        obs : Observation or object with ``.mean`` (d,) and ``.cov`` (d, d)
+            A property estimate and its error covariance (symmetric positive definite), of
+            the belief's dimension d.
 
         Returns
         -------
@@ -476,7 +504,8 @@ class MixtureBelief:
         Raises
         ------
         InvalidInputError
-            On a malformed observation (wrong shape, NaN/inf, cov not SPD).
+            On a malformed observation (wrong shape, NaN/inf, cov not SPD); for an
+            observation of another dimension than the belief's, naming both.
 
         Notes
         -----
@@ -503,7 +532,7 @@ class MixtureBelief:
         observation covariance does not enter this rule (it is stored in the history only).
         With ``lambda = 1`` it is Bayes' rule for a mixture with fixed components.
         """
-        y, r = _check_observation(obs)
+        y, r = _check_observation(obs, self.dim)
         hist_m = np.concatenate([self.history_means, y[None]])
         hist_c = np.concatenate([self.history_covs, r[None]])
         if self.rule == "bayes":
@@ -555,7 +584,7 @@ class MixtureBelief:
         return w / w.sum()
 
     def _bayes(self, y: np.ndarray, r: np.ndarray):
-        s = self.covs + r[None]  # (K, 6, 6) innovation covariances
+        s = self.covs + r[None]  # (K, d, d) innovation covariances
         chol_s = np.linalg.cholesky(s)  # SPD: sum of two SPD matrices
         logdet_s = 2.0 * np.log(np.diagonal(chol_s, axis1=1, axis2=2)).sum(axis=1)
         ll = self._component_loglik(y[None], self.means, np.linalg.inv(chol_s), logdet_s)[0]
@@ -566,9 +595,10 @@ class MixtureBelief:
         # one Kalman measurement update per component (K is small: tens of categories)
         means = np.empty_like(self.means)
         covs = np.empty_like(self.covs)
+        eye = np.eye(self.dim)  # H = I: the estimate measures the properties themselves
         with np.errstate(all="ignore"):
             for k in range(self.n_components):
-                means[k], covs[k] = kalman_update(self.means[k], self.covs[k], y, r, _EYE)
+                means[k], covs[k] = kalman_update(self.means[k], self.covs[k], y, r, eye)
         covs = 0.5 * (covs + np.swapaxes(covs, 1, 2))
         if not (np.all(np.isfinite(means)) and np.all(np.isfinite(covs))):
             return None
@@ -590,7 +620,7 @@ class MixtureBelief:
         return w, self.prior_means, self.prior_covs
 
     def _prior_factors(self) -> tuple[np.ndarray, np.ndarray]:
-        """Inverse Cholesky factors (K, 6, 6) and log-determinants (K,) of the prior."""
+        """Inverse Cholesky factors (K, d, d) and log-determinants (K,) of the prior."""
         if self.prior_covs is self.covs:
             return self._chol_inv, self._logdet
         chol = np.linalg.cholesky(self.prior_covs)

@@ -14,7 +14,7 @@ entry is one of
 
 - an action name (``str``), for a step without an observation (a task action, or an info
   action whose observation the caller does not pass on);
-- an observation (an object with ``.action``, ``.mean`` (6,) and ``.cov`` (6, 6), such as
+- an observation (an object with ``.action``, ``.mean`` (d,) and ``.cov`` (d, d), such as
   :class:`beliefplan.perception.Observation`), for an info action and what it perceived;
 - a pair ``(action, observation_or_None)``.
 
@@ -22,6 +22,13 @@ entry is one of
 None)`` pairs. Planners whose decision rests on the belief alone (greedy, random) only count
 actions; SVR-NN reads the newest observation. Action names in the history are not checked
 against the table (a runner may record actions the table does not know).
+
+Dimension
+---------
+Planners work in any property space of dimension d >= 1. The belief's samples carry d (a
+:class:`~beliefplan.belief.MixtureBelief` takes it from its means) and must match the
+reward table's (its prototypes (K, d), its ``properties`` space where it has one); a
+mismatch is an :class:`~beliefplan.errors.InvalidInputError` naming both dimensions.
 """
 
 from __future__ import annotations
@@ -35,7 +42,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.properties import N_PROPERTIES
+from beliefplan.properties import PropertySpace
 
 if TYPE_CHECKING:  # the planning layer never imports beliefplan.rewards at run time
     from beliefplan.rewards import RewardTable
@@ -114,7 +121,8 @@ def normalize_history(history: Iterable) -> tuple[HistoryEntry, ...]:
     ------
     InvalidInputError
         For an entry of another type, an empty action name, or an observation whose mean
-        is not a finite vector of shape (6,).
+        is not a finite vector of shape (d,), d >= 1 (its d is checked against the table
+        by the planners that read it).
     """
     if isinstance(history, str | bytes) or _is_observation(history):
         raise InvalidInputError(
@@ -151,10 +159,10 @@ def normalize_history(history: Iterable) -> tuple[HistoryEntry, ...]:
             )
         if obs is not None:
             mean = np.asarray(obs.mean, dtype=float)
-            if mean.shape != (N_PROPERTIES,) or not np.all(np.isfinite(mean)):
+            if mean.ndim != 1 or mean.shape[0] < 1 or not np.all(np.isfinite(mean)):
                 raise InvalidInputError(
                     f"history[{i}]: the observation's mean must be a finite array of shape "
-                    f"({N_PROPERTIES},); got shape {mean.shape}"
+                    f"(d,) with d >= 1; got shape {mean.shape}"
                 )
         out.append((action, obs))
     return tuple(out)
@@ -166,21 +174,48 @@ def _check_samples(name: str, n) -> int:
     return int(n)
 
 
-def _draw(belief, n: int, rng: np.random.Generator, clip: bool = False) -> np.ndarray:
-    """``n`` property samples (n, 6) from ``belief``, checked."""
+def _table_space(table) -> PropertySpace | None:
+    """The property space of ``table`` (its ``properties``), or None when it has none."""
+    space = getattr(table, "properties", None)
+    return space if isinstance(space, PropertySpace) else None
+
+
+def _table_dim(table) -> int | None:
+    """The dimension d of ``table``'s prototypes (K, d), or None when they are malformed."""
+    protos = np.asarray(table.prototypes)
+    return int(protos.shape[1]) if protos.ndim == 2 else None
+
+
+def _draw(belief, n: int, rng: np.random.Generator, clip: bool = False,
+          table=None) -> np.ndarray:
+    """``n`` property samples (n, d) from ``belief``, checked against ``table``'s d.
+
+    ``clip`` clips to [0, 1] (through ``belief.sample(..., clip=True)``, as always for the
+    default space), or to the bounds of ``table``'s own property space where it has one.
+    """
     sample = getattr(belief, "sample", None)
     if not callable(sample):
         raise InvalidInputError(
             "belief must be a MixtureBelief (or have sample(n, rng)); "
             f"got {type(belief).__name__}"
         )
-    y = sample(n, rng, clip=True) if clip else sample(n, rng)
+    space = None if table is None else _table_space(table)
+    own_bounds = clip and space is not None and not space.is_default
+    # a space of its own: clip here to its bounds (a belief does not know its units)
+    y = sample(n, rng, clip=True) if clip and not own_bounds else sample(n, rng)
     y = np.asarray(y, dtype=float)
-    if y.shape != (n, N_PROPERTIES):
+    if y.ndim != 2 or y.shape[0] != n or y.shape[1] < 1:
         raise InvalidInputError(
-            f"belief.sample({n}, rng) must return shape ({n}, {N_PROPERTIES}); got {y.shape}"
+            f"belief.sample({n}, rng) must return shape ({n}, d); got {y.shape}"
         )
-    return y
+    dim = None if table is None else _table_dim(table)
+    if dim is not None and y.shape[1] != dim:
+        names = "" if space is None else f" {space.names}"
+        raise InvalidInputError(
+            f"the belief is over d = {y.shape[1]} properties but the reward table is over "
+            f"d = {dim}{names}; belief.sample({n}, rng) returned shape {y.shape}"
+        )
+    return np.clip(y, space.low, space.high) if own_bounds else y
 
 
 def expected_rewards(table: RewardTable, samples: np.ndarray) -> np.ndarray:
@@ -190,8 +225,8 @@ def expected_rewards(table: RewardTable, samples: np.ndarray) -> np.ndarray:
     ----------
     table : RewardTable
         The reward table (A actions).
-    samples : numpy.ndarray, shape (M, 6)
-        Property vectors drawn from a belief (M >= 1).
+    samples : numpy.ndarray, shape (M, d)
+        Property vectors drawn from a belief (M >= 1), in the table's space.
 
     Returns
     -------
@@ -346,7 +381,7 @@ class Planner(ABC):
             n_samples = getattr(self, "n_samples", DEFAULT_SAMPLES)
         n = _check_samples("n_samples", n_samples)
         values = expected_rewards(self.table, _draw(belief, n, rng,
-                                                    getattr(self, "clip", False)))
+                                                    getattr(self, "clip", False), self.table))
         return {self.table.actions[j]: float(values[j]) for j in idx}
 
     # -- scikit-learn-style introspection -------------------------------------------------

@@ -48,7 +48,8 @@ class GreedyPlanner(Planner):
         :data:`beliefplan.experiment.runner.DEFAULT_PLANNER_OPTIONS`). ``None``: without
         limit, so the planner may repeat the most rewarding info action.
     clip : bool
-        Clip the belief samples to the property range [0, 1] before interpolating
+        Clip the belief samples to the property range ([0, 1], or the bounds of the table's
+        own property space) before interpolating
         (default False: the interpolation is defined everywhere, and clipping would pile
         the Gaussian tails onto the faces of the cube).
     max_steps : int or None
@@ -144,7 +145,8 @@ class GreedyPlanner(Planner):
         """
         idx = self.candidates(subgoal, history)
         check_generator(rng)
-        values = expected_rewards(self.table, _draw(belief, self.n_samples, rng, self.clip))
+        values = expected_rewards(self.table, _draw(belief, self.n_samples, rng, self.clip,
+                                                    self.table))
         if not np.all(np.isfinite(values[idx])):  # argmax would silently take a NaN
             raise InvalidInputError(
                 "expected rewards are not finite; the belief's samples or the table are broken")

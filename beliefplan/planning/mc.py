@@ -24,6 +24,8 @@ from beliefplan.planning.base import (
     Planner,
     _check_samples,
     _draw,
+    _table_dim,
+    _table_space,
     check_generator,
     normalize_history,
 )
@@ -34,11 +36,11 @@ from beliefplan.planning.lookahead import (
     decide,
     q_values,
 )
-from beliefplan.properties import N_PROPERTIES
 
 __all__ = ["FoodProblem", "MCPlanner"]
 
-#: Perceiver error assumed when no observation model is given (std 0.1 per property).
+#: Perceiver error assumed when no observation model is given: std 0.1 per property (of its
+#: range, for a table with a property space of its own).
 DEFAULT_OBS_STD = 0.1
 
 #: Most particle weights :meth:`FoodProblem.root_q` holds at once (8 bytes each); larger
@@ -57,8 +59,9 @@ class FoodProblem(BeliefProblem):
     table : RewardTable
     rows : numpy.ndarray of int, shape (A,)
         Table rows of the allowed actions.
-    particles : numpy.ndarray, shape (M, 6)
-    obs_covs : dict of str to numpy.ndarray, shape (6, 6)
+    particles : numpy.ndarray, shape (M, d)
+        In the table's property space; d is taken from them.
+    obs_covs : dict of str to numpy.ndarray, shape (d, d)
         Observation covariance per information action.
     info_rewards : {"cost", "table"}
         ``"cost"``: a probe earns only the negative part of its table reward minus
@@ -96,7 +99,7 @@ class FoodProblem(BeliefProblem):
             cov = obs_covs[self.actions[a]]
             self._chol[a] = np.linalg.cholesky(cov)
             self._prec[a] = np.linalg.inv(cov)
-            pp = particles @ self._prec[a]  # (M, 6): P p_m, and p_m' P p_m below
+            pp = particles @ self._prec[a]  # (M, d): P p_m, and p_m' P p_m below
             self._quad[a] = (pp, np.einsum("mi,mi->m", pp, particles))
         start = used or Counter()
         self.root_uses = tuple(int(start.get(a, 0)) for a in self.actions)
@@ -123,9 +126,10 @@ class FoodProblem(BeliefProblem):
         for a whole level at once)."""
         w, uses = belief
         idx = rng.choice(len(w), size=n, p=w)
-        z = rng.standard_normal((n, N_PROPERTIES))
-        obs = self.particles[idx] + z @ self._chol[action].T  # (n, 6)
-        d = obs[:, None, :] - self.particles[None, :, :]  # (n, M, 6)
+        # d from the particles: the same draws as ever for the default six properties
+        z = rng.standard_normal((n, self.particles.shape[1]))
+        obs = self.particles[idx] + z @ self._chol[action].T  # (n, d)
+        d = obs[:, None, :] - self.particles[None, :, :]  # (n, M, d)
         maha = np.einsum("nmi,ij,nmj->nm", d, self._prec[action], d)
         with np.errstate(divide="ignore"):
             logw = np.log(w)[None, :] - 0.5 * maha
@@ -146,7 +150,7 @@ class FoodProblem(BeliefProblem):
         u : numpy.ndarray, shape (E, n)
             Uniforms that pick the true particle of each estimate (by inverse CDF, as
             ``Generator.choice(M, p=w)`` does with the same draws).
-        z : numpy.ndarray, shape (E, n, 6)
+        z : numpy.ndarray, shape (E, n, d)
             Standard normals of the perceiver's error.
 
         Returns
@@ -158,9 +162,10 @@ class FoodProblem(BeliefProblem):
         cdf /= cdf[:, -1:]
         # searchsorted(cdf, u, side="right") row by row: the number of cdf entries <= u
         idx = (cdf[:, None, :] <= u[:, :, None]).sum(axis=2)
-        obs = (self.particles[idx] + z @ self._chol[action].T).reshape(-1, N_PROPERTIES)
-        # (o - p)' P (o - p) expanded: one (E n, 6) x (6, M) product instead of an
-        # (E, n, M, 6) difference; the same to rounding (terms of at most a few hundred)
+        obs = (self.particles[idx] + z @ self._chol[action].T).reshape(
+            -1, self.particles.shape[1])
+        # (o - p)' P (o - p) expanded: one (E n, d) x (d, M) product instead of an
+        # (E, n, M, d) difference; the same to rounding (terms of at most a few hundred)
         pp, pq = self._quad[action]
         maha = (np.einsum("ki,ki->k", obs @ self._prec[action], obs)[:, None]
                 - 2.0 * (obs @ pp.T) + pq[None, :]).reshape(idx.shape + (-1,))
@@ -190,13 +195,14 @@ class FoodProblem(BeliefProblem):
         # expansions[L]: (parent index at L, action, first child index at L + 1, u, z)
         expansions = [[] for _ in range(depth)]
         counts = [1] + [0] * depth
+        dim = self.particles.shape[1]
 
         def visit(level, node, uses, left):
             if not left:
                 return
             for a in self._expandable(uses):
                 u = rng.random(n)
-                z = rng.standard_normal((n, N_PROPERTIES))
+                z = rng.standard_normal((n, dim))
                 first = counts[level + 1]
                 counts[level + 1] += n
                 expansions[level].append((node, a, first, u, z))
@@ -268,10 +274,11 @@ class MCPlanner(Planner):
         Particles M drawn from the belief per decision.
     n_obs : int
         Simulated observations per probe and lookahead node.
-    obs_covs : mapping of str to array_like, shape (6, 6), optional
+    obs_covs : mapping of str to array_like, shape (d, d), optional
         The perceiver's error covariance per information action (e.g. an
-        :class:`~beliefplan.perception.SVRPerceiver`'s ``cov_``); default an isotropic
-        standard deviation of :data:`DEFAULT_OBS_STD`.
+        :class:`~beliefplan.perception.SVRPerceiver`'s ``cov_``), d the table's dimension;
+        default an isotropic standard deviation of :data:`DEFAULT_OBS_STD` (times each
+        property's range for a table with a property space of its own).
     info_rewards : {"cost", "table"}
         How a probe's immediate reward is read from the table (see :class:`FoodProblem`).
     info_cost : float
@@ -315,14 +322,15 @@ class MCPlanner(Planner):
         self.discount = _check_real("discount", discount, 0.0, 1.0, low_open=True)
         self.max_info_uses = _check_optional_int("max_info_uses", max_info_uses, 0)
         self.max_steps, self.no_act_value = check_horizon(max_steps, no_act_value)
-        self.obs_covs = _check_covs(obs_covs, [table.actions[j] for j in self.info_indices()])
+        self.obs_covs = _check_covs(obs_covs, [table.actions[j] for j in self.info_indices()],
+                                    table)
 
     def problem(self, belief, subgoal: str, rng: np.random.Generator,
                 history: Sequence = ()) -> FoodProblem:
         """The lookahead problem of one decision (particles drawn with ``rng``)."""
         rows = self.allowed_indices(subgoal)
         used = Counter(action for action, _ in normalize_history(history))
-        particles = _draw(belief, self.n_samples, rng)
+        particles = _draw(belief, self.n_samples, rng, table=self.table)
         return FoodProblem(self.table, rows, particles, self.obs_covs, self.info_rewards,
                            self.info_cost, self.discount, self.max_info_uses, used,
                            self.no_act_value)
@@ -393,11 +401,19 @@ def _check_real(name, value, low, high, low_open=False) -> float:
     return v
 
 
-def _check_covs(obs_covs, info_actions) -> dict:
+def _check_covs(obs_covs, info_actions, table) -> dict:
+    """Observation covariances (d, d) per info action, d the table's dimension."""
+    dim = _table_dim(table)
+    if dim is None:
+        raise InvalidInputError("table.prototypes must have shape (K, d)")
     if obs_covs is None:
-        return {a: np.eye(N_PROPERTIES) * DEFAULT_OBS_STD**2 for a in info_actions}
+        space = _table_space(table)
+        if space is None or space.is_default:
+            return {a: np.eye(dim) * DEFAULT_OBS_STD**2 for a in info_actions}
+        # the default error is a share of each property's range, whatever its units
+        return {a: np.diag((DEFAULT_OBS_STD * space.span) ** 2) for a in info_actions}
     if not isinstance(obs_covs, Mapping):
-        raise InvalidInputError(f"obs_covs must map info actions to 6x6 covariances; "
+        raise InvalidInputError(f"obs_covs must map info actions to {dim}x{dim} covariances; "
                                 f"got {type(obs_covs).__name__}")
     out = {}
     for a in info_actions:
@@ -408,9 +424,9 @@ def _check_covs(obs_covs, info_actions) -> dict:
             c = np.asarray(obs_covs[a], dtype=float)
         except (TypeError, ValueError):
             raise InvalidInputError(f"obs_covs[{a!r}] is not numeric") from None
-        if c.shape != (N_PROPERTIES, N_PROPERTIES) or not np.all(np.isfinite(c)):
-            raise InvalidInputError(f"obs_covs[{a!r}] must be a finite 6x6 matrix; "
-                                    f"got shape {c.shape}")
+        if c.shape != (dim, dim) or not np.all(np.isfinite(c)):
+            raise InvalidInputError(f"obs_covs[{a!r}] must be a finite {dim}x{dim} matrix for "
+                                    f"a table over d = {dim} properties; got shape {c.shape}")
         c = 0.5 * (c + c.T)
         try:
             np.linalg.cholesky(c)

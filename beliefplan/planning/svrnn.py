@@ -15,7 +15,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from beliefplan.errors import InvalidInputError, ParameterRangeError
-from beliefplan.planning.base import Planner, check_generator, normalize_history
+from beliefplan.planning.base import (
+    Planner,
+    _table_space,
+    check_generator,
+    normalize_history,
+)
 
 __all__ = ["SVRNNPlanner"]
 
@@ -26,12 +31,14 @@ class SVRNNPlanner(Planner):
     Parameters
     ----------
     table : RewardTable
-        Its category prototypes (K, 6) are the categories; its rewards (A, K) give each
+        Its category prototypes (K, d) are the categories; its rewards (A, K) give each
         category's best task action.
     threshold_factor : float
         An estimate is trusted when its Euclidean distance to the nearest prototype is at
         most ``threshold_factor`` times the mean pairwise distance between prototypes
-        (> 0; the paper's 0.5).
+        (> 0; the paper's 0.5). Distances are measured in the normalized coordinates of the
+        table's property space (``(y - low) / (high - low)``, the values themselves in the
+        default space), so that units do not distort them.
     prefer_new_info : bool
         When an info action is needed, draw it uniformly among the info actions not yet
         performed on this object (the paper's "a new information gathering action"), or
@@ -73,6 +80,11 @@ class SVRNNPlanner(Planner):
                                     f"got {prefer_new_info!r}")
         self.prefer_new_info = bool(prefer_new_info)
         protos = np.asarray(table.prototypes, dtype=float)
+        self._space = _table_space(table)
+        if self._space is not None and self._space.is_default:
+            self._space = None  # the default space's normalized coordinates are the values
+        if self._space is not None:
+            protos = self._space.normalize(protos)
         self._prototypes = protos
         k = protos.shape[0]
         if k > 1:
@@ -85,18 +97,32 @@ class SVRNNPlanner(Planner):
 
     @staticmethod
     def latest_estimate(history: Sequence) -> np.ndarray | None:
-        """The mean (6,) of the newest observation in ``history``, or None when there is none."""
+        """The mean (d,) of the newest observation in ``history``, or None when there is none."""
         for _, obs in reversed(normalize_history(history)):
             if obs is not None:
                 return np.asarray(obs.mean, dtype=float)
         return None
 
     def nearest_category(self, estimate) -> tuple[int, float]:
-        """Column of the nearest prototype to ``estimate`` (6,) and its Euclidean distance.
+        """Column of the nearest prototype to ``estimate`` (d,) and its Euclidean distance
+        (in normalized coordinates for a table with a property space of its own).
 
         Ties go to the category that comes first in the table.
+
+        Raises
+        ------
+        InvalidInputError
+            For an estimate of another dimension than the table's, naming both.
         """
-        d = np.linalg.norm(self._prototypes - np.asarray(estimate, dtype=float)[None], axis=1)
+        y = np.asarray(estimate, dtype=float)
+        dim = self._prototypes.shape[1]
+        if y.shape != (dim,):
+            raise InvalidInputError(
+                f"the estimate has shape {y.shape} but the reward table's prototypes are over "
+                f"d = {dim} properties; expected shape ({dim},)")
+        if self._space is not None:
+            y = self._space.normalize(y)
+        d = np.linalg.norm(self._prototypes - y[None], axis=1)
         k = int(np.argmin(d))
         return k, float(d[k])
 

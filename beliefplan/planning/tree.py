@@ -114,7 +114,7 @@ class TreePlanner(Planner):
         Simulated estimates per particle and probe (drawn once per decision).
     exploration : float
         UCB1 constant (of the order of the spread of the table's rewards).
-    obs_covs : mapping of str to array_like, shape (6, 6), optional
+    obs_covs : mapping of str to array_like, shape (d, d), optional
         The perceiver's error covariance per information action (as for ``mc``; the
         runner passes the perceiver's ``cov_``); default isotropic, standard deviation
         :data:`~beliefplan.planning.mc.DEFAULT_OBS_STD`.
@@ -151,7 +151,7 @@ class TreePlanner(Planner):
         self.max_info_uses = _check_optional_int("max_info_uses", max_info_uses, 0)
         self.max_steps, self.no_act_value = check_horizon(max_steps, no_act_value)
         info = [table.actions[j] for j in self.info_indices()]
-        self.obs_covs = _check_covs(obs_covs, info)
+        self.obs_covs = _check_covs(obs_covs, info, table)
         self._protos = np.asarray(table.prototypes, dtype=float)
 
     def _observe(self, problem: FoodProblem, a: int, rng) -> np.ndarray:
@@ -159,8 +159,8 @@ class TreePlanner(Planner):
         nearest to each estimate simulated with the lookahead's own error model."""
         particles = problem.particles
         z = rng.standard_normal((len(particles), self.n_obs, particles.shape[1]))
-        est = particles[:, None, :] + z @ problem._chol[a].T  # (M, n_obs, 6)
-        d = est[:, :, None, :] - self._protos[None, None, :, :]  # (M, n_obs, K, 6)
+        est = particles[:, None, :] + z @ problem._chol[a].T  # (M, n_obs, d)
+        d = est[:, :, None, :] - self._protos[None, None, :, :]  # (M, n_obs, K, d)
         maha = np.einsum("mokd,de,moke->mok", d, problem._prec[a], d)
         return np.argmin(maha, axis=2)
 
@@ -186,7 +186,7 @@ class TreePlanner(Planner):
         left = None if self.max_steps is None else self.max_steps - len(hist)
         if left is not None and left <= 1:  # no step left to act after a probe
             rows = [j for j in rows if self.table.kinds[j] == "task"]
-        particles = _draw(belief, self.n_samples, rng)
+        particles = _draw(belief, self.n_samples, rng, table=self.table)
         # the lookahead's problem holds the rewards (probes: their cost) and error model
         problem = FoodProblem(self.table, rows, particles, self.obs_covs, "cost",
                               self.info_cost)

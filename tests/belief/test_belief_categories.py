@@ -112,7 +112,10 @@ def test_higher_concentration_never_fewer_components():
     [
         ({}, "empty"),
         ([np.zeros((3, 6))], "mapping"),
-        ({"a": np.zeros((3, 5))}, r"shape \(n, 6\).*\(3, 5\)"),
+        # any d >= 1 fits, but every action's estimates must share one d
+        ({"a": np.zeros((3, 6)), "b": np.zeros((3, 5))},
+         r"estimates\['b'\] has d = 5.*estimates\['a'\] has d = 6"),
+        ({"a": np.zeros((3, 5, 2))}, r"shape \(n, d\).*\(3, 5, 2\)"),
         ({"a": np.zeros(6)}, "shape"),
         ({"a": np.zeros((1, 6))}, "n >= 2"),
         ({"a": np.array([[np.nan] * 6, [0.0] * 6])}, "NaN"),
