@@ -1,14 +1,19 @@
 """The haptic recording: what one information-gathering probe produced.
 
-Channels follow Table I of Gemici & Saxena, per arm. A channel is named
-``"<arm>.<input>.<component>"``, e.g. ``"right.D1.fz"``; the input code's first letter
-is its set (C configuration, E effort, D dynamics). Any source (the simulated kitchen,
-a real robot, a public data set) can build a :class:`HapticRecording`.
+A channel is named ``"<source>.<sensor>.<component>"``: an arm, gripper or device, then a
+sensor, then one of its components (``"gripper.force.z"``, ``"imu.A1.x"``). Each part is
+letters, digits, ``_`` or ``-``. A sensor named by a Table I input code of Gemici & Saxena
+(``C1`` ... ``D3``, :data:`INPUTS`) keeps that input's meaning and components, e.g.
+``"right.D1.fz"``; its code's first letter is its feature set (C configuration, E effort,
+D dynamics). Any source (the simulated kitchen, a real robot, a public data set) can build a
+:class:`HapticRecording`; :meth:`HapticRecording.from_samples` takes timestamped samples at
+an irregular rate.
 """
 
 from __future__ import annotations
 
 import numbers
+import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -56,25 +61,41 @@ def arm_channels(arm: str) -> tuple[str, ...]:
     return tuple(f"{arm}.{code}.{comp}" for code, comps in INPUTS.items() for comp in comps)
 
 
-def channel_set(name: str) -> str:
-    """The input set ("C", "E" or "D") of a channel name.
+def channel_set(name: str) -> str | None:
+    """The Table I input set ("C", "E" or "D") of a channel name.
+
+    Returns
+    -------
+    str or None
+        None for a sensor that is not a Table I input (it belongs to no Table I set).
 
     Raises
     ------
     RecordingError
-        If the name does not follow ``"<arm>.<input>.<component>"``.
+        If the name does not follow ``"<source>.<sensor>.<component>"``.
     """
     _check_name(name, 0)
-    return name.split(".")[1][0]
+    sensor = name.split(".")[1]
+    return sensor[0] if sensor in INPUTS else None
+
+
+#: One part of a channel name: what a file's column header or a Python identifier can hold.
+_PART = re.compile(r"[A-Za-z0-9_\-]+")
 
 
 def _check_name(name: object, index: int) -> None:
     parts = name.split(".") if isinstance(name, str) else []
-    valid = len(parts) == 3 and parts[0] and parts[1] in INPUTS and parts[2] in INPUTS[parts[1]]
-    if not valid:
+    if len(parts) != 3 or not all(_PART.fullmatch(p) for p in parts):
         raise RecordingError(
-            f"channel {index} is named {name!r}; expected '<arm>.<input>.<component>' "
-            f"with input in {sorted(INPUTS)} and its Table I components"
+            f"channel {index} is named {name!r}; expected '<source>.<sensor>.<component>', "
+            f"three non-empty parts of letters, digits, '_' or '-' (e.g. 'gripper.force.z')"
+        )
+    sensor, component = parts[1], parts[2]
+    if sensor in INPUTS and component not in INPUTS[sensor]:
+        # a Table I code keeps its meaning: its components are fixed
+        raise RecordingError(
+            f"channel {index} is named {name!r}: Table I input {sensor!r} has components "
+            f"{', '.join(INPUTS[sensor])}; got {component!r} (name another sensor for other data)"
         )
 
 
@@ -184,6 +205,77 @@ class HapticRecording:
         object.__setattr__(self, "rate", rate)
         object.__setattr__(self, "params", MappingProxyType(dict(self.params)))
         object.__setattr__(self, "meta", MappingProxyType(dict(self.meta)))
+
+    @classmethod
+    def from_samples(cls, t, data, channels: Sequence[str], action: str, params=None,
+                     meta=None, rate: float | None = None) -> HapticRecording:
+        """A recording from timestamped samples, resampled to a uniform rate.
+
+        Real sensors rarely deliver samples at exactly their nominal rate; the spectral
+        features assume uniform spacing, so the samples are linearly interpolated onto a
+        uniform grid from the first to the last timestamp.
+
+        Parameters
+        ----------
+        t : array_like, shape (T,)
+            Timestamps in seconds, strictly increasing, finite.
+        data : array_like, shape (T, C)
+            One row per timestamp, one column per channel.
+        channels : sequence of str, length C
+        action : str
+        params, meta : mapping, optional
+        rate : float, optional
+            The uniform rate, Hz; default the inverse of the median sample interval.
+
+        Returns
+        -------
+        HapticRecording
+            ``meta`` gains ``"resampled_from"``: ``{"samples": T, "rate_hz": the rate,
+            "largest_gap_s": the largest interval between two timestamps,
+            "median_interval_s": ...}``.
+
+        Raises
+        ------
+        RecordingError
+            On timestamps that are not finite, not one per data row, or not strictly
+            increasing (naming the first sample that repeats or goes back), and on every
+            check of the constructor.
+        """
+        try:
+            ts = np.array(t, dtype=float)
+        except (TypeError, ValueError):
+            raise RecordingError("t must be a numeric array of timestamps in seconds") from None
+        if ts.ndim != 1:
+            raise RecordingError(f"t must be 1-D (T,); got shape {ts.shape}")
+        raw = np.asarray(data)
+        if raw.ndim != 2 or raw.shape[0] != ts.shape[0]:
+            raise RecordingError(f"data must be (T, C) with T = {ts.shape[0]} rows, one per "
+                                 f"timestamp; got shape {raw.shape}")
+        if ts.shape[0] < 2:
+            raise RecordingError(f"a recording needs at least 2 samples; got {ts.shape[0]}")
+        bad = ~np.isfinite(ts)
+        if bad.any():
+            raise RecordingError(f"t has a non-finite timestamp ({ts[bad][0]}) at sample "
+                                 f"{int(np.flatnonzero(bad)[0])}")
+        dt = np.diff(ts)
+        if (dt <= 0).any():
+            i = int(np.flatnonzero(dt <= 0)[0]) + 1
+            what = "repeats" if dt[i - 1] == 0 else "goes back from"
+            raise RecordingError(f"timestamps must be strictly increasing: sample {i} "
+                                 f"(t = {ts[i]:g} s) {what} sample {i - 1} (t = {ts[i - 1]:g} s)")
+        median = float(np.median(dt))
+        rate = _check_rate(1.0 / median if rate is None else rate)
+        n = int(np.floor((ts[-1] - ts[0]) * rate + 1e-9)) + 1
+        grid = ts[0] + np.arange(n) / rate
+        # the constructor checks the values; a complex or non-numeric array fails there
+        values = np.array(raw, dtype=float) if not np.iscomplexobj(raw) else raw
+        resampled = (np.column_stack([np.interp(grid, ts, values[:, c])
+                                      for c in range(values.shape[1])])
+                     if values.dtype.kind == "f" else values)
+        info = {"samples": int(ts.shape[0]), "rate_hz": rate,
+                "largest_gap_s": float(dt.max()), "median_interval_s": median}
+        return cls(resampled, channels, rate, action, {} if params is None else params,
+                   {**({} if meta is None else dict(meta)), "resampled_from": info})
 
     def __reduce__(self):  # read-only mappings do not pickle; rebuild (and revalidate) instead
         return (HapticRecording, (np.array(self.data), self.channels, self.rate, self.action,

@@ -79,7 +79,8 @@ def test_too_few_samples():
 
 
 @pytest.mark.parametrize(
-    "name", ["left.D1", "left.X1.fx", "left.D1.qx", ".D1.fx", "left.D1.fx.extra", 7]
+    "name", ["left.D1", "gripper.force", "left.D1.qx", ".D1.fx", "left.D1.fx.extra", 7,
+             "imu.A 1.x", "imu.A1.*", "imu..x", "imu.A1.x\n"]
 )
 def test_bad_names(name):
     channels = (*CHANNELS[:-1], name)
@@ -165,3 +166,48 @@ def test_huge_sample_names_channel_and_sample():
         HapticRecording(data, CHANNELS, 50.0, "pierce")
     data[3, 5] = MAX_ABS_SAMPLE
     assert HapticRecording(data, CHANNELS, 50.0, "pierce").data[3, 5] == MAX_ABS_SAMPLE
+
+
+# -- foreign sources: any sensor name, timestamped samples --------------------------------
+
+
+def test_foreign_sensor_names_are_accepted_and_belong_to_no_table_i_set():
+    rec = HapticRecording(np.zeros((4, 2)), ("gripper.force.z", "imu.A1.x"), 100.0, "squeeze")
+    assert rec.channels == ("gripper.force.z", "imu.A1.x")
+    assert channel_set("imu.A1.x") is None
+    assert channel_set("right.D1.fz") == "D"
+
+
+def test_from_samples_resamples_an_irregular_clock_onto_a_uniform_grid():
+    rng = np.random.default_rng(3)
+    t = 2.0 + np.cumsum(rng.uniform(0.004, 0.016, 400))  # jittery ~100 Hz clock
+    # a ramp is resampled exactly by linear interpolation
+    data = np.column_stack([3.0 * t, -t + 1.0])
+    rec = HapticRecording.from_samples(t, data, ["gripper.force.z", "gripper.pos.x"], "squeeze",
+                                       meta={"object": 7})
+    dt = np.diff(t)
+    assert rec.rate == pytest.approx(1.0 / np.median(dt))
+    grid = t[0] + np.arange(rec.n_samples) / rec.rate
+    assert grid[-1] <= t[-1] + 1e-9 and grid[-1] + 1 / rec.rate > t[-1]
+    np.testing.assert_allclose(rec.data[:, 0], 3.0 * grid, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(rec.data[:, 1], -grid + 1.0, rtol=0, atol=1e-9)
+    info = rec.meta["resampled_from"]
+    assert info["samples"] == 400 and info["largest_gap_s"] == pytest.approx(dt.max())
+    assert info["rate_hz"] == rec.rate and rec.meta["object"] == 7
+
+
+def test_from_samples_takes_a_rate():
+    t = np.linspace(0.0, 1.0, 11)
+    rec = HapticRecording.from_samples(t, np.ones((11, 1)), ["a.b.c"], "x", rate=50.0)
+    assert rec.rate == 50.0 and rec.n_samples == 51
+
+
+@pytest.mark.parametrize("t, match", [
+    ([0.0, 0.1, 0.1, 0.3], r"sample 2 \(t = 0.1 s\) repeats sample 1"),
+    ([0.0, 0.2, 0.1, 0.3], r"sample 2 \(t = 0.1 s\) goes back from sample 1"),
+    ([0.0, np.nan, 0.2, 0.3], "non-finite timestamp"),
+    ([0.0, 0.1, 0.2], "T = 3 rows"),
+])
+def test_from_samples_refuses_bad_timestamps(t, match):
+    with pytest.raises(RecordingError, match=match):
+        HapticRecording.from_samples(t, np.zeros((4, 1)), ["a.b.c"], "x")

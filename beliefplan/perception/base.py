@@ -10,7 +10,7 @@ import numpy as np
 from sklearn.base import BaseEstimator
 
 from beliefplan.errors import InvalidInputError, NotFittedError
-from beliefplan.properties import N_PROPERTIES, as_property_array
+from beliefplan.properties import N_PROPERTIES, as_property_array, as_space
 from beliefplan.recording import HapticRecording
 
 
@@ -27,9 +27,10 @@ class Observation:
     ----------
     action : str
         The information-gathering action whose recording was perceived.
-    mean : numpy.ndarray, shape (6,)
-        Estimate in property space (finite).
-    cov : numpy.ndarray, shape (6, 6)
+    mean : numpy.ndarray, shape (d,)
+        Estimate in property space (finite); its length d >= 1 is the space's dimension
+        (6 for the default space).
+    cov : numpy.ndarray, shape (d, d)
         Its error covariance, symmetric positive definite.
     latent : numpy.ndarray, optional
         The raw latent code of models that have one (any shape, finite).
@@ -59,16 +60,19 @@ class Observation:
         if not isinstance(self.action, str) or not self.action:
             raise InvalidInputError(f"action must be a non-empty string; got {self.action!r}")
         mean = np.array(self.mean, dtype=float)
-        if mean.shape != (N_PROPERTIES,):
+        # the dimension comes from the estimate: any property space, d >= 1
+        if mean.ndim != 1 or mean.shape[0] < 1:
             raise InvalidInputError(
-                f"mean must have shape ({N_PROPERTIES},); got shape {mean.shape}"
+                f"mean must have shape (d,) with d >= 1 (({N_PROPERTIES},) for the default "
+                f"space); got shape {mean.shape}"
             )
+        d = mean.shape[0]
         if not np.all(np.isfinite(mean)):
             raise InvalidInputError("mean contains NaN or inf")
         cov = np.array(self.cov, dtype=float)
-        if cov.shape != (N_PROPERTIES, N_PROPERTIES):
+        if cov.shape != (d, d):
             raise InvalidInputError(
-                f"cov must have shape ({N_PROPERTIES}, {N_PROPERTIES}); got shape {cov.shape}"
+                f"cov must have shape ({d}, {d}) to match mean ({d},); got shape {cov.shape}"
             )
         if not np.all(np.isfinite(cov)):
             raise InvalidInputError("cov contains NaN or inf")
@@ -119,13 +123,20 @@ def check_is_fitted(obj: object, attrs: Iterable[str] | None = None) -> None:
         )
 
 
-def check_fit_inputs(recordings, y, groups):
+def check_fit_inputs(recordings, y, groups, properties=None):
     """Validate the arguments of :meth:`Perceiver.fit`.
+
+    Parameters
+    ----------
+    recordings, y, groups
+        As :meth:`Perceiver.fit` takes them.
+    properties : PropertySpace, optional
+        The space ``y`` lives in; default the paper's six on [0, 1].
 
     Returns
     -------
     recordings : list of HapticRecording, length n
-    y : numpy.ndarray, shape (n, 6)
+    y : numpy.ndarray, shape (n, d)
     groups : numpy.ndarray, shape (n,)
         ``arange(n)`` when ``groups`` is None (each recording its own group).
     """
@@ -137,10 +148,12 @@ def check_fit_inputs(recordings, y, groups):
             raise InvalidInputError(
                 f"recordings[{i}] is a {type(r).__name__}, not a HapticRecording"
             )
-    y = as_property_array(y)
+    space = as_space(properties)
+    y = as_property_array(y) if space.is_default else space.check(y)
     if y.ndim != 2 or y.shape[0] != len(recs):
+        one = f" or ({len(recs)},)" if space.dim == 1 else ""
         raise InvalidInputError(
-            f"y must have shape ({len(recs)}, {N_PROPERTIES}), one row per recording; "
+            f"y must have shape ({len(recs)}, {space.dim}){one}, one row per recording; "
             f"got shape {y.shape}"
         )
     if groups is None:

@@ -32,7 +32,8 @@ Feature order per input is :data:`FEATURE_NAMES`. Details that the paper leaves 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from fnmatch import fnmatchcase
 from itertools import pairwise
 
 import numpy as np
@@ -189,6 +190,52 @@ def set_mask(channels: Sequence[str], feature_set: str) -> np.ndarray:
     """
     letters = _set_letters(feature_set)
     return np.array([channel_set(c) in letters for c in channels], dtype=bool)
+
+
+def is_pattern_sets(feature_sets: object) -> bool:
+    """Whether ``feature_sets`` maps set names to channel patterns (not actions to sets).
+
+    Such a mapping's values are sequences of pattern strings, e.g. ``{"force":
+    ["gripper.force.*"]}``; an action -> set mapping's values are set names (str).
+    """
+    return (isinstance(feature_sets, Mapping) and len(feature_sets) > 0
+            and all(not isinstance(v, str) and isinstance(v, Sequence)
+                    for v in feature_sets.values()))
+
+
+def channel_mask(channels: Sequence[str], feature_set) -> tuple[str, np.ndarray]:
+    """The channels a feature set selects, and the set's name.
+
+    Parameters
+    ----------
+    channels : sequence of str, length C
+    feature_set : str or (str, sequence of str)
+        A Table I set name (:data:`FEATURE_SETS`), ``"all"`` (every channel), or a named set
+        of :mod:`fnmatch` channel patterns (``("force", ["gripper.force.*"])``).
+
+    Returns
+    -------
+    name : str
+    mask : numpy.ndarray of bool, shape (C,)
+
+    Raises
+    ------
+    InvalidInputError
+        For a pattern set whose patterns are not strings, or empty.
+    UnknownNameError
+        For an unknown set name.
+    """
+    if isinstance(feature_set, str):
+        if feature_set == "all":
+            return "all", np.ones(len(channels), dtype=bool)
+        return feature_set, set_mask(channels, feature_set)
+    name, patterns = feature_set
+    patterns = list(patterns)
+    if not patterns or not all(isinstance(p, str) and p for p in patterns):
+        raise InvalidInputError(f"feature set {name!r} must list channel patterns (non-empty "
+                                f"strings such as 'gripper.force.*'); got {patterns!r}")
+    return name, np.array([any(fnmatchcase(c, p) for p in patterns) for c in channels],
+                          dtype=bool)
 
 
 def feature_matrix(

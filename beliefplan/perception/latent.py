@@ -57,7 +57,7 @@ from beliefplan.perception.uncertainty import (
     fit_distance_scale,
     nearest_distance,
 )
-from beliefplan.properties import N_PROPERTIES
+from beliefplan.properties import PropertySpace, as_space
 from beliefplan.recording import HapticRecording
 
 CHECKPOINT_FORMAT = 2  # 2: spread_mean_ (the covariance widening)
@@ -130,22 +130,27 @@ class LatentPerceiver(Perceiver):
         Where to train: ``"auto"`` (CUDA when torch sees a GPU, else the CPU), ``"cpu"``,
         ``"cuda"`` or ``"cuda:N"``. The fitted model is moved to the CPU, where it observes
         (one probe at a time). The same seed gives bit-identical models on the CPU only.
+    properties : PropertySpace, optional
+        What ``y`` holds; default the paper's six on [0, 1]. The head learns the labels
+        normalized to [0, 1]; observations, ``cov_`` and ``oof_`` are in the space's units
+        (``prototypes_`` and the calibration stay normalized).
     """
 
     sequential = True
     backend = ""
     #: Parameters added since the checkpoint format, with the value a checkpoint that
     #: lacks them was trained with.
-    added_params: ClassVar[dict] = {"uncertainty": "residual"}
+    added_params: ClassVar[dict] = {"uncertainty": "residual", "properties": None}
 
     def __init__(self, length=256, epochs=20, batch_size=32, lr=1e-3, max_len=4,
                  n_samples=64, cv=5, seed=0, progress=False, uncertainty="residual",
-                 device="auto"):
+                 device="auto", properties=None):
         self.length, self.epochs, self.batch_size, self.lr = length, epochs, batch_size, lr
         self.max_len, self.n_samples, self.cv, self.seed = max_len, n_samples, cv, seed
         self.progress = progress
         self.uncertainty = uncertainty
         self.device = device
+        self.properties = properties
 
     # ------------------------------------------------------------------ per backend
     @abstractmethod
@@ -189,6 +194,7 @@ class LatentPerceiver(Perceiver):
             raise InvalidInputError(f"uncertainty must be one of {', '.join(UNCERTAINTIES)}; "
                                     f"got {self.uncertainty!r}")
         resolve_device(self.device, available=False)
+        as_space(self.properties)
 
 
     def fit(self, recordings: Sequence[HapticRecording], y, groups=None,
@@ -200,8 +206,8 @@ class LatentPerceiver(Perceiver):
         ----------
         recordings : sequence of HapticRecording, length n
             From any source; probes of one object share a ``groups`` id.
-        y : array_like, shape (n, 6)
-            Property labels (only the head uses them).
+        y : array_like, shape (n, d), or (n,) for a one-property space
+            Property labels within ``properties``' bounds (only the head uses them).
         groups : array_like, shape (n,), optional
             Object id of each recording; sequences are drawn within an object. Default:
             every recording its own object (no accumulation to learn).
@@ -215,7 +221,9 @@ class LatentPerceiver(Perceiver):
         """
         self._check_params()
         self.__dict__.pop("_token_cache", None)
-        recs, y, groups = check_fit_inputs(recordings, y, groups)
+        space = as_space(self.properties)
+        recs, y_units, groups = check_fit_inputs(recordings, y, groups, space)
+        y = space.normalize(y_units)  # exact for the default space
         if labels is None:
             _, labels = np.unique(np.round(y, 9), axis=0, return_inverse=True)
         else:
@@ -248,6 +256,10 @@ class LatentPerceiver(Perceiver):
         finally:
             self.model_.to("cpu")
         self._fit_head(x, a, y, groups, acts)
+        self.properties_ = space
+        # the planners read these in the space's units
+        self.cov_ = {k: space.denormalize_cov(v) for k, v in self.cov_.items()}
+        self.oof_ = {k: space.denormalize(v) for k, v in self.oof_.items()}
         return self
 
     def _fit_head(self, x, a, y, groups, acts):
@@ -268,7 +280,7 @@ class LatentPerceiver(Perceiver):
         self.head_ = PropertyHead(seed=self.seed).fit(z, target)
         oof = out_of_fold(z, target, grp, self.cv, seed=self.seed)
         resid = oof - target
-        eye = COV_JITTER * np.eye(N_PROPERTIES)
+        eye = COV_JITTER * np.eye(y.shape[1])
         self.eps_ = np.random.default_rng(np.random.SeedSequence([self.seed, 13])) \
             .standard_normal((self.n_samples, z.shape[-1]))
         spread = self._spread_trace(z, z_var)
@@ -283,7 +295,7 @@ class LatentPerceiver(Perceiver):
                 covs.append(r.T @ r / max(len(r), 1) + eye)
                 scales.append(float(spread[k == s].mean()) if len(r) else 0.0)
                 calib.append(fit_distance_scale(r, delta[k == s]) if len(r) >= 2
-                             else (float(np.trace(covs[-1])) / N_PROPERTIES, 0.0))
+                             else (float(np.trace(covs[-1])) / len(eye), 0.0))
             else:
                 covs.append(covs[-1])
                 scales.append(scales[-1])
@@ -301,11 +313,11 @@ class LatentPerceiver(Perceiver):
 
     def _draws(self, mean: np.ndarray, var: np.ndarray) -> np.ndarray:
         """The head at the latent draws ``mean + sqrt(var) * eps_``, clipped to [0, 1]:
-        shape (..., n_samples, 6) for latents of shape (..., d)."""
+        shape (..., n_samples, k) for latents of shape (..., d), k properties (normalized)."""
         lat = mean[..., None, :] + np.sqrt(var)[..., None, :] * self.eps_
         out = self.head_.predict(lat.reshape(-1, lat.shape[-1]))
         # properties live in [0, 1]: far-out latent draws must not extrapolate the head
-        return np.clip(out, 0.0, 1.0).reshape(*lat.shape[:-1], N_PROPERTIES)
+        return np.clip(out, 0.0, 1.0).reshape(*lat.shape[:-1], -1)
 
     def _spread_trace(self, mean: np.ndarray, var: np.ndarray) -> np.ndarray:
         """Trace of the head's covariance over latent draws, shape (R,) for (R, d)."""
@@ -319,7 +331,7 @@ class LatentPerceiver(Perceiver):
         if self.uncertainty == "calibrated":
             c0, c1 = self.cov_scale_[k]
             delta = nearest_distance(estimate[None], self.prototypes_)[0]
-            return (c0 + c1 * delta**2) * np.eye(N_PROPERTIES)
+            return (c0 + c1 * delta**2) * np.eye(self.resid_cov_.shape[-1])
         r = self.resid_cov_[k]
         excess = max(0.0, float(spread_trace) - float(self.spread_mean_[k]))
         return r * (1.0 + excess / float(np.trace(r)))
@@ -375,7 +387,8 @@ class LatentPerceiver(Perceiver):
         Returns
         -------
         Observation
-            ``mean`` the head's estimate from the accumulated content (in [0, 1]^6),
+            ``mean`` the head's estimate from the accumulated content (within the
+            space's bounds),
             ``cov`` the residual covariance after as many probes, widened where the
             head's spread over latent draws exceeds its training average (see the
             module notes); ``latent`` the content mean and variance, shape (2, d);
@@ -410,7 +423,9 @@ class LatentPerceiver(Perceiver):
         steps = state.steps + 1
         est = np.clip(self.head_.predict(mean), 0.0, 1.0)
         cov = self._covariance(self._spread_trace(mean[None], var[None])[0], steps, est)
-        return Observation(recording.action, est, cov, latent=np.stack([mean, var]),
+        space = self._space()
+        return Observation(recording.action, space.denormalize(est), space.denormalize_cov(cov),
+                           latent=np.stack([mean, var]),
                            state=LatentState(self.backend, steps, arrays, state.token))
 
     def observe_sequence(self, recordings: Sequence[HapticRecording]) -> list[Observation]:
@@ -422,9 +437,13 @@ class LatentPerceiver(Perceiver):
         return out
 
     def predict_content(self, content_mean: np.ndarray) -> np.ndarray:
-        """The head's property estimates, shape ``(..., 6)``, for content ``(..., d)``."""
+        """The head's property estimates, shape ``(..., k)`` in the space's units, for
+        content ``(..., d)`` (not clipped)."""
         check_is_fitted(self, ["head_"])
-        return self.head_.predict(content_mean)
+        return self._space().denormalize(self.head_.predict(content_mean))
+
+    def _space(self) -> PropertySpace:
+        return getattr(self, "properties_", None) or as_space(self.properties)
 
     # ------------------------------------------------------------------ checkpoints
     def _checkpoint(self) -> dict:
@@ -433,6 +452,7 @@ class LatentPerceiver(Perceiver):
         return {
             "format": CHECKPOINT_FORMAT, "package": "beliefplan", "version": __version__,
             "backend": self.backend, "params": _plain(self.get_params()),
+            "properties": self._space().to_dict(),
             "dims": list(self.dims_),
             "model": self.model_.state_dict(), "head": self.head_.state(),
             "shaper": self.shaper_.state(), "loss_history": list(self.loss_history_),
@@ -456,6 +476,8 @@ class LatentPerceiver(Perceiver):
 
     def _restore_arrays(self, ck: dict, source: str) -> None:
         self.dims_ = tuple(int(v) for v in ck["dims"])
+        self.properties_ = (PropertySpace.from_dict(ck["properties"]) if "properties" in ck
+                            else as_space(None))
         with seeded(self.seed):
             self.model_ = self._make_model(*self.dims_)
         try:
@@ -532,8 +554,11 @@ class LatentPerceiver(Perceiver):
             warnings.warn(f"checkpoint {source} was written by beliefplan {ck.get('version')}"
                           f"; this is {__version__}", stacklevel=3)
         try:
-            obj = target(**{**target.added_params, **ck["params"]})
-        except TypeError as exc:
+            params = {**target.added_params, **ck["params"]}
+            if isinstance(params.get("properties"), dict):
+                params["properties"] = PropertySpace.from_dict(params["properties"])
+            obj = target(**params)
+        except (TypeError, InvalidInputError) as exc:
             raise CheckpointError(f"checkpoint {source} has parameters this "
                                   f"{backend} model does not take: {exc}") from None
         obj._restore(ck, source)
@@ -576,9 +601,9 @@ class GroupVAEPerceiver(LatentPerceiver):
     def __init__(self, content_dim=10, style_dim=10, beta_c=0.0033, beta_s=0.0165,
                  beta_nll=0.5, accumulate="context", length=256, epochs=20, batch_size=32,
                  lr=1e-3, max_len=4, n_samples=64, cv=5, seed=0, progress=False,
-                 uncertainty="residual", device="auto"):
+                 uncertainty="residual", device="auto", properties=None):
         super().__init__(length, epochs, batch_size, lr, max_len, n_samples, cv, seed,
-                         progress, uncertainty, device)
+                         progress, uncertainty, device, properties)
         self.content_dim, self.style_dim = content_dim, style_dim
         self.beta_c, self.beta_s, self.beta_nll = beta_c, beta_s, beta_nll
         self.accumulate = accumulate
@@ -665,14 +690,16 @@ class LatentFilterPerceiver(LatentPerceiver):
     """
 
     backend = "latent-filter"
-    added_params: ClassVar[dict] = {"y_evidence": "current", "uncertainty": "residual"}
+    added_params: ClassVar[dict] = {"y_evidence": "current", "uncertainty": "residual",
+                                    "properties": None}
 
     def __init__(self, y_dim=16, z_dim=10, hierarchical_prior=True, beta_start=0.05,
                  beta_end=1.0, beta_nll=0.5, transition_z=True, y_evidence="prefix",
                  length=256, epochs=20, batch_size=32, lr=1e-3, max_len=4, n_samples=64,
-                 cv=5, seed=0, progress=False, uncertainty="residual", device="auto"):
+                 cv=5, seed=0, progress=False, uncertainty="residual", device="auto",
+                 properties=None):
         super().__init__(length, epochs, batch_size, lr, max_len, n_samples, cv, seed,
-                         progress, uncertainty, device)
+                         progress, uncertainty, device, properties)
         self.y_dim, self.z_dim = y_dim, z_dim
         self.hierarchical_prior = hierarchical_prior
         self.beta_start, self.beta_end, self.beta_nll = beta_start, beta_end, beta_nll
@@ -726,7 +753,9 @@ def _plain(params: dict) -> dict:
     """Parameters as built-in Python values (a checkpoint loads with ``weights_only``)."""
     out = {}
     for k, v in params.items():
-        if isinstance(v, bool | np.bool_):
+        if isinstance(v, PropertySpace):  # weights_only loads plain values only
+            v = v.to_dict()
+        elif isinstance(v, bool | np.bool_):
             v = bool(v)
         elif isinstance(v, numbers.Integral):
             v = int(v)

@@ -22,6 +22,19 @@ from sklearn.svm import NuSVR
 _TREE_MAX_FEATURES = 0.3
 
 
+class _RankingTrees(ExtraTreesRegressor):
+    """Extra trees that take a one-property space's ``(n, 1)`` labels as they come.
+
+    The SVR step needs 2-D labels, and plain extra trees warn on a column vector (the
+    same fit: they reshape a 1-D ``y`` to ``(n, 1)`` themselves).
+    """
+
+    def fit(self, X, y, sample_weight=None):
+        y = np.asarray(y)
+        return super().fit(X, y[:, 0] if y.ndim == 2 and y.shape[1] == 1 else y,
+                           sample_weight=sample_weight)
+
+
 def freeze_selection(pipe: Pipeline) -> tuple[Pipeline, np.ndarray]:
     """The fitted RBF pipeline with its selector replaced by the chosen columns.
 
@@ -87,7 +100,7 @@ def rbf_pipeline(n_trees: int, random_state: int, memory=None) -> Pipeline:
     The trees are fitted on all six properties at once, so one ranking serves every
     property; ``gamma="scale"`` is ``1 / k`` on the standardized features.
     """
-    trees = ExtraTreesRegressor(n_estimators=n_trees, max_features=_TREE_MAX_FEATURES,
+    trees = _RankingTrees(n_estimators=n_trees, max_features=_TREE_MAX_FEATURES,
                                 random_state=random_state)
     return Pipeline([
         ("scale", StandardScaler()),

@@ -45,7 +45,13 @@ from beliefplan.perception.base import (
     check_fit_inputs,
     check_is_fitted,
 )
-from beliefplan.perception.features import FEATURE_NAMES, FEATURE_SETS, recording_features, set_mask
+from beliefplan.perception.features import (
+    FEATURE_NAMES,
+    FEATURE_SETS,
+    channel_mask,
+    is_pattern_sets,
+    recording_features,
+)
 from beliefplan.perception.metrics import nrmse
 from beliefplan.perception.rbf import (
     freeze_selection,
@@ -59,8 +65,9 @@ from beliefplan.perception.uncertainty import (
     fit_distance_scale,
     nearest_distance,
 )
-from beliefplan.properties import N_PROPERTIES
+from beliefplan.properties import PropertySpace, as_space
 from beliefplan.recording import HapticRecording
+from beliefplan.recording import channel_set as channel_set_of
 
 #: Added to each residual covariance's diagonal so it is never singular
 #: (variance units of the [0, 1] labels: a standard deviation of 0.01).
@@ -143,12 +150,16 @@ class SVRPerceiver(Perceiver):
 
     Parameters
     ----------
-    feature_sets : "auto", "best", str or mapping of str to str
+    feature_sets : "auto", "best", "all", str or mapping
         ``"best"``: choose each action's set among
         :data:`~beliefplan.perception.features.FEATURE_SETS` by grouped cross-validation on the
-        training data (lowest NRMSE); a set name: that set for every action; a mapping: action name
-        to set name. ``"auto"`` (default): ``"C+E+D"`` for the RBF kernel, whose feature ranking
-        chooses among all channels, and ``"best"`` for the linear one.
+        training data (lowest NRMSE); ``"all"``: every channel of the recordings; a set
+        name: that set for every action; a mapping of action name to set name; or a mapping
+        of set names to channel patterns (``{"force": ["gripper.force.*"], "pose":
+        ["gripper.pos.*"]}``, :mod:`fnmatch` patterns), among which each action's set is
+        chosen as for ``"best"``. ``"auto"`` (default): ``"C+E+D"`` for the RBF kernel, whose
+        feature ranking chooses among all channels, and ``"best"`` for the linear one; for
+        recordings whose channels are not all Table I inputs, ``"all"``.
     kernel : {"rbf", "linear"}
         ``"rbf"`` (default): the ``k`` features an extra-trees ranking puts first, then an
         RBF nu-SVR per property with shared ``k``, ``C`` and ``nu``. ``"linear"``: the
@@ -180,6 +191,11 @@ class SVRPerceiver(Perceiver):
         Seed of the feature ranking (RBF only); the rest draws no random numbers.
     n_jobs : int, optional
         Parallel jobs of the grid search and the out-of-fold predictions (joblib convention).
+    properties : PropertySpace, optional
+        What ``y`` holds; default the paper's six properties on [0, 1]. The regressors are
+        fitted on the labels normalized to [0, 1] per property, so the search, ``nu`` and the
+        calibration mean the same in any units; estimates, covariances, ``oof_`` and
+        ``prototypes_`` are in the space's units, clipped to its bounds.
 
     Attributes
     ----------
@@ -201,11 +217,18 @@ class SVRPerceiver(Perceiver):
     cov_ : dict of str to numpy.ndarray, shape (6, 6)
         Per action, the out-of-fold residual second-moment matrix plus ``COV_JITTER * I``.
     cov_scale_ : dict of str to tuple of float
-        Per action, the calibrated covariance's ``(c0, c1)``.
+        Per action, the calibrated covariance's ``(c0, c1)``, in normalized units.
     prototypes_ : numpy.ndarray, shape (m, 6)
         The distinct training labels, which ``delta`` is measured to.
+    properties_ : PropertySpace
+        The space fitted in.
     cv_nrmse_ : dict of str to float
-        Per action, the NRMSE of ``oof_``.
+        Per action, the NRMSE of ``oof_`` (normalized by each property's range, averaged
+        over the properties).
+    cv_nrmse_per_property_ : dict of str to numpy.ndarray, shape (d,)
+        Per action and property, the normalized RMSE of ``oof_``.
+    cv_rmse_ : dict of str to numpy.ndarray, shape (d,)
+        Per action and property, the RMSE of ``oof_`` in the property's units.
     oof_ : dict of str to numpy.ndarray, shape (n_action, 6)
         Per action, the out-of-fold estimates of its training recordings (in the order they
         were given): estimates that carry the regressor's real noise, for discovering
@@ -249,6 +272,7 @@ class SVRPerceiver(Perceiver):
         n_trees: int = 100,
         random_state: int = 0,
         n_jobs: int | None = None,
+        properties: PropertySpace | None = None,
     ):
         self.feature_sets = feature_sets
         self.kernel = kernel
@@ -261,12 +285,13 @@ class SVRPerceiver(Perceiver):
         self.n_trees = n_trees
         self.random_state = random_state
         self.n_jobs = n_jobs
+        self.properties = properties
 
     #: Parameters added after the first release, with the values that reproduce what a
     #: perceiver pickled before them was fitted with (the linear model, residual covs).
     added_params: ClassVar[dict] = {"kernel": "linear", "n_features_grid": (25, 50, 100),
                                     "cv_oof": 3, "uncertainty": "residual", "n_trees": 100,
-                                    "random_state": 0}
+                                    "random_state": 0, "properties": None}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update({**self.added_params, **state})
@@ -311,29 +336,36 @@ class SVRPerceiver(Perceiver):
             raise InvalidInputError(f"n_features_grid must hold integers >= 1; got "
                                     f"{self.n_features_grid!r}")
 
-    def _candidates(self, action: str) -> tuple[tuple[str, ...], bool]:
-        """Feature sets to try for ``action`` and whether the user fixed the set."""
+    def _candidates(self, action: str, table_i: bool = True) -> tuple[tuple, bool]:
+        """Feature sets to try for ``action`` and whether the user fixed the set.
+
+        A candidate is a set name, or ``(name, patterns)`` for a set of channel patterns.
+        ``table_i``: whether every channel of the action's recordings is a Table I input.
+        """
         fs = self.feature_sets
         if isinstance(fs, str):
             if fs == "auto":
-                fs = "C+E+D" if self.kernel == "rbf" else "best"
+                fs = ("C+E+D" if self.kernel == "rbf" else "best") if table_i else "all"
             if fs == "best":
                 return FEATURE_SETS, False
-            if fs not in FEATURE_SETS:
-                raise UnknownNameError("feature set", fs, ("auto", "best", *FEATURE_SETS))
+            if fs != "all" and fs not in FEATURE_SETS:
+                raise UnknownNameError("feature set", fs, ("auto", "best", "all", *FEATURE_SETS))
             return (fs,), True
+        if is_pattern_sets(fs):
+            sets = tuple((str(name), tuple(pats)) for name, pats in fs.items())
+            return sets, len(sets) == 1
         if isinstance(fs, Mapping):
             if action not in fs:
                 raise InvalidInputError(
                     f"feature_sets has no entry for action {action!r}; "
                     f"it names: {', '.join(map(str, fs))}"
                 )
-            if fs[action] not in FEATURE_SETS:
-                raise UnknownNameError("feature set", fs[action], FEATURE_SETS)
+            if fs[action] != "all" and fs[action] not in FEATURE_SETS:
+                raise UnknownNameError("feature set", fs[action], ("all", *FEATURE_SETS))
             return (fs[action],), True
         raise InvalidInputError(
-            f"feature_sets must be 'auto', 'best', a feature set name or a mapping action -> "
-            f"set; got {type(fs).__name__}"
+            f"feature_sets must be 'auto', 'best', 'all', a feature set name, a mapping action "
+            f"-> set or a mapping set name -> channel patterns; got {type(fs).__name__}"
         )
 
     # -- fitting ------------------------------------------------------------------------
@@ -345,7 +377,7 @@ class SVRPerceiver(Perceiver):
                 "svr__C": [float(v) for v in self._grid("C")]}
         single = len(grid["svr__nu"]) * len(grid["svr__C"]) == 1
         params, oof = [], np.empty_like(y)
-        for p in range(N_PROPERTIES):
+        for p in range(y.shape[1]):
             if single:  # nothing to choose: skip the search
                 best = {k: v[0] for k, v in grid.items()}
             else:
@@ -395,8 +427,8 @@ class SVRPerceiver(Perceiver):
         recordings : sequence of HapticRecording, length n
             Recordings of one or more actions (grouped by ``recording.action``); within an
             action all must hold the first one's channels.
-        y : array_like, shape (n, 6)
-            Property labels in [0, 1].
+        y : array_like, shape (n, d), or (n,) for a one-property space
+            Property labels within ``properties``' bounds (default: six, in [0, 1]).
         groups : array_like, shape (n,), optional
             Object-instance ids; default: every recording its own group.
 
@@ -414,16 +446,22 @@ class SVRPerceiver(Perceiver):
             For an unknown feature set name, kernel or uncertainty.
         """
         self._check_params()
-        recs, y, groups = check_fit_inputs(recordings, y, groups)
+        space = as_space(self.properties)
+        recs, y_units, groups = check_fit_inputs(recordings, y, groups, space)
+        # the regressors see [0, 1] labels whatever the units (exact for the default space)
+        y = space.normalize(y_units)
+        d = space.dim
         rec_actions = np.array([r.action for r in recs])
         actions = tuple(sorted(set(rec_actions.tolist())))
         prototypes = np.unique(y, axis=0)
 
         feature_set, channels, models, params, cov, cv_nrmse, set_scores = ({} for _ in range(7))
         oof_est, oof_idx, selected, scale, terms, spread = {}, {}, {}, {}, {}, {}
+        nrmse_p, rmse_units = {}, {}
         for action in actions:
-            candidates, fixed = self._candidates(action)
             idx = np.flatnonzero(rec_actions == action)
+            candidates, fixed = self._candidates(
+                action, all(channel_set_of(c) is not None for c in recs[idx[0]].channels))
             ya, ga = y[idx], groups[idx]
             n_groups = len(np.unique(ga))
             if n_groups < self.cv:
@@ -435,8 +473,8 @@ class SVRPerceiver(Perceiver):
             # Spectra once per recording; every feature set slices this cache.
             feats = np.stack([recording_features(recs[i], all_channels) for i in idx])
             scores, results = {}, {}
-            for name in candidates:
-                mask = set_mask(all_channels, name)
+            for cand in candidates:
+                name, mask = channel_mask(all_channels, cand)
                 if not mask.any():
                     if fixed:
                         raise InvalidInputError(
@@ -448,6 +486,10 @@ class SVRPerceiver(Perceiver):
                 search = self._search_rbf if self.kernel == "rbf" else self._search_linear
                 prm, scores[name] = search(X, ya, ga)
                 results[name] = (mask, X, prm)
+            if not scores:
+                raise InvalidInputError(
+                    f"no feature set selects a channel of action {action!r} (its channels: "
+                    f"{', '.join(all_channels[:4])}...); give feature_sets='all' or patterns")
             best = min(scores, key=scores.__getitem__)  # ties: first in FEATURE_SETS order
             mask, X, prm = results[best]
             set_channels = tuple(c for c, m in zip(all_channels, mask, strict=True) if m)
@@ -461,23 +503,26 @@ class SVRPerceiver(Perceiver):
                 models[action], keep = freeze_selection(final.fit(X, ya))
                 terms[action] = rbf_terms(models[action], X)
                 selected[action] = tuple(n for n, k in zip(names, keep, strict=True) if k)
-                params[action] = tuple(dict(prm) for _ in range(N_PROPERTIES))
+                params[action] = tuple(dict(prm) for _ in range(d))
             else:
-                ests = [clone(_pipeline()).set_params(**prm[p]) for p in range(N_PROPERTIES)]
+                ests = [clone(_pipeline()).set_params(**prm[p]) for p in range(d)]
                 oof = np.column_stack([
                     cross_val_predict(e, X, ya[:, p], groups=ga, cv=oof_folds,
                                       n_jobs=self.n_jobs) for p, e in enumerate(ests)])
                 models[action] = tuple(e.fit(X, ya[:, p]) for p, e in enumerate(ests))
                 selected[action] = tuple(names)
                 params[action] = tuple(prm)
-            oof = np.clip(oof, 0.0, 1.0)
+            oof = np.clip(oof.reshape(len(idx), d), 0.0, 1.0)
             resid = ya - oof
-            cov[action] = resid.T @ resid / len(idx) + COV_JITTER * np.eye(N_PROPERTIES)
+            cov[action] = space.denormalize_cov(resid.T @ resid / len(idx)
+                                                + COV_JITTER * np.eye(d))
             scale[action] = fit_distance_scale(resid, nearest_distance(oof, prototypes))
             feature_set[action] = best
             channels[action] = set_channels
             cv_nrmse[action] = nrmse(ya, oof)
-            oof_est[action], oof_idx[action] = oof, idx
+            nrmse_p[action] = np.sqrt(np.mean(resid**2, axis=0))
+            rmse_units[action] = nrmse_p[action] * space.span
+            oof_est[action], oof_idx[action] = space.denormalize(oof), idx
             set_scores[action] = scores
 
         self.actions_ = actions
@@ -488,8 +533,12 @@ class SVRPerceiver(Perceiver):
         self.selected_features_ = selected
         self.cov_ = cov
         self.cov_scale_ = scale
-        self.prototypes_ = prototypes
+        self.prototypes_ = space.denormalize(prototypes)
         self.cv_nrmse_ = cv_nrmse
+        self.cv_nrmse_per_property_ = nrmse_p
+        self.cv_rmse_ = rmse_units
+        self.properties_ = space
+        self._norm_prototypes = prototypes
         self.oof_ = oof_est
         self.oof_index_ = oof_idx
         self.set_scores_ = set_scores
@@ -541,24 +590,29 @@ class SVRPerceiver(Perceiver):
 
         Returns
         -------
-        numpy.ndarray, shape (n, 6)
-            Clipped to [0, 1].
+        numpy.ndarray, shape (n, d)
+            In the units of ``properties_``, clipped to its bounds.
         """
         check_is_fitted(self, ["models_"])
         recs = list(recordings)
         rows = [self._features(r) for r in recs]
-        out = np.empty((len(recs), N_PROPERTIES))
+        space = self._space()
+        out = np.empty((len(recs), space.dim))
         actions = np.array([r.action for r in recs])
         for action in dict.fromkeys(actions.tolist()):
             idx = np.flatnonzero(actions == action)
             out[idx] = self._estimate(action, np.stack([rows[i] for i in idx]))
-        return np.clip(out, 0.0, 1.0)
+        return space.denormalize(np.clip(out, 0.0, 1.0))
+
+    def _space(self) -> PropertySpace:
+        # perceivers pickled before property spaces were fitted in the default one
+        return getattr(self, "properties_", None) or as_space(None)
 
     def _estimate(self, action: str, X: np.ndarray) -> np.ndarray:
-        """Unclipped estimates (n, 6) of one action's feature rows."""
+        """Unclipped normalized estimates (n, d) of one action's feature rows."""
         model = self.models_[action]
         if isinstance(model, Pipeline):  # RBF: one multi-output pipeline
-            return rbf_predict(self._rbf_terms[action], X)
+            return rbf_predict(self._rbf_terms[action], X).reshape(len(X), -1)
         return np.column_stack([m.predict(X) for m in model])
 
     def feature_distance(self, recordings: Sequence[HapticRecording]) -> np.ndarray:
@@ -595,22 +649,25 @@ class SVRPerceiver(Perceiver):
         Parameters
         ----------
         actions : sequence of str, length n
-        estimates : array_like, shape (n, 6)
+        estimates : array_like, shape (n, d)
             Clipped estimates, as :meth:`predict` returns them.
 
         Returns
         -------
-        numpy.ndarray, shape (n, 6, 6)
+        numpy.ndarray, shape (n, d, d)
+            In the space's units.
         """
         check_is_fitted(self, ["models_"])
-        est = np.atleast_2d(np.asarray(estimates, dtype=float))
+        space = self._space()
+        est = np.asarray(estimates, dtype=float).reshape(-1, space.dim)
         acts = list(actions)
         if self.uncertainty == "residual":
             return np.stack([self.cov_[a] for a in acts])
-        delta = nearest_distance(est, self.prototypes_)
+        delta = nearest_distance(space.normalize(est),
+                                 getattr(self, "_norm_prototypes", self.prototypes_))
         c = np.array([self.cov_scale_[a] for a in acts]).reshape(-1, 2)
         var = c[:, 0] + c[:, 1] * delta**2
-        return var[:, None, None] * np.eye(N_PROPERTIES)[None]
+        return space.denormalize_cov(var[:, None, None] * np.eye(space.dim)[None])
 
     def observe(self, recording: HapticRecording) -> Observation:
         """Estimate the properties behind one recording.
@@ -623,8 +680,9 @@ class SVRPerceiver(Perceiver):
         Returns
         -------
         Observation
-            ``mean`` in [0, 1]^6; ``cov`` calibrated to the estimate's distance from the
-            nearest training label, or the action's ``cov_`` (see ``uncertainty``).
+            ``mean`` in the space's units, within its bounds; ``cov`` calibrated to the
+            estimate's distance from the nearest training label, or the action's ``cov_``
+            (see ``uncertainty``).
             ``meta`` holds ``"feature_distance"`` (:meth:`feature_distance`),
             ``"feature_distance_limit"`` and ``"out_of_distribution"`` (the first above
             the second); empty for a perceiver fitted before ``feature_spread_``.
@@ -645,7 +703,8 @@ class SVRPerceiver(Perceiver):
         check_is_fitted(self, ["models_"])
         x = self._features(recording)[None]  # checks the recording and its action
         action = recording.action
-        mean = np.clip(self._estimate(action, x), 0.0, 1.0)[0]  # what predict returns
+        # what predict returns
+        mean = self._space().denormalize(np.clip(self._estimate(action, x), 0.0, 1.0))[0]
         cov = self.observation_covs([action], mean[None])[0]
         meta = {}
         spread = getattr(self, "feature_spread_", {}).get(action)  # absent from older pickles

@@ -464,3 +464,32 @@ def test_non_finite_weights_are_refused(synthetic):
     recs, y, groups = synthetic
     with pytest.raises(ParameterRangeError, match="beta_end"):
         LatentFilterPerceiver(beta_end=float("nan"), **TINY).fit(recs, y, groups)
+
+
+@pytest.mark.parametrize("cls", [GroupVAEPerceiver, LatentFilterPerceiver])
+def test_a_property_space_of_its_own_in_its_units(fitted, synthetic, cls, tmp_path):
+    from beliefplan.properties import PropertySpace
+
+    recs, y, groups = synthetic
+    # two of the six labels, in newtons on [0, 4] (x 4: a power of two normalizes back
+    # exactly, so the model is the one trained on those two [0, 1] columns)
+    space = PropertySpace(["hardness_n", "adhesion_n"], low=0.0, high=4.0, units="N")
+    model = cls(**TINY, properties=space).fit(recs, 4.0 * y[:, [0, 5]], groups)
+    obs = model.observe(recs[0])
+    assert obs.mean.shape == (2,) and obs.cov.shape == (2, 2)
+    assert np.all((obs.mean >= 0.0) & (obs.mean <= 4.0))
+    assert model.properties_ == space
+    # out-of-fold head estimates, unclipped as before (categories are discovered from them)
+    assert all(est.shape == (len(idx), 2) for est, idx in
+               zip(model.oof_.values(), model.oof_index_.values(), strict=True))
+    # the head learned the labels: its estimates sit nearer their own object's label
+    # than the labels' spread (the tiny model of the other tests reaches this too)
+    est = np.array([model.observe(r).mean for r in recs])
+    assert np.sqrt(np.mean((est - 4.0 * y[:, [0, 5]]) ** 2)) < np.std(4.0 * y[:, [0, 5]])
+    path = tmp_path / "model.pt"
+    model.save(path)
+    back = load_perceiver(path)
+    assert back.properties_ == space and back.get_params()["properties"] == space
+    np.testing.assert_array_equal(back.observe(recs[1]).mean, model.observe(recs[1]).mean)
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(model)).observe(recs[1]).cov,
+                                  model.observe(recs[1]).cov)
