@@ -40,7 +40,8 @@ from beliefplan.sim.faults import (
     fault_generator,
     object_generator,
 )
-from beliefplan.sim.food.catalog import FoodObject, sample_object, top_height
+from beliefplan.sim.food.catalog import FoodObject, top_height
+from beliefplan.sim.food.catalogs import Catalog
 from beliefplan.sim.manipulation import Outcome
 from beliefplan.sim.material import FORK, AxialContact, BendHinge, CohesiveLink, knife_geometry
 from beliefplan.sim.tools import SPECS, create_tool
@@ -71,17 +72,24 @@ class Kitchen:
         Fault injection (:class:`beliefplan.sim.faults.Faults`: channel dropout, noise
         bursts, tool slip); also settable later as ``kitchen.faults``. Default: none, and
         then nothing differs from a kitchen without fault injection.
+    catalog : Catalog or path, optional
+        The food catalog :meth:`sample_object` draws from
+        (:class:`~beliefplan.sim.food.catalogs.Catalog`, or the path of a user's catalog
+        file); default: the built-in one. Its categories' instances of built-in categories
+        are drawn exactly as in a kitchen without it.
 
     Notes
     -----
     Each instance owns its own physics client, so kitchens can live side by side.
     """
 
-    def __init__(self, seed: int = 0, gui: bool = False, faults: Faults | None = None):
+    def __init__(self, seed: int = 0, gui: bool = False, faults: Faults | None = None,
+                 catalog: Catalog | None = None):
         if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
             raise InvalidInputError(f"seed must be a non-negative integer; got {seed!r}")
         self.seed = int(seed)
         self.faults = faults
+        self.catalog = Catalog.coerce(catalog)
         seq = np.random.SeedSequence(self.seed)
         sensor_seq, object_seq, probe_seq = seq.spawn(3)
         self._fault_seq = seq.spawn(1)[0]  # a 4th child: the first three stay as they were
@@ -177,11 +185,12 @@ class Kitchen:
         Parameters
         ----------
         category : str
-            A catalog name (see ``beliefplan.sim.food.catalog.category_names``).
+            A name in the kitchen's :attr:`catalog` (``kitchen.catalog.names()``).
         rng : numpy.random.Generator, optional
             Defaults to the kitchen's own stream.
         """
-        obj = sample_object(category, self.rng if rng is None else rng, self._instances)
+        obj = self.catalog.sample_object(category, self.rng if rng is None else rng,
+                                         self._instances)
         self._instances += 1
         return obj
 

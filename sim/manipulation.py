@@ -138,9 +138,11 @@ class Mechanics:
         hx, hy, hz = obj.half_extents
         self.weight = obj.mass * G
         self.thickness = 2.0 * hz
-        cat = get_category(obj.category)
+        # the object carries its category's surface (a user catalog's too); one built by
+        # hand falls back on the built-in category's
+        surface = get_category(obj.category).surface if obj.surface is None else obj.surface
         # across the grasp: the narrowest part the hand can close on (a bagel's ring wall)
-        self.grasp_width = 2.0 * min(hx, hy) * cat.surface.get("grasp_span", 1.0)
+        self.grasp_width = 2.0 * min(hx, hy) * surface.get("grasp_span", 1.0)
         self.round = obj.shape in ("sphere", "capsule")
         # bulk compressive yield stress: the fork's yield force over its tine area
         self.yield_stress = m.puncture_stress * m.yield_ratio / TINE_AREA
@@ -159,7 +161,7 @@ class Mechanics:
         # a steadying fork goes in as deep as the object allows
         self.fork_bearing = self.yield_stress * FORK_WIDTH * min(FORK_DEPTH,
                                                                  0.7 * self.thickness)
-        self.grip_friction = cat.surface["grip_friction"]
+        self.grip_friction = surface["grip_friction"]
 
     # -- phases -------------------------------------------------------------------
     def grasp(self, mode: str, load: float = 0.0) -> dict:

@@ -34,8 +34,10 @@ holds out from training, or a list of catalog category names)::
 - ``no_task_action``: ``"failure"`` (a trial that runs out of steps without a task action
   failed its subgoal) or ``"undecided"`` (counted apart, neither success nor failure).
 - ``trials[i].category``: a catalog category (:func:`beliefplan.sim.food.catalog.category_names`
-  with the unseen ones); ``trials[i].subgoal``: a non-empty string (checked against the
-  reward table when the task runs).
+  with the unseen ones, or a category of the user's catalog file when the task is loaded
+  with ``catalog=``: ``load_task(path, catalog=...)``, ``beliefplan run --catalog FILE``);
+  ``trials[i].subgoal``: a non-empty string (checked against the reward table when the task
+  runs).
 - Comments: keys named ``"notes"`` or starting with ``"_"`` are ignored anywhere. Any other
   unknown key, a duplicate key, a wrong type or a missing field raises
   :class:`TaskSpecError` naming the file and the dotted field, e.g. ``trials[3].category``;
@@ -140,15 +142,22 @@ class TaskSpec:
         return [(o, s) for o in objs for s in self.subgoals]
 
     @classmethod
-    def from_dict(cls, data: Mapping, source: str = "<dict>") -> TaskSpec:
+    def from_dict(cls, data: Mapping, source: str = "<dict>", catalog=None) -> TaskSpec:
         """Validate a parsed spec (see the module docstring for the format).
+
+        Parameters
+        ----------
+        data : mapping
+        source : str
+        catalog : Catalog or path, optional
+            The food catalog its categories must belong to (default: the built-in one).
 
         Raises
         ------
         TaskSpecError
             Naming ``source`` and the offending field.
         """
-        return _parse(data, source)
+        return _parse(data, source, catalog)
 
 
 # ------------------------------------------------------------------------------ parsing
@@ -161,8 +170,10 @@ def _show(value) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _parse(raw, source: str) -> TaskSpec:
-    from beliefplan.sim.food.catalog import category_names
+def _parse(raw, source: str, catalog=None) -> TaskSpec:
+    from beliefplan.sim.food.catalogs import Catalog
+
+    catalog = Catalog.coerce(catalog)
 
     def fail(field, message):
         raise TaskSpecError(source, field, message)
@@ -192,12 +203,16 @@ def _parse(raw, source: str) -> TaskSpec:
             fail(field, f"expected one of {options}, got {_show(value)}")
         return value
 
-    known_cats = category_names(include_unseen=True)
+    known_cats = catalog.names(include_unseen=True)
+    # a food of the user's own lives in their catalog file: say where it must come from
+    hint = (" (a category of your own needs its catalog file: --catalog FILE, catalog=...)"
+            if catalog.is_builtin else f" (catalog {catalog.source})")
 
     def category(value, field):
         name(value, field)
         if value not in known_cats:
-            fail(field, f"unknown food category {value!r}; known: {', '.join(known_cats)}")
+            fail(field, f"unknown food category {value!r}; known: {', '.join(known_cats)}"
+                        + hint)
         return value
 
     obj(raw, None, required=("max_steps", "headline", "no_task_action"), allowed=_TOP_KEYS)
@@ -255,13 +270,13 @@ def _parse(raw, source: str) -> TaskSpec:
                     source)
 
 
-def _from_text(text: str, source: str) -> TaskSpec:
+def _from_text(text: str, source: str, catalog=None) -> TaskSpec:
     try:
         raw = json.loads(text, object_pairs_hook=_pairs_hook)
     except json.JSONDecodeError as e:
         raise TaskSpecError(source, None, f"invalid JSON: {e.msg} (column {e.colno})",
                             line=e.lineno) from e
-    return _parse(raw, source)
+    return _parse(raw, source, catalog)
 
 
 # ----------------------------------------------------------------------------- registry
@@ -276,7 +291,7 @@ def task_names() -> tuple[str, ...]:
     return tuple(_builtin_files())
 
 
-def load_task(name_or_path: str | os.PathLike | TaskSpec) -> TaskSpec:
+def load_task(name_or_path: str | os.PathLike | TaskSpec, catalog=None) -> TaskSpec:
     """A task by built-in name or by the path of a spec file.
 
     Parameters
@@ -284,7 +299,11 @@ def load_task(name_or_path: str | os.PathLike | TaskSpec) -> TaskSpec:
     name_or_path : str, path-like or TaskSpec
         A name in :func:`task_names`, or a JSON file in the format of this module. A
         string counts as a path when it is not a built-in name and ends in ``.json``,
-        contains a path separator or names an existing file. A TaskSpec is returned as is.
+        contains a path separator or names an existing file. A TaskSpec is returned as is
+        (its categories checked against ``catalog``).
+    catalog : Catalog or path, optional
+        The food catalog the task's categories must belong to
+        (:class:`~beliefplan.sim.food.catalogs.Catalog`; default: the built-in one).
 
     Returns
     -------
@@ -298,11 +317,13 @@ def load_task(name_or_path: str | os.PathLike | TaskSpec) -> TaskSpec:
         For a missing or malformed file, naming the file and the field.
     """
     if isinstance(name_or_path, TaskSpec):
+        if catalog is not None:
+            _check_categories(name_or_path, catalog)
         return name_or_path
     builtins = _builtin_files()
     if isinstance(name_or_path, str) and name_or_path in builtins:
         text = builtins[name_or_path].read_text(encoding="utf-8")
-        return _from_text(text, f"<built-in {name_or_path}>")
+        return _from_text(text, f"<built-in {name_or_path}>", catalog)
     if isinstance(name_or_path, os.PathLike):
         path = Path(name_or_path)
     elif isinstance(name_or_path, str):
@@ -319,4 +340,21 @@ def load_task(name_or_path: str | os.PathLike | TaskSpec) -> TaskSpec:
         raise TaskSpecError(str(path), None, f"cannot read the file ({e.strerror or e})") from e
     except UnicodeDecodeError as e:
         raise TaskSpecError(str(path), None, f"expected UTF-8 text ({e.reason})") from e
-    return _from_text(text, str(path))
+    return _from_text(text, str(path), catalog)
+
+
+def _check_categories(spec: TaskSpec, catalog) -> None:
+    """A spec built before (e.g. by the user) must name only the catalog's categories."""
+    from beliefplan.sim.food.catalogs import Catalog
+
+    catalog = Catalog.coerce(catalog)
+    if spec.trials is not None:
+        named = [(f"trials[{i}].category", c) for i, (c, _) in enumerate(spec.trials)]
+    elif spec.uses_dataset_test:
+        named = []
+    else:
+        named = [(f"objects[{i}]", c) for i, c in enumerate(spec.objects)]
+    for field, c in named:
+        if c not in catalog:
+            raise TaskSpecError(spec.source, field, f"unknown food category {c!r}; known: "
+                                f"{', '.join(catalog.names())} (catalog {catalog.source})")

@@ -14,7 +14,7 @@ import json
 import multiprocessing as mp
 import os
 import warnings
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import partial
 from importlib import resources
 from pathlib import Path
@@ -49,6 +49,11 @@ class DatasetConfig:
         Relative spread of each action's speed/depth around its default, as a real
         robot's executions vary.
     seed : int
+    catalog : Catalog or path, optional
+        The food catalog the kitchen samples from
+        (:class:`~beliefplan.sim.food.catalogs.Catalog`, or the path of a user's catalog
+        file); default None, the built-in one. A user catalog's categories then belong to
+        the default ``categories``, and its content enters the cache key.
     """
 
     n_probes: int = 941
@@ -58,20 +63,23 @@ class DatasetConfig:
     test_fraction: float = 0.2
     param_jitter: float = 0.03
     seed: int = 0
+    catalog: object = None
 
     def resolved(self) -> DatasetConfig:
-        """Fill the defaults and validate."""
+        """Fill the defaults and validate (the built-in catalog becomes None)."""
         from beliefplan.sim.actions import INFO_ACTIONS, get_action
-        from beliefplan.sim.food.catalog import category_names, get_category
+        from beliefplan.sim.food.catalogs import Catalog
 
         for field_name in ("categories", "actions"):
             if isinstance(getattr(self, field_name), str):
                 raise InvalidInputError(f"{field_name} must be a sequence of names, not the "
                                         f"string {getattr(self, field_name)!r}")
-        cats = tuple(self.categories) if self.categories else category_names(include_unseen=False)
+        catalog = Catalog.coerce(self.catalog)
+        cats = (tuple(self.categories) if self.categories
+                else catalog.names(include_unseen=False))
         acts = tuple(self.actions) if self.actions else INFO_ACTIONS
         for c in cats:
-            get_category(c)
+            catalog.get(c)
         for a in acts:
             get_action(a)
         if self.n_instances < 2 or self.n_probes < self.n_instances:
@@ -93,22 +101,41 @@ class DatasetConfig:
         if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
             raise InvalidInputError(f"seed must be a non-negative integer; got {self.seed!r}")
         return DatasetConfig(self.n_probes, self.n_instances, cats, acts, self.test_fraction,
-                             self.param_jitter, self.seed)
+                             self.param_jitter, self.seed,
+                             None if catalog.is_builtin else catalog)
+
+    def to_dict(self) -> dict:
+        """The settings as plain values, without the catalog (:attr:`catalog_dict` has it)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "catalog"}
+
+    @property
+    def catalog_dict(self) -> dict | None:
+        """The user catalog's canonical content (None for the built-in one)."""
+        from beliefplan.sim.food.catalogs import Catalog
+
+        return Catalog.coerce(self.catalog).to_dict()
 
     def key(self) -> str:
         """Cache key: a hash of the configuration, the package version and the simulator.
 
         The simulator's own files (code and the food catalog) are part of the key, so an
-        edited catalog or material model never reads a stale data set.
+        edited catalog or material model never reads a stale data set. A user catalog
+        enters as its content's hash; the built-in one adds nothing (keys stay as they were).
         """
-        blob = json.dumps({"config": asdict(self.resolved()), "version": __version__,
-                           "format": FORMAT, "sim": _sim_fingerprint()}, sort_keys=True)
-        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+        cfg = self.resolved()
+        blob = {"config": cfg.to_dict(), "version": __version__, "format": FORMAT,
+                "sim": _sim_fingerprint()}
+        if cfg.catalog is not None:
+            blob["catalog"] = cfg.catalog.key
+        return hashlib.sha256(json.dumps(blob, sort_keys=True).encode()).hexdigest()[:16]
 
 
 #: Simulator files that never touch a probe (task actions, rendering, the consensus labels
-#: the catalog does not use), kept out of the cache key.
-_NOT_RECORDING = frozenset({"manipulation.py", "render.py", "consensus.py", "experts.json"})
+#: the catalog does not use), kept out of the cache key; and the reader of users' catalog
+#: files, whose result (the merged catalog's content) enters the key of a data set that
+#: uses one.
+_NOT_RECORDING = frozenset({"manipulation.py", "render.py", "consensus.py", "experts.json",
+                            "catalogs.py"})
 
 
 def _sim_fingerprint() -> str:
@@ -224,11 +251,11 @@ def instances(config: DatasetConfig | None = None) -> list[Instance]:
 _KITCHEN = None
 
 
-def _worker_init(seed: int) -> None:
+def _worker_init(seed: int, catalog=None) -> None:
     global _KITCHEN
     from beliefplan.sim import Kitchen
 
-    _KITCHEN = Kitchen(seed=seed)
+    _KITCHEN = Kitchen(seed=seed, catalog=catalog)
 
 
 def _run_instance(job: tuple, jitter: float) -> list[tuple]:
@@ -283,7 +310,7 @@ def generate(config: DatasetConfig | None = None, workers: int | None = None,
     rows = []
     if workers == 1:
         global _KITCHEN
-        _worker_init(cfg.seed)
+        _worker_init(cfg.seed, cfg.catalog)
         try:
             for job in jobs:
                 rows.extend(_run_instance(job, cfg.param_jitter))
@@ -295,7 +322,8 @@ def generate(config: DatasetConfig | None = None, workers: int | None = None,
         # fork needs no __main__ guard in users' scripts; each worker opens its own client
         method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
         ctx = mp.get_context(method)
-        with ctx.Pool(workers, initializer=_worker_init, initargs=(cfg.seed,)) as pool:
+        with ctx.Pool(workers, initializer=_worker_init,
+                      initargs=(cfg.seed, cfg.catalog)) as pool:
             for res in pool.imap(partial(_run_instance, jitter=cfg.param_jitter), jobs,
                                  chunksize=2):
                 rows.extend(res)
@@ -352,7 +380,9 @@ def save(ds: HapticDataset, path: Path) -> None:
     digest = hashlib.sha256(tmp.read_bytes()).hexdigest()
     manifest = {
         "format": FORMAT, "version": __version__, "sha256": digest,
-        "config": asdict(ds.config),
+        # a user catalog travels with its data set: load() rebuilds the same one
+        "config": {**ds.config.to_dict(), **({"catalog": ds.config.catalog_dict}
+                                             if ds.config.catalog_dict is not None else {})},
         "recordings": [{"channels": list(r.channels), "rate": r.rate, "action": r.action,
                         "params": dict(r.params), "meta": dict(r.meta)} for r in ds.recordings],
     }
@@ -385,8 +415,13 @@ def load(path: Path) -> HapticDataset:
                                     m["params"], m["meta"])
                     for i, m in enumerate(manifest["recordings"])]
             cfg = manifest["config"]
+            catalog = cfg.get("catalog")
+            if catalog is not None:
+                from beliefplan.sim.food.catalogs import Catalog
+
+                catalog = Catalog.from_dict(catalog, source=f"{js} config.catalog")
             cfg = DatasetConfig(**{**cfg, "categories": tuple(cfg["categories"]),
-                                   "actions": tuple(cfg["actions"])})
+                                   "actions": tuple(cfg["actions"]), "catalog": catalog})
             return HapticDataset(recs, z["y"], z["y_true"], z["groups"], z["categories"],
                                  z["train"], cfg)
     except (KeyError, ValueError, TypeError, OSError) as exc:

@@ -61,7 +61,7 @@ class Ceiling:
 
 def task_ceiling(name, *, trials: int | None = None, seed: int = 0, rewards=None,
                  models=None, dataset=None, cache_dir: str | os.PathLike | None = None,
-                 progress: bool = True) -> Ceiling:
+                 progress: bool = True, catalog=None) -> Ceiling:
     """Execute every task action on fresh copies of a task's objects.
 
     Parameters
@@ -75,7 +75,7 @@ def task_ceiling(name, *, trials: int | None = None, seed: int = 0, rewards=None
     models : FittedModels, optional
         Only their held-out test objects and kitchen seed are used (fitted or read from
         the cache when not given).
-    dataset, cache_dir, progress
+    dataset, cache_dir, progress, catalog
         As :func:`~beliefplan.run_task`.
 
     Returns
@@ -86,17 +86,19 @@ def task_ceiling(name, *, trials: int | None = None, seed: int = 0, rewards=None
     from beliefplan.experiment.trials import check_int, make_trials
     from beliefplan.rewards import RewardTable
     from beliefplan.sim import Kitchen
+    from beliefplan.sim.food.catalogs import Catalog
     from beliefplan.tasks import load_task
 
-    spec = load_task(name)
+    catalog = Catalog.coerce(catalog)
+    spec = load_task(name, catalog=catalog)
     seed = check_int("seed", seed, 0)
     table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(
         rewards or "expert")
     if models is None:
-        models = fit_models(dataset, cache_dir=cache_dir, progress=progress)
+        models = fit_models(dataset, cache_dir=cache_dir, progress=progress, catalog=catalog)
     n = (len(spec.base_trials(models.test_instances)) if trials is None
          else check_int("trials", trials, 1))
-    kitchen = Kitchen(seed=models.kitchen_seed)
+    kitchen = Kitchen(seed=models.kitchen_seed, catalog=catalog)
     rows = []
     try:
         for t in tqdm(make_trials(spec, n, seed, models.test_instances),

@@ -142,11 +142,11 @@ def _mask(reason: str) -> str:
 _KITCHEN = None
 
 
-def _init(seed: int) -> None:
+def _init(seed: int, catalog=None) -> None:
     global _KITCHEN
     from beliefplan.sim import Kitchen
 
-    _KITCHEN = Kitchen(seed=seed)
+    _KITCHEN = Kitchen(seed=seed, catalog=catalog)
 
 
 def _execute_all(job) -> tuple:
@@ -177,7 +177,7 @@ def _key(cfg, per_category: int) -> str:
 
 def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
                      workers: int | None = None, cache_dir: str | os.PathLike | None = None,
-                     progress: bool = True) -> Outcomes:
+                     progress: bool = True, catalog=None) -> Outcomes:
     """Execute every task action on fresh copies of training instances (cached).
 
     Parameters
@@ -193,6 +193,9 @@ def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
     cache_dir : path, optional
         Default: :func:`beliefplan.data.dataset.default_cache_dir`.
     progress : bool
+    catalog : Catalog or path, optional
+        The food catalog, when ``dataset`` names none
+        (:func:`~beliefplan.experiment.models.with_catalog`); its content enters the key.
 
     Returns
     -------
@@ -200,11 +203,12 @@ def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
         Over every training category of the data set (no unseen one).
     """
     from beliefplan.data.dataset import DatasetConfig, cache_dir_of, instances
+    from beliefplan.experiment.models import with_catalog
     from beliefplan.sim.manipulation import TASK_ACTIONS
 
     if isinstance(per_category, bool) or not isinstance(per_category, int) or per_category < 1:
         raise InvalidInputError(f"per_category must be an integer >= 1; got {per_category!r}")
-    cfg = (dataset or DatasetConfig()).resolved()
+    cfg = with_catalog(dataset or DatasetConfig(), catalog).resolved()
     path = cache_dir_of(cache_dir) / f"outcomes-{_key(cfg, per_category)}.json"
     if path.exists():
         try:
@@ -224,7 +228,7 @@ def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
     rows = []
     if n_workers == 1:
         global _KITCHEN
-        _init(cfg.seed)
+        _init(cfg.seed, cfg.catalog)
         try:
             for job in jobs:
                 rows.append(_execute_all(job))
@@ -235,7 +239,7 @@ def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
     else:
         method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
         with mp.get_context(method).Pool(n_workers, initializer=_init,
-                                         initargs=(cfg.seed,)) as pool:
+                                         initargs=(cfg.seed, cfg.catalog)) as pool:
             for row in pool.imap(_execute_all, jobs):  # in job order: deterministic
                 rows.append(row)
                 bar.update()
@@ -268,7 +272,7 @@ def _load(path: Path) -> Outcomes:
 def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_CATEGORY,
                   out: str | os.PathLike | None = None, name: str = "learned",
                   workers: int | None = None, cache_dir: str | os.PathLike | None = None,
-                  progress: bool = True):
+                  progress: bool = True, catalog=None):
     """A reward table learned from the kitchen's outcomes on training instances.
 
     Parameters
@@ -282,6 +286,9 @@ def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_
         Also write the table there (JSON that ``--rewards`` accepts).
     name : str
         The table's name.
+    catalog : Catalog or path, optional
+        A user's food catalog (:class:`~beliefplan.sim.food.catalogs.Catalog` or its file):
+        its training categories are executed too and get columns at their labels.
 
     Returns
     -------
@@ -289,12 +296,15 @@ def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_
         Prototypes: the remaining training categories' catalog labels; task rewards from
         each action's outcome model (:func:`beliefplan.rewards.learned.learn_table`).
     """
-    from beliefplan.experiment.models import check_unseen
+    from beliefplan.data.dataset import DatasetConfig
+    from beliefplan.experiment.models import check_unseen, with_catalog
     from beliefplan.rewards.learned import learn_table
     from beliefplan.sim.actions import INFO_ACTIONS
-    from beliefplan.sim.food.catalog import get_category
+    from beliefplan.sim.food.catalogs import Catalog
 
-    held = check_unseen(unseen)
+    dataset = with_catalog(dataset or DatasetConfig(), catalog)
+    catalog = Catalog.coerce(dataset.catalog)
+    held = check_unseen(unseen, catalog)
     if out is not None:
         target = Path(out)
         if target.is_dir() or not target.parent.is_dir():
@@ -304,12 +314,15 @@ def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_
     cats = tuple(dict.fromkeys(outcomes.categories.tolist()))
     table = learn_table(outcomes.properties, outcomes.success, outcomes.actions,
                         outcomes.subgoals, INFO_ACTIONS,
-                        np.array([get_category(c).label for c in cats]), cats, name=name,
+                        catalog.label_matrix(cats), cats, name=name,
                         learned_from=cats,
                         notes=(f"Learned from the kitchen's outcomes: every task action "
                                f"executed on {per_category} training instances per category "
                                f"({len(outcomes.categories)} in all)"
                                + (f", holding out {', '.join(held)}" if held else "")
+                               + (f", with the categories of catalog {catalog.name!r} "
+                                  f"({', '.join(catalog.added + catalog.changed)})"
+                                  if not catalog.is_builtin else "")
                                + "; no expert judgement."))
     if out is not None:
         table.save(out)

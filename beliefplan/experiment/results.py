@@ -271,6 +271,12 @@ class TaskResult:
         run.
     unseen : tuple of str
         Training categories the run held out of the data, the categories and the table.
+    catalog : str or None
+        The name of the user's food catalog the run used (None: the built-in one).
+    interpolated : tuple of str
+        Categories the perceiver was trained on that the planners' reward table has no
+        column for: their rewards are interpolated from the table's prototypes (a user
+        catalog's new food with the expert table).
 
     Notes
     -----
@@ -295,6 +301,8 @@ class TaskResult:
     oracle: tuple | None = None
     runs: tuple = ()
     unseen: tuple = ()
+    catalog: str | None = None
+    interpolated: tuple = ()
 
     def __post_init__(self):
         if not self.seeds:
@@ -323,7 +331,7 @@ class TaskResult:
         first = results[0]
         for r in results[1:]:
             for f in ("task", "strategies", "max_steps", "headline", "no_task_action",
-                      "rewards", "unseen"):
+                      "rewards", "unseen", "catalog", "interpolated"):
                 if getattr(r, f) != getattr(first, f):
                     raise InvalidInputError(f"cannot pool runs whose {f} differs: "
                                             f"{getattr(first, f)!r} and {getattr(r, f)!r}")
@@ -340,7 +348,8 @@ class TaskResult:
                    records=records, subgoals=first.subgoals, rewards=first.rewards,
                    seeds=seeds, oracle=oracle,
                    runs=tuple(p for r in results for p in (r.runs or (r,))),
-                   unseen=first.unseen)
+                   unseen=first.unseen, catalog=first.catalog,
+                   interpolated=first.interpolated)
 
     # -- per strategy -----------------------------------------------------------------
     def _recs(self, strategy: str) -> tuple:
@@ -548,6 +557,9 @@ class TaskResult:
         o = self.oracle_rates()
         if o is not None:
             out["oracle"] = {k: o[k] for k in ("any_action_rate", "best_action_rate")}
+        if self.catalog is not None:  # only a user catalog's run: earlier JSON unchanged
+            out["catalog"] = self.catalog
+            out["interpolated"] = list(self.interpolated)
         return out
 
     def __str__(self) -> str:
@@ -560,6 +572,10 @@ class TaskResult:
         lines.append(f"task {self.task!r}: {self.trials} trials per strategy, at most "
                      f"{self.max_steps} steps, {seeds}, reward table {self.rewards!r}{held}")
         lines.append(f"success = the task action reached the subgoal in the kitchen; {undecided}")
+        if self.catalog is not None:
+            lines.append(f"food catalog {self.catalog!r}" + (
+                f"; no reward-table column for {', '.join(self.interpolated)}: its rewards "
+                "are interpolated from the table's prototypes" if self.interpolated else ""))
         lines.append("")
         w = max(8, *(len(s) for s in self.strategies),
                 *((len("oracle: best action"),) if self.oracle is not None else ()))

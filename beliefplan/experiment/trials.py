@@ -88,13 +88,15 @@ def init_worker(*args) -> None:
 
 
 def init_context(kitchen_seed, perceiver, prior, table, planners, max_steps, no_act,
-                  faults=None, best_table=None):
+                  faults=None, best_table=None, catalog=None):
     global _CTX
     from beliefplan.sim import Kitchen
 
-    kitchen = Kitchen(seed=kitchen_seed, faults=faults)
+    # the run's food catalog reaches every worker (a user's categories are sampled there)
+    kitchen = Kitchen(seed=kitchen_seed, faults=faults, catalog=catalog)
     # the oracle executes on undamaged copies in a kitchen without injected faults
-    clean = kitchen if faults is None or not faults.active else Kitchen(seed=kitchen_seed)
+    clean = (kitchen if faults is None or not faults.active
+             else Kitchen(seed=kitchen_seed, catalog=catalog))
     _CTX = (kitchen, perceiver, prior, table, planners, max_steps, no_act,
             table if best_table is None else best_table, clean)
 

@@ -3,10 +3,15 @@
 Labels are built the paper's way: experts order the categories per property (ties
 allowed) and the ordering is projected linearly onto [0, 1]. The data lives in
 ``catalog.json`` so that it can be read and edited without touching code.
+
+The module's functions (:func:`category_names`, :func:`get_category`, :func:`sample_object`,
+...) read the built-in catalog; :class:`~beliefplan.sim.food.catalogs.Catalog` is a catalog
+as an object, the built-in one or a user's catalog file merged over it.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import dataclass, field
 from functools import cache
@@ -107,6 +112,9 @@ class FoodObject:
     instance_id : int
         Identifies the instance (for grouped data splits).
     state : FoodState
+    surface : dict, optional
+        Its category's surface physics (:attr:`Category.surface`), so that a task action
+        needs no catalog look-up; None: the built-in category's.
     """
 
     category: str
@@ -118,6 +126,7 @@ class FoodObject:
     offset: np.ndarray
     instance_id: int = 0
     state: FoodState = field(default_factory=FoodState)
+    surface: dict | None = None
 
     @property
     def half_extents(self) -> tuple[float, float, float]:
@@ -162,16 +171,19 @@ def top_height(shape: str, dims: tuple, x: float, y: float) -> float:
 def _labels(orderings: dict, names: list[str]) -> dict[str, np.ndarray]:
     labels = {n: np.zeros(len(PROPERTIES)) for n in names}
     for j, prop in enumerate(PROPERTIES):
-        groups = orderings[prop]
-        seen = [c for g in groups for c in g]
-        if sorted(seen) != sorted(names):  # a missing or repeated category
-            raise InvalidInputError(
-                f"catalog ordering of {prop!r} must list every category exactly once"
-            )
-        for rank, group in enumerate(groups):
-            for c in group:
-                labels[c][j] = rank / (len(groups) - 1)
+        for c, value in _ranks(orderings[prop], names, prop).items():
+            labels[c][j] = value
     return labels
+
+
+def _ranks(groups: list, names, prop: str) -> dict[str, float]:
+    """One property's ordering (groups, lowest first) projected linearly onto [0, 1]."""
+    seen = [c for g in groups for c in g]
+    if sorted(seen) != sorted(names):  # a missing or repeated category
+        raise InvalidInputError(
+            f"catalog ordering of {prop!r} must list every category exactly once"
+        )
+    return {c: rank / (len(groups) - 1) for rank, group in enumerate(groups) for c in group}
 
 
 # further dimensions after the first, per shape (sphere: the first is the radius)
@@ -237,46 +249,87 @@ def _load() -> tuple[dict[str, Category], dict]:
         )
     effects = {k: np.array([raw[k][p] for p in PROPERTIES])
                for k in ("ripeness_effect", "temperature_effect")}
+    for v in effects.values():
+        v.setflags(write=False)
     return cats, effects
 
 
+def _same_category(a: Category, b: Category) -> bool:
+    return (np.array_equal(a.label, b.label) and a.shape == b.shape and a.size == b.size
+            and a.aspect == b.aspect and a.density == b.density
+            and a.variability == b.variability and a.unseen == b.unseen
+            and a.surface == b.surface)
+
+
+def _digest(layer: dict) -> str:
+    blob = json.dumps(layer, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
 def categories() -> dict[str, Category]:
-    """All categories by name, in catalog order."""
+    """All categories of the built-in catalog by name, in catalog order."""
     return dict(_load()[0])
 
 
 def category_names(include_unseen: bool = True) -> tuple[str, ...]:
-    """Category names; ``include_unseen=False`` gives the training categories."""
+    """Built-in category names; ``include_unseen=False`` gives the training categories."""
     return tuple(n for n, c in _load()[0].items() if include_unseen or not c.unseen)
 
 
+def lookup(cats: dict, name) -> Category:
+    """``cats[name]``, or an UnknownNameError listing the known categories."""
+    if not isinstance(name, str) or name not in cats:
+        raise UnknownNameError("food category", name, cats)
+    return cats[name]
+
+
 def get_category(name: str) -> Category:
-    """Look a category up by name.
+    """Look a built-in category up by name.
 
     Raises
     ------
     UnknownNameError
         Listing the known categories.
     """
-    cats = _load()[0]
-    if name not in cats:
-        raise UnknownNameError("food category", name, cats)
-    return cats[name]
+    return lookup(_load()[0], name)
 
 
 def label_matrix(names=None) -> np.ndarray:
-    """Expert labels, shape (K, 6), for ``names`` (default: all categories)."""
+    """Built-in expert labels, shape (K, 6), for ``names`` (default: all categories)."""
     names = category_names() if names is None else names
     return np.stack([get_category(n).label for n in names])
 
 
 def prototype_object(category: str) -> FoodObject:
-    """The category's typical instance: its label as properties, the middle of its size
+    """The built-in category's typical instance (:func:`prototype_of`)."""
+    return prototype_of(get_category(category))
+
+
+def prototype_of(cat: Category) -> FoodObject:
+    """A category's typical instance: its label as properties, the middle of its size
     range, centred on the board."""
-    cat = get_category(category)
     first = 0.5 * (cat.size[0] + cat.size[1])
     dims = (first, *(first * a for a in cat.aspect))
     return _build(cat, cat.label.copy(), dims, np.zeros(3), -1)
+
+
+def draw_instance(cat: Category, effects: dict, rng: np.random.Generator,
+                  instance_id: int = 0) -> FoodObject:
+    """Draw one instance of a category, its properties moved by ``effects`` (the catalog's
+    ``ripeness_effect`` and ``temperature_effect``)."""
+    v = cat.variability
+    props = (
+        cat.label
+        + v["ripeness"] * rng.standard_normal() * effects["ripeness_effect"]
+        + v["temperature"] * rng.standard_normal() * effects["temperature_effect"]
+        + v["jitter"] * rng.standard_normal(len(PROPERTIES))
+    )
+    props = np.clip(props, 0.0, 1.0)
+    first = rng.uniform(*cat.size)
+    dims = (first, *(first * a for a in cat.aspect))
+    offset = np.array([rng.uniform(-0.01, 0.01), rng.uniform(-0.01, 0.01),
+                       rng.uniform(-0.3, 0.3)])
+    return _build(cat, props, dims, offset, instance_id)
 
 
 def _volume(shape: str, dims: tuple) -> float:
@@ -297,11 +350,12 @@ def _build(cat: Category, props: np.ndarray, dims: tuple, offset: np.ndarray,
         mass=float(cat.density * _volume(cat.shape, dims)),
         offset=offset,
         instance_id=instance_id,
+        surface=dict(cat.surface),
     )
 
 
 def sample_object(category: str, rng: np.random.Generator, instance_id: int = 0) -> FoodObject:
-    """Draw one instance of a category.
+    """Draw one instance of a built-in category (:func:`draw_instance`).
 
     Parameters
     ----------
@@ -313,17 +367,4 @@ def sample_object(category: str, rng: np.random.Generator, instance_id: int = 0)
     -------
     FoodObject
     """
-    cat = get_category(category)
-    _, effects = _load()
-    v = cat.variability
-    props = (
-        cat.label
-        + v["ripeness"] * rng.standard_normal() * effects["ripeness_effect"]
-        + v["temperature"] * rng.standard_normal() * effects["temperature_effect"]
-        + v["jitter"] * rng.standard_normal(len(PROPERTIES))
-    )
-    props = np.clip(props, 0.0, 1.0)
-    first = rng.uniform(*cat.size)
-    dims = (first, *(first * a for a in cat.aspect))
-    offset = np.array([rng.uniform(-0.01, 0.01), rng.uniform(-0.01, 0.01), rng.uniform(-0.3, 0.3)])
-    return _build(cat, props, dims, offset, instance_id)
+    return draw_instance(get_category(category), _load()[1], rng, instance_id)

@@ -1,5 +1,6 @@
 """The data set: schedule, split by instance, determinism across workers, cache."""
 
+import dataclasses
 import json
 import warnings
 
@@ -66,3 +67,57 @@ def test_config_validation():
     with pytest.raises(InvalidInputError, match="n_probes"):
         DatasetConfig(n_probes=100, n_instances=10, actions=("cut",)).resolved()
     assert DatasetConfig().key() != DatasetConfig(seed=1).key()
+
+
+# ---------------------------------------------------------------- a user's food catalog
+def test_the_builtin_catalog_adds_nothing_to_the_key(monkeypatch):
+    import hashlib
+    from dataclasses import asdict
+
+    from beliefplan import __version__
+    from beliefplan.data import dataset as module
+    from beliefplan.sim.food.catalogs import Catalog
+
+    # the key is the hash it always was (config, version, format, simulator): caches made
+    # before catalogs existed stay valid as long as the simulator's files are unchanged
+    monkeypatch.setattr(module, "_sim_fingerprint", lambda: "fingerprint")
+    cfg = SMALL.resolved()
+    old = {k: v for k, v in asdict(cfg).items() if k != "catalog"}
+    blob = json.dumps({"config": old, "version": __version__, "format": module.FORMAT,
+                       "sim": "fingerprint"}, sort_keys=True)
+    assert SMALL.key() == hashlib.sha256(blob.encode()).hexdigest()[:16]
+    assert DatasetConfig(catalog=Catalog.builtin()).key() == DatasetConfig().key()
+    assert DatasetConfig(catalog=Catalog.builtin()).resolved().catalog is None
+    assert "catalog" not in SMALL.to_dict()
+
+
+def test_a_user_catalog_is_probed_keyed_and_cached_with_its_data_set(tmp_path):
+    from pathlib import Path
+
+    from beliefplan.sim.food.catalogs import Catalog
+
+    path = Path(__file__).resolve().parents[2] / "docs" / "examples" / "soft_cheese.json"
+    catalog = Catalog.load(path)
+    cfg = DatasetConfig(n_probes=4, n_instances=4, categories=("apple", "soft_cheese"),
+                        actions=("cut",), seed=5, catalog=catalog)
+    assert cfg.resolved().catalog == catalog
+    # by path too; its content (not the file name) is in the key
+    assert dataclasses.replace(cfg, catalog=str(path)).key() == cfg.key()
+    plain = dataclasses.replace(cfg, catalog=None, categories=("apple", "bread"))
+    assert cfg.key() != plain.key()
+    with pytest.raises(UnknownNameError, match="soft_cheese"):
+        dataclasses.replace(cfg, catalog=None).resolved()
+    # the default categories are the catalog's training ones, the new food among them
+    assert DatasetConfig(catalog=catalog).resolved().categories[-1] == "soft_cheese"
+    ds = load_or_generate(cfg, cache_dir=tmp_path, workers=1, progress=False)
+    cheese = ds.categories == "soft_cheese"
+    assert cheese.sum() == 2 and np.array_equal(
+        ds.y[cheese][0], catalog.get("soft_cheese").label)
+    manifest = json.loads((tmp_path / f"haptic-{cfg.key()}.json").read_text())
+    assert manifest["config"]["catalog"] == catalog.to_dict()
+    back = load(tmp_path / f"haptic-{cfg.key()}")
+    assert back.config == ds.config and back.config.catalog.key == catalog.key
+    # the built-in apples are probed as in a data set without the catalog
+    apple = generate(plain, workers=1, progress=False)
+    assert (ds.recordings[0].data.tobytes() == apple.recordings[0].data.tobytes()
+            and ds.categories[0] == apple.categories[0] == "apple")

@@ -136,3 +136,32 @@ def test_errors_pickle_for_worker_processes(tmp_path):
     err = TaskSpecError("f.json", "trials[0]", "bad", line=2)
     back = pickle.loads(pickle.dumps(err))
     assert str(back) == str(err) and back.field == "trials[0]"
+
+
+def test_a_spec_may_name_the_foods_of_a_users_catalog(tmp_path):
+    from pathlib import Path
+
+    from beliefplan.sim.food.catalogs import Catalog
+
+    examples = Path(__file__).resolve().parents[2] / "docs" / "examples"
+    catalog = Catalog.load(examples / "soft_cheese.json")
+    spec = load_task(examples / "soft_cheese_task.json", catalog=catalog)
+    assert spec.objects == ("soft_cheese", "cheddar", "cream_cheese")
+    # by the catalog's path too, and as explicit trials
+    data = {**GOOD, "trials": [{"category": "soft_cheese", "subgoal": "cut"}]}
+    path = _write(tmp_path, data)
+    assert load_task(path, catalog=examples / "soft_cheese.json").trials == (
+        ("soft_cheese", "cut"),)
+    # without the catalog the new food is unknown, and the message says where it lives
+    with pytest.raises(TaskSpecError) as err:
+        load_task(path)
+    assert err.value.field == "trials[0].category" and "--catalog FILE" in str(err.value)
+    # a spec built before is checked against the catalog it is run with
+    built = TaskSpec.from_dict(data, catalog=catalog)
+    assert load_task(built, catalog=catalog) is built
+    with pytest.raises(TaskSpecError, match="soft_cheese") as err:
+        load_task(built, catalog=Catalog.builtin())
+    assert err.value.field == "trials[0].category"
+    with pytest.raises(TaskSpecError) as err:
+        load_task(spec, catalog=Catalog.builtin())
+    assert err.value.field == "objects[0]"

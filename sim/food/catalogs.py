@@ -1,0 +1,639 @@
+"""Food catalogs as objects: the built-in one, and a user's catalog file merged over it.
+
+:class:`Catalog` holds a catalog's categories (:meth:`Catalog.builtin`: the shipped one,
+which :mod:`beliefplan.sim.food.catalog`'s functions read). :meth:`Catalog.load(path)
+<Catalog.load>` reads a user's file; the kitchen,
+the data set, the models, the tasks and the reward tables then take the merged catalog
+(``Kitchen(catalog=...)``, ``run_task(..., catalog=...)``, ``beliefplan run --catalog FILE``).
+
+File format
+-----------
+A UTF-8 JSON object::
+
+    {
+      "name": "my-cheeses",                       # optional (default: the file's stem)
+      "categories": {
+        "soft_cheese": {
+          "properties": {"hardness": 0.06, "plasticity": 0.85, "elasticity": 0.12,
+                         "tensile_strength": 0.08, "brittleness": 0.05,
+                         "adhesiveness": 0.8},
+          "shape": "box",                         # box, cylinder, sphere or capsule
+          "size": [0.035, 0.045],                 # range of the first dimension, metres
+          "aspect": [0.75, 0.45],                 # the other dimensions / the first
+          "density": 1030,                        # kg/m^3
+          "variability": {"ripeness": 0.0, "temperature": 0.04, "jitter": 0.03},
+          "surface": {"grip_friction": 0.6}       # optional
+        },
+        "cheddar": {"replace": true, "size": [0.03, 0.04]}
+      },
+      "orderings": {                              # optional: re-rank whole properties
+        "hardness": [["cream_cheese"], ["soft_cheese", "tofu"], ...]
+      }
+    }
+
+- ``categories``: name -> entry. A name may not be a built-in one (nor differ from one
+  only in case) unless the entry says ``"replace": true``; such an entry replaces the
+  built-in category's fields it gives and keeps the others (``variability`` and ``surface``
+  key by key). A name is 1-32 letters, digits, ``_`` or ``-``, starting with a letter.
+- ``properties``: the label, in [0, 1] per property: an object naming the properties of
+  :data:`beliefplan.properties.PROPERTIES`, or a list of the six in that order. Given by
+  values, a new category leaves every other category's label as it was. A new category
+  needs every property, here or ranked in ``orderings``.
+- ``shape``: ``box`` (half extents x, y, z), ``cylinder`` (radius, half height), ``sphere``
+  (radius) or ``capsule`` (radius, half length, lying along x). ``size``: ``[low, high]``
+  with ``0.005 <= low < high <= 0.1`` m, the range of the first dimension; ``aspect``: the
+  further dimensions as multiples of it (box 2, cylinder 1, capsule 1 value in (0, 10];
+  optional for a sphere). Every half extent must lie within [0.005, 0.15] m (the board's).
+- ``density``: kg/m^3 in (0, 3000]. ``variability``: ``ripeness``, ``temperature`` and
+  ``jitter``, standard deviations in label units in [0, 0.5] (an instance's properties are
+  its label moved along the catalog's ripeness and temperature effects, plus jitter).
+- ``surface`` (optional): ``grip_friction`` in (0, 2] (rubber pads on the food; default
+  0.5) and ``grasp_span`` in (0, 1] (the share of the width a hand closes on; default 1).
+- ``unseen`` (optional, default false): hold the category out of training, as tofu.
+- ``orderings`` (optional): per property, groups of categories from lowest to highest (ties
+  in a group), listing every category of the merged catalog exactly once; the property's
+  labels of all categories become the group index projected onto [0, 1], as the built-in
+  catalog's are. A category may not give a value for a property its file also ranks.
+- Comments: keys named ``"notes"`` or starting with ``"_"`` are ignored anywhere. Any other
+  unknown key, a duplicate key, a wrong type, a value out of range or a missing field
+  raises :class:`CatalogFileError` naming the file and the dotted field (e.g.
+  ``categories.soft_cheese.properties.hardness``); a JSON syntax error names the line.
+  Two categories with the same label are refused (the reward tables interpolate between
+  prototypes, which must differ).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+from beliefplan.errors import FileFieldError, InvalidInputError
+from beliefplan.jsonfile import is_comment as _ignored
+from beliefplan.jsonfile import pairs_hook as _pairs_hook
+from beliefplan.properties import PROPERTIES
+from beliefplan.sim.food.catalog import (
+    ASPECTS,
+    SHAPES,
+    Category,
+    FoodObject,
+    _digest,
+    _load,
+    _ranks,
+    _same_category,
+    draw_instance,
+    half_extents,
+    lookup,
+    prototype_of,
+)
+
+__all__ = ["Catalog", "CatalogFileError", "build", "read"]
+
+_TOP_KEYS = ("name", "categories", "orderings")
+_ENTRY_KEYS = ("replace", "properties", "shape", "size", "aspect", "density", "variability",
+               "surface", "unseen")
+_VARIABILITY_KEYS = ("ripeness", "temperature", "jitter")
+_SURFACE_KEYS = ("grip_friction", "grasp_span")
+_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]{0,31}")
+
+#: Ranges of a user entry's numbers (closed unless said): the first dimension's size (m),
+#: every half extent (m; the board is 0.32 x 0.4 m), aspect and density (open at 0).
+SIZE_RANGE = (0.005, 0.1)
+HALF_EXTENT_RANGE = (0.005, 0.15)
+MAX_ASPECT = 10.0
+MAX_DENSITY = 3000.0
+MAX_VARIABILITY = 0.5
+MAX_GRIP_FRICTION = 2.0
+
+
+class CatalogFileError(FileFieldError):
+    """A catalog file (or dict) is malformed (see :class:`~beliefplan.errors.FileFieldError`)."""
+
+    kind = "catalog"
+
+
+class _Checker:
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, field, message):
+        raise CatalogFileError(self.source, field, message)
+
+    def obj(self, value, field, required=(), allowed=None):
+        if not isinstance(value, dict):
+            self.fail(field, f"expected a JSON object, got {_show(value)}")
+        dup = getattr(value, "duplicates", ())
+        if dup:
+            self.fail(field, f"duplicate key {dup[0]!r}; each key may appear once")
+        for key in required:
+            if key not in value:
+                self.fail(field, f"missing the field {key!r}")
+        if allowed is not None:
+            for key in value:
+                if key not in allowed and not _ignored(key):
+                    self.fail(field, f"unknown field {key!r}; expected one of {allowed} "
+                                     "(or 'notes' / a key starting with '_')")
+        return value
+
+    def number(self, value, field, low, high, *, open_low=False):
+        # true/false is an int to Python, a typo in a catalog
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            self.fail(field, f"expected a number, got {_show(value)}")
+        try:
+            ok = math.isfinite(value)
+        except OverflowError:
+            ok = False
+        inside = ok and (low < value if open_low else low <= value) and value <= high
+        if not inside:
+            lo = f"({low:g}" if open_low else f"[{low:g}"
+            self.fail(field, f"expected a number in {lo}, {high:g}], got {_show(value)}")
+        return float(value)
+
+    def flag(self, value, field):
+        if not isinstance(value, bool):
+            self.fail(field, f"expected true or false, got {_show(value)}")
+        return value
+
+
+def _show(value) -> str:
+    try:
+        text = json.dumps(value)
+    except (TypeError, ValueError):
+        text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _entry_fields(c: _Checker, entry: dict, field: str, base: Category | None) -> dict:
+    """Check one entry's physical fields and merge them over ``base`` (a replaced built-in
+    category, or None for a new one). Returns the complete fields but the label."""
+    if base is None:
+        for key in ("shape", "size", "density", "variability"):
+            if key not in entry:
+                c.fail(field, f"missing the field {key!r} (a new category needs shape, size, "
+                              "aspect, density and variability)")
+    shape = entry.get("shape", base.shape if base else None)
+    if shape not in SHAPES:
+        c.fail(f"{field}.shape", f"expected one of {SHAPES}, got {_show(shape)}")
+    if "size" in entry:
+        size = entry["size"]
+        if not isinstance(size, list) or len(size) != 2:
+            c.fail(f"{field}.size", f"expected [low, high] in metres, got {_show(size)}")
+        lo = c.number(size[0], f"{field}.size[0]", *SIZE_RANGE)
+        hi = c.number(size[1], f"{field}.size[1]", *SIZE_RANGE)
+        if not lo < hi:
+            c.fail(f"{field}.size", f"expected low < high, got {_show(size)}")
+        size = (lo, hi)
+    else:
+        size = base.size
+    n_aspect = ASPECTS[shape]
+    if "aspect" in entry:
+        aspect = entry["aspect"]
+        if not isinstance(aspect, list) or len(aspect) != n_aspect:
+            c.fail(f"{field}.aspect", f"a {shape} takes {n_aspect} aspect value(s) (the further "
+                                      f"dimensions over the first), got {_show(aspect)}")
+        aspect = tuple(c.number(a, f"{field}.aspect[{i}]", 0.0, MAX_ASPECT, open_low=True)
+                       for i, a in enumerate(aspect))
+    elif base is not None and len(base.aspect) == n_aspect:
+        aspect = base.aspect
+    elif shape == "sphere":
+        aspect = (1.0,)  # unused: a sphere has its radius only
+    else:
+        c.fail(field, f"missing the field 'aspect' (a {shape} takes {n_aspect} value(s))")
+    lo_ext, hi_ext = HALF_EXTENT_RANGE
+    small = min(half_extents(shape, (size[0], *(size[0] * a for a in aspect))))
+    large = max(half_extents(shape, (size[1], *(size[1] * a for a in aspect))))
+    if small < lo_ext or large > hi_ext:
+        c.fail(f"{field}.aspect" if "aspect" in entry else f"{field}.size",
+               f"the object's half extents span {small:.4g}-{large:.4g} m over its size "
+               f"range; each must lie in [{lo_ext:g}, {hi_ext:g}] m")
+    density = (c.number(entry["density"], f"{field}.density", 0.0, MAX_DENSITY, open_low=True)
+               if "density" in entry else base.density)
+    variability = dict(base.variability) if base else {}
+    if "variability" in entry:
+        given = c.obj(entry["variability"], f"{field}.variability",
+                      required=() if base else _VARIABILITY_KEYS, allowed=_VARIABILITY_KEYS)
+        for key in _VARIABILITY_KEYS:
+            if key in given:
+                variability[key] = c.number(given[key], f"{field}.variability.{key}", 0.0,
+                                            MAX_VARIABILITY)
+    surface = dict(base.surface) if base else {"grip_friction": 0.5}
+    if "surface" in entry:
+        given = c.obj(entry["surface"], f"{field}.surface", allowed=_SURFACE_KEYS)
+        if "grip_friction" in given:
+            surface["grip_friction"] = c.number(given["grip_friction"],
+                                                f"{field}.surface.grip_friction", 0.0,
+                                                MAX_GRIP_FRICTION, open_low=True)
+        if "grasp_span" in given:
+            surface["grasp_span"] = c.number(given["grasp_span"], f"{field}.surface.grasp_span",
+                                             0.0, 1.0, open_low=True)
+    unseen = (c.flag(entry["unseen"], f"{field}.unseen") if "unseen" in entry
+              else (base.unseen if base else False))
+    return {"shape": shape, "size": size, "aspect": aspect, "density": density,
+            "variability": variability, "surface": surface, "unseen": unseen}
+
+
+def _given_properties(c: _Checker, entry: dict, field: str) -> dict[str, float]:
+    """The label values an entry gives, by property name."""
+    if "properties" not in entry:
+        return {}
+    props = entry["properties"]
+    f = f"{field}.properties"
+    if isinstance(props, list):
+        if len(props) != len(PROPERTIES):
+            c.fail(f, f"expected a list of {len(PROPERTIES)} values {PROPERTIES} or an object "
+                      f"naming them, got {len(props)} values")
+        return {p: c.number(v, f"{f}[{j}]", 0.0, 1.0)
+                for j, (p, v) in enumerate(zip(PROPERTIES, props, strict=True))}
+    c.obj(props, f, allowed=PROPERTIES)
+    return {p: c.number(props[p], f"{f}.{p}", 0.0, 1.0) for p in PROPERTIES if p in props}
+
+
+def _check_orderings(c: _Checker, raw, names: list[str]) -> dict[str, dict[str, float]]:
+    """The properties the file re-ranks: property -> category -> projected value."""
+    if raw is None:
+        return {}
+    c.obj(raw, "orderings", allowed=PROPERTIES)
+    out = {}
+    for prop in PROPERTIES:
+        if prop not in raw:
+            continue
+        field = f"orderings.{prop}"
+        groups = raw[prop]
+        if (not isinstance(groups, list) or len(groups) < 2
+                or not all(isinstance(g, list) and g for g in groups)):
+            c.fail(field, f"expected at least two non-empty lists of categories (lowest "
+                          f"first), got {_show(groups)}")
+        seen = [x for g in groups for x in g]
+        for x in seen:
+            if not isinstance(x, str) or x not in names:
+                c.fail(field, f"unknown category {_show(x)}; the catalog's are "
+                              f"{', '.join(names)}")
+        for x in seen:
+            if seen.count(x) > 1:
+                c.fail(field, f"category {x!r} is ranked twice; each appears once")
+        missing = [n for n in names if n not in seen]
+        if missing:
+            c.fail(field, f"lacks {', '.join(map(repr, missing))}; an ordering ranks every "
+                          f"category of the catalog (built-in ones included)")
+        out[prop] = _ranks(groups, names, prop)
+    return out
+
+
+def build(data, source: str = "<dict>", name: str | None = None) -> Catalog:
+    """Validate a parsed catalog file and merge it over the built-in catalog.
+
+    Parameters
+    ----------
+    data : dict
+        The file's JSON object (see the module docstring).
+    source : str
+        Where it came from, for the messages.
+    name : str, optional
+        The catalog's name when the data has none (default: ``source``'s stem).
+
+    Returns
+    -------
+    Catalog
+
+    Raises
+    ------
+    CatalogFileError
+        Naming ``source`` and the offending field.
+    """
+    c = _Checker(source)
+    c.obj(data, None, required=("categories",), allowed=_TOP_KEYS)
+    default = name if name is not None else (
+        "catalog" if source.startswith("<") else Path(source).stem or "catalog")
+    cat_name = data.get("name", default)
+    if not isinstance(cat_name, str) or not cat_name.strip():
+        c.fail("name", f"expected a non-empty string, got {_show(cat_name)}")
+    builtin, effects = _load()
+    lower = {n.lower(): n for n in builtin}
+    entries = c.obj(data["categories"], "categories")
+    user = [n for n in entries if not _ignored(n)]
+    if not user and "orderings" not in data:
+        c.fail("categories", "expected at least one category (or orderings), got none")
+    fields, given = {}, {}
+    for n in user:
+        field = f"categories.{n}"
+        if not isinstance(n, str) or not _NAME.fullmatch(n):
+            c.fail(field, "a category name is 1-32 letters, digits, '_' or '-', starting with "
+                          f"a letter; got {n!r}")
+        entry = c.obj(entries[n], field, allowed=_ENTRY_KEYS)
+        replace = c.flag(entry.get("replace", False), f"{field}.replace")
+        if n in builtin and not replace:
+            c.fail(field, f"{n!r} is a built-in category; to replace it, give its entry "
+                          '"replace": true (fields left out keep the built-in values), or '
+                          "choose another name")
+        if n not in builtin and n.lower() in lower:
+            c.fail(field, f"{n!r} differs from the built-in category {lower[n.lower()]!r} "
+                          "only in case; use that name (with \"replace\": true) or another")
+        if replace and n not in builtin:
+            c.fail(f"{field}.replace", f"there is no built-in category {n!r} to replace; "
+                                       f"built in: {', '.join(builtin)}")
+        fields[n] = _entry_fields(c, entry, field, builtin.get(n))
+        given[n] = _given_properties(c, entry, field)
+    names = list(builtin) + [n for n in user if n not in builtin]
+    ranked = _check_orderings(c, data.get("orderings"), names)
+
+    cats = {}
+    for n in names:
+        field = f"categories.{n}"
+        base = builtin.get(n)
+        label = base.label.copy() if base is not None else np.full(len(PROPERTIES), np.nan)
+        for j, prop in enumerate(PROPERTIES):
+            value = given.get(n, {}).get(prop)
+            if value is not None and prop in ranked:
+                c.fail(f"{field}.properties.{prop}", f"given here and ranked in "
+                                                     f"orderings.{prop}; give one of the two")
+            if prop in ranked:
+                label[j] = ranked[prop][n]
+            elif value is not None:
+                label[j] = value
+            elif base is None:
+                c.fail(f"{field}.properties", f"missing {prop!r}: a new category needs all "
+                                              f"six properties {PROPERTIES}, given here or "
+                                              f"ranked in orderings.{prop}")
+        label.setflags(write=False)
+        f = fields.get(n)
+        if f is None and np.array_equal(label, base.label):
+            cats[n] = base  # untouched: the built-in category itself
+        elif f is None:  # a built-in category the file re-ranks but does not name
+            cats[n] = Category(n, label, base.shape, base.size, base.aspect, base.density,
+                               dict(base.variability), base.unseen, dict(base.surface))
+        else:
+            cats[n] = Category(n, label, f["shape"], f["size"], f["aspect"], f["density"],
+                               f["variability"], f["unseen"], f["surface"])
+    _check_distinct(c, cats, user)
+    if len([n for n, k in cats.items() if not k.unseen]) < 2:
+        c.fail("categories", "the catalog needs at least two training (not unseen) categories")
+    layer = _layer(cats, builtin)
+    # a file that changes nothing is the built-in catalog (and shares its caches)
+    return Catalog(cats, effects, layer=layer if layer["categories"] else None, source=source,
+                   name=cat_name)
+
+
+def _check_distinct(c: _Checker, cats: dict, user: list) -> None:
+    names = list(cats)
+    labels = np.stack([cats[n].label for n in names])
+    for i in range(len(names)):
+        for j in range(i):
+            if np.allclose(labels[i], labels[j], rtol=0.0, atol=1e-9):
+                named = [n for n in (names[i], names[j]) if n in user]
+                where = f"categories.{named[0]}.properties" if named else "orderings"
+                c.fail(where, f"{names[i]!r} has the same label as {names[j]!r} "
+                              f"({np.round(labels[i], 4).tolist()}); two categories must "
+                              "differ in at least one property")
+
+
+def _layer(cats: dict, builtin: dict) -> dict:
+    """The canonical user layer: each added or changed category, complete, label as values
+    (what :meth:`Catalog.to_dict` returns and the cache keys hash)."""
+    out = {}
+    for n, k in cats.items():
+        if n in builtin and _same_category(k, builtin[n]):
+            continue
+        entry = {"properties": {p: float(v) for p, v in zip(PROPERTIES, k.label, strict=True)},
+                 "shape": k.shape, "size": [float(x) for x in k.size],
+                 "aspect": [float(x) for x in k.aspect], "density": float(k.density),
+                 "variability": {key: float(k.variability[key]) for key in _VARIABILITY_KEYS},
+                 "surface": {key: float(v) for key, v in sorted(k.surface.items())},
+                 "unseen": bool(k.unseen)}
+        if n in builtin:
+            entry = {"replace": True, **entry}
+        out[n] = entry
+    return {"categories": out}
+
+
+def read(path: str | os.PathLike) -> Catalog:
+    """Read a catalog file (:func:`build` after a strict JSON parse).
+
+    Raises
+    ------
+    CatalogFileError
+        For a missing or unreadable file, a JSON syntax error (with its line) or a
+        malformed catalog.
+    """
+    if not isinstance(path, str | os.PathLike):
+        raise CatalogFileError(repr(path), None, f"expected the path of a catalog file, got a "
+                                                 f"{type(path).__name__}")
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise CatalogFileError(str(path), None, f"cannot read the file ({e.strerror or e})"
+                               ) from e
+    except UnicodeDecodeError as e:
+        raise CatalogFileError(str(path), None, f"expected UTF-8 text ({e.reason})") from e
+    try:
+        raw = json.loads(text, object_pairs_hook=_pairs_hook)
+    except json.JSONDecodeError as e:
+        raise CatalogFileError(str(path), None, f"invalid JSON: {e.msg} (column {e.colno})",
+                               line=e.lineno) from e
+    return build(raw, str(path), name=path.stem)
+
+
+class Catalog:
+    """A food catalog: the categories a kitchen can sample, their labels and physics.
+
+    :meth:`builtin` is the shipped catalog (``catalog.json``); :meth:`load` merges a user's
+    catalog file over it (new categories, replaced ones, re-ranked properties; the format is
+    in :mod:`beliefplan.sim.food.catalogs`). Immutable; pass one explicitly
+    (``Kitchen(catalog=...)``, ``DatasetConfig(catalog=...)``, ``run_task(catalog=...)``):
+    nothing module-level changes, so the module's functions keep meaning the built-in one.
+
+    Parameters
+    ----------
+    categories : mapping of str to Category
+        In catalog order.
+    effects : mapping of str to numpy.ndarray, shape (6,)
+        ``"ripeness_effect"`` and ``"temperature_effect"``: how one standard deviation of
+        each factor moves an instance's properties.
+    layer : dict, optional
+        What a user file changed, in the canonical form of
+        :func:`beliefplan.sim.food.catalogs.parse` (None: the built-in catalog).
+    source : str
+        Where the catalog came from (a path, ``"<dict>"`` or ``"<built-in>"``).
+    name : str
+        The catalog's name (a user file's ``"name"`` or its stem).
+    """
+
+    def __init__(self, categories, effects, *, layer: dict | None = None,
+                 source: str = "<built-in>", name: str = "built-in"):
+        self._cats = dict(categories)
+        self._effects = dict(effects)
+        self._layer = layer
+        self.source = source
+        self.name = name
+        builtin = _load()[0]
+        self.added = tuple(n for n in self._cats if n not in builtin)
+        self.changed = tuple(n for n in self._cats if n in builtin
+                             and not _same_category(self._cats[n], builtin[n]))
+        self._key = None if layer is None else _digest(layer)
+
+    # -- construction ----------------------------------------------------------------
+    @classmethod
+    def builtin(cls) -> Catalog:
+        """The shipped catalog (one shared instance)."""
+        return _builtin()
+
+    @classmethod
+    def load(cls, path) -> Catalog:
+        """A user's catalog file merged over the built-in catalog.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            A JSON file in the format of :mod:`beliefplan.sim.food.catalogs`.
+
+        Returns
+        -------
+        Catalog
+
+        Raises
+        ------
+        CatalogFileError
+            For a missing, unreadable or malformed file, naming the file, the dotted field
+            and, for a JSON syntax error, the line.
+        """
+        return read(path)
+
+    @classmethod
+    def from_dict(cls, data, source: str = "<dict>") -> Catalog:
+        """A parsed user catalog (the file's JSON object) merged over the built-in one.
+
+        Raises
+        ------
+        CatalogFileError
+            Naming ``source`` and the offending field.
+        """
+        return build(data, source)
+
+    @classmethod
+    def coerce(cls, value) -> Catalog:
+        """``None`` (the built-in catalog), a Catalog, or the path of a catalog file.
+
+        Raises
+        ------
+        InvalidInputError
+            For anything else; :class:`CatalogFileError` for a bad file.
+        """
+        if value is None:
+            return _builtin()
+        if isinstance(value, Catalog):
+            return value
+        if isinstance(value, str | os.PathLike):
+            return cls.load(value)
+        raise InvalidInputError(f"catalog must be None, a Catalog or the path of a catalog "
+                                f"file; got {type(value).__name__}")
+
+    # -- identity --------------------------------------------------------------------
+    @property
+    def is_builtin(self) -> bool:
+        """Whether this is the shipped catalog, unchanged."""
+        return self._layer is None
+
+    @property
+    def key(self) -> str | None:
+        """A hash of what the user file changed (None for the built-in catalog): cache keys
+        of data sets, models and outcomes include it. Files with the same effect (labels by
+        values or by orderings) share it."""
+        return self._key
+
+    def to_dict(self) -> dict | None:
+        """The user layer in canonical form (its name, every added or changed category
+        complete, its label as values); :meth:`from_dict` rebuilds the same catalog. None
+        when built in."""
+        if self._layer is None:
+            return None
+        return {"name": self.name, **json.loads(json.dumps(self._layer))}
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, Catalog):
+            return NotImplemented
+        return self._key == other._key
+
+    def __hash__(self) -> int:
+        return hash(("Catalog", self._key))
+
+    def __reduce__(self):  # worker processes rebuild it through the checks
+        if self._layer is None:
+            return (Catalog.builtin, ())
+        return (build, (self._layer, self.source, self.name))
+
+    def __repr__(self) -> str:
+        if self._layer is None:
+            return "Catalog(<built-in>)"
+        return (f"Catalog({self.name!r}, added={list(self.added)}, "
+                f"changed={list(self.changed)}, key={self._key!r})")
+
+    # -- lookup ----------------------------------------------------------------------
+    def __contains__(self, name) -> bool:
+        return name in self._cats
+
+    def __iter__(self):
+        return iter(self._cats)
+
+    def __len__(self) -> int:
+        return len(self._cats)
+
+    def categories(self) -> dict[str, Category]:
+        """All categories by name, in catalog order."""
+        return dict(self._cats)
+
+    def names(self, include_unseen: bool = True) -> tuple[str, ...]:
+        """Category names; ``include_unseen=False`` gives the training categories."""
+        return tuple(n for n, c in self._cats.items() if include_unseen or not c.unseen)
+
+    def get(self, name: str) -> Category:
+        """Look a category up by name.
+
+        Raises
+        ------
+        UnknownNameError
+            Listing the known categories.
+        """
+        return lookup(self._cats, name)
+
+    def label_matrix(self, names=None) -> np.ndarray:
+        """Expert labels, shape (K, 6), for ``names`` (default: all categories)."""
+        names = self.names() if names is None else names
+        return np.stack([self.get(n).label for n in names])
+
+    @property
+    def effects(self) -> dict[str, np.ndarray]:
+        """``{"ripeness_effect", "temperature_effect"}``, each shape (6,)."""
+        return dict(self._effects)
+
+    # -- instances -------------------------------------------------------------------
+    def prototype_object(self, category: str) -> FoodObject:
+        """The category's typical instance: its label as properties, the middle of its
+        size range, centred on the board."""
+        return prototype_of(self.get(category))
+
+    def sample_object(self, category: str, rng: np.random.Generator,
+                      instance_id: int = 0) -> FoodObject:
+        """Draw one instance of a category.
+
+        Parameters
+        ----------
+        category : str
+        rng : numpy.random.Generator
+        instance_id : int
+
+        Returns
+        -------
+        FoodObject
+        """
+        return draw_instance(self.get(category), self._effects, rng, instance_id)
+
+
+@cache
+def _builtin() -> Catalog:
+    cats, effects = _load()
+    return Catalog(cats, effects)
