@@ -15,6 +15,7 @@ theme:
 nav:
   - Home: index.md
   - User guide: guide.md
+  - Your robot, properties, foods: your-robot.md
   - Benchmark protocol: protocol.md
   - Figures (perception, speed): figures.md
   - Layers and the simulation: design.md

@@ -28,7 +28,8 @@ if not (Path(__file__).resolve().parent / "sim").is_dir() and all(
 
 # The runner pulls in the simulator, scikit-learn and the planners; ``import beliefplan``
 # stays light by importing it on first use.
-_LAZY = {"run_task": "beliefplan.experiment.runner", "TaskResult": "beliefplan.experiment.runner"}
+_LAZY = {"run_task": "beliefplan.experiment.runner", "TaskResult": "beliefplan.experiment.runner",
+         "Agent": "beliefplan.agent", "PropertySpace": "beliefplan.properties"}
 
 
 def __getattr__(name: str):
@@ -45,4 +46,5 @@ def __dir__():
     return sorted([*globals(), *_LAZY])
 
 
-__all__ = ["PROPERTIES", "HapticRecording", "TaskResult", "__version__", "run_task"]
+__all__ = ["PROPERTIES", "Agent", "HapticRecording", "PropertySpace", "TaskResult", "__version__",
+           "run_task"]

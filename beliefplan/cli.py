@@ -22,7 +22,8 @@ def _perception(args: argparse.Namespace) -> int:
     if probes is None:  # the backend's default data set, for this many instances
         probes = (DatasetConfig().n_probes if args.perception == "svr"
                   else LATENT_PROBES_PER_INSTANCE * args.instances)
-    cfg = DatasetConfig(n_probes=probes, n_instances=args.instances, seed=args.seed)
+    cfg = DatasetConfig(n_probes=probes, n_instances=args.instances, seed=args.seed,
+                        catalog=_catalog_file(args.catalog))
     if args.perception != "svr":
         return _latent_perception(args, cfg)
     quiet = args.json
@@ -75,11 +76,13 @@ def _run(args: argparse.Namespace) -> int:
         common["perception"] = args.perception
     if args.resume is None and args.task is None:
         raise InvalidInputError("run needs a task (food, salad or a spec file) or --resume DIR")
-    if args.resume is not None and (args.seeds is not None or args.unseen is not None):
-        raise InvalidInputError("--seeds and --unseen cannot change a recorded run; drop "
-                                "them with --resume")
+    if args.resume is not None and (args.seeds is not None or args.unseen is not None
+                                    or args.catalog is not None):
+        raise InvalidInputError("--seeds, --unseen and --catalog cannot change a recorded "
+                                "run; drop them with --resume")
     seeds = _seed_list(args.seeds)
-    unseen = _category_list(args.unseen)
+    catalog = _catalog_file(args.catalog)
+    unseen = _category_list(args.unseen, catalog)
     seed = (0 if args.seed is None and args.resume is None and seeds is None
             else args.seed)
     label = seed if seeds is None else _seed_label(seeds)
@@ -92,7 +95,8 @@ def _run(args: argparse.Namespace) -> int:
         else:
             result = run_task(args.task, strategies=args.strategies, trials=args.trials,
                               seed=seed, seeds=seeds, rewards=args.rewards, out=out,
-                              unseen=unseen, oracle=not args.no_oracle, **common)
+                              unseen=unseen, oracle=not args.no_oracle, catalog=catalog,
+                              **common)
     except KeyboardInterrupt:
         if (Path(out) / "config.json").exists():
             raise _Interrupted(f"interrupted; continue with: beliefplan run --resume {out}"
@@ -127,17 +131,26 @@ def _seed_list(text: str | None) -> list[int] | None:
                                 ) from None
 
 
-def _category_list(text: str | None) -> list[str] | None:
-    """``--unseen``, checked before any training."""
+def _category_list(text: str | None, catalog=None) -> list[str] | None:
+    """``--unseen``, checked before any training (against ``--catalog``'s categories)."""
     from beliefplan.errors import InvalidInputError
     from beliefplan.experiment.models import check_unseen
 
     if text is None:
         return None
     try:
-        return list(check_unseen(text))
+        return list(check_unseen(text, catalog))
     except BeliefplanError as exc:  # an unknown name, too
         raise InvalidInputError(f"--unseen {text!r}: {exc}") from None
+
+
+def _catalog_file(path: str | None):
+    """``--catalog FILE``, read once (its errors name the file and the field)."""
+    if path is None:
+        return None
+    from beliefplan.sim.food.catalogs import Catalog
+
+    return Catalog.load(path)
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -178,15 +191,17 @@ def _calibrate(args: argparse.Namespace) -> int:
 def _learn_rewards(args: argparse.Namespace) -> int:
     from beliefplan.experiment.outcomes import learn_rewards
 
-    unseen = _category_list(args.unseen)
+    catalog = _catalog_file(args.catalog)
+    unseen = _category_list(args.unseen, catalog)
     from beliefplan.experiment.outcomes import DEFAULT_PER_CATEGORY
 
     per = DEFAULT_PER_CATEGORY if args.per_category is None else args.per_category
     table = learn_rewards(unseen=unseen, per_category=per, out=args.out,
                           workers=args.workers, cache_dir=args.cache_dir,
-                          progress=not args.json)
+                          progress=not args.json, catalog=catalog)
     info = {"out": str(Path(args.out)), "categories": list(table.categories),
-            "unseen": unseen or []}
+            "unseen": unseen or [],
+            **({"catalog": args.catalog} if catalog is not None else {})}
     if args.json:
         print(json.dumps(info))
     else:
@@ -202,6 +217,17 @@ def _unit(text: str) -> float:
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number; got {text!r}") from None
     return value
+
+
+def _perception_name(text: str) -> str:
+    """``run --perception``: a built-in backend or an installed entry point's name."""
+    from beliefplan.experiment.models import perception_backends
+
+    known = perception_backends()
+    if text not in known:
+        raise argparse.ArgumentTypeError(
+            f"unknown perception backend {text!r}; known: {', '.join(known)}")
+    return text
 
 
 def _strategy_list(text: str) -> list[str]:
@@ -277,6 +303,9 @@ def build_parser() -> argparse.ArgumentParser:
     perc.add_argument("--cache-dir", default=None,
                       help="data-set cache (default: $BELIEFPLAN_CACHE or ~/.cache/beliefplan)")
     perc.add_argument("--no-cache", action="store_true", help="always regenerate the data set")
+    perc.add_argument("--catalog", metavar="FILE", default=None,
+                      help="a catalog file of your own foods (added to or replacing built-in "
+                           "categories; format in docs/guide.md), probed with the rest")
     perc.set_defaults(func=_perception)
 
     run = sub.add_parser(
@@ -287,7 +316,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="a built-in task (food, salad) or the path of a task spec "
                           "(optional with --resume)")
     run.add_argument("--strategies", type=_strategy_list, default=None,
-                     help="comma-separated planners (default: greedy,svr-nn,random)")
+                     help="comma-separated planners (default: greedy,svr-nn,random): built "
+                          "in, or 'beliefplan.planners' entry points of installed packages")
     run.add_argument("--trials", type=_positive_int, default=None,
                      help="subgoal trials per strategy (default: the task's own number)")
     seeding = run.add_mutually_exclusive_group()
@@ -296,6 +326,11 @@ def build_parser() -> argparse.ArgumentParser:
     seeding.add_argument("--seeds", default=None, metavar="A-B",
                          help="run once per seed and pool the trials: a range A-B or a "
                               "comma list (the evaluation protocol: --seeds 1-10)")
+    run.add_argument("--catalog", metavar="FILE", default=None,
+                     help="a catalog file of your own foods (new categories by their "
+                          "property values or orderings, or replaced built-in ones; format "
+                          "in docs/guide.md): the data set, models, task and kitchen use "
+                          "it, cached under their own keys")
     run.add_argument("--unseen", default=None, metavar="CAT[,CAT...]",
                      help="hold these training categories out of the data, the perceiver, "
                           "the haptic categories and the planners' table (refitted and "
@@ -319,8 +354,10 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--resume", metavar="DIR", default=None,
                        help="continue the interrupted run in DIR (its config decides the "
                             "task and options; the summary equals an uninterrupted run's)")
-    run.add_argument("--perception", choices=PERCEPTION_BACKENDS, default=None,
-                     help="perception backend (default: svr, the paper's nu-SVR)")
+    run.add_argument("--perception", type=_perception_name, default=None, metavar="NAME",
+                     help=f"perception backend (default: svr, the paper's nu-SVR): "
+                          f"{', '.join(PERCEPTION_BACKENDS)}, or a 'beliefplan.perceivers' "
+                          "entry point of an installed package")
     run.add_argument("--executor", "--backend", dest="executor", choices=EXECUTION_BACKENDS,
                      default="local",
                      help="trials on local processes or on Ray (extra: beliefplan[ray]); "
@@ -361,6 +398,9 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--out", required=True, help="the reward table file to write (JSON)")
     learn.add_argument("--unseen", default=None, metavar="CAT[,CAT...]",
                        help="training categories to hold out (no executions, no column)")
+    learn.add_argument("--catalog", metavar="FILE", default=None,
+                       help="a catalog file of your own foods: they are executed too and get "
+                            "columns at their labels")
     learn.add_argument("--per-category", type=_positive_int, default=None,
                        help="training instances per category (default: 8)")
     learn.add_argument("--json", action="store_true", help="print what was written as JSON")

@@ -41,6 +41,47 @@ class UnknownNameError(BeliefplanError, KeyError):
         return (type(self), (self.kind, self.name, self.known))
 
 
+class MissingPluginError(UnknownNameError):
+    """A planner or perceiver that a run recorded is neither built in nor installed.
+
+    Parameters
+    ----------
+    kind : str
+        ``"planner"`` or ``"perceiver"``.
+    name : str
+        The recorded name.
+    group : str
+        The entry-point group a package would declare it in (``"beliefplan.planners"``).
+    known : iterable of str
+        The names available now.
+    source : str
+        The file that recorded it (a run directory's ``config.json``).
+    distribution, version : str, optional
+        The distribution (and its version) the run recorded as its provider.
+    hint : str
+        What else makes the name known (appended to the message).
+    """
+
+    def __init__(self, kind: str, name: object, group: str, known: Iterable[str],
+                 source: str, distribution: str | None = None, version: str | None = None,
+                 hint: str = ""):
+        super().__init__(kind, name, known)
+        self.group, self.source, self.distribution, self.version = (group, source,
+                                                                     distribution, version)
+        self.hint = hint
+        if distribution:
+            pip = f"pip install '{distribution}{f'=={version}' if version else ''}'"
+        else:
+            pip = "pip install the package that declares it; the run did not record which"
+        self.args = (f"{kind} {name!r} recorded in {source} is not registered: install the "
+                     f"package that provides the {group!r} entry point {name!r} ({pip})"
+                     f"{hint}; known: {', '.join(self.known)}",)
+
+    def __reduce__(self):
+        return (type(self), (self.kind, self.name, self.group, self.known, self.source,
+                             self.distribution, self.version, self.hint))
+
+
 class InvalidInputError(BeliefplanError, ValueError):
     """User input has the wrong shape, type, value or range."""
 
@@ -102,6 +143,12 @@ class FileFieldError(InvalidInputError):
 
     def __reduce__(self):
         return (type(self), (self.source, self.field, self.message, self.line))
+
+
+class RecordingFileError(FileFieldError):
+    """A lab's recordings folder (:func:`beliefplan.io.load_recordings`) is malformed."""
+
+    kind = "recordings file"
 
 
 class RecordingError(InvalidInputError):

@@ -26,3 +26,81 @@ def small_dataset():
     cfg = DatasetConfig(n_probes=120, n_instances=60, actions=("split", "bend"), seed=2)
     ds = generate(cfg, workers=2, progress=False)
     return ds.subset(ds.train), ds.subset(~ds.train)
+
+
+#: A plugin's planner module, recognizable by its decisions: it probes once with the
+#: table's last info action (``probe=True``), then acts with the subgoal's last task action.
+PLUGIN_PLANNER = """
+from beliefplan.planning.base import Planner
+
+
+class LastPlanner(Planner):
+    def __init__(self, table, probe=True):
+        super().__init__(table)
+        self.probe = probe
+
+    def choose(self, belief, subgoal, rng, history=()):
+        if self.probe and not history:
+            return self.table.info_actions[-1]
+        return self.table.actions_for(subgoal)[-1]
+
+
+def make(table, probe=True):
+    return LastPlanner(table, probe=probe)
+"""
+
+
+class PluginSite:
+    """Distributions that declare entry points, "installed" without pip: a ``*.dist-info``
+    folder (METADATA, entry_points.txt) and its modules in a folder put on ``sys.path``,
+    which :mod:`importlib.metadata` reads as it reads site-packages."""
+
+    def __init__(self, root, monkeypatch):
+        self.root, self.monkeypatch = root, monkeypatch
+        self.folders, self.modules = {}, {}
+
+    def install(self, dist: str, version: str, entry_points: dict, modules: dict):
+        """``entry_points``: group -> {name: "module:attr"}; ``modules``: name -> source."""
+        import textwrap
+
+        folder = self.root / f"site-{dist}-{version}"
+        info = folder / f"{dist.replace('-', '_')}-{version}.dist-info"
+        info.mkdir(parents=True, exist_ok=True)  # a reinstall rewrites it
+        (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\n"
+                                       f"Version: {version}\n")
+        (info / "entry_points.txt").write_text("".join(
+            f"[{group}]\n" + "".join(f"{n} = {v}\n" for n, v in eps.items()) + "\n"
+            for group, eps in entry_points.items()))
+        for name, source in modules.items():
+            (folder / f"{name}.py").write_text(textwrap.dedent(source))
+        self.monkeypatch.syspath_prepend(str(folder))
+        self.folders[dist], self.modules[dist] = folder, tuple(modules)
+        return folder
+
+    def install_planner(self, dist: str, version: str, name: str, module: str):
+        """A distribution whose ``beliefplan.planners`` entry point ``name`` builds
+        :data:`PLUGIN_PLANNER`'s ``LastPlanner`` (``module:make``)."""
+        return self.install(dist, version, {"beliefplan.planners": {name: f"{module}:make"}},
+                            {module: PLUGIN_PLANNER})
+
+    def uninstall(self, dist: str) -> None:
+        """Off ``sys.path`` and out of ``sys.modules``: as after ``pip uninstall``."""
+        import importlib
+        import sys
+
+        sys.path.remove(str(self.folders.pop(dist)))
+        for name in self.modules.pop(dist):
+            sys.modules.pop(name, None)
+        importlib.invalidate_caches()
+
+
+@pytest.fixture
+def plugin_site(tmp_path, monkeypatch):
+    """A :class:`PluginSite` for this test; what it installed is gone afterwards."""
+    import sys
+
+    site = PluginSite(tmp_path / "plugins", monkeypatch)
+    yield site
+    for dist in list(site.folders):
+        for name in site.modules[dist]:
+            sys.modules.pop(name, None)

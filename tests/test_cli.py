@@ -88,3 +88,26 @@ def test_executor_names_are_checked(capsys):
         main(["run", "salad", "--executor", "dask"])
     assert exc.value.code == 2
     assert "invalid choice: 'dask'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", [
+    ["run", "salad"], ["learn-rewards", "--out", "x.json"], ["perception"],
+])
+def test_a_bad_catalog_file_is_one_line_naming_the_field(command, tmp_path, capsys,
+                                                         monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    bad = tmp_path / "mine.json"
+    bad.write_text(json.dumps({"categories": {"brie": {
+        "properties": [0.1, 0.8, 0.3, 0.3, 0.1, 0.8], "shape": "wedge", "size": [0.03, 0.04],
+        "aspect": [0.7, 0.4], "density": 1000,
+        "variability": {"ripeness": 0.0, "temperature": 0.0, "jitter": 0.03}}}}))
+    assert main([*command, "--catalog", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("beliefplan: error: catalog ")
+    assert "field 'categories.brie.shape'" in err[0] and '"wedge"' in err[0]
+    assert not (tmp_path / "x.json").exists() and not (tmp_path / "beliefplan-runs").exists()
+
+
+def test_a_catalog_cannot_change_a_recorded_run(tmp_path, capsys):
+    assert main(["run", "--resume", str(tmp_path), "--catalog", "x.json"]) == 2
+    assert "--catalog cannot change a recorded run" in capsys.readouterr().err

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from foreign_data import write_squeeze_folder
 
 import beliefplan
 import beliefplan.perception
@@ -100,8 +101,11 @@ def held_small(small, cache, monkeypatch, tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("page, blocks", _pages_with_snippets())
-def test_every_snippet_runs(page, blocks, small, held_small):
-    namespace = {"rng": np.random.default_rng(0), **small}
+def test_every_snippet_runs(page, blocks, small, held_small, tmp_path):
+    # docs/your-robot.md's worked example reads a lab's folder of squeeze recordings
+    lab = tmp_path / "my_lab"
+    write_squeeze_folder(lab, n_objects=36, probes=1, seed=0)
+    namespace = {"rng": np.random.default_rng(0), "lab_folder": lab, **small}
     for i, code in enumerate(blocks):
         try:
             exec(compile(code, f"{page.name} snippet {i + 1}", "exec"), namespace)

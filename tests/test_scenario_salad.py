@@ -235,3 +235,50 @@ def test_monte_carlo_planner_probes_on_a_cost_only_table(models, tmp_path):
     # task's step limit (derived by the runner as for mc), and it probes too
     assert first["pouct"].count("info") >= 2
     assert all(len(r.actions) <= 6 and r.acted for r in result.records["pouct"])
+
+
+@pytest.mark.parametrize("strategy", ["greedy", "mc"])
+def test_an_agent_driven_by_recordings_makes_the_runs_decisions(models, salad, strategy):
+    # the robot loop without the runner: the same models, table, planner settings, decision
+    # stream and recordings give the actions each trial of the run took
+    from beliefplan import Agent
+    from beliefplan.experiment.trials import make_trials, trial_streams
+    from beliefplan.sim import Kitchen
+    from beliefplan.tasks import load_task
+
+    spec = load_task("salad")
+    records = (salad.records["greedy"] if strategy == "greedy" else run_task(
+        "salad", trials=6, seed=0, strategies=["mc"], models=models, workers=1,
+        progress=False).records["mc"])
+    trials = make_trials(spec, len(records), 0, models.test_instances)
+    probes = 0
+    with Kitchen(seed=models.kitchen_seed) as kitchen:
+        for trial, rec in zip(trials, records, strict=True):
+            obj = kitchen.sample_object(trial.category,
+                                        rng=np.random.default_rng(trial.object_seed))
+            if trial.instance_id is not None:
+                obj.instance_id = trial.instance_id
+            probe_rngs, rng = trial_streams(0, trial.index, spec.max_steps)
+            agent = Agent(models, "expert", strategy, subgoal=trial.subgoal,
+                          max_steps=spec.max_steps, rng=rng, no_task_action="failure")
+            while (action := agent.next_action()) in agent.info_actions:
+                agent.observe(kitchen.probe(obj, action, rng=probe_rngs[len(agent.history)]))
+                probes += 1
+            assert tuple(agent.actions) == rec.actions, trial
+            assert agent.decision == (rec.actions[-1] if rec.acted else None)
+            text = agent.explain()
+            assert f"subgoal {trial.subgoal!r}" in text and "expected rewards:" in text
+    assert probes >= len(records)  # the comparison covered probes, not only first steps
+
+
+def test_an_agent_refuses_what_it_cannot_use(models):
+    from beliefplan import Agent
+    from beliefplan.errors import InvalidInputError, UnknownNameError
+
+    with pytest.raises(UnknownNameError, match="unknown subgoal 'peel'"):
+        Agent(models, "expert", subgoal="peel")
+    with pytest.raises(InvalidInputError, match="models must be FittedModels"):
+        Agent(object(), "expert", subgoal="cut")
+    agent = Agent(models, "expert", subgoal="cut", rng=1)
+    with pytest.raises(InvalidInputError, match="observe takes a HapticRecording"):
+        agent.observe("a probe")

@@ -30,17 +30,27 @@ __all__ = [
     "DEFAULT_FEATURE_SETS",
     "DEFAULT_SVR_SETTINGS",
     "LINEAR_SVR_SETTINGS",
+    "PERCEIVER_GROUP",
     "PERCEPTION_BACKENDS",
     "FittedModels",
     "HeldOutInstance",
     "check_unseen",
     "default_dataset",
     "fit_models",
+    "perceiver_origin",
+    "perception_backends",
     "perception_settings",
 ]
 
 #: Perception backends: the paper's nu-SVR and the two latent models (issue-named).
 PERCEPTION_BACKENDS = ("svr", "group-vae", "latent-filter")
+_LATENT_BACKENDS = ("group-vae", "latent-filter")
+
+#: The entry-point group of perceivers from other packages (:func:`perception_backends`).
+PERCEIVER_GROUP = "beliefplan.perceivers"
+#: Keywords a perceiver plugin's factory may take that are not model settings: the runner
+#: passes them (when the factory accepts them) and neither records nor hashes them.
+_RUNTIME_KEYS = ("n_jobs", "progress", "device")
 
 #: Probes per instance the latent backends' default data set holds: one per info action,
 #: so that every object offers the four-probe sequences the models train and report on.
@@ -103,6 +113,9 @@ class FittedModels:
         same seed, so the fingertip sensors have the same gains as in training.
     key : str
         The cache key.
+    catalog_key : str or None
+        :attr:`Catalog.key <beliefplan.sim.food.catalogs.Catalog.key>` of the food catalog
+        the data set was probed in (None: the built-in one); a run checks its own against it.
     """
 
     perceiver: object
@@ -110,6 +123,7 @@ class FittedModels:
     test_instances: tuple
     kitchen_seed: int
     key: str = ""
+    catalog_key: str | None = None
 
 
 def _jsonable(value, name: str):
@@ -155,8 +169,10 @@ def _code_fingerprint(backend: str = "svr") -> str:
     mods = ("perception/features.py", "perception/svr.py", "perception/rbf.py",
             "perception/metrics.py", "perception/uncertainty.py", "perception/base.py",
             "belief/categories.py")
-    if backend != "svr":
+    if backend in _LATENT_BACKENDS:
         mods = ("perception/base.py", "belief/categories.py", *_LATENT_MODULES)
+    elif backend != "svr":  # a plugin's: its own code enters the key apart
+        mods = ("perception/base.py", "belief/categories.py", "experiment/models.py")
     for rel in mods:
         f = here.joinpath(*rel.split("/"))
         digest.update(rel.encode())
@@ -164,7 +180,7 @@ def _code_fingerprint(backend: str = "svr") -> str:
     return digest.hexdigest()
 
 
-def check_unseen(unseen) -> tuple[str, ...]:
+def check_unseen(unseen, catalog=None) -> tuple[str, ...]:
     """Validate categories to hold out of training.
 
     Parameters
@@ -172,6 +188,8 @@ def check_unseen(unseen) -> tuple[str, ...]:
     unseen : None, str or sequence of str
         Catalog category names, or one comma-separated string. A category the catalog marks
         unseen (tofu) may be named; it is held out already.
+    catalog : Catalog or path, optional
+        The food catalog (default: the built-in one).
 
     Returns
     -------
@@ -185,20 +203,21 @@ def check_unseen(unseen) -> tuple[str, ...]:
     InvalidInputError
         For a name given twice, or when fewer than two training categories would remain.
     """
-    from beliefplan.sim.food.catalog import category_names
+    from beliefplan.sim.food.catalogs import Catalog
 
+    catalog = Catalog.coerce(catalog)
     if unseen is None:
         return ()
     if isinstance(unseen, str):
         unseen = [u.strip() for u in unseen.split(",") if u.strip()]
     names = list(unseen)
-    known = category_names(include_unseen=True)
+    known = catalog.names(include_unseen=True)
     for u in names:
         if u not in known:
             raise UnknownNameError("unseen category", u, known)
     if len(set(names)) != len(names):
         raise InvalidInputError(f"unseen names a category twice: {', '.join(names)}")
-    left = [c for c in category_names(include_unseen=False) if c not in names]
+    left = [c for c in catalog.names(include_unseen=False) if c not in names]
     if len(left) < 2:
         raise InvalidInputError(
             f"unseen holds out {len(names)} categories and leaves "
@@ -207,11 +226,11 @@ def check_unseen(unseen) -> tuple[str, ...]:
     return tuple(c for c in known if c in names)
 
 
-def _held_out(unseen: tuple) -> list[str]:
+def _held_out(unseen: tuple, catalog=None) -> list[str]:
     """The training categories among ``unseen`` (those that change the fit)."""
-    from beliefplan.sim.food.catalog import category_names
+    from beliefplan.sim.food.catalogs import Catalog
 
-    train = category_names(include_unseen=False)
+    train = Catalog.coerce(catalog).names(include_unseen=False)
     return [c for c in unseen if c in train]
 
 
@@ -220,7 +239,9 @@ def _models_key(cfg, perception: dict, categories: dict, held: list | None = Non
 
     backend = perception.get("backend", "svr")
     versions = {"sklearn": sklearn.__version__}
-    if backend != "svr":
+    if backend not in PERCEPTION_BACKENDS:  # a plugin's: named by its distribution
+        versions["plugin"] = _plugin_fingerprint(backend)
+    elif backend != "svr":
         import torch
 
         versions["torch"] = torch.__version__
@@ -241,17 +262,20 @@ def perception_settings(perception) -> dict:
     Parameters
     ----------
     perception : None, str or mapping
-        None: the nu-SVR; a backend name (:data:`PERCEPTION_BACKENDS`); or a mapping of settings,
-        with ``"backend"`` naming a latent backend (without it: nu-SVR settings, any
-        :class:`~beliefplan.perception.SVRPerceiver` parameter but ``n_jobs``;
-        :data:`LINEAR_SVR_SETTINGS` is the paper's linear configuration).
+        None: the nu-SVR; a backend name (:func:`perception_backends`: the built-in
+        :data:`PERCEPTION_BACKENDS` and the installed :data:`PERCEIVER_GROUP` entry points);
+        or a mapping of settings, with ``"backend"`` naming a latent or plugin backend
+        (without it: nu-SVR settings, any :class:`~beliefplan.perception.SVRPerceiver`
+        parameter but ``n_jobs``; :data:`LINEAR_SVR_SETTINGS` is the paper's linear
+        configuration).
 
     Returns
     -------
     dict
         Plain JSON values. For the nu-SVR, its settings (no ``"backend"`` key, so keys of
-        earlier runs stay valid); for a latent backend, ``"backend"`` and the perceiver's
-        constructor parameters.
+        earlier runs stay valid); for a latent or plugin backend, ``"backend"`` and the
+        perceiver's constructor parameters (a plugin's: its entry point's keyword
+        parameters and their defaults, but ``n_jobs``, ``progress`` and ``device``).
 
     Raises
     ------
@@ -265,8 +289,8 @@ def perception_settings(perception) -> dict:
                                 f"settings; got {type(perception).__name__}")
     given = dict(perception or {})
     backend = given.pop("backend", "svr")
-    if backend not in PERCEPTION_BACKENDS:
-        raise UnknownNameError("perception backend", backend, PERCEPTION_BACKENDS)
+    if backend not in PERCEPTION_BACKENDS:  # a plugin's (the built-in names win)
+        return {"backend": backend, **_plugin_settings(backend, given)}
     if backend == "svr":
         return _settings(given, DEFAULT_SVR_SETTINGS, _PERCEPTION_KEYS, "perception")
     cls = _latent_class(backend)
@@ -274,6 +298,136 @@ def perception_settings(perception) -> dict:
     defaults = {k: v for k, v in cls().get_params().items() if k not in ("progress", "device")}
     out = _settings(given, defaults, tuple(defaults), f"perception ({backend})")
     return {"backend": backend, **out}
+
+
+def perception_backends() -> tuple[str, ...]:
+    """The perception backends: :data:`PERCEPTION_BACKENDS`, then the installed entry
+    points of :data:`PERCEIVER_GROUP` (sorted) whose names are not built in.
+
+    An entry point named like a built-in backend is ignored, with a warning (once).
+    """
+    from beliefplan.planning.registry import find_plugins, warn_shadowed
+
+    plugins = find_plugins(PERCEIVER_GROUP)
+    for name in set(plugins) & set(PERCEPTION_BACKENDS):
+        for origin in plugins[name]:
+            warn_shadowed(origin, "perception backend")
+    return (*PERCEPTION_BACKENDS, *(n for n in plugins if n not in PERCEPTION_BACKENDS))
+
+
+def perceiver_origin(backend: str):
+    """The installed entry point of a plugin perception backend (nothing is imported).
+
+    Returns
+    -------
+    PluginOrigin
+
+    Raises
+    ------
+    UnknownNameError
+        For a name that is neither built in nor an installed entry point (lists the known).
+    InvalidInputError
+        For a name that several distributions' entry points declare.
+    """
+    from beliefplan.planning.registry import clash_error, find_plugins
+
+    origins = find_plugins(PERCEIVER_GROUP).get(backend, ()) if isinstance(backend, str) else ()
+    if not origins:
+        raise UnknownNameError("perception backend", backend, perception_backends())
+    if len(origins) > 1:
+        raise clash_error("perception backend", origins)
+    return origins[0]
+
+
+def _plugin_factory(backend: str):
+    """The entry point of a plugin backend, imported; and how to name it in messages."""
+    from beliefplan.planning.registry import load_object
+
+    origin = perceiver_origin(backend)
+    what = f"perception backend {backend!r} ({origin.label})"
+    return load_object(origin.value, what), what
+
+
+def _factory_params(factory, what: str) -> tuple[dict, bool]:
+    """A plugin factory's keyword parameters with their defaults; and whether it takes
+    ``**kwargs``. Every parameter needs a default: ``factory()`` is the default model."""
+    import inspect
+
+    try:
+        params = inspect.signature(factory).parameters.values()
+    except (TypeError, ValueError):  # no signature to read: no settings of its own
+        return {}, True
+    out, open_ = {}, False
+    for p in params:
+        if p.kind is p.VAR_KEYWORD:
+            open_ = True
+        elif p.kind is p.VAR_POSITIONAL:
+            continue
+        elif p.default is p.empty or p.kind is p.POSITIONAL_ONLY:
+            raise InvalidInputError(
+                f"{what}: its parameter {p.name!r} needs a default and must be passable by "
+                "keyword (the entry point is called as factory(**settings); factory() is "
+                "the default model)")
+        else:
+            out[p.name] = p.default
+    return out, open_
+
+
+def _plugin_settings(backend: str, given: dict) -> dict:
+    """The settings of a plugin backend: its factory's defaults, overridden by ``given``."""
+    factory, what = _plugin_factory(backend)
+    params, open_ = _factory_params(factory, what)
+    defaults = {k: v for k, v in params.items() if k not in _RUNTIME_KEYS}
+    allowed = (*defaults, *(k for k in given if k not in _RUNTIME_KEYS)) if open_ else \
+        tuple(defaults)
+    return _settings(given, defaults, allowed, f"perception ({backend})")
+
+
+def _fit_plugin(perc: dict, train, progress: bool, workers: int | None):
+    """Build a plugin perceiver with its settings and fit it as the nu-SVR is fitted."""
+    from beliefplan.perception.base import Perceiver
+
+    factory, what = _plugin_factory(perc["backend"])
+    params, _ = _factory_params(factory, what)
+    # JSON lists back to tuples, as for the nu-SVR's settings
+    kw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in perc.items()
+          if k != "backend"}
+    runtime = {"n_jobs": (os.cpu_count() or 1) if workers is None else int(workers),
+               "progress": progress}
+    kw.update({k: v for k, v in runtime.items() if k in params})
+    perceiver = factory(**kw)
+    if not isinstance(perceiver, Perceiver):
+        raise InvalidInputError(f"{what} returned a {type(perceiver).__name__}, not a "
+                                "beliefplan.perception.Perceiver")
+    fitted = perceiver.fit(train.recordings, train.y, train.groups)
+    # what the trials read: the info actions, the categories' estimates, the lookahead's
+    # observation model
+    missing = [a for a in ("actions_", "oof_", "cov_") if not hasattr(fitted, a)]
+    if fitted is not perceiver or missing:
+        why = (f"it lacks {', '.join(missing)}" if fitted is perceiver
+               else f"fit returned a {type(fitted).__name__}, not self")
+        raise InvalidInputError(
+            f"{what}: a fitted perceiver needs actions_ (the info actions it observes), "
+            "oof_ (per action, out-of-fold property estimates: the haptic categories) and "
+            f"cov_ (per action, its error covariance), and fit returns self; {why}")
+    return fitted
+
+
+def _plugin_fingerprint(backend: str) -> dict:
+    """What of a plugin backend enters its models' cache key: its distribution, version,
+    entry point and the source of the entry point's module (an editable install refits
+    when that file changes; elsewhere in its package, a new version is needed)."""
+    import importlib
+
+    origin = perceiver_origin(backend)
+    out = origin.to_dict()
+    try:
+        file = getattr(importlib.import_module(origin.value.partition(":")[0]), "__file__", None)
+        out["module_sha256"] = hashlib.sha256(Path(file).read_bytes()).hexdigest() if file \
+            else None
+    except (ImportError, OSError):
+        out["module_sha256"] = None
+    return out
 
 
 def _latent_class(backend: str):
@@ -285,15 +439,15 @@ def _latent_class(backend: str):
 def default_dataset(perception=None):
     """The data set a backend trains on by default.
 
-    The nu-SVR: the paper-sized :class:`~beliefplan.data.dataset.DatasetConfig` ``()`` (941
-    probes). The latent backends: the same 355 instances (the same objects, split and test
-    instances) with every instance probed once by each info action, so that sequences of
-    four probes exist.
+    The nu-SVR and a plugin backend: the paper-sized
+    :class:`~beliefplan.data.dataset.DatasetConfig` ``()`` (941 probes). The latent
+    backends: the same 355 instances (the same objects, split and test instances) with every
+    instance probed once by each info action, so that sequences of four probes exist.
     """
     from beliefplan.data.dataset import DatasetConfig
 
     backend = perception_settings(perception).get("backend", "svr")
-    if backend == "svr":
+    if backend not in _LATENT_BACKENDS:  # a plugin's too: trained as the nu-SVR is
         return DatasetConfig()
     base = DatasetConfig()
     return DatasetConfig(n_probes=LATENT_PROBES_PER_INSTANCE * base.n_instances)
@@ -354,7 +508,7 @@ def _test_instances(ds) -> tuple[HeldOutInstance, ...]:
 def fit_models(dataset=None, *, perception: Mapping | None = None,
                categories: Mapping | None = None, cache_dir: str | os.PathLike | None = None,
                workers: int | None = None, progress: bool = True,
-               unseen=None) -> FittedModels:
+               unseen=None, catalog=None) -> FittedModels:
     """The perceiver and haptic categories for a data set, from the cache or fitted now.
 
     Parameters
@@ -362,13 +516,14 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     dataset : DatasetConfig, optional
         Default: :func:`default_dataset` of the backend.
     perception : str or mapping, optional
-        The backend (:data:`PERCEPTION_BACKENDS`, default ``"svr"``) and its settings
+        The backend (:func:`perception_backends`, default ``"svr"``) and its settings
         (:func:`perception_settings`): for the nu-SVR,
         :class:`~beliefplan.perception.SVRPerceiver` settings over
         :data:`DEFAULT_SVR_SETTINGS` (:data:`LINEAR_SVR_SETTINGS`: the paper's); for
         ``"group-vae"`` and ``"latent-filter"`` the
         constructor parameters of :class:`~beliefplan.perception.GroupVAEPerceiver` and
-        :class:`~beliefplan.perception.LatentFilterPerceiver`.
+        :class:`~beliefplan.perception.LatentFilterPerceiver`; for a plugin backend (an
+        entry point of :data:`PERCEIVER_GROUP`), the keyword parameters of its entry point.
     categories : mapping, optional
         :func:`~beliefplan.belief.discover_categories` settings (``concentration``,
         ``max_components``, ``reg_covar``, ``random_state``).
@@ -382,6 +537,10 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
         Training categories to hold out (:func:`check_unseen`): their instances leave the
         training split (no new probing), so neither the perceiver nor the categories learn
         from them; their test instances stay. Cached under a key of their own.
+    catalog : Catalog or path, optional
+        The food catalog (:class:`~beliefplan.sim.food.catalogs.Catalog` or a user's catalog
+        file) the data set is probed in, when ``dataset`` does not name one; its content
+        enters the cache keys. Default: the data set's (the built-in one).
 
     Returns
     -------
@@ -391,7 +550,8 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     -----
     The models are cached as ``models-<key>.pkl`` in ``cache_dir``; the key hashes the data
     set's key (its configuration, the simulator's code), these settings, the package and
-    scikit-learn versions and the code of the perception and category modules. A damaged
+    scikit-learn versions and the code of the perception and category modules; for a plugin
+    backend, also its distribution's name and version and its entry point's module. A damaged
     file is reported with a warning and rebuilt. With the models cached, the data set is not
     loaded at all.
     """
@@ -402,9 +562,9 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
         dataset = default_dataset(perc)
     if not isinstance(dataset, DatasetConfig):
         raise InvalidInputError(f"dataset must be a DatasetConfig; got {type(dataset).__name__}")
-    cfg = dataset.resolved()
+    cfg = with_catalog(dataset, catalog).resolved()
     cats_kw = _settings(categories, _DEFAULT_CATEGORIES, _CATEGORY_KEYS, "categories")
-    held = _held_out(check_unseen(unseen))
+    held = _held_out(check_unseen(unseen, cfg.catalog), cfg.catalog)
     key = _models_key(cfg, perc, cats_kw, held)
     path = cache_dir_of(cache_dir) / f"models-{key}.pkl"
     if path.exists():
@@ -419,9 +579,11 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     ds = load_or_generate(cfg, cache_dir=cache_dir, workers=workers, progress=progress)
     train = ds.subset(ds.train & ~np.isin(ds.categories, held))
     if "backend" in perc:
-        perceiver = _fit_latent(perc, train, progress)
+        perceiver = (_fit_latent(perc, train, progress) if perc["backend"] in _LATENT_BACKENDS
+                     else _fit_plugin(perc, train, progress, workers))
         cats = discover_categories(perceiver.oof_, **cats_kw)
-        models = FittedModels(perceiver, cats, _test_instances(ds), int(cfg.seed), key)
+        models = FittedModels(perceiver, cats, _test_instances(ds), int(cfg.seed), key,
+                              _catalog_key(cfg))
         _cache(models, path)
         return models
     fs = perc["feature_sets"]
@@ -441,9 +603,36 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     cats = discover_categories(perceiver.oof_, **cats_kw)
     bar.update(1)
     bar.close()
-    models = FittedModels(perceiver, cats, _test_instances(ds), int(cfg.seed), key)
+    models = FittedModels(perceiver, cats, _test_instances(ds), int(cfg.seed), key,
+                          _catalog_key(cfg))
     _cache(models, path)
     return models
+
+
+def with_catalog(dataset, catalog):
+    """``dataset`` (a DatasetConfig) probed in ``catalog`` (None: as it is).
+
+    Raises
+    ------
+    InvalidInputError
+        When the data set already names another catalog.
+    """
+    import dataclasses
+
+    from beliefplan.sim.food.catalogs import Catalog
+
+    if catalog is None:
+        return dataset
+    catalog = Catalog.coerce(catalog)
+    own = Catalog.coerce(dataset.catalog)
+    if dataset.catalog is not None and own != catalog:
+        raise InvalidInputError(f"the data set is probed in catalog {own.source} but catalog "
+                                f"{catalog.source} was given; give one of them")
+    return dataclasses.replace(dataset, catalog=None if catalog.is_builtin else catalog)
+
+
+def _catalog_key(cfg) -> str | None:
+    return None if cfg.catalog is None else cfg.catalog.key
 
 
 def _fit_latent(perc: dict, train, progress: bool):

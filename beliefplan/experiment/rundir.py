@@ -16,7 +16,10 @@ Format 1
     file's absolute path), ``task_spec`` (the task in its file format), ``rule``, ``prior``,
     ``planner_options`` (per strategy, defaults included), ``dataset``, ``perception`` and
     ``categories`` (the fit settings; ``null`` when the models were given to ``run_task``),
-    ``models_key`` and ``kitchen_seed``. Written once, atomically, before the first trial.
+    ``models_key`` and ``kitchen_seed``; when the run uses a planner or perceiver of another
+    package, ``plugins``: ``{"planners" | "perceivers": {name: {"group", "entry_point",
+    "distribution", "version"}}}`` (what a resume without it tells the user to install).
+    Written once, atomically, before the first trial.
 ``DIR/trials.jsonl``
     One JSON object per line per completed (strategy, trial), appended, flushed and synced
     (``os.fsync``) as each trial completes, in completion order: ``{"strategy", "trial",

@@ -35,7 +35,6 @@ and resume.
 
 from __future__ import annotations
 
-import dataclasses
 import numbers
 import os
 import sys
@@ -62,6 +61,7 @@ from beliefplan.experiment.models import (
     default_dataset,
     fit_models,
     perception_settings,
+    with_catalog,
 )
 from beliefplan.experiment.results import (
     BeliefSummary,
@@ -116,6 +116,45 @@ DEFAULT_STRATEGIES = ("greedy", "svr-nn", "random")
 DEFAULT_PLANNER_OPTIONS = {"greedy": {"max_info_uses": 1}}
 
 
+#: The planners that simulate probes: they get the perceiver's errors and the horizon.
+_SIMULATING = ("mc", "pouct")
+
+
+def planner_kwargs(strategy: str, options: Mapping, perceiver, table, max_steps: int,
+                   no_task_action: str = "undecided") -> dict:
+    """The keyword arguments a run builds a planner with (``make(strategy, table, **kw)``).
+
+    Parameters
+    ----------
+    strategy : str
+        The registry id.
+    options : mapping
+        The user's options for it (over :data:`DEFAULT_PLANNER_OPTIONS`, already merged).
+    perceiver : Perceiver
+        Fitted; ``cov_`` gives the planners that simulate probes their observation errors.
+    table : RewardTable
+        The table the planner reads.
+    max_steps : int
+        The task's horizon.
+    no_task_action : {"undecided", "failure"}
+        What a trial that never acts counts as.
+
+    Returns
+    -------
+    dict
+    """
+    kw = dict(options)
+    if strategy in _SIMULATING:
+        # they simulate the perceiver's own out-of-fold errors (derived from the models,
+        # so the run directory's options need not hold them)
+        kw.setdefault("obs_covs", {a: perceiver.cov_[a] for a in table.info_actions})
+        # they plan to the task's own horizon and know what not acting is worth there
+        # (undecided: nothing gained or lost; failure: the robot must act)
+        kw.setdefault("max_steps", max_steps)
+        kw.setdefault("no_act_value", 0.0 if no_task_action == "undecided" else None)
+    return kw
+
+
 def _strategies(strategies) -> tuple[str, ...]:
     from beliefplan.planning import planner_names
 
@@ -136,6 +175,27 @@ def _strategies(strategies) -> tuple[str, ...]:
     if len(set(names)) != len(names):
         raise InvalidInputError(f"strategies names one twice: {', '.join(names)}")
     return names
+
+
+def _catalog(catalog):
+    """The run's food catalog, read once (a bad file fails before anything is fitted)."""
+    from beliefplan.sim.food.catalogs import Catalog
+
+    return Catalog.coerce(catalog)
+
+
+def _table_coverage(table, catalog, met) -> tuple[list, list]:
+    """Of ``met`` (trained categories the trials meet), with a user catalog: those the
+    planners' table has no column for (their rewards are interpolated) and those whose
+    column sits elsewhere than their label."""
+    import numpy as np
+
+    if catalog.is_builtin:
+        return [], []
+    missing = [c for c in met if c not in table.categories]
+    moved = [c for c in met if c in table.categories and not np.allclose(
+        table.prototypes[table.category_index(c)], catalog.get(c).label, atol=1e-9)]
+    return missing, moved
 
 
 def observable_table(table, observable: Sequence[str]):
@@ -190,7 +250,7 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
              planner_options: Mapping | None = None, max_steps: int | None = None,
              models: FittedModels | None = None, out: str | os.PathLike | None = None,
              backend: str = "local", faults=None, seeds=None, unseen=None,
-             oracle: bool = True) -> TaskResult:
+             oracle: bool = True, catalog=None) -> TaskResult:
     """Run a task with several strategies on the same objects.
 
     Parameters
@@ -199,7 +259,8 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
         A built-in task (:func:`beliefplan.tasks.task_names`: ``"food"``, ``"salad"``) or
         the path of a task spec file.
     strategies : sequence of str or str, optional
-        Registered planners (:func:`beliefplan.planning.planner_names`), or one
+        Registered planners (:func:`beliefplan.planning.planner_names`: the built-in ones
+        and the ``"beliefplan.planners"`` entry points of installed packages), or one
         comma-separated string. Default :data:`DEFAULT_STRATEGIES`.
     trials : int, optional
         Subgoal trials per strategy (>= 1). Default: one pass over the task (salad: its 60;
@@ -224,8 +285,10 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
         backend: the paper-sized one for the nu-SVR; the same instances with four probes
         each for the latent backends).
     perception : str or mapping, optional
-        The perception backend, ``"svr"`` (default), ``"group-vae"`` or
-        ``"latent-filter"``, or a mapping of its settings (with ``"backend"`` for a latent
+        The perception backend, ``"svr"`` (default), ``"group-vae"``, ``"latent-filter"``
+        or a ``"beliefplan.perceivers"`` entry point of an installed package
+        (:func:`~beliefplan.experiment.models.perception_backends`), or a mapping of its
+        settings (with ``"backend"`` for a latent or plugin
         one; see :func:`~beliefplan.experiment.models.fit_models`). A latent backend accumulates an
         object's probes itself, so the belief is the prior updated with its newest
         observation.
@@ -271,6 +334,15 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
         Also execute every task action of a trial's subgoal on fresh, unprobed copies of
         its object (:func:`~beliefplan.experiment.trials.oracle_row`), for the clairvoyant
         bounds and the regret (default True; about a fifth more kitchen time).
+    catalog : Catalog or path, optional
+        The food catalog: a :class:`~beliefplan.sim.food.catalogs.Catalog` or the path of a
+        user's catalog file (:mod:`beliefplan.sim.food.catalogs`) that adds or replaces
+        categories; default the built-in one. The data set, the models (cached under keys
+        that include its content), the task's categories, the trials' kitchen (in every
+        worker) and the planners' table use it. A training category the table has no
+        column for gets rewards interpolated from the table's prototypes, as an unseen
+        one: the run warns and the result lists it (``interpolated``); ``beliefplan
+        learn-rewards --catalog FILE`` learns a table that covers it.
 
     Returns
     -------
@@ -312,7 +384,8 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
     kw = dict(strategies=strategies, trials=trials, rewards=rewards, workers=workers,
               progress=progress, cache_dir=cache_dir, dataset=dataset, perception=perception,
               categories=categories, rule=rule, prior=prior, planner_options=planner_options,
-              max_steps=max_steps, models=models, faults=faults, unseen=unseen, oracle=oracle)
+              max_steps=max_steps, models=models, faults=faults, unseen=unseen, oracle=oracle,
+              catalog=None if catalog is None else _catalog(catalog))
     if len(seed_list) == 1:
         run = _prepare(name, seed=seed_list[0], **kw)
         return _execute(run, workers=workers, backend=backend, progress=progress, out=out)
@@ -504,11 +577,18 @@ def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, t
             raise RunDirError(where, key, f"the run has {key} = {stored!r}; got {value!r} "
                               "(leave it out to resume the recorded run)")
     try:
-        spec = TaskSpec.from_dict(opts["task_spec"], source=f"{where} options.task_spec")
+        # the run's own catalog, from its recorded content (the user's file may have moved)
+        catalog = None
+        if opts.get("catalog") is not None:
+            from beliefplan.sim.food.catalogs import Catalog
+
+            catalog = Catalog.from_dict(opts["catalog"], source=f"{where} options.catalog")
+        spec = TaskSpec.from_dict(opts["task_spec"], source=f"{where} options.task_spec",
+                                  catalog=catalog)
         table = RewardTable.from_dict(cfg["reward_table"], source=f"{where} reward_table")
     except InvalidInputError as exc:
-        raise RunDirError(where, None, f"cannot rebuild the run's task or reward table: "
-                          f"{exc}") from exc
+        raise RunDirError(where, None, f"cannot rebuild the run's catalog, task or reward "
+                          f"table: {exc}") from exc
     dataset = None
     if models is None:
         if opts.get("dataset") is None:
@@ -528,6 +608,7 @@ def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, t
             isinstance(x, str) for x in cfg["strategies"]):
         raise RunDirError(where, "strategies", f"must be a list of planner names; got "
                           f"{cfg['strategies']!r}")
+    _check_plugins(cfg, where, perceiver=models is None)
     try:
         run = _prepare(spec, strategies=cfg["strategies"], trials=cfg["trials"],
                        seed=cfg["seed"], rewards=table, workers=workers, progress=progress,
@@ -536,7 +617,7 @@ def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, t
                        prior=opts["prior"], planner_options=opts["planner_options"],
                        max_steps=cfg["max_steps"], models=models, rewards_label=cfg["rewards"],
                        faults=opts.get("faults"), unseen=opts.get("unseen"),
-                       oracle=opts.get("oracle", True))
+                       oracle=opts.get("oracle", True), catalog=catalog)
     except InvalidInputError as exc:  # a setting of the recorded run is wrong
         if isinstance(exc, RunDirError):
             raise
@@ -551,7 +632,7 @@ def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, t
                                               "max_steps", "reward_table", "components")]
     checks += [(f"options.{k}", fresh["options"].get(k), opts.get(k))
                for k in ("task_spec", "rule", "prior", "planner_options", "kitchen_seed",
-                         "models_key", "derived_planner_options")]
+                         "models_key", "derived_planner_options", "catalog")]
     for key, now, then in checks:
         if now != then:
             hint = (" (the models differ from the run's: another cache, data set or "
@@ -585,6 +666,8 @@ class _Run:
     best_table: object = None  # the given table: it names each object's best actions
     unseen: tuple = ()  # categories held out of training and of the planners' table
     oracle: bool = True  # also run the oracle rows
+    catalog: object = None  # the food catalog (beliefplan.sim.food.catalogs.Catalog)
+    interpolated: tuple = ()  # trained categories the planners' table has no column for
 
 
 def _rewards_label(rewards) -> str:
@@ -636,10 +719,87 @@ def _versions() -> dict:
     return out
 
 
+def _plugin_record(names, perception) -> dict:
+    """``options.plugins`` of config.json: the entry points of other packages that a run
+    uses, by kind and name (:meth:`~beliefplan.planning.registry.PluginOrigin.to_dict`)."""
+    from beliefplan.experiment.models import PERCEPTION_BACKENDS, perceiver_origin
+    from beliefplan.planning.registry import spec
+
+    out = {}
+    planners = {s: o.to_dict() for s in names if (o := spec(s).origin) is not None}
+    if planners:
+        out["planners"] = planners
+    backend = perception.get("backend") if isinstance(perception, Mapping) else None
+    if backend is not None and backend not in PERCEPTION_BACKENDS:
+        out["perceivers"] = {backend: perceiver_origin(backend).to_dict()}
+    return out
+
+
+def _check_plugins(cfg: dict, where: str, perceiver: bool) -> None:
+    """A resumed run's planners (and perceiver) must be found, before anything is fitted.
+
+    A missing one fails with a :class:`~beliefplan.errors.MissingPluginError` saying what
+    to install (the distribution ``options.plugins`` recorded); a planner of another version
+    than the run's is warned about, a perceiver's is refused (its models would differ).
+    """
+    from beliefplan.errors import MissingPluginError
+    from beliefplan.experiment.models import (
+        PERCEIVER_GROUP,
+        PERCEPTION_BACKENDS,
+        perceiver_origin,
+        perception_backends,
+    )
+    from beliefplan.experiment.rundir import RunDirError
+    from beliefplan.planning.registry import PLANNER_GROUP, planner_names, spec
+
+    rec = cfg["options"].get("plugins") or {}
+    if not isinstance(rec, dict) or not all(isinstance(v, dict) for v in rec.values()):
+        raise RunDirError(where, "options.plugins", f"must map kinds to objects; got {rec!r}")
+
+    def recorded(kind: str, name: str) -> dict:
+        r = rec.get(kind, {}).get(name)
+        return r if isinstance(r, dict) else {}
+
+    def provider(origin) -> tuple:
+        return (origin.distribution, origin.version) if origin is not None else (None, None)
+
+    for s in cfg["strategies"]:
+        r = recorded("planners", s)
+        try:
+            origin = spec(s).origin
+        except UnknownNameError:
+            raise MissingPluginError(
+                "planner", s, PLANNER_GROUP, planner_names(), where, r.get("distribution"),
+                r.get("version"), hint=f", or register it (beliefplan.planning.register("
+                f"{s!r}, 'module:attribute'))") from None
+        if r and provider(origin) != (r.get("distribution"), r.get("version")):
+            now = (" ".join(filter(None, provider(origin))) or "?") if origin else \
+                "built in or registered"
+            warnings.warn(f"{where}: planner {s!r} came from {r.get('distribution')} "
+                          f"{r.get('version')} in the run; now {now}: the resumed trials "
+                          "may differ", stacklevel=3)
+    perc = cfg["options"].get("perception")
+    backend = perc.get("backend") if isinstance(perc, dict) else None
+    if not perceiver or not isinstance(backend, str) or backend in PERCEPTION_BACKENDS:
+        return
+    r = recorded("perceivers", backend)
+    try:
+        origin = perceiver_origin(backend)
+    except UnknownNameError:
+        raise MissingPluginError("perceiver", backend, PERCEIVER_GROUP, perception_backends(),
+                                 where, r.get("distribution"), r.get("version")) from None
+    if r and provider(origin) != (r.get("distribution"), r.get("version")):
+        raise RunDirError(where, f"options.plugins.perceivers.{backend}",
+                          f"the run's perceiver came from {r.get('distribution')} "
+                          f"{r.get('version')}; {' '.join(filter(None, provider(origin)))} is "
+                          "installed, whose models would differ: install "
+                          f"'{r.get('distribution')}=={r.get('version')}' to resume")
+
+
 def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cache_dir,
              dataset, perception, categories, rule, prior, planner_options, max_steps,
              models, rewards_label=None, faults=None, unseen=None, oracle=True,
-             fitted=None) -> _Run:
+             fitted=None, catalog=None) -> _Run:
     from datetime import datetime, timezone
 
     from beliefplan.belief import MixtureBelief
@@ -648,13 +808,15 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
     from beliefplan.properties import PROPERTIES
     from beliefplan.rewards import RewardTable
     from beliefplan.sim.faults import Faults
-    from beliefplan.sim.food.catalog import category_names
     from beliefplan.tasks import load_task
 
-    spec = load_task(name)
+    if catalog is None and getattr(dataset, "catalog", None) is not None:
+        catalog = dataset.catalog  # a data set probed in a user's catalog brings it along
+    catalog = _catalog(catalog)
+    spec = load_task(name, catalog=catalog)
     fault_cfg = Faults.coerce(faults)
     names = _strategies(strategies)
-    unseen = check_unseen(unseen)
+    unseen = check_unseen(unseen, catalog)
     if not isinstance(oracle, bool):
         raise InvalidInputError(f"oracle must be True or False; got {oracle!r}")
     seed = check_int("seed", seed, 0)
@@ -693,15 +855,25 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
         # ``fitted``: the same settings' models, fitted for an earlier seed of this run
         models = fitted if fitted is not None else fit_models(
             dataset, perception=perception, categories=categories, cache_dir=cache_dir,
-            workers=workers, progress=progress, unseen=unseen)
-        cfg = (default_dataset(perception) if dataset is None else dataset).resolved()
+            workers=workers, progress=progress, unseen=unseen, catalog=catalog)
+        cfg = with_catalog(default_dataset(perception) if dataset is None else dataset,
+                           catalog).resolved()
         fit_settings = {
-            "dataset": _jsonable(dataclasses.asdict(cfg), "dataset"),
+            # the catalog is recorded apart (options.catalog), as its file's content
+            "dataset": _jsonable(cfg.to_dict(), "dataset"),
             "perception": perception_settings(perception),
             "categories": _settings(categories, _DEFAULT_CATEGORIES, _CATEGORY_KEYS,
                                     "categories")}
     elif not isinstance(models, FittedModels):
         raise InvalidInputError(f"models must be FittedModels; got {type(models).__name__}")
+    if getattr(models, "catalog_key", None) != catalog.key:
+        # the perceiver and categories must have seen the foods the trials meet
+        raise InvalidInputError(
+            f"the models were fitted on a data set probed in "
+            f"{'the built-in catalog' if models.catalog_key is None else 'another catalog'}"
+            f" (key {models.catalog_key}), this run uses "
+            f"{'the built-in catalog' if catalog.is_builtin else catalog.source} (key "
+            f"{catalog.key}); fit them with catalog=... (or pass the run that catalog)")
     leaked = [c for c in unseen if c in (given_table.learned_from or ())]
     if leaked:
         raise InvalidInputError(
@@ -709,30 +881,37 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
             f"{', '.join(leaked)}, which this run holds out; learn it without them "
             f"(beliefplan learn-rewards --unseen {','.join(unseen)})")
     # what the planners read: no column of a category held out or never seen in training
-    hidden = set(unseen) | (set(category_names()) - set(category_names(include_unseen=False)))
+    trained = catalog.names(include_unseen=False)
+    hidden = set(unseen) | (set(catalog.names()) - set(trained))
     table = observable_table(given_table.without_categories(hidden),
                               models.perceiver.actions_)
-    build = {s: dict(opts.get(s, {})) for s in names}
-    derived = {}
-    for s in ("mc", "pouct"):  # the planners that simulate probes
-        if s not in build:
-            continue
-        la = build[s]
-        # they simulate the perceiver's own out-of-fold errors (derived from the models,
-        # so the run directory's options need not hold them)
-        la.setdefault("obs_covs", {a: models.perceiver.cov_[a] for a in table.info_actions})
-        # they plan to the task's own horizon and know what not acting is worth there
-        # (undecided: nothing gained or lost; failure: the robot must act)
-        la.setdefault("max_steps", steps)
-        la.setdefault("no_act_value", 0.0 if spec.no_task_action == "undecided" else None)
-        # recorded, so that a resumed run made before these settings existed is refused
-        derived[s] = {k: la[k] for k in ("max_steps", "no_act_value")}
+    build = {s: planner_kwargs(s, opts.get(s, {}), models.perceiver, table, steps,
+                               spec.no_task_action) for s in names}
+    # recorded, so that a resumed run made before these settings existed is refused
+    derived = {s: {k: build[s][k] for k in ("max_steps", "no_act_value")}
+               for s in names if s in _SIMULATING}
     planners = {s: make(s, table, **build[s]) for s in names}
     prior_belief = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
 
     default_n = len(spec.base_trials(models.test_instances))
     n = default_n if trials is None else check_int("trials", trials, 1, MAX_TRIALS)
     trial_list = make_trials(spec, n, seed, models.test_instances)
+    # the trained foods the trials meet whose table column is missing or elsewhere
+    met = [c for c in dict.fromkeys(t.category for t in trial_list)
+           if c in trained and c not in unseen]
+    interpolated, moved = _table_coverage(table, catalog, met)
+    if interpolated:
+        warnings.warn(
+            f"reward table {given_table.label} has no column for "
+            f"{', '.join(interpolated)} (catalog {catalog.source}): the planners interpolate "
+            "its rewards from the table's nearest prototypes, as for an unseen category; "
+            "'beliefplan learn-rewards --catalog FILE' learns a table that covers it",
+            UserWarning, stacklevel=3)
+    if moved:
+        warnings.warn(
+            f"reward table {given_table.label} places {', '.join(moved)} elsewhere than "
+            f"catalog {catalog.source} labels it: the planners use the table's prototype",
+            UserWarning, stacklevel=3)
     cats = models.categories
     try:
         plain_opts = {s: _jsonable(opts[s], f"planner_options.{s}") for s in names}
@@ -763,6 +942,12 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
             # the categories the planners' table keeps (no held-out or unseen one)
             "planner_categories": list(table.categories),
             "oracle": oracle,
+            # a user catalog as its canonical content (none: the built-in one, no key)
+            **({"catalog": catalog.to_dict(), "interpolated_categories": interpolated}
+               if not catalog.is_builtin else {}),
+            # where a planner or perceiver of another package came from (none: no key)
+            **({"plugins": plugins} if (plugins := _plugin_record(
+                names, fit_settings["perception"])) else {}),
         },
         "versions": _versions(),
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
@@ -773,7 +958,8 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
         "reward_table": given_table.to_dict(),
     }
     return _Run(spec, names, seed, steps, n, table, planners, prior_belief, models,
-                trial_list, config, fault_cfg, config_error, given_table, unseen, oracle)
+                trial_list, config, fault_cfg, config_error, given_table, unseen, oracle,
+                catalog, tuple(interpolated))
 
 
 def _execute(run: _Run, *, workers, backend, progress, out=None, resume=None,
@@ -814,7 +1000,7 @@ def _execute(run: _Run, *, workers, backend, progress, out=None, resume=None,
         try:
             ctx_args = (run.models.kitchen_seed, run.models.perceiver, run.prior_belief,
                         run.table, run.planners, run.steps, run.spec.no_task_action,
-                        run.faults, run.best_table)
+                        run.faults, run.best_table, run.catalog)
             job_fn = run_job if log is None else run_job_line
             for item in map_jobs(job_fn, jobs, ctx_args, workers, backend):
                 rec, line = (item, None) if log is None else item
@@ -839,7 +1025,10 @@ def _execute(run: _Run, *, workers, backend, progress, out=None, resume=None,
                             rewards=run.table.name,
                             oracle=(tuple(sorted(oracle_rows, key=lambda r: r["trial"]))
                                     if run.oracle else None),
-                            unseen=tuple(run.unseen))
+                            unseen=tuple(run.unseen),
+                            catalog=None if run.catalog is None or run.catalog.is_builtin
+                            else run.catalog.name,
+                            interpolated=tuple(run.interpolated))
         if log is not None:
             log.write_summary(result.to_dict())
         return result

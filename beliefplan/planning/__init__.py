@@ -19,8 +19,10 @@ over a reward table and is built by name with :func:`make`:
     POUCT tree search (:mod:`beliefplan.planning.pomcp`) over the same particles and
     observation model as ``"mc"``, for horizons the lookahead cannot reach.
 
-User planners plug in with :func:`register`; :mod:`beliefplan.planning.lookahead` plans
-over any :class:`BeliefProblem` (e.g. :class:`~beliefplan.planning.tiger.TigerProblem`).
+User planners plug in with :func:`register`, or from other packages as entry points of the
+group ``"beliefplan.planners"`` (:mod:`beliefplan.planning.registry`);
+:mod:`beliefplan.planning.lookahead` plans over any :class:`BeliefProblem` (e.g.
+:class:`~beliefplan.planning.tiger.TigerProblem`).
 """
 
 from beliefplan.planning.base import Planner, expected_rewards, normalize_history

@@ -9,12 +9,24 @@ callable; either way it must return a :class:`~beliefplan.planning.base.Planner`
 Built in: ``"greedy"`` (:class:`GreedyPlanner`), ``"random"`` (:class:`RandomPlanner`),
 ``"svr-nn"`` (:class:`SVRNNPlanner`), ``"mc"`` (:class:`~beliefplan.planning.mc.MCPlanner`),
 ``"pouct"`` (:class:`~beliefplan.planning.tree.TreePlanner`).
+
+Planners from other packages: an installed distribution's entry point in the group
+:data:`PLANNER_GROUP` (``"beliefplan.planners"``) is a planner too, named by the entry
+point's name and built as a registered one (``entry_point(table, **kwargs)``). Entry points
+are discovered at each lookup and their modules imported only by :func:`make`.
+A registered name (the built-ins, or one given to :func:`register`) wins over an entry point
+of the same name, which is then ignored with a warning; two distributions whose entry points
+share a name make that name an error until one is uninstalled or the name is registered.
+:func:`find_plugins` and :class:`PluginOrigin` serve the perceivers' group
+(``"beliefplan.perceivers"``, :mod:`beliefplan.experiment.models`) as well.
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
 import inspect
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -26,7 +38,99 @@ from beliefplan.planning.base import Planner
 if TYPE_CHECKING:
     from beliefplan.rewards import RewardTable
 
-__all__ = ["PlannerSpec", "make", "planner_names", "register", "spec", "unregister"]
+__all__ = ["PLANNER_GROUP", "PlannerSpec", "PluginOrigin", "clash_error", "find_plugins",
+           "load_object", "make", "planner_names", "register", "spec", "unregister",
+           "warn_shadowed"]
+
+#: The entry-point group of planners from other packages.
+PLANNER_GROUP = "beliefplan.planners"
+
+
+@dataclass(frozen=True)
+class PluginOrigin:
+    """Where a planner or perceiver from another package comes from: its entry point.
+
+    Parameters
+    ----------
+    group : str
+        The entry-point group, e.g. :data:`PLANNER_GROUP`.
+    name : str
+        The entry point's name: the id users type.
+    value : str
+        ``"module:attribute"``.
+    distribution : str or None
+        The name of the installed distribution that declares it (``pip install`` it).
+    version : str or None
+        That distribution's version.
+    """
+
+    group: str
+    name: str
+    value: str
+    distribution: str | None = None
+    version: str | None = None
+
+    def to_dict(self) -> dict:
+        """Plain JSON (what a run directory's ``options.plugins`` records)."""
+        return {"group": self.group, "entry_point": self.value,
+                "distribution": self.distribution, "version": self.version}
+
+    @property
+    def label(self) -> str:
+        """``"'beliefplan.planners' entry point 'x' of dist 1.0"``, for messages."""
+        dist = (f" of {self.distribution} {self.version or ''}".rstrip()
+                if self.distribution else "")
+        return f"{self.group!r} entry point {self.name!r}{dist}"
+
+
+def find_plugins(group: str) -> dict[str, tuple[PluginOrigin, ...]]:
+    """The installed entry points of a group, by name, without importing them.
+
+    Parameters
+    ----------
+    group : str
+        ``"beliefplan.planners"`` or ``"beliefplan.perceivers"``.
+
+    Returns
+    -------
+    dict of str to tuple of PluginOrigin
+        One origin per name, or several (by distribution name) when distributions clash
+        over a name; names sorted.
+    """
+    found: dict[str, list[PluginOrigin]] = {}
+    # read each call (a few ms): a package installed or removed meanwhile is seen
+    for ep in importlib.metadata.entry_points(group=group):
+        dist = getattr(ep, "dist", None)
+        origin = PluginOrigin(group, ep.name, f"{ep.module}:{ep.attr}" if ep.attr else ep.value,
+                              dist.metadata["Name"] if dist is not None else None,
+                              dist.version if dist is not None else None)
+        if origin not in found.setdefault(ep.name, []):
+            found[ep.name].append(origin)
+    return {name: tuple(sorted(found[name], key=lambda o: (o.distribution or "", o.value)))
+            for name in sorted(found)}
+
+
+_WARNED: set = set()
+
+
+def warn_shadowed(origin: PluginOrigin, kind: str) -> None:
+    """Warn, once per process, that a built-in or registered name hides an entry point."""
+    if origin in _WARNED:
+        return
+    _WARNED.add(origin)
+    warnings.warn(f"the {origin.label} is ignored: {kind} {origin.name!r} is built in or "
+                  "registered, and that name wins; rename the entry point to use it",
+                  UserWarning, stacklevel=3)
+
+
+def clash_error(kind: str, origins: tuple[PluginOrigin, ...], hint: str = ""
+                ) -> InvalidInputError:
+    """The error for a name that several distributions' entry points declare."""
+    dists = ", ".join(" ".join(filter(None, (o.distribution or "an unnamed distribution",
+                                             o.version))) + f" ({o.value})" for o in origins)
+    return InvalidInputError(
+        f"{kind} {origins[0].name!r} is declared by several {origins[0].group!r} entry "
+        f"points: {dists}; uninstall all but one of their distributions{hint}")
 
 
 @dataclass(frozen=True)
@@ -41,11 +145,19 @@ class PlannerSpec:
         ``"module:attribute"`` or a callable ``(table, **kwargs) -> Planner``.
     kwargs : mapping
         Default keyword arguments, overridden by those given to :func:`make`.
+    origin : PluginOrigin or None
+        The entry point of another package it comes from; None when registered here.
     """
 
     name: str
     entry_point: str | Callable[..., Planner]
     kwargs: Mapping[str, Any] = field(default_factory=dict)
+    origin: PluginOrigin | None = None
+
+    @property
+    def label(self) -> str:
+        """``"planner 'x'"``, with the entry point it comes from, for messages."""
+        return f"planner {self.name!r}" + (f" ({self.origin.label})" if self.origin else "")
 
     def load(self) -> Callable[..., Planner]:
         """The entry point as a callable (imports a ``"module:attribute"`` string).
@@ -57,27 +169,48 @@ class PlannerSpec:
         """
         if callable(self.entry_point):
             return self.entry_point
-        module_name, attr = self.entry_point.split(":")
+        return load_object(self.entry_point, self.label)
+
+
+def load_object(value: str, what: str) -> Callable:
+    """Import a ``"module:attribute"`` entry point (the attribute may be dotted).
+
+    Parameters
+    ----------
+    value : str
+        The entry point.
+    what : str
+        What it is, to start the messages (e.g. ``"planner 'greedy'"``).
+
+    Returns
+    -------
+    callable
+
+    Raises
+    ------
+    InvalidInputError
+        When the value is malformed, the module cannot be imported, lacks the attribute or
+        the attribute is not callable.
+    """
+    module_name, sep, attr = value.partition(":")
+    if not (sep and module_name and attr):
+        raise InvalidInputError(f"{what}: entry point {value!r} is not 'module:attribute'")
+    try:
+        obj: Any = importlib.import_module(module_name)
+    except ImportError as e:
+        raise InvalidInputError(
+            f"{what}: cannot import module {module_name!r} of entry point {value!r} ({e})"
+        ) from e
+    for part in attr.split("."):
         try:
-            obj: Any = importlib.import_module(module_name)
-        except ImportError as e:
+            obj = getattr(obj, part)
+        except AttributeError:
             raise InvalidInputError(
-                f"planner {self.name!r}: cannot import module {module_name!r} of entry point "
-                f"{self.entry_point!r} ({e})"
-            ) from e
-        for part in attr.split("."):
-            try:
-                obj = getattr(obj, part)
-            except AttributeError:
-                raise InvalidInputError(
-                    f"planner {self.name!r}: entry point {self.entry_point!r} names no "
-                    f"attribute {part!r}"
-                ) from None
-        if not callable(obj):
-            raise InvalidInputError(
-                f"planner {self.name!r}: entry point {self.entry_point!r} is not callable"
-            )
-        return obj
+                f"{what}: entry point {value!r} names no attribute {part!r}"
+            ) from None
+    if not callable(obj):
+        raise InvalidInputError(f"{what}: entry point {value!r} is not callable")
+    return obj
 
 
 _REGISTRY: dict[str, PlannerSpec] = {}
@@ -143,16 +276,37 @@ def unregister(name: str) -> None:
 
 
 def spec(name: str) -> PlannerSpec:
-    """The registration of ``name``; UnknownNameError lists the registered planners."""
-    try:
+    """The registration of ``name``, or the installed entry point of that name.
+
+    Returns
+    -------
+    PlannerSpec
+        With ``origin`` set for an entry point of :data:`PLANNER_GROUP`.
+
+    Raises
+    ------
+    UnknownNameError
+        For a name neither registered nor an installed entry point (lists the known ones).
+    InvalidInputError
+        For a name that the entry points of several distributions declare.
+    """
+    if isinstance(name, str) and name in _REGISTRY:
+        for origin in find_plugins(PLANNER_GROUP).get(name, ()):
+            warn_shadowed(origin, "planner")
         return _REGISTRY[name]
-    except (KeyError, TypeError):
-        raise UnknownNameError("planner", name, planner_names()) from None
+    origins = find_plugins(PLANNER_GROUP).get(name, ()) if isinstance(name, str) else ()
+    if not origins:
+        raise UnknownNameError("planner", name, planner_names())
+    if len(origins) > 1:
+        raise clash_error("planner", origins, f", or register the one to use: register("
+                          f"{name!r}, {origins[0].value!r})")
+    return PlannerSpec(name, origins[0].value, MappingProxyType({}), origins[0])
 
 
 def planner_names() -> tuple[str, ...]:
-    """The registered planner ids, in registration order."""
-    return tuple(_REGISTRY)
+    """The planner ids: the registered ones in registration order, then the installed
+    entry points of :data:`PLANNER_GROUP` (sorted) whose names are not registered."""
+    return (*_REGISTRY, *(n for n in find_plugins(PLANNER_GROUP) if n not in _REGISTRY))
 
 
 def make(name: str, table: RewardTable, **kwargs) -> Planner:
@@ -203,7 +357,7 @@ def make(name: str, table: RewardTable, **kwargs) -> Planner:
     planner = factory(table, **merged)
     if not isinstance(planner, Planner):
         raise InvalidInputError(
-            f"planner {name!r}: entry point {s.entry_point!r} returned a "
+            f"{s.label}: entry point {s.entry_point!r} returned a "
             f"{type(planner).__name__}, not a Planner"
         )
     return planner

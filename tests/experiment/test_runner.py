@@ -227,6 +227,25 @@ def test_unknown_names_list_the_known_ones(models, tmp_path):
             run_task("salad", models=models, **bad)
 
 
+def test_a_user_catalog_must_be_the_one_the_models_were_fitted_in(models, stand_in,
+                                                                  tmp_path):
+    from pathlib import Path
+
+    from beliefplan.sim.food.catalogs import Catalog
+
+    example = Path(__file__).resolve().parents[2] / "docs" / "examples" / "soft_cheese.json"
+    with pytest.raises(InvalidInputError, match="fitted on a data set probed in the built-in"):
+        run_task("salad", trials=1, models=models, catalog=example, progress=False)
+    with pytest.raises(InvalidInputError, match="catalog must be"):
+        run_task("salad", trials=1, models=models, catalog=3, progress=False)
+    # the built-in catalog named explicitly is the default run, its JSON unchanged
+    kw = dict(strategies="random", trials=2, models=models, workers=1, progress=False)
+    plain = run_task("salad", **kw)
+    named = run_task("salad", catalog=Catalog.builtin(), **kw)
+    assert plain.to_dict() == named.to_dict() and "catalog" not in plain.to_dict()
+    assert plain.catalog is None and plain.interpolated == ()
+
+
 def test_bad_arguments_fail_before_any_work(tmp_path, monkeypatch, capsys):
     from beliefplan.experiment.rundir import RunDirError
 
@@ -336,3 +355,39 @@ def test_cli_json_prints_only_the_json(monkeypatch, capsys):
     assert json.loads(out) == json.loads(json.dumps(_result().to_dict()))
     assert seen["strategies"] == ["greedy", "random"] and seen["trials"] == 4
     assert seen["progress"] is False and seen["seed"] == 3 and seen["workers"] == 1
+
+
+def test_the_cli_runs_a_planner_of_another_package(models, stand_in, plugin_site, monkeypatch,
+                                                  tmp_path, capsys):
+    from beliefplan.experiment.rundir import read_config, read_trials
+
+    plugin_site.install_planner("beliefplan-last", "0.3", "last", "bp_last_cli")
+    assert main(["run", "salad", "--strategies", "greedy,lost"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "unknown strategy 'lost'; known: greedy, " in err and err.endswith(", last")
+    # this module's models stand in for the default ones (whose fit takes minutes)
+    monkeypatch.setattr("beliefplan.experiment.runner.fit_models", lambda *a, **k: models)
+    out = tmp_path / "run"
+    assert main(["run", "salad", "--strategies", "last,random", "--trials", "3", "--no-oracle",
+                 "--workers", "1", "--json", "--out", str(out)]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert list(result["strategies"]) == ["last", "random"]
+    last = [r for r in read_trials(out) if r.strategy == "last"]
+    assert len(last) == 3
+    for r in last:  # its decisions: a probe with the last observable info action, then the
+        # subgoal's last task action
+        assert tuple(r.actions) == ("bend", EXPERT.actions_for(r.subgoal)[-1])
+    assert read_config(out)["options"]["plugins"]["planners"]["last"]["distribution"] == \
+        "beliefplan-last"
+
+
+def test_a_perceiver_entry_point_cannot_take_a_builtin_name(plugin_site):
+    from beliefplan.experiment.models import perception_backends, perception_settings
+
+    plugin_site.install("beliefplan-fake-svr", "1.0",
+                        {"beliefplan.perceivers": {"svr": "bp_fake_svr:make"}},
+                        {"bp_fake_svr": "raise ImportError('never imported')\n"})
+    with pytest.warns(UserWarning, match=r"'beliefplan.perceivers' entry point 'svr' of "
+                                         r"beliefplan-fake-svr 1.0 is ignored"):
+        assert perception_backends() == ("svr", "group-vae", "latent-filter")
+    assert "backend" not in perception_settings("svr")  # the built-in nu-SVR's settings

@@ -373,3 +373,76 @@ def test_a_planner_made_by_name_has_the_runners_defaults(table):
     for name, options in DEFAULT_PLANNER_OPTIONS.items():
         planner = make(name, table)
         assert {k: getattr(planner, k) for k in options} == options
+
+
+# -- planners from other packages (entry points) ------------------------------------------------
+
+
+def test_an_entry_point_is_a_planner_imported_only_when_made(table, plugin_site):
+    import sys
+
+    plugin_site.install_planner("beliefplan-last", "0.3", "last", "bp_last_planner")
+    names = planner_names()
+    assert names[:len(BUILTIN)] == BUILTIN and names[-1] == "last"
+    from beliefplan.planning.registry import spec
+
+    s = spec("last")
+    assert (s.entry_point, s.origin.distribution, s.origin.version) == (
+        "bp_last_planner:make", "beliefplan-last", "0.3")
+    assert s.origin.to_dict()["group"] == "beliefplan.planners"
+    assert "bp_last_planner" not in sys.modules  # discovered, not imported
+    planner = make("last", table)
+    assert type(planner).__name__ == "LastPlanner" and "bp_last_planner" in sys.modules
+    rng = np.random.default_rng(0)
+    assert planner.choose(None, "cut", rng) == table.info_actions[-1]
+    assert planner.choose(None, "cut", rng, history=["pierce"]) == table.actions_for("cut")[-1]
+    assert make("last", table, probe=False).choose(None, "cut", rng) == \
+        table.actions_for("cut")[-1]
+    with pytest.raises(InvalidInputError, match=r"planner 'last' does not accept.*'bogus'"):
+        make("last", table, bogus=1)
+    with pytest.raises(UnknownNameError, match=r"unknown planner 'lost'; known: .*, last$"):
+        make("lost", table)
+    plugin_site.uninstall("beliefplan-last")
+    assert "last" not in planner_names()
+
+
+def test_a_builtin_name_wins_over_an_entry_point_with_a_warning(table, plugin_site):
+    from beliefplan.planning.registry import spec
+
+    plugin_site.install_planner("beliefplan-fake-greedy", "1.0", "greedy", "bp_fake_greedy")
+    assert planner_names().count("greedy") == 1
+    with pytest.warns(UserWarning, match=r"'beliefplan.planners' entry point 'greedy' of "
+                                         r"beliefplan-fake-greedy 1.0 is ignored"):
+        assert spec("greedy").origin is None
+    assert isinstance(make("greedy", table), GreedyPlanner)
+
+
+def test_two_distributions_with_one_name_are_an_error_until_one_goes(table, plugin_site):
+    plugin_site.install_planner("beliefplan-twin-a", "1.0", "twin", "bp_twin_a")
+    plugin_site.install_planner("beliefplan-twin-b", "2.0", "twin", "bp_twin_b")
+    assert planner_names().count("twin") == 1
+    with pytest.raises(InvalidInputError, match=r"planner 'twin' is declared by several "
+                       r"'beliefplan.planners' entry points: beliefplan-twin-a 1.0 "
+                       r"\(bp_twin_a:make\), beliefplan-twin-b 2.0 \(bp_twin_b:make\); "
+                       r"uninstall"):
+        make("twin", table)
+    try:  # registering the name decides
+        register("twin", "bp_twin_b:make")
+        with pytest.warns(UserWarning, match="is ignored"):
+            assert type(make("twin", table)).__name__ == "LastPlanner"
+    finally:
+        unregister("twin")
+    plugin_site.uninstall("beliefplan-twin-a")
+    assert type(make("twin", table)).__name__ == "LastPlanner"
+
+
+def test_a_broken_entry_point_names_its_distribution(table, plugin_site):
+    plugin_site.install("beliefplan-broken", "0.1",
+                        {"beliefplan.planners": {"broken": "bp_broken:nothing_here",
+                                                 "nomodule": "bp_not_a_module:make"}},
+                        {"bp_broken": "x = 1\n"})
+    with pytest.raises(InvalidInputError, match=r"planner 'broken' \('beliefplan.planners' "
+                       r"entry point 'broken' of beliefplan-broken 0.1\).*no attribute"):
+        make("broken", table)
+    with pytest.raises(InvalidInputError, match=r"of beliefplan-broken 0.1\): cannot import"):
+        make("nomodule", table)

@@ -1,0 +1,293 @@
+"""A robot loop without the kitchen: the decisions of a trial, one step at a time.
+
+:class:`Agent` holds what a trial of :func:`beliefplan.run_task` holds (a fitted perceiver,
+the prior over haptic categories, a planner reading a reward table, a subgoal) and lets the
+caller do the acting: ask :meth:`Agent.next_action`, probe the object with a robot of one's
+own, hand the recording to :meth:`Agent.observe`, repeat until a task action comes back.
+With the same inputs (models, table, planner settings, decision generator and recordings)
+it makes the same decisions as ``run_task``'s trial loop.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from beliefplan.belief import MixtureBelief
+from beliefplan.errors import InvalidInputError, UnknownNameError
+from beliefplan.perception.base import Observation, integrate
+from beliefplan.planning.base import Planner, expected_rewards
+from beliefplan.properties import DEFAULT_SPACE
+from beliefplan.recording import HapticRecording
+
+__all__ = ["Agent"]
+
+#: Belief samples behind :meth:`Agent.explain`'s expected rewards (its own generator: an
+#: explanation never moves the decisions' random stream).
+_EXPLAIN_SAMPLES = 2000
+
+
+class Agent:
+    """Decide, probe by probe, whether to keep probing an object or to act on it.
+
+    Parameters
+    ----------
+    models : FittedModels, mapping or tuple
+        The fitted perceiver and the haptic categories: a
+        :class:`~beliefplan.experiment.models.FittedModels` (what ``fit_models`` returns),
+        a mapping with ``"perceiver"`` and ``"categories"``, or a ``(perceiver,
+        categories)`` pair.
+    table : RewardTable, str or path
+        The reward table (a built-in name such as ``"expert"``, a file, or a table). Its
+        info actions the perceiver was not fitted on are dropped, as ``run_task`` does.
+    planner : str or Planner
+        A registry id (``"greedy"``, ``"mc"``, ...; built with ``run_task``'s defaults and
+        ``planner_options``) or a planner built on ``table``.
+    subgoal : str
+        One of the table's subgoals (``"cut"``, ``"split"``, ...).
+    max_steps : int
+        Actions allowed on the object (probes and the task action), as a task's
+        ``max_steps``; after that :meth:`next_action` returns None.
+    rng : numpy.random.Generator or int, optional
+        The planner's random stream (an int seeds a new generator; default 0). To repeat
+        trial ``i`` of a run with seed ``s``:
+        ``beliefplan.experiment.trials.trial_streams(s, i, max_steps)[1]``.
+    prior, rule : str
+        The prior weights (``"uniform"`` or ``"counts"``) and the belief update rule
+        (``"bayes"`` or ``"paper"``), as ``run_task`` takes them.
+    planner_options : mapping, optional
+        Keyword arguments of the planner (over ``run_task``'s defaults), for a registry id.
+    no_task_action : {"undecided", "failure"}
+        What not acting counts as (the planners that plan to the horizon read it).
+
+    Attributes
+    ----------
+    belief : MixtureBelief
+        The current belief.
+    prior : MixtureBelief
+        The belief before any probe.
+    history : list of (str, Observation)
+        The probes observed so far.
+    actions : list of str
+        Every action returned so far (probes and the task action).
+    decision : str or None
+        The task action chosen, once there is one.
+
+    Examples
+    --------
+    >>> agent = Agent(models, "expert", subgoal="cut")          # doctest: +SKIP
+    >>> while (action := agent.next_action()) in agent.info_actions:   # doctest: +SKIP
+    ...     agent.observe(my_robot.probe(action))
+    >>> my_robot.execute(action)                                 # doctest: +SKIP
+    """
+
+    def __init__(self, models, table, planner="greedy", subgoal: str | None = None, *,
+                 max_steps: int = 3, rng=None, prior: str = "uniform", rule: str = "bayes",
+                 planner_options: Mapping | None = None, no_task_action: str = "undecided"):
+        from beliefplan.experiment.runner import (
+            DEFAULT_PLANNER_OPTIONS,
+            observable_table,
+            planner_kwargs,
+        )
+        from beliefplan.experiment.trials import check_int
+        from beliefplan.planning import make
+        from beliefplan.rewards import RewardTable
+
+        self.perceiver, categories = _unpack(models)
+        given = table if isinstance(table, RewardTable) else RewardTable.load(table)
+        self.table = observable_table(given, self.perceiver.actions_)
+        if not isinstance(subgoal, str) or subgoal not in self.table.subgoals:
+            raise UnknownNameError("subgoal", subgoal, self.table.subgoals)
+        self.subgoal = subgoal
+        self.max_steps = check_int("max_steps", max_steps, 1)
+        if no_task_action not in ("undecided", "failure"):
+            raise UnknownNameError("no_task_action", no_task_action, ("undecided", "failure"))
+        if isinstance(planner, Planner):
+            if planner_options:
+                raise InvalidInputError("planner_options apply to a planner given by name; "
+                                        "this one is already built")
+            self.planner = planner
+        elif isinstance(planner, str):
+            opts = {**DEFAULT_PLANNER_OPTIONS.get(planner, {}), **(planner_options or {})}
+            self.planner = make(planner, self.table,
+                                **planner_kwargs(planner, opts, self.perceiver, self.table,
+                                                 self.max_steps, no_task_action))
+        else:
+            raise InvalidInputError(f"planner must be a registry id or a Planner; got "
+                                    f"{type(planner).__name__}")
+        self.planner.reset()
+        if rng is None or (isinstance(rng, int | np.integer) and not isinstance(rng, bool)):
+            rng = np.random.default_rng(0 if rng is None else int(rng))
+        if not isinstance(rng, np.random.Generator):
+            raise InvalidInputError(f"rng must be a numpy Generator or an int seed; got "
+                                    f"{type(rng).__name__}")
+        self.rng = rng
+        self.prior = MixtureBelief.from_categories(categories, weights=prior, rule=rule)
+        self.belief = self.prior
+        self.history: list[tuple[str, Observation]] = []
+        self.actions: list[str] = []
+        self.decision: str | None = None
+        self._pending: str | None = None  # a probe asked for and not yet observed
+        self._stopped = False
+        self._last: Observation | None = None
+
+    # -- the loop -----------------------------------------------------------------------
+
+    @property
+    def info_actions(self) -> tuple[str, ...]:
+        """The probes this agent may ask for."""
+        return tuple(self.table.info_actions)
+
+    @property
+    def done(self) -> bool:
+        """Whether no further action will come (a task action chosen, the planner stopped,
+        or the steps used up)."""
+        return (self.decision is not None or self._stopped
+                or (self._pending is None and len(self.actions) >= self.max_steps))
+
+    def next_action(self) -> str | None:
+        """The next action: a probe to perform and :meth:`observe`, or the task action.
+
+        Returns
+        -------
+        str or None
+            An info action (probe the object with it, then call :meth:`observe`), a task
+            action (the decision: execute it; every later call returns it again), or None:
+            the planner stops (no task action beats not acting) or the steps are used up.
+            Asked again before the probe is observed, the same probe comes back.
+        """
+        if self.decision is not None:
+            return self.decision
+        if self._pending is not None:
+            return self._pending
+        if self.done:
+            return None
+        action = self.planner.choose(self.belief, self.subgoal, self.rng, self.history)
+        if action is None:
+            self._stopped = True
+            return None
+        self.actions.append(action)
+        if self.table.kinds[self.table.action_index(action)] == "info":
+            self._pending = action
+        else:
+            self.decision = action
+        return action
+
+    def observe(self, recording: HapticRecording) -> Observation:
+        """Fold one probe's recording into the belief.
+
+        Parameters
+        ----------
+        recording : HapticRecording
+            From any source; its ``action`` must be one the perceiver was fitted on. It is
+            normally the probe :meth:`next_action` asked for; another probe is taken as it
+            comes (and counts as a step).
+
+        Returns
+        -------
+        Observation
+            The perceiver's observation.
+
+        Raises
+        ------
+        InvalidInputError
+            After the decision, or for something that is not a recording.
+        UnknownNameError
+            For an action the perceiver was not fitted on.
+        """
+        if self.decision is not None:
+            raise InvalidInputError(f"the agent has decided ({self.decision!r}); start a new "
+                                    "Agent for the next object")
+        if not isinstance(recording, HapticRecording):
+            raise InvalidInputError(f"observe takes a HapticRecording; got "
+                                    f"{type(recording).__name__}")
+        if recording.action not in self.perceiver.actions_:
+            raise UnknownNameError("probe action of the perceiver", recording.action,
+                                   self.perceiver.actions_)
+        if self._pending is None:
+            self.actions.append(recording.action)  # a probe the agent did not ask for
+        self._pending = None
+        obs, self.belief = integrate(self.perceiver, recording, self.belief, self.prior,
+                                     self._last)
+        self._last = obs
+        self.history.append((recording.action, obs))
+        return obs
+
+    # -- what it knows ------------------------------------------------------------------
+
+    def expected_rewards(self, n_samples: int = _EXPLAIN_SAMPLES, seed: int = 0) -> dict:
+        """Each allowed action's expected reward under the current belief.
+
+        Drawn from a generator of its own (``seed``), so asking never changes a decision.
+
+        Returns
+        -------
+        dict of str to float
+            In the table's action order.
+        """
+        samples = self.belief.sample(n_samples, np.random.default_rng(seed))
+        values = expected_rewards(self.table, samples)
+        return {self.table.actions[j]: float(values[j])
+                for j in self.planner.allowed_indices(self.subgoal)}
+
+    def explain(self) -> str:
+        """What the agent believes and why it acts: a few lines of text.
+
+        The probes and their estimates, the belief's mean and spread per property (in the
+        perceiver's units), its most likely haptic categories, and the expected reward of
+        every allowed action.
+        """
+        space = getattr(self.perceiver, "properties_", None) or DEFAULT_SPACE
+        units = [f" {u}" if u else "" for u in space.units]
+        lines = [f"subgoal {self.subgoal!r}, {len(self.actions)} of {self.max_steps} steps "
+                 f"taken"]
+        for i, (action, obs) in enumerate(self.history, 1):
+            est = ", ".join(f"{n} {v:.3g}{u}" for n, v, u in
+                            zip(space.names, obs.mean, units, strict=True))
+            lines.append(f"  probe {i}: {action} -> {est}")
+        mean, std = self.belief.mean(), np.sqrt(np.diag(self.belief.cov()))
+        lines.append("belief: " + ", ".join(
+            f"{n} {m:.3g} ± {s:.2g}{u}" for n, m, s, u in
+            zip(space.names, mean, std, units, strict=True)))
+        top = np.argsort(-self.belief.weights, kind="stable")[:3]
+        lines.append("  categories: " + ", ".join(
+            f"#{int(k)} {self.belief.weights[k]:.2f}" for k in top))
+        lines.append("expected rewards: " + ", ".join(
+            f"{a} {v:+.2f}" for a, v in self.expected_rewards().items()))
+        if self.decision is not None:
+            lines.append(f"decision: {self.decision}")
+        elif self._pending is not None:
+            lines.append(f"next: probe with {self._pending}")
+        elif self._stopped:
+            lines.append("stopped: no task action is expected to beat not acting")
+        elif self.done:
+            lines.append(f"undecided after {self.max_steps} steps")
+        return "\n".join(lines)
+
+
+def _unpack(models):
+    """``(perceiver, categories)`` from what :class:`Agent` takes as ``models``."""
+    from beliefplan.belief import HapticCategories
+
+    if isinstance(models, Mapping):
+        missing = [k for k in ("perceiver", "categories") if k not in models]
+        if missing:
+            raise InvalidInputError(f"models lacks {missing[0]!r}; give FittedModels, a "
+                                    "mapping with 'perceiver' and 'categories', or a pair")
+        perceiver, categories = models["perceiver"], models["categories"]
+    elif isinstance(models, tuple) and len(models) == 2:
+        perceiver, categories = models
+    elif hasattr(models, "perceiver") and hasattr(models, "categories"):
+        perceiver, categories = models.perceiver, models.categories
+    else:
+        raise InvalidInputError(f"models must be FittedModels, a mapping with 'perceiver' and "
+                                f"'categories', or a (perceiver, categories) pair; got "
+                                f"{type(models).__name__}")
+    if not hasattr(perceiver, "observe") or not hasattr(perceiver, "actions_"):
+        raise InvalidInputError(f"models' perceiver must be a fitted Perceiver; got "
+                                f"{type(perceiver).__name__}")
+    if not isinstance(categories, HapticCategories):
+        raise InvalidInputError(f"models' categories must be HapticCategories; got "
+                                f"{type(categories).__name__}")
+    return perceiver, categories

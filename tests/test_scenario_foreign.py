@@ -1,0 +1,139 @@
+"""Scenario: data from robots other than the kitchen's, end to end.
+
+A lab's gripper logs squeezes at an irregular rate, labelled with one property in newtons;
+another lab's tool carries a six-channel IMU and labels four classes of object with vectors
+of the paper's six properties. Each one's recordings go through the public path: files on
+disk or ``HapticRecording.from_samples``, a perceiver in the lab's property space and
+channels, haptic categories, a reward table of the lab's own, and an :class:`Agent` that
+decides whether to probe or to act.
+"""
+
+import numpy as np
+import pytest
+from foreign_data import IMU_CHANNELS, IMU_CLASSES, tap, write_squeeze_folder
+
+from beliefplan import Agent, HapticRecording, PropertySpace
+from beliefplan.belief import discover_categories
+from beliefplan.io import load_recordings
+from beliefplan.perception.svr import SVRPerceiver
+from beliefplan.rewards import RewardTable
+
+FORCE = PropertySpace(["break_force"], low=0.0, high=40.0, units="N")
+
+
+def _drive(agent, probe):
+    """Run an agent until it acts; ``probe(action)`` records one probe."""
+    while (action := agent.next_action()) in agent.info_actions:
+        agent.observe(probe(action))
+    return action
+
+
+@pytest.fixture(scope="module")
+def squeezes(tmp_path_factory):
+    root = tmp_path_factory.mktemp("squeeze")
+    write_squeeze_folder(root / "train", n_objects=40, probes=2, seed=1)
+    write_squeeze_folder(root / "test", n_objects=40, probes=1, seed=2)
+    train, test = load_recordings(root / "train"), load_recordings(root / "test")
+    perceiver = SVRPerceiver(
+        properties=train.properties, n_features_grid=(5, 10, 18), cv=3, cv_oof=5,
+        feature_sets={"force": ["gripper.force.*"], "aperture": ["gripper.pos.*"],
+                      "both": ["gripper.*"]},
+    ).fit(train.recordings, train.y, train.groups)
+    return train, test, perceiver
+
+
+def test_a_gripper_squeeze_in_newtons_is_perceived_in_newtons(squeezes):
+    train, test, perceiver = squeezes
+    assert train.properties == FORCE  # read from the folder's properties.json
+    assert perceiver.properties_ == FORCE
+    # the force channel carries the break force; the aperture alone carries less
+    scores = perceiver.set_scores_["squeeze"]
+    assert scores["force"] < scores["aperture"] and perceiver.feature_set_["squeeze"] != "aperture"
+    est = perceiver.predict(test.recordings)
+    assert est.shape == (40, 1) and est.min() >= 0.0 and est.max() <= 40.0
+    rmse = float(np.sqrt(np.mean((est - test.y) ** 2)))
+    # measured 1.3 N (1.75 N out of fold) over break forces spread on [2, 38] N (std 9.4 N)
+    assert rmse < 2.0
+    # the errors are reported in newtons beside the normalized figure
+    cv = float(perceiver.cv_rmse_["squeeze"][0])
+    assert cv == pytest.approx(40.0 * perceiver.cv_nrmse_per_property_["squeeze"][0])
+    assert perceiver.cv_nrmse_["squeeze"] == pytest.approx(cv / 40.0)
+    assert 1.0 < cv < 2.5
+    obs = perceiver.observe(test.recordings[0])
+    assert obs.mean.shape == (1,) and obs.cov.shape == (1, 1)
+    assert abs(obs.mean[0] - test.y[0, 0]) < 3 * np.sqrt(obs.cov[0, 0])
+
+
+def test_an_agent_decides_how_to_lift_from_one_squeeze(squeezes):
+    _, test, perceiver = squeezes
+    cats = discover_categories(perceiver.oof_)
+    assert cats.means.shape[1] == 1
+    # a lab's table: a firm grasp crushes weak objects, a gentle one lets strong heavy ones slip
+    table = RewardTable(
+        "lab-grasps", ["weak", "strong"], [[8.0], [32.0]],
+        ["squeeze", "lift_firm", "lift_gentle"], ["info", "task", "task"],
+        [None, "lift", "lift"], [[0.3, 0.3], [-1.0, 1.0], [1.0, -0.5]], properties=FORCE)
+    right, probed = 0, 0
+    for i, rec in enumerate(test.recordings):
+        agent = Agent((perceiver, cats), table, "greedy", subgoal="lift", max_steps=3, rng=i)
+        action = _drive(agent, lambda a, rec=rec: rec)
+        probed += len(agent.history) >= 1
+        truth = max(("lift_firm", "lift_gentle"),
+                    key=lambda a: float(table.reward(a, test.y[i])))
+        right += action == truth
+    assert probed == len(test)  # the flat prior is not decisive: the agent squeezes first
+    # measured 38/40; the two misses lie within 1.5 N of the table's crossover (20.9 N)
+    assert right >= 36
+    assert "break_force" in agent.explain() and " N" in agent.explain()
+
+
+@pytest.fixture(scope="module")
+def taps():
+    rng = np.random.default_rng(5)
+
+    def make(per_class):
+        recs, y, groups, klass = [], [], [], []
+        for c, (name, *_, vector) in enumerate(IMU_CLASSES):
+            for i in range(per_class):
+                t, data = tap(c, rng)
+                recs.append(HapticRecording.from_samples(t, data, IMU_CHANNELS, "tap"))
+                y.append(vector)
+                groups.append(f"{name}-{i}")
+                klass.append(c)
+        return recs, np.array(y), np.array(groups), np.array(klass)
+
+    train, test = make(15), make(5)
+    perceiver = SVRPerceiver(n_features_grid=(10, 25), cv=3, cv_oof=5).fit(*train[:3])
+    return train, test, perceiver
+
+
+def test_an_imu_tap_is_perceived_on_its_own_channels(taps):
+    _, test, perceiver = taps
+    # not a Table I channel among them: "auto" reads every channel
+    assert perceiver.feature_set_ == {"tap": "all"}
+    assert set(perceiver.feature_usage()["tap"]["inputs"]) <= {"A1", "G1"}
+    est = perceiver.predict(test[0])
+    protos = np.array([v for *_, v in IMU_CLASSES])
+    nearest = np.argmin(((est[:, None] - protos[None]) ** 2).sum(-1), axis=1)
+    assert (nearest == test[3]).mean() == 1.0  # measured: 20 of 20
+    # measured .068 on the test objects, .089 out of fold, per property .066-.134
+    assert float(np.sqrt(np.mean((est - test[1]) ** 2))) < 0.10
+    assert perceiver.cv_nrmse_per_property_["tap"].shape == (6,)
+
+
+def test_an_agent_picks_the_grasp_for_each_imu_class(taps):
+    _, test, perceiver = taps
+    cats = discover_categories(perceiver.oof_)
+    names = [c[0] for c in IMU_CLASSES]
+    table = RewardTable(
+        "lab-picks", names, [v for *_, v in IMU_CLASSES],
+        ["tap", "suction", "scoop"], ["info", "task", "task"], [None, "pick", "pick"],
+        # blind, scoop is worth 0.25 on average: the tap must be worth more to be tried
+        [[0.5] * 4, [1.0, 1.0, -1.0, -1.0], [-0.5, -0.5, 1.0, 1.0]])
+    chosen = []
+    for i, rec in enumerate(test[0]):
+        agent = Agent((perceiver, cats), table, "greedy", subgoal="pick", rng=i)
+        chosen.append(_drive(agent, lambda a, rec=rec: rec))
+        assert [a for a, _ in agent.history] == ["tap"]
+    truth = np.where(test[3] < 2, "suction", "scoop")
+    assert (np.array(chosen) == truth).mean() == 1.0
