@@ -40,7 +40,9 @@ class Agent:
         categories)`` pair.
     table : RewardTable, str or path
         The reward table (a built-in name such as ``"expert"``, a file, or a table). Its
-        info actions the perceiver was not fitted on are dropped, as ``run_task`` does.
+        info actions the perceiver was not fitted on are dropped, and the columns of
+        ``unseen`` categories, as ``run_task`` does. Its property space must be the
+        perceiver's.
     planner : str or Planner
         A registry id (``"greedy"``, ``"mc"``, ...; built with ``run_task``'s defaults and
         ``planner_options``) or a planner built on ``table``.
@@ -60,6 +62,9 @@ class Agent:
         Keyword arguments of the planner (over ``run_task``'s defaults), for a registry id.
     no_task_action : {"undecided", "failure"}
         What not acting counts as (the planners that plan to the horizon read it).
+    unseen : sequence of str
+        Categories the planners must not read in the table: ``run_task`` hides those its
+        catalog marks unseen (tofu) and those of ``--unseen``.
 
     Attributes
     ----------
@@ -84,7 +89,8 @@ class Agent:
 
     def __init__(self, models, table, planner="greedy", subgoal: str | None = None, *,
                  max_steps: int = 3, rng=None, prior: str = "uniform", rule: str = "bayes",
-                 planner_options: Mapping | None = None, no_task_action: str = "undecided"):
+                 planner_options: Mapping | None = None, no_task_action: str = "undecided",
+                 unseen=()):
         from beliefplan.experiment.runner import (
             DEFAULT_PLANNER_OPTIONS,
             observable_table,
@@ -96,7 +102,17 @@ class Agent:
 
         self.perceiver, categories = _unpack(models)
         given = table if isinstance(table, RewardTable) else RewardTable.load(table)
-        self.table = observable_table(given, self.perceiver.actions_)
+        space = getattr(self.perceiver, "properties_", None) or DEFAULT_SPACE
+        if given.properties != space:
+            raise InvalidInputError(
+                f"reward table {given.name!r} is over {given.properties!r} but the perceiver "
+                f"estimates {space!r}: the table's prototypes must be in the perceiver's "
+                "property space")
+        if isinstance(unseen, str) or not all(isinstance(c, str) for c in unseen):
+            raise InvalidInputError(f"unseen must be a sequence of category names; got "
+                                    f"{unseen!r}")
+        self.table = observable_table(given.without_categories(set(unseen)),
+                                      self.perceiver.actions_)
         if not isinstance(subgoal, str) or subgoal not in self.table.subgoals:
             raise UnknownNameError("subgoal", subgoal, self.table.subgoals)
         self.subgoal = subgoal

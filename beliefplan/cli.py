@@ -305,7 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
     perc.add_argument("--no-cache", action="store_true", help="always regenerate the data set")
     perc.add_argument("--catalog", metavar="FILE", default=None,
                       help="a catalog file of your own foods (added to or replacing built-in "
-                           "categories; format in docs/guide.md), probed with the rest")
+                           "categories; format in docs/your-robot.md), probed with the rest")
     perc.set_defaults(func=_perception)
 
     run = sub.add_parser(
@@ -329,7 +329,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--catalog", metavar="FILE", default=None,
                      help="a catalog file of your own foods (new categories by their "
                           "property values or orderings, or replaced built-in ones; format "
-                          "in docs/guide.md): the data set, models, task and kitchen use "
+                          "in docs/your-robot.md): the data set, models, task and kitchen use "
                           "it, cached under their own keys")
     run.add_argument("--unseen", default=None, metavar="CAT[,CAT...]",
                      help="hold these training categories out of the data, the perceiver, "

@@ -28,7 +28,7 @@ import numpy as np
 
 from beliefplan.errors import RecordingError, RecordingFileError
 from beliefplan.properties import PROPERTIES, PropertySpace, as_space
-from beliefplan.recording import HapticRecording
+from beliefplan.recording import HapticRecording, _check_name
 
 __all__ = ["LABELS_FILE", "PROPERTIES_FILE", "ProbeSet", "load_recordings"]
 
@@ -185,7 +185,7 @@ def _read_probe(file: Path, action: str, labels: Path, line: int) -> HapticRecor
                                  f"exist in {file.parent}", line=line)
     src = str(file)
     if file.suffix.lower() == ".csv":
-        t, data, channels = _read_csv(file)
+        t, data, channels = _read_csv(file)  # checked line by line there
     elif file.suffix.lower() == ".npz":
         t, data, channels = _read_npz(file)
     else:
@@ -206,7 +206,7 @@ def _read_csv(file: Path):
         if not header or header[0] != "t":
             raise RecordingFileError(src, "t", "line 1 must start with the timestamp column "
                                      "'t' (seconds), then one column per channel", line=1)
-        rows = []
+        rows, lines = [], []
         for line, cells in enumerate(reader, start=2):
             if not any(c.strip() for c in cells):
                 continue
@@ -214,10 +214,23 @@ def _read_csv(file: Path):
                 raise RecordingFileError(src, None, f"has {len(cells)} cells; the header has "
                                          f"{len(header)}", line=line)
             rows.append([_number(c, src, line, header[j]) for j, c in enumerate(cells)])
+            lines.append(line)
     if len(rows) < 2:
         raise RecordingFileError(src, None, f"holds {len(rows)} sample(s); a probe needs at "
                                  f"least 2")
+    for i, name in enumerate(header[1:]):
+        try:
+            _check_name(name, i)
+        except RecordingError as exc:
+            raise RecordingFileError(src, name, f"line 1: {exc}", line=1) from None
     arr = np.array(rows)
+    back = np.flatnonzero(np.diff(arr[:, 0]) <= 0)
+    if len(back):  # name the line, as from_samples cannot
+        i = int(back[0]) + 1
+        what = "repeats" if arr[i, 0] == arr[i - 1, 0] else "goes back from"
+        raise RecordingFileError(src, "t", f"timestamps must be strictly increasing: "
+                                 f"t = {arr[i, 0]:g} s {what} the line before's "
+                                 f"{arr[i - 1, 0]:g} s", line=lines[i])
     return arr[:, 0], arr[:, 1:], header[1:]
 
 
@@ -234,4 +247,6 @@ def _read_npz(file: Path):
         raise RecordingFileError(src, None, f"cannot be read as NPZ: {exc}") from None
     if channels.dtype.kind not in "US":
         raise RecordingFileError(src, "channels", f"must hold strings; got {channels.dtype}")
-    return t, data, [str(c) for c in channels.tolist()]
+    names = [c.decode("utf-8", "replace") if isinstance(c, bytes) else str(c)
+             for c in channels.reshape(-1).tolist()]
+    return t, data, names

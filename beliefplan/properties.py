@@ -153,9 +153,14 @@ class PropertySpace:
 
     @classmethod
     def from_dict(cls, spec: dict) -> PropertySpace:
-        """Inverse of :meth:`to_dict` (``low``, ``high``, ``units`` optional)."""
+        """Inverse of :meth:`to_dict` (``low``, ``high``, ``units`` optional; any other key
+        is refused, so that a misspelt bound is not silently the default)."""
         if not isinstance(spec, dict) or "names" not in spec:
             raise InvalidInputError("a property space description needs a 'names' list")
+        unknown = [k for k in spec if k not in ("names", "low", "high", "units")]
+        if unknown:
+            raise InvalidInputError(f"a property space description has an unknown key "
+                                    f"{unknown[0]!r}; known: names, low, high, units")
         return cls(spec["names"], spec.get("low", 0.0), spec.get("high", 1.0),
                    spec.get("units"))
 

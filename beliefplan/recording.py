@@ -267,11 +267,15 @@ class HapticRecording:
         rate = _check_rate(1.0 / median if rate is None else rate)
         n = int(np.floor((ts[-1] - ts[0]) * rate + 1e-9)) + 1
         grid = ts[0] + np.arange(n) / rate
-        # the constructor checks the values; a complex or non-numeric array fails there
-        values = np.array(raw, dtype=float) if not np.iscomplexobj(raw) else raw
-        resampled = (np.column_stack([np.interp(grid, ts, values[:, c])
-                                      for c in range(values.shape[1])])
-                     if values.dtype.kind == "f" else values)
+        if np.iscomplexobj(raw):
+            raise RecordingError("data must be real; got complex values")
+        try:
+            values = np.array(raw, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise RecordingError(f"data must be a numeric (T, C) array: {exc}") from None
+        # the constructor checks the resampled values (finite, not huge)
+        resampled = np.column_stack([np.interp(grid, ts, values[:, c])
+                                     for c in range(values.shape[1])])
         info = {"samples": int(ts.shape[0]), "rate_hz": rate,
                 "largest_gap_s": float(dt.max()), "median_interval_s": median}
         return cls(resampled, channels, rate, action, {} if params is None else params,

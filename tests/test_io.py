@@ -74,9 +74,13 @@ def test_a_space_given_in_python_overrides_the_folder(tmp_path):
     ([ROW], {"p.csv": "time,gripper.force.z\n0,1\n1,2\n"}, None,
      r"p.csv, line 1, field 't': line 1 must start with the timestamp column"),
     ([ROW], {"p.csv": "t,gripper.force.z\n0.0,1\n0.02,2\n0.01,3\n"}, None,
-     r"p.csv: timestamps must be strictly increasing: sample 2 \(t = 0.01 s\) goes back"),
+     r"p.csv, line 4, field 't': timestamps must be strictly increasing: t = 0.01 s goes "
+     r"back from the line before's 0.02 s"),
+    ([ROW], {"p.csv": "t,gripper.force.z\n0.0,1\n0.01,2\n0.01,3\n"}, None,
+     r"p.csv, line 4, field 't': .* t = 0.01 s repeats"),
     ([ROW], {"p.csv": "t,gripper.force\n0.0,1\n0.01,2\n"}, None,
-     r"p.csv: channel 0 is named 'gripper.force'; expected '<source>.<sensor>.<component>'"),
+     r"p.csv, line 1, field 'gripper.force': line 1: channel 0 is named 'gripper.force'; "
+     r"expected '<source>.<sensor>.<component>'"),
     ([ROW + ["extra"]], {"p.csv": PROBE}, None, r"line 2: has 10 cells; the header has 9"),
 ])
 def test_bad_folders_name_the_file_line_and_column(tmp_path, labels, probes, header, match):
@@ -91,6 +95,13 @@ def test_a_missing_folder_or_labels_table(tmp_path):
         load_recordings(tmp_path / "nowhere")
     with pytest.raises(RecordingFileError, match=r"labels\.csv: missing"):
         load_recordings(tmp_path)
+
+
+def test_npz_channel_names_stored_as_bytes(tmp_path):
+    np.savez(tmp_path / "p.npz", t=np.arange(3.0), data=np.zeros((3, 1)),
+             channels=np.array([b"imu.A1.x"]))
+    probes = load_recordings(_folder(tmp_path, [["p.npz", "tap", "o", *["0.5"] * 6]]))
+    assert probes.recordings[0].channels == ("imu.A1.x",)
 
 
 def test_an_npz_without_its_arrays(tmp_path):

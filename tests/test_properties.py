@@ -64,3 +64,8 @@ def test_values_of_the_wrong_dimension_are_refused():
         space.check([0.1, np.nan, 0.2])
     with pytest.raises(InvalidInputError, match=r"must be a beliefplan\.properties\.PropertySpace"):
         as_space(["a", "b"])
+
+
+def test_a_description_with_a_misspelt_key_is_refused():
+    with pytest.raises(InvalidInputError, match="unknown key 'hi'; known: names, low"):
+        PropertySpace.from_dict({"names": ["f"], "hi": 40})

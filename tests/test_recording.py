@@ -209,5 +209,13 @@ def test_from_samples_takes_a_rate():
     ([0.0, 0.1, 0.2], "T = 3 rows"),
 ])
 def test_from_samples_refuses_bad_timestamps(t, match):
+    """Each names the sample (or the rows) that is wrong."""
     with pytest.raises(RecordingError, match=match):
         HapticRecording.from_samples(t, np.zeros((4, 1)), ["a.b.c"], "x")
+
+
+def test_from_samples_refuses_data_that_is_not_numbers():
+    with pytest.raises(RecordingError, match="data must be a numeric"):
+        HapticRecording.from_samples([0.0, 0.1], [["a"], ["b"]], ["a.b.c"], "x")
+    with pytest.raises(RecordingError, match="data must be real"):
+        HapticRecording.from_samples([0.0, 0.1], np.ones((2, 1)) * 1j, ["a.b.c"], "x")

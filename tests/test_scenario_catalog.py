@@ -118,7 +118,33 @@ def test_the_planners_meet_the_soft_cheese_and_the_run_says_its_rewards_are_inte
     # greedy probes its first soft cheese before it acts (the prior is flat)
     assert result.records["greedy"][0].kinds[0] == "info"
     c = {s: result.counts(s)["success"] for s in result.strategies}
-    assert c["greedy"] >= c["random"]
+    # measured on this seeded run (the data set, the models and the trials are seeded): a
+    # change of behaviour must show here
+    assert c == {"greedy": 8, "random": 7}
+    # greedy cuts its first soft cheese (knife and fork) and splits the second (forks)
+    assert [r.result for r in result.records["greedy"][:2]] == ["success", "success"]
+
+
+def test_the_command_line_plans_for_the_soft_cheese_through_its_catalog(
+        board, models, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    # this module's models (fitted with the catalog) stand in for the default fit
+    monkeypatch.setattr("beliefplan.experiment.runner.fit_models", lambda *a, **k: models)
+    out = tmp_path / "run"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the interpolation warning: tested above
+        code = main(["run", str(TASK_FILE), "--catalog", str(CATALOG_FILE), "--strategies",
+                     "greedy", "--trials", "4", "--no-oracle", "--workers", "1", "--json",
+                     "--out", str(out)])
+    assert code == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["catalog"] == "soft-cheese" and d["interpolated"] == ["soft_cheese"]
+    assert d["strategies"]["greedy"]["per_category"]["soft_cheese"]["trials"] == 4
+    # the same decisions as run_task's on the same trials
+    from beliefplan.experiment.rundir import read_trials
+
+    got = [tuple(r.actions) for r in read_trials(out)]
+    assert got == [r.actions for r in board[0].records["greedy"][:4]]
 
 
 def test_a_run_directory_keeps_the_catalog_and_resumes_without_the_file(small, cache, models,

@@ -54,10 +54,14 @@ def test_a_gripper_squeeze_in_newtons_is_perceived_in_newtons(squeezes):
     rmse = float(np.sqrt(np.mean((est - test.y) ** 2)))
     # measured 1.3 N (1.75 N out of fold) over break forces spread on [2, 38] N (std 9.4 N)
     assert rmse < 2.0
-    # the errors are reported in newtons beside the normalized figure
+    # the errors are reported in newtons beside the normalized figure: those of the
+    # out-of-fold estimates against the labels
+    idx = perceiver.oof_index_["squeeze"]
+    oof_rmse = np.sqrt(np.mean((perceiver.oof_["squeeze"] - train.y[idx]) ** 2))
     cv = float(perceiver.cv_rmse_["squeeze"][0])
-    assert cv == pytest.approx(40.0 * perceiver.cv_nrmse_per_property_["squeeze"][0])
-    assert perceiver.cv_nrmse_["squeeze"] == pytest.approx(cv / 40.0)
+    assert cv == pytest.approx(oof_rmse, rel=1e-9)
+    assert perceiver.cv_nrmse_per_property_["squeeze"][0] == pytest.approx(oof_rmse / 40.0)
+    assert perceiver.cv_nrmse_["squeeze"] == pytest.approx(oof_rmse / 40.0)
     assert 1.0 < cv < 2.5
     obs = perceiver.observe(test.recordings[0])
     assert obs.mean.shape == (1,) and obs.cov.shape == (1, 1)
@@ -66,7 +70,7 @@ def test_a_gripper_squeeze_in_newtons_is_perceived_in_newtons(squeezes):
 
 def test_an_agent_decides_how_to_lift_from_one_squeeze(squeezes):
     _, test, perceiver = squeezes
-    cats = discover_categories(perceiver.oof_)
+    cats = discover_categories(perceiver.oof_, properties=perceiver.properties_)
     assert cats.means.shape[1] == 1
     # a lab's table: a firm grasp crushes weak objects, a gentle one lets strong heavy ones slip
     table = RewardTable(
@@ -137,3 +141,23 @@ def test_an_agent_picks_the_grasp_for_each_imu_class(taps):
         assert [a for a, _ in agent.history] == ["tap"]
     truth = np.where(test[3] < 2, "suction", "scoop")
     assert (np.array(chosen) == truth).mean() == 1.0
+
+
+def test_an_agent_hides_unseen_columns_and_refuses_a_table_in_other_units(squeezes):
+    from beliefplan.errors import InvalidInputError
+
+    _, _, perceiver = squeezes
+    cats = discover_categories(perceiver.oof_, properties=perceiver.properties_)
+    args = (["weak", "mid", "strong"], [[8.0], [20.0], [32.0]],
+            ["squeeze", "lift_firm", "lift_gentle"], ["info", "task", "task"],
+            [None, "lift", "lift"])
+    table = RewardTable("lab", *args, [[0.3] * 3, [-1.0, 1.0, 1.0], [1.0, 1.0, -0.5]],
+                        properties=FORCE)
+    agent = Agent((perceiver, cats), table, subgoal="lift", unseen=["mid"])
+    assert agent.table.categories == ("weak", "strong")  # what run_task's planners read
+    grams = PropertySpace(["break_force"], low=0.0, high=4000.0, units="gf")
+    other = RewardTable("grams", *args, [[0.3] * 3, [-1.0, 1.0, 1.0], [1.0, 1.0, -0.5]],
+                        properties=grams)
+    with pytest.raises(InvalidInputError, match=r"reward table 'grams' is over .* but the "
+                                                r"perceiver estimates"):
+        Agent((perceiver, cats), other, subgoal="lift")

@@ -41,6 +41,7 @@ from sklearn.mixture import BayesianGaussianMixture
 
 from beliefplan.belief._checks import _check_spd, _readonly
 from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
+from beliefplan.properties import as_space
 
 __all__ = ["HapticCategories", "discover_categories", "regularize_covariances"]
 
@@ -285,6 +286,7 @@ def discover_categories(
     max_components: int = 10,
     reg_covar: float = 1e-3,
     random_state: int | np.random.Generator = 0,
+    properties=None,
 ) -> HapticCategories:
     """Discover haptic categories per action with a variational Dirichlet-process mixture.
 
@@ -308,6 +310,11 @@ def discover_categories(
         Seed of the variational initialization; the same seed is used for every action,
         so the result does not depend on the order of ``estimates``. A Generator is drawn
         from once.
+    properties : PropertySpace, optional
+        The space the estimates are in (a perceiver's ``properties_``). The mixture is
+        fitted on the estimates normalized to [0, 1] per property, so ``reg_covar`` and
+        the categories do not depend on the units; means and covariances come back in the
+        space's units. Default: the estimates as they are (the paper's [0, 1] labels).
 
     Returns
     -------
@@ -334,10 +341,21 @@ def discover_categories(
             "max_components", max_components, 1, np.inf, "discover_categories"
         )
     seed = _seed(random_state)
+    space = None if properties is None else as_space(properties)
+    if space is not None:
+        dim = next(iter(data.values())).shape[1]
+        if space.dim != dim:
+            raise InvalidInputError(f"properties has d = {space.dim} properties {space.names}; "
+                                    f"the estimates have d = {dim}")
 
     means, covs, counts, actions = [], [], [], []
     for action, y in data.items():
-        m, c, n = _fit_action(y, concentration, int(max_components), reg_covar, seed)
+        if space is None or space.is_default:  # the default space: exactly as before
+            m, c, n = _fit_action(y, concentration, int(max_components), reg_covar, seed)
+        else:
+            m, c, n = _fit_action(space.normalize(y), concentration, int(max_components),
+                                  reg_covar, seed)
+            m, c = space.denormalize(m), space.denormalize_cov(c)
         means.append(m)
         covs.append(c)
         counts.append(n)

@@ -581,7 +581,8 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     if "backend" in perc:
         perceiver = (_fit_latent(perc, train, progress) if perc["backend"] in _LATENT_BACKENDS
                      else _fit_plugin(perc, train, progress, workers))
-        cats = discover_categories(perceiver.oof_, **cats_kw)
+        cats = discover_categories(perceiver.oof_, **cats_kw,
+                                   properties=getattr(perceiver, "properties_", None))
         models = FittedModels(perceiver, cats, _test_instances(ds), int(cfg.seed), key,
                               _catalog_key(cfg))
         _cache(models, path)
@@ -600,7 +601,8 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     perceiver = SVRPerceiver(feature_sets=fs, n_jobs=n_jobs, **kw).fit(
         train.recordings, train.y, train.groups)
     bar.update(1)
-    cats = discover_categories(perceiver.oof_, **cats_kw)
+    cats = discover_categories(perceiver.oof_, **cats_kw,
+                               properties=getattr(perceiver, "properties_", None))
     bar.update(1)
     bar.close()
     models = FittedModels(perceiver, cats, _test_instances(ds), int(cfg.seed), key,

@@ -133,7 +133,9 @@ class LatentPerceiver(Perceiver):
     properties : PropertySpace, optional
         What ``y`` holds; default the paper's six on [0, 1]. The head learns the labels
         normalized to [0, 1]; observations, ``cov_`` and ``oof_`` are in the space's units
-        (``prototypes_`` and the calibration stay normalized).
+        (``prototypes_`` and the calibration stay normalized). ``cv_rmse_`` (units) and
+        ``cv_nrmse_per_property_`` (normalized) hold the head's out-of-fold error per
+        action and property.
     """
 
     sequential = True
@@ -257,6 +259,7 @@ class LatentPerceiver(Perceiver):
             self.model_.to("cpu")
         self._fit_head(x, a, y, groups, acts)
         self.properties_ = space
+        self.cv_rmse_ = {k: v * space.span for k, v in self.cv_nrmse_per_property_.items()}
         # the planners read these in the space's units
         self.cov_ = {k: space.denormalize_cov(v) for k, v in self.cov_.items()}
         self.oof_ = {k: space.denormalize(v) for k, v in self.oof_.items()}
@@ -310,6 +313,9 @@ class LatentPerceiver(Perceiver):
             self.cov_[act] = r.T @ r / len(sel) + eye
             self.oof_[act] = oof[sel]
             self.oof_index_[act] = sel
+        # per property, normalized: the head's out-of-fold error over every row of the action
+        self.cv_nrmse_per_property_ = {k: np.sqrt(np.mean(resid[v] ** 2, axis=0))
+                                       for k, v in self.oof_index_.items()}
 
     def _draws(self, mean: np.ndarray, var: np.ndarray) -> np.ndarray:
         """The head at the latent draws ``mean + sqrt(var) * eps_``, clipped to [0, 1]:
@@ -461,6 +467,8 @@ class LatentPerceiver(Perceiver):
                        "eps": t(self.eps_),
                        "cov": {k: t(v) for k, v in self.cov_.items()},
                        "oof": {k: t(v) for k, v in self.oof_.items()},
+                       "cv_nrmse_per_property": {k: t(v) for k, v in
+                                                 self.cv_nrmse_per_property_.items()},
                        "oof_index": {k: torch.as_tensor(v) for k, v in self.oof_index_.items()}},
         }
 
@@ -512,6 +520,11 @@ class LatentPerceiver(Perceiver):
                                   f"it with uncertainty='residual'")
         self.cov_ = {k: v.numpy() for k, v in arr["cov"].items()}
         self.oof_ = {k: v.numpy() for k, v in arr["oof"].items()}
+        if "cv_nrmse_per_property" in arr:  # absent from checkpoints written before it
+            self.cv_nrmse_per_property_ = {k: v.numpy() for k, v in
+                                           arr["cv_nrmse_per_property"].items()}
+            self.cv_rmse_ = {k: v * self.properties_.span
+                             for k, v in self.cv_nrmse_per_property_.items()}
         self.oof_index_ = {k: v.numpy() for k, v in arr["oof_index"].items()}
 
     def save(self, path) -> None:

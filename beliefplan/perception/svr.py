@@ -205,34 +205,36 @@ class SVRPerceiver(Perceiver):
         Each action's feature set.
     channels_ : dict of str to tuple of str
         Each action's set's channels, in feature order; a recording must hold them.
-    models_ : dict of str to tuple of Pipeline, length 6, or Pipeline
+    models_ : dict of str to tuple of Pipeline, length d, or Pipeline
         Per action: linear, one fitted ``StandardScaler + NuSVR`` per property; RBF, one
         fitted ``StandardScaler + SelectFromModel + MultiOutputRegressor(NuSVR)``.
-    best_params_ : dict of str to tuple of dict, length 6
-        The chosen parameters per action and property (RBF: the same dict six times, with
-        ``n_features``).
+    best_params_ : dict of str to tuple of dict, length d
+        The chosen parameters per action and property (RBF: the same dict for every
+        property, with ``n_features``).
     selected_features_ : dict of str to tuple of (str, str)
         Per action, the ``(channel, feature name)`` pairs the model reads (linear: every
         feature of the set).
-    cov_ : dict of str to numpy.ndarray, shape (6, 6)
-        Per action, the out-of-fold residual second-moment matrix plus ``COV_JITTER * I``.
+    cov_ : dict of str to numpy.ndarray, shape (d, d)
+        Per action, the out-of-fold residual second-moment matrix plus ``COV_JITTER * I``
+        (in normalized units), in the space's squared units.
     cov_scale_ : dict of str to tuple of float
         Per action, the calibrated covariance's ``(c0, c1)``, in normalized units.
-    prototypes_ : numpy.ndarray, shape (m, 6)
-        The distinct training labels, which ``delta`` is measured to.
+    prototypes_ : numpy.ndarray, shape (m, d)
+        The distinct training labels (in the space's units), which ``delta`` is measured
+        to (in normalized coordinates).
     properties_ : PropertySpace
         The space fitted in.
     cv_nrmse_ : dict of str to float
-        Per action, the NRMSE of ``oof_`` (normalized by each property's range, averaged
-        over the properties).
+        Per action, the NRMSE of ``oof_``: the root-mean-square error over every
+        property and recording, each property normalized by its range.
     cv_nrmse_per_property_ : dict of str to numpy.ndarray, shape (d,)
         Per action and property, the normalized RMSE of ``oof_``.
     cv_rmse_ : dict of str to numpy.ndarray, shape (d,)
         Per action and property, the RMSE of ``oof_`` in the property's units.
-    oof_ : dict of str to numpy.ndarray, shape (n_action, 6)
+    oof_ : dict of str to numpy.ndarray, shape (n_action, d)
         Per action, the out-of-fold estimates of its training recordings (in the order they
-        were given): estimates that carry the regressor's real noise, for discovering
-        haptic categories.
+        were given, in the space's units): estimates that carry the regressor's real noise,
+        for discovering haptic categories.
     oof_index_ : dict of str to numpy.ndarray of int, shape (n_action,)
         Which of the ``fit`` recordings each row of ``oof_`` belongs to.
     set_scores_ : dict of str to dict of str to float

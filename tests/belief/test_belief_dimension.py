@@ -195,3 +195,26 @@ def test_categories_refuse_covs_of_another_dimension():
     with pytest.raises(InvalidInputError, match=r"covs must have shape \(2, 1, 1\)"):
         HapticCategories(means=[[1.0], [2.0]], covs=np.tile(np.eye(2), (2, 1, 1)),
                          counts=[1, 1], actions=["a", "a"])
+
+
+@pytest.mark.parametrize("span", [0.01, 100.0])
+def test_categories_in_a_space_of_its_own_do_not_depend_on_its_units(span):
+    from beliefplan.properties import PropertySpace
+
+    rng = np.random.default_rng(4)
+    centres = np.array([[0.2, 0.3], [0.5, 0.8], [0.8, 0.2]])
+    unit = np.concatenate([c + 0.03 * rng.standard_normal((40, 2)) for c in centres])
+    base = discover_categories({"squeeze": unit})
+    space = PropertySpace(["a", "b"], low=[0.0, -1.0], high=[span, span - 1.0], units="N")
+    scaled = discover_categories({"squeeze": space.denormalize(unit)}, properties=space)
+    # the same three categories, their means and spreads in the space's units (without the
+    # space, reg_covar's absolute floor of 1e-3 swamps a space 0.01 wide: one category)
+    assert len(scaled.means) == len(base.means) == 3
+    np.testing.assert_allclose(scaled.means, space.denormalize(base.means), rtol=1e-6,
+                               atol=1e-9 * span)
+    np.testing.assert_allclose(scaled.covs, space.denormalize_cov(base.covs), rtol=1e-6)
+    np.testing.assert_array_equal(scaled.counts, base.counts)
+    if span < 1:
+        assert len(discover_categories({"squeeze": space.denormalize(unit)}).means) < 3
+    with pytest.raises(InvalidInputError, match="properties has d = 1"):
+        discover_categories({"squeeze": unit}, properties=PropertySpace(["a"]))

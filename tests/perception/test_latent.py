@@ -486,9 +486,14 @@ def test_a_property_space_of_its_own_in_its_units(fitted, synthetic, cls, tmp_pa
     # than the labels' spread (the tiny model of the other tests reaches this too)
     est = np.array([model.observe(r).mean for r in recs])
     assert np.sqrt(np.mean((est - 4.0 * y[:, [0, 5]]) ** 2)) < np.std(4.0 * y[:, [0, 5]])
+    for act, idx in model.oof_index_.items():  # the head's out-of-fold error, in newtons
+        rmse = np.sqrt(np.mean((model.oof_[act] - 4.0 * y[idx][:, [0, 5]]) ** 2, axis=0))
+        np.testing.assert_allclose(model.cv_rmse_[act], rmse, rtol=1e-5)
+        np.testing.assert_allclose(model.cv_nrmse_per_property_[act], rmse / 4.0, rtol=1e-5)
     path = tmp_path / "model.pt"
     model.save(path)
     back = load_perceiver(path)
+    assert back.cv_rmse_.keys() == model.cv_rmse_.keys()
     assert back.properties_ == space and back.get_params()["properties"] == space
     np.testing.assert_array_equal(back.observe(recs[1]).mean, model.observe(recs[1]).mean)
     np.testing.assert_array_equal(pickle.loads(pickle.dumps(model)).observe(recs[1]).cov,
