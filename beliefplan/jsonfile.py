@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-__all__ = ["is_comment", "pairs_hook"]
+import json
+
+from beliefplan.errors import FileFieldError
+
+__all__ = ["FieldChecker", "is_comment", "pairs_hook", "show"]
 
 
 class _PairsDict(dict):
@@ -28,3 +32,55 @@ def pairs_hook(pairs):
 def is_comment(key) -> bool:
     """Keys for human readers, ignored by the parsers: ``"notes"`` and ``"_..."``."""
     return isinstance(key, str) and (key == "notes" or key.startswith("_"))
+
+
+def show(value) -> str:
+    """A value as JSON for a message (repr for what JSON cannot write), kept short."""
+    try:
+        text = json.dumps(value)
+    except (TypeError, ValueError):
+        text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+class FieldChecker:
+    """Validates parsed JSON top-down so that errors name the file and the dotted field.
+
+    Subclasses set :attr:`error` (a :class:`~beliefplan.errors.FileFieldError` of their
+    file's kind) and add the checks of their own fields.
+
+    Parameters
+    ----------
+    source : str
+        The file (or ``"<dict>"``) being read.
+    """
+
+    error: type[FileFieldError] = FileFieldError
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, field, message):
+        raise self.error(self.source, field, message)
+
+    def describe(self, value) -> str:
+        """How a wrong value is shown in a message (its type name; subclasses may show it)."""
+        return type(value).__name__
+
+    def obj(self, value, field, required=(), allowed=None):
+        """``value`` if it is a JSON object with the ``required`` keys and, when
+        ``allowed`` is given, no key outside it but comments (:func:`is_comment`)."""
+        if not isinstance(value, dict):
+            self.fail(field, f"expected a JSON object, got {self.describe(value)}")
+        dup = getattr(value, "duplicates", ())
+        if dup:
+            self.fail(field, f"duplicate key {dup[0]!r}; each key may appear once")
+        for key in required:
+            if key not in value:
+                self.fail(field, f"missing the field {key!r}")
+        if allowed is not None:
+            for key in value:
+                if key not in allowed and not is_comment(key):
+                    self.fail(field, f"unknown field {key!r}; expected one of {allowed} "
+                                     "(or 'notes' / a key starting with '_')")
+        return value

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from beliefplan.errors import FileFieldError, InvalidInputError
+from beliefplan.jsonfile import FieldChecker
 from beliefplan.jsonfile import is_comment as _ignored
 from beliefplan.properties import DEFAULT_SPACE, PropertySpace
 
@@ -78,30 +79,10 @@ def _check_values(where: str, categories, prototypes: np.ndarray, actions,
             f"a finite number with |r| <= {MAX_ABS_REWARD:g}, got {float(rewards[i, j])!r}")
 
 
-class _Checker:
+class _Checker(FieldChecker):
     """Validates the parsed JSON top-down so that errors can name the field path."""
 
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, field, message):
-        raise RewardFileError(self.source, field, message)
-
-    def obj(self, value, field, required=(), allowed=None):
-        if not isinstance(value, dict):
-            self.fail(field, f"expected a JSON object, got {type(value).__name__}")
-        dup = getattr(value, "duplicates", ())
-        if dup:
-            self.fail(field, f"duplicate key {dup[0]!r}; each key may appear once")
-        for key in required:
-            if key not in value:
-                self.fail(field, f"missing the field {key!r}")
-        if allowed is not None:
-            for key in value:
-                if key not in allowed and not _ignored(key):
-                    self.fail(field, f"unknown field {key!r}; expected one of {allowed} "
-                                     "(or 'notes' / a key starting with '_')")
-        return value
+    error = RewardFileError
 
     def number(self, value, field):
         # bool is an int in Python; true/false in a reward table is a typo, not a number

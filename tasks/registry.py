@@ -56,6 +56,7 @@ from pathlib import Path
 from beliefplan.errors import FileFieldError, InvalidInputError, UnknownNameError
 from beliefplan.jsonfile import is_comment as _ignored
 from beliefplan.jsonfile import pairs_hook as _pairs_hook
+from beliefplan.jsonfile import show as _show
 
 __all__ = ["DATASET_TEST", "TaskSpec", "TaskSpecError", "load_task", "task_names"]
 
@@ -161,13 +162,6 @@ class TaskSpec:
 
 
 # ------------------------------------------------------------------------------ parsing
-def _show(value) -> str:
-    """A value as JSON for a message (repr for what JSON cannot write), kept short."""
-    try:
-        text = json.dumps(value)
-    except (TypeError, ValueError):
-        text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _parse(raw, source: str, catalog=None) -> TaskSpec:

@@ -74,8 +74,10 @@ from pathlib import Path
 import numpy as np
 
 from beliefplan.errors import FileFieldError, InvalidInputError
+from beliefplan.jsonfile import FieldChecker
 from beliefplan.jsonfile import is_comment as _ignored
 from beliefplan.jsonfile import pairs_hook as _pairs_hook
+from beliefplan.jsonfile import show as _show
 from beliefplan.properties import PROPERTIES
 from beliefplan.sim.food.catalog import (
     ASPECTS,
@@ -117,28 +119,11 @@ class CatalogFileError(FileFieldError):
     kind = "catalog"
 
 
-class _Checker:
-    def __init__(self, source: str):
-        self.source = source
+class _Checker(FieldChecker):
+    error = CatalogFileError
 
-    def fail(self, field, message):
-        raise CatalogFileError(self.source, field, message)
-
-    def obj(self, value, field, required=(), allowed=None):
-        if not isinstance(value, dict):
-            self.fail(field, f"expected a JSON object, got {_show(value)}")
-        dup = getattr(value, "duplicates", ())
-        if dup:
-            self.fail(field, f"duplicate key {dup[0]!r}; each key may appear once")
-        for key in required:
-            if key not in value:
-                self.fail(field, f"missing the field {key!r}")
-        if allowed is not None:
-            for key in value:
-                if key not in allowed and not _ignored(key):
-                    self.fail(field, f"unknown field {key!r}; expected one of {allowed} "
-                                     "(or 'notes' / a key starting with '_')")
-        return value
+    def describe(self, value) -> str:
+        return _show(value)
 
     def number(self, value, field, low, high, *, open_low=False):
         # true/false is an int to Python, a typo in a catalog
@@ -158,14 +143,6 @@ class _Checker:
         if not isinstance(value, bool):
             self.fail(field, f"expected true or false, got {_show(value)}")
         return value
-
-
-def _show(value) -> str:
-    try:
-        text = json.dumps(value)
-    except (TypeError, ValueError):
-        text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _entry_fields(c: _Checker, entry: dict, field: str, base: Category | None) -> dict:
