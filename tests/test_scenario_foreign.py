@@ -86,7 +86,8 @@ def test_an_agent_decides_how_to_lift_from_one_squeeze(squeezes):
                     key=lambda a: float(table.reward(a, test.y[i])))
         right += action == truth
     assert probed == len(test)  # the flat prior is not decisive: the agent squeezes first
-    # measured 38/40; the two misses lie within 1.5 N of the table's crossover (20.9 N)
+    # measured 37/40; the misses (20.4, 20.6, 23.6 N) lie within 2.8 N of the table's
+    # crossover (20.9 N), where a 1.3 N error decides
     assert right >= 36
     assert "break_force" in agent.explain() and " N" in agent.explain()
 
