@@ -51,7 +51,7 @@ RESULTS = {
     "bench-planner": "python benchmarks/bench_planner.py --json",
     "bench-tiger": "PYTHONHASHSEED=0 python benchmarks/bench_tiger.py --episodes 100 --json",
     "bench-perception": "python benchmarks/bench_perception.py --speed --json",
-    "bench-latent": "python benchmarks/bench_latent.py --json",
+    "bench-latent": "python benchmarks/bench_latent.py --full --json",
 }
 NAMES = {"greedy": "greedy", "svr-nn": "SVR-NN", "random": "Random", "mc": "mc",
          "pouct": "pouct"}
