@@ -16,6 +16,7 @@ import pytest
 
 from beliefplan.cli import main
 from beliefplan.data.dataset import DatasetConfig, load_or_generate
+from beliefplan.errors import InvalidInputError
 from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
 from beliefplan.experiment.outcomes import learn_rewards
 from beliefplan.experiment.runner import fit_models, run_task
@@ -204,3 +205,20 @@ def test_the_command_line_refuses_a_bad_catalog_in_one_line(tmp_path, capsys, mo
     assert main(["run", str(TASK_FILE)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "objects[0]" in err[0] and "--catalog FILE" in err[0]
+
+
+def test_the_gym_environment_serves_the_soft_cheese_of_its_catalog(models, catalog):
+    pytest.importorskip("gymnasium")
+    from beliefplan.envs import FoodProbeEnv
+
+    env = FoodProbeEnv(models=models, catalog=catalog, categories=("soft_cheese",))
+    try:
+        _, info = env.reset(seed=0)
+        assert info["category"] == "soft_cheese"
+        _, _, _, _, info = env.step(env.actions.index("cut"))
+        assert info["action"] == "cut" and info["kind"] == "info"
+    finally:
+        env.close()
+    # the models were fitted in the soft-cheese catalog: the built-in one is refused
+    with pytest.raises(InvalidInputError, match="models were fitted in catalog key"):
+        FoodProbeEnv(models=models, categories=("tomato",))

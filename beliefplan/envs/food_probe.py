@@ -139,6 +139,10 @@ class FoodProbeEnv(gym.Env):
         Fault injection in the kitchen (:class:`beliefplan.sim.faults.Faults`).
     workers : int, optional
         Processes for fitting the models when they are not cached.
+    catalog : Catalog or path, optional
+        A food catalog of the user's own (:class:`beliefplan.sim.food.catalogs.Catalog` or
+        its file): the kitchen samples its foods, ``categories`` may name them, and the
+        models are fitted on a data set probed in it (given ``models`` must have been).
 
     Attributes
     ----------
@@ -157,13 +161,13 @@ class FoodProbeEnv(gym.Env):
                  category_settings: Mapping | None = None, cache_dir=None, max_steps: int = 6,
                  rule: str = "bayes", prior: str = "uniform", info_reward="table",
                  failure_penalty: float = -1.0, feature_inputs: Sequence[str] = DEFAULT_INPUTS,
-                 faults=None, workers: int | None = None):
+                 faults=None, workers: int | None = None, catalog=None):
         from beliefplan.belief import MixtureBelief
         from beliefplan.experiment.runner import FittedModels, fit_models, observable_table
         from beliefplan.rewards import RewardTable
         from beliefplan.sim import Kitchen
         from beliefplan.sim.faults import Faults
-        from beliefplan.sim.food.catalog import category_names
+        from beliefplan.sim.food.catalogs import Catalog
 
         self._kitchen = None  # close() works whatever fails below
         if (not isinstance(max_steps, numbers.Integral) or isinstance(max_steps, bool)
@@ -186,17 +190,24 @@ class FoodProbeEnv(gym.Env):
         table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
         self.subgoals = _names(table.subgoals if subgoal is None else subgoal, "subgoal",
                                table.subgoals)
-        self.categories = _names(category_names(include_unseen=False) if categories is None
-                                 else categories, "food category", category_names())
+        catalog = Catalog.coerce(catalog)
+        self.categories = _names(catalog.names(include_unseen=False) if categories is None
+                                 else categories, "food category", catalog.names())
         inputs = _names(feature_inputs, "Table I input", tuple(INPUTS))
         self._channels = tuple(f"{FEATURE_ARM}.{code}.{comp}" for code in inputs
                                for comp in INPUTS[code])
         fault_cfg = Faults.coerce(faults)
         if models is None:
             models = fit_models(dataset, perception=perception, categories=category_settings,
-                                cache_dir=cache_dir, workers=workers, progress=False)
+                                cache_dir=cache_dir, workers=workers, progress=False,
+                                catalog=None if catalog.is_builtin else catalog)
         elif not isinstance(models, FittedModels):
             raise InvalidInputError(f"models must be FittedModels; got {type(models).__name__}")
+        if getattr(models, "catalog_key", None) != catalog.key:
+            # the kitchen's foods must be the ones the perceiver and categories learned
+            raise InvalidInputError(
+                f"models were fitted in catalog key {models.catalog_key} but the environment "
+                f"uses {catalog.source} (key {catalog.key}); fit them with catalog=...")
         self.models = models
         self.table = observable_table(table, models.perceiver.actions_)
         self._prior = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
@@ -220,7 +231,7 @@ class FoodProbeEnv(gym.Env):
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Discrete(len(self.actions))
         self._low, self._high = low, high
-        self._kitchen = Kitchen(seed=models.kitchen_seed, faults=fault_cfg)
+        self._kitchen = Kitchen(seed=models.kitchen_seed, faults=fault_cfg, catalog=catalog)
         self._episode = None
 
     # -- the episode ------------------------------------------------------------------
