@@ -169,6 +169,10 @@ def test_a_run_directory_keeps_the_catalog_and_resumes_without_the_file(small, c
             (out / "trials.jsonl").read_text().splitlines(keepends=True)[0])
         again = resume_run(out, **kw)  # the second trial runs again, in the catalog
     assert again.records == first.records and again.catalog == "soft-cheese"
+    from beliefplan.reporting.report import load_run
+
+    # the report's kitchen figures are drawn in the run's own catalog
+    assert load_run(out).catalog == catalog
 
 
 @pytest.mark.slow  # executes every task action in the kitchen, then runs again

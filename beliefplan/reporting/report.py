@@ -129,6 +129,16 @@ class RunDirectory:
                 "actions": tuple(comp["actions"])}
 
     @property
+    def catalog(self):
+        """The food catalog the trials ran in: a user's (``options.catalog``) or the
+        built-in one."""
+        from beliefplan.sim.food.catalogs import Catalog
+
+        raw = self.config.get("options", {}).get("catalog")
+        return Catalog.builtin() if raw is None else Catalog.from_dict(
+            raw, source=f"{self.path / 'config.json'} options.catalog")
+
+    @property
     def kitchen_seed(self) -> int:
         """The seed of the kitchen the trials ran in (the data set's), else the run seed."""
         seed = self.config.get("options", {}).get("kitchen_seed")
@@ -662,9 +672,9 @@ def line_spectrum(x, rate: float) -> tuple[np.ndarray, np.ndarray]:
 
 def _probe_choice(run: RunDirectory) -> tuple[str, str]:
     """(category, info action) of the probe figure: the belief figure's first trial."""
-    from beliefplan.sim import INFO_ACTIONS, category_names
+    from beliefplan.sim import INFO_ACTIONS
 
-    cats = category_names()
+    cats = run.catalog.names()
     trials = _pick_trials(run, 1)
     cat = trials[0].category if trials else None
     if cat not in cats:
@@ -732,9 +742,7 @@ def _fig_probe(run: RunDirectory, path: Path, kitchen) -> str:
 def _kitchen_choice(run: RunDirectory) -> tuple[str, str, object]:
     """(category, knife press action, its trial or None) of the snapshot: the first trial
     that pressed a knife, else the first trial's object under ``cut_knife_fork``."""
-    from beliefplan.sim import category_names
-
-    cats = category_names()
+    cats = run.catalog.names()
     for r in run.records:
         if not r.actions:
             continue
@@ -901,7 +909,7 @@ def write_report(run_dir: str | Path, out: str | Path | None = None, *,
         captions["categories"] = _fig_categories(run, files["categories"], pairs)
         from beliefplan.sim import Kitchen
 
-        with Kitchen(seed=run.kitchen_seed) as kitchen:
+        with Kitchen(seed=run.kitchen_seed, catalog=run.catalog) as kitchen:
             captions["probe_spectrum"] = _fig_probe(run, files["probe_spectrum"], kitchen)
             captions["kitchen"] = _fig_kitchen(run, files["kitchen"], kitchen)
         md = target / "report.md"
