@@ -44,7 +44,7 @@ import numpy as np
 from beliefplan.errors import InvalidInputError, ParameterRangeError, SimulationError
 from beliefplan.planning.base import check_generator
 from beliefplan.sim.actions import get_action, resolve_params
-from beliefplan.sim.food.catalog import category_names, label_matrix, sample_object
+from beliefplan.sim.food.catalogs import Catalog
 
 __all__ = [
     "CEMIteration",
@@ -183,9 +183,14 @@ class _Scenario:
     prior_entropy: float
 
 
+def _catalog(kitchen) -> Catalog:
+    """The kitchen's food catalog (a user's or the built-in one)."""
+    return getattr(kitchen, "catalog", None) or Catalog.builtin()
+
+
 def _scenario(belief, n_objects: int, n_entropy: int, rng: np.random.Generator,
-              categories: Sequence[str]) -> _Scenario:
-    labels = label_matrix(categories)
+              categories: Sequence[str], catalog: Catalog) -> _Scenario:
+    labels = catalog.label_matrix(categories)
     # clipped: the material model expects properties in [0, 1]
     props = np.clip(np.asarray(belief.sample(n_objects, rng, clip=True), float), 0.0, 1.0)
     if props.shape != (n_objects, labels.shape[1]):
@@ -196,7 +201,7 @@ def _scenario(belief, n_objects: int, n_entropy: int, rng: np.random.Generator,
     objects = []
     for i, (y, k) in enumerate(zip(props, nearest, strict=True)):
         # the catalog's sampler (not the kitchen's) leaves the kitchen's instance counter alone
-        obj = sample_object(categories[int(k)], rng, instance_id=-1 - i)
+        obj = catalog.sample_object(categories[int(k)], rng, instance_id=-1 - i)
         obj.properties = y.copy()
         objects.append(obj)
     noise = tuple(int(s) for s in rng.integers(0, 2**63 - 1, size=n_objects))
@@ -275,7 +280,7 @@ def probe_diagnostics(action: str, belief, params: Mapping | None = None, *,
     """
     action, prm, n_objects, n_entropy, categories, rng = _validate(
         action, belief, params, kitchen, perceiver, rng, n_objects, n_entropy, categories)
-    scen = _scenario(belief, n_objects, n_entropy, rng, categories)
+    scen = _scenario(belief, n_objects, n_entropy, rng, categories, _catalog(kitchen))
     drop, failed, truth = _score(action, prm, belief, scen, kitchen, perceiver, n_entropy)
     return {"entropy_reduction": drop, "truth_log_density_gain": truth, "failed": failed}
 
@@ -291,12 +296,13 @@ def _validate(action, belief, params, kitchen, perceiver, rng, n_objects, n_entr
     rng = check_generator(rng)
     n_objects = _check_int("n_objects", n_objects, 1)
     n_entropy = _check_int("n_entropy", n_entropy, 1)
+    catalog = _catalog(kitchen)
     if categories is None:
-        categories = category_names(include_unseen=False)  # unseen ones stay unseen
+        categories = catalog.names(include_unseen=False)  # unseen ones stay unseen
     categories = tuple(categories)
     if not categories:
         raise InvalidInputError("categories must name at least one food category")
-    label_matrix(categories)  # UnknownNameError for a name not in the catalog
+    catalog.label_matrix(categories)  # UnknownNameError for a name not in the catalog
     return action, prm, n_objects, n_entropy, categories, rng
 
 
@@ -388,7 +394,7 @@ def choose_probe_parameters(action: str, belief, *, kitchen, perceiver,
         return {n: float(np.clip(low[i] + u[i] * width[i], spec.params[n].low,
                                  spec.params[n].high)) for i, n in enumerate(names)}
 
-    scen = _scenario(belief, n_objects, n_entropy, rng, categories)
+    scen = _scenario(belief, n_objects, n_entropy, rng, categories, _catalog(kitchen))
     cache: dict = {}
     counts = {"probes": 0, "failed": 0}
 
