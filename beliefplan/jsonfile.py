@@ -6,7 +6,7 @@ import json
 
 from beliefplan.errors import FileFieldError
 
-__all__ = ["FieldChecker", "is_comment", "pairs_hook", "show"]
+__all__ = ["FieldChecker", "is_comment", "pairs_hook", "read_text", "show"]
 
 
 class _PairsDict(dict):
@@ -84,3 +84,14 @@ class FieldChecker:
                     self.fail(field, f"unknown field {key!r}; expected one of {allowed} "
                                      "(or 'notes' / a key starting with '_')")
         return value
+
+
+def read_text(path, error: type[FileFieldError] = FileFieldError) -> str:
+    """A human-edited file's UTF-8 text; an unreadable or undecodable file raises ``error``
+    naming it."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise error(str(path), None, f"cannot read the file ({e.strerror or e})") from e
+    except UnicodeDecodeError as e:
+        raise error(str(path), None, f"expected UTF-8 text ({e.reason})") from e

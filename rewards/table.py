@@ -34,6 +34,7 @@ import numpy as np
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.jsonfile import pairs_hook as _pairs_hook
+from beliefplan.jsonfile import read_text
 from beliefplan.properties import DEFAULT_SPACE, PropertySpace, as_space
 from beliefplan.rewards.fileformat import (
     _EXACT_ATOL,
@@ -314,14 +315,7 @@ class RewardTable:
         else:
             raise InvalidInputError("name_or_path must be a built-in table name or a path; "
                                     f"got {type(name_or_path).__name__}")
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as e:
-            raise RewardFileError(str(path), None, f"cannot read the file ({e.strerror or e})"
-                                  ) from e
-        except UnicodeDecodeError as e:
-            raise RewardFileError(str(path), None, f"expected UTF-8 text ({e.reason})") from e
-        return cls._from_text(text, str(path))
+        return cls._from_text(read_text(path, RewardFileError), str(path))
 
     @classmethod
     def _from_text(cls, text: str, source: str) -> RewardTable:

@@ -74,7 +74,7 @@ from pathlib import Path
 import numpy as np
 
 from beliefplan.errors import FileFieldError, InvalidInputError
-from beliefplan.jsonfile import FieldChecker
+from beliefplan.jsonfile import FieldChecker, read_text
 from beliefplan.jsonfile import is_comment as _ignored
 from beliefplan.jsonfile import pairs_hook as _pairs_hook
 from beliefplan.jsonfile import show as _show
@@ -400,13 +400,7 @@ def read(path: str | os.PathLike) -> Catalog:
         raise CatalogFileError(repr(path), None, f"expected the path of a catalog file, got a "
                                                  f"{type(path).__name__}")
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise CatalogFileError(str(path), None, f"cannot read the file ({e.strerror or e})"
-                               ) from e
-    except UnicodeDecodeError as e:
-        raise CatalogFileError(str(path), None, f"expected UTF-8 text ({e.reason})") from e
+    text = read_text(path, CatalogFileError)
     try:
         raw = json.loads(text, object_pairs_hook=_pairs_hook)
     except json.JSONDecodeError as e:
