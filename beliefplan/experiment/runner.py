@@ -63,6 +63,7 @@ from beliefplan.experiment.models import (
     perception_settings,
     with_catalog,
 )
+from beliefplan.experiment.plugins import check_plugins, plugin_record
 from beliefplan.experiment.results import (
     BeliefSummary,
     ObservationSummary,
@@ -608,7 +609,7 @@ def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, t
             isinstance(x, str) for x in cfg["strategies"]):
         raise RunDirError(where, "strategies", f"must be a list of planner names; got "
                           f"{cfg['strategies']!r}")
-    _check_plugins(cfg, where, perceiver=models is None)
+    check_plugins(cfg, where, perceiver=models is None)
     try:
         run = _prepare(spec, strategies=cfg["strategies"], trials=cfg["trials"],
                        seed=cfg["seed"], rewards=table, workers=workers, progress=progress,
@@ -717,83 +718,6 @@ def _versions() -> dict:
         except PackageNotFoundError:
             out[dist] = None
     return out
-
-
-def _plugin_record(names, perception) -> dict:
-    """``options.plugins`` of config.json: the entry points of other packages that a run
-    uses, by kind and name (:meth:`~beliefplan.planning.registry.PluginOrigin.to_dict`)."""
-    from beliefplan.experiment.models import PERCEPTION_BACKENDS, perceiver_origin
-    from beliefplan.planning.registry import spec
-
-    out = {}
-    planners = {s: o.to_dict() for s in names if (o := spec(s).origin) is not None}
-    if planners:
-        out["planners"] = planners
-    backend = perception.get("backend") if isinstance(perception, Mapping) else None
-    if backend is not None and backend not in PERCEPTION_BACKENDS:
-        out["perceivers"] = {backend: perceiver_origin(backend).to_dict()}
-    return out
-
-
-def _check_plugins(cfg: dict, where: str, perceiver: bool) -> None:
-    """A resumed run's planners (and perceiver) must be found, before anything is fitted.
-
-    A missing one fails with a :class:`~beliefplan.errors.MissingPluginError` saying what
-    to install (the distribution ``options.plugins`` recorded); a planner of another version
-    than the run's is warned about, a perceiver's is refused (its models would differ).
-    """
-    from beliefplan.errors import MissingPluginError
-    from beliefplan.experiment.models import (
-        PERCEIVER_GROUP,
-        PERCEPTION_BACKENDS,
-        perceiver_origin,
-        perception_backends,
-    )
-    from beliefplan.experiment.rundir import RunDirError
-    from beliefplan.planning.registry import PLANNER_GROUP, planner_names, spec
-
-    rec = cfg["options"].get("plugins") or {}
-    if not isinstance(rec, dict) or not all(isinstance(v, dict) for v in rec.values()):
-        raise RunDirError(where, "options.plugins", f"must map kinds to objects; got {rec!r}")
-
-    def recorded(kind: str, name: str) -> dict:
-        r = rec.get(kind, {}).get(name)
-        return r if isinstance(r, dict) else {}
-
-    def provider(origin) -> tuple:
-        return (origin.distribution, origin.version) if origin is not None else (None, None)
-
-    for s in cfg["strategies"]:
-        r = recorded("planners", s)
-        try:
-            origin = spec(s).origin
-        except UnknownNameError:
-            raise MissingPluginError(
-                "planner", s, PLANNER_GROUP, planner_names(), where, r.get("distribution"),
-                r.get("version"), hint=f", or register it (beliefplan.planning.register("
-                f"{s!r}, 'module:attribute'))") from None
-        if r and provider(origin) != (r.get("distribution"), r.get("version")):
-            now = (" ".join(filter(None, provider(origin))) or "?") if origin else \
-                "built in or registered"
-            warnings.warn(f"{where}: planner {s!r} came from {r.get('distribution')} "
-                          f"{r.get('version')} in the run; now {now}: the resumed trials "
-                          "may differ", stacklevel=3)
-    perc = cfg["options"].get("perception")
-    backend = perc.get("backend") if isinstance(perc, dict) else None
-    if not perceiver or not isinstance(backend, str) or backend in PERCEPTION_BACKENDS:
-        return
-    r = recorded("perceivers", backend)
-    try:
-        origin = perceiver_origin(backend)
-    except UnknownNameError:
-        raise MissingPluginError("perceiver", backend, PERCEIVER_GROUP, perception_backends(),
-                                 where, r.get("distribution"), r.get("version")) from None
-    if r and provider(origin) != (r.get("distribution"), r.get("version")):
-        raise RunDirError(where, f"options.plugins.perceivers.{backend}",
-                          f"the run's perceiver came from {r.get('distribution')} "
-                          f"{r.get('version')}; {' '.join(filter(None, provider(origin)))} is "
-                          "installed, whose models would differ: install "
-                          f"'{r.get('distribution')}=={r.get('version')}' to resume")
 
 
 def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cache_dir,
@@ -946,7 +870,7 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
             **({"catalog": catalog.to_dict(), "interpolated_categories": interpolated}
                if not catalog.is_builtin else {}),
             # where a planner or perceiver of another package came from (none: no key)
-            **({"plugins": plugins} if (plugins := _plugin_record(
+            **({"plugins": plugins} if (plugins := plugin_record(
                 names, fit_settings["perception"])) else {}),
         },
         "versions": _versions(),
