@@ -14,7 +14,11 @@ epochs and its property head), which takes minutes on the CPU. ``--json`` prints
 ``{"fit_s": {backend: seconds for one default model}, "fit_measured": bool, "epoch_s":
 {backend: {device: median}}, "observe_ms": {backend: {"first probe", "with context"}}}``;
 without ``--full``, ``fit_s`` is the default epochs times the median epoch (the head's fit
-left out) and ``fit_measured`` is false.
+left out) and ``fit_measured`` is false. ``"floor_fit_s": {backend: seconds}`` is the
+default epochs times one epoch's convolution arithmetic alone (forward and backward, summed
+by torch's profiler over a real epoch): no implementation of the same training (Algorithm 1
+at the supplement's sizes, in float32) on this CPU trains faster, however its elementwise
+work and bookkeeping are fused.
 
 Targets: inference for one probe at most 5 ms on the CPU; one default model in at most
 3 minutes on 2 cores.
@@ -51,6 +55,22 @@ def epoch_seconds(proto, x, a, present, groups, acts, epochs: int, device: str) 
     return times
 
 
+def conv_seconds(proto, x, a, present, groups, acts) -> tuple[float, float]:
+    """Seconds of one CPU epoch spent in convolutions (self time of every ``conv`` op,
+    forward and backward, as torch's profiler records it), and the epoch's wall time."""
+    from torch.profiler import ProfilerActivity, profile
+
+    with seeded(0):
+        model = proto._make_model(x.shape[2], x.shape[1], a.shape[1], 11)
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        t0 = time.perf_counter()
+        train_sequences(model, x, a, groups, acts, epochs=1, batch_size=32, lr=1e-3, seed=0,
+                        present=present)
+        wall = time.perf_counter() - t0
+    conv_us = sum(e.self_cpu_time_total for e in prof.key_averages() if "conv" in e.key)
+    return conv_us / 1e6, wall
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--epochs", type=int, default=2)
@@ -70,7 +90,8 @@ def main() -> None:
     acts = np.array([r.action for r in train.recordings])
     devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
     out = {"threads": torch.get_num_threads(), "train_probes": len(x), "epoch_s": {},
-           "observe_ms": {}, "fit_s": {}, "fit_measured": bool(args.full)}
+           "observe_ms": {}, "fit_s": {}, "fit_measured": bool(args.full), "floor_fit_s": {},
+           "conv_share": {}}
     say(f"training on {len(x)} probes of {len(np.unique(train.groups))} objects, "
         f"input {x.shape[1]} x {x.shape[2]}, torch threads {torch.get_num_threads()}")
     # the paper's y objective as the baseline of the default's extra terms, in the same run
@@ -87,6 +108,11 @@ def main() -> None:
         say(f"  latent-filter / y_evidence=current {dev}: {lf / base:.2f}x")
     for backend in ("group-vae", "latent-filter"):
         out["fit_s"][backend] = models[backend].epochs * out["epoch_s"][backend]["cpu"]
+        conv, wall = conv_seconds(models[backend], x, a, present, train.groups, acts)
+        out["floor_fit_s"][backend] = models[backend].epochs * conv
+        out["conv_share"][backend] = conv / wall
+        say(f"  {backend:<21} convolutions {conv:.1f} s of a {wall:.1f} s profiled epoch: "
+            f"floor {out['floor_fit_s'][backend]:.0f} s for {models[backend].epochs} epochs")
     if args.full:
         for backend, cls in (("group-vae", GroupVAEPerceiver),
                              ("latent-filter", LatentFilterPerceiver)):

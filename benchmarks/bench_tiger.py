@@ -5,6 +5,10 @@ Both planners get the same budget (simulations per decision), depth, exploration
 repeated Tiger (pomdp_py's form: the tiger is placed anew after a door opens).
 
 * Speed: simulations per second of a fresh search from b = 0.5, at depth 3, 10 and 20.
+* Ceiling: simulations per second of no search at all, only the model steps a simulation
+  of ours takes (the same count, uniform actions from the same block-drawn stream): no
+  search that calls this Python model once per step can exceed it, so its ratio to
+  pomdp_py's speed bounds every such search's speedup.
 * Value: mean discounted return over seeded 20-step episodes, with its standard error
   (a 20-step Tiger return has a spread of about 35, so telling two planners apart takes
   hundreds of episodes); ours keeps a particle
@@ -15,7 +19,8 @@ repeated Tiger (pomdp_py's form: the tiger is placed anew after a door opens).
         [--episode-sims 500] [--json]
 
 ``--json`` prints one object: ``{"speedup": {depth: ours/pomdp_py sims per second},
-"sims_per_s": {"ours": {depth: ...}, "pomdp_py": {...}}, "value": {"ours": {depth: [mean,
+"ceiling": {depth: steps-only/pomdp_py sims per second}, "sims_per_s": {"ours": {depth:
+...}, "pomdp_py": {...}, "steps_only": {...}}, "value": {"ours": {depth: [mean,
 standard error]}, "pomdp_py": {...}}, ...}`` (pomdp_py's entries absent without it).
 
 pomdp_py is installed only for this benchmark (``pip install pomdp-py``), not a project
@@ -67,6 +72,28 @@ def ours_speed(depth: int, sims: int, repeats: int) -> float:
     t0 = time.perf_counter()
     for _ in range(repeats):
         planner.search(belief, rng)
+    return sims * repeats / (time.perf_counter() - t0)
+
+
+def steps_only_speed(depth: int, sims: int, repeats: int) -> float:
+    """Simulations per second if a simulation were only its model steps (see the module)."""
+    calls = [0]
+
+    class Counting(TigerModel):
+        def step(self, state, action, rng):
+            calls[0] += 1
+            return super().step(state, action, rng)
+
+    model = Counting(episodic=False)
+    POUCT(model, simulations=sims, depth=depth, exploration=EXPLORATION).search(
+        model.particles(0.5, 1000), np.random.default_rng(0))
+    steps = calls[0] * repeats
+    plain = TigerModel(episodic=False)
+    step, stream, n_a = plain.step, UniformStream(np.random.default_rng(0)), plain.n_actions
+    state = 0
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        state = step(state, int(stream.random() * n_a), stream)[0]
     return sims * repeats / (time.perf_counter() - t0)
 
 
@@ -155,8 +182,9 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     out = {"sims": args.sims, "repeats": args.repeats, "episodes": args.episodes,
-           "episode_sims": args.episode_sims, "speedup": {},
-           "sims_per_s": {"ours": {}, "pomdp_py": {}}, "value": {"ours": {}, "pomdp_py": {}}}
+           "episode_sims": args.episode_sims, "speedup": {}, "ceiling": {},
+           "sims_per_s": {"ours": {}, "pomdp_py": {}, "steps_only": {}},
+           "value": {"ours": {}, "pomdp_py": {}}}
     if not args.json:
         if pomdp_py is None:
             print(f"pomdp_py unavailable ({POMDP_PY_ERROR}); reporting ours only")
@@ -164,12 +192,15 @@ def main() -> None:
               f"{args.sims} sims x {args.repeats}; value: {args.episodes} episodes x {STEPS} "
               f"steps at {args.episode_sims} sims/decision (finite-horizon optimum 11.88)")
         head = (f"{'depth':>5} | {'ours sims/s':>12} | {'pomdp_py sims/s':>15} | "
-                f"{'ratio':>6} | {'ours value':>13} | {'pomdp_py value':>14}")
+                f"{'ratio':>6} | {'ceiling':>7} | {'ours value':>13} | "
+                f"{'pomdp_py value':>14}")
         print(head)
         print("-" * len(head))
     for depth in DEPTHS:
         ours = ours_speed(depth, args.sims, args.repeats)
         out["sims_per_s"]["ours"][depth] = ours
+        bound = steps_only_speed(depth, args.sims, args.repeats)
+        out["sims_per_s"]["steps_only"][depth] = bound
         if args.episodes:
             out["value"]["ours"][depth] = list(ours_value(depth, args.episode_sims,
                                                           args.episodes, args.seed))
@@ -178,16 +209,17 @@ def main() -> None:
             theirs = theirs_speed(depth, args.sims, args.repeats)
             out["sims_per_s"]["pomdp_py"][depth] = theirs
             out["speedup"][depth] = ours / theirs
+            out["ceiling"][depth] = bound / theirs
             if args.episodes:
                 out["value"]["pomdp_py"][depth] = list(theirs_value(
                     depth, args.episode_sims, args.episodes, args.seed))
             v_theirs = "{:.2f} ± {:.2f}".format(
                 *out["value"]["pomdp_py"].get(depth, (np.nan, np.nan)))
             row = (f"{depth:>5} | {ours:>12,.0f} | {theirs:>15,.0f} | {ours / theirs:>6.1f} | "
-                   f"{v_ours:>13} | {v_theirs:>14}")
+                   f"{bound / theirs:>7.1f} | {v_ours:>13} | {v_theirs:>14}")
         else:
-            row = (f"{depth:>5} | {ours:>12,.0f} | {'-':>15} | {'-':>6} | {v_ours:>13} | "
-                   f"{'-':>14}")
+            row = (f"{depth:>5} | {ours:>12,.0f} | {'-':>15} | {'-':>6} | {'-':>7} | "
+                   f"{v_ours:>13} | {'-':>14}")
         if not args.json:
             print(row, flush=True)
     if args.json:

@@ -387,12 +387,14 @@ def planner_speed(d: dict) -> str:
 
 
 def tiger_speed(d: dict) -> str:
-    """Simulations per second against pomdp_py's POUCT, and the values reached."""
+    """Simulations per second against pomdp_py's POUCT, the ceiling of any search calling
+    the Python model, and the values reached."""
     out = ["| depth | ours sims/s | pomdp_py sims/s | ours / pomdp_py (target ≥ 10) | "
-           "value, ours | value, pomdp_py | difference / combined SE |",
-           "|---|---|---|---|---|---|---|"]
+           "ceiling / pomdp_py | value, ours | value, pomdp_py | difference / combined SE |",
+           "|---|---|---|---|---|---|---|---|"]
     for depth, ours in d["sims_per_s"]["ours"].items():
         theirs = d["sims_per_s"]["pomdp_py"].get(depth)
+        ceiling = d.get("ceiling", {}).get(depth)
         v = {k: d["value"][k].get(depth) for k in ("ours", "pomdp_py")}
         val = {k: f"{x[0]:.2f} ± {x[1]:.2f}" if x else "—" for k, x in v.items()}
         z = "—"
@@ -401,19 +403,24 @@ def tiger_speed(d: dict) -> str:
             z = f"{(m1 - m2) / math.hypot(s1, s2):+.2f}"
         out.append(f"| {depth} | {ours:,.0f} | "
                    + (f"{theirs:,.0f} | {ours / theirs:.1f}" if theirs else "— | —")
+                   + (f" | {ceiling:.1f}" if ceiling else " | —")
                    + f" | {val['ours']} | {val['pomdp_py']} | {z} |")
     return "\n".join(out)
 
 
 def fit_speed(p: dict, lat: dict) -> str:
-    """Fit time of each default model and one observe."""
-    out = ["| model | fit (s, 2 cores) | observe one probe (ms) |", "|---|---|---|"]
+    """Fit time of each default model, the latent models' convolution floor, and one
+    observe."""
+    out = ["| model | fit (s, 2 cores; target ≤ 180 for a latent model) | floor: its "
+           "convolutions alone (s) | observe one probe (ms) |", "|---|---|---|---|"]
     for name, t in p["fit_s"].items():
-        out.append(f"| nu-SVR, {name} | {t:.0f} | {p['observe_ms'][name]:.2f} |")
+        out.append(f"| nu-SVR, {name} | {t:.0f} | | {p['observe_ms'][name]:.2f} |")
     how = "" if lat.get("fit_measured") else " (epochs × median epoch)"
     for b, t in lat["fit_s"].items():
         obs = lat["observe_ms"].get(b, {})
-        out.append(f"| {b}{how} | {t:.0f} | {obs.get('first probe', float('nan')):.2f} "
+        floor = lat.get("floor_fit_s", {}).get(b)
+        out.append(f"| {b}{how} | {t:.0f} | " + (f"{floor:.0f}" if floor else "—")
+                   + f" | {obs.get('first probe', float('nan')):.2f} "
                    f"({obs.get('with context', float('nan')):.2f} with a context) |")
     return "\n".join(out)
 
