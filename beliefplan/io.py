@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from beliefplan.errors import RecordingError, RecordingFileError
+from beliefplan.jsonfile import read_text
 from beliefplan.properties import PROPERTIES, PropertySpace, as_space
 from beliefplan.recording import HapticRecording, _check_name
 
@@ -118,7 +119,7 @@ def _space(root: Path, properties) -> PropertySpace:
     if not spec.is_file():
         return as_space(None)
     try:
-        raw = json.loads(spec.read_text())
+        raw = json.loads(read_text(spec, RecordingFileError))
     except json.JSONDecodeError as exc:
         raise RecordingFileError(str(spec), None, f"not valid JSON: {exc.msg}",
                                  line=exc.lineno) from None
@@ -243,6 +244,8 @@ def _read_npz(file: Path):
                 raise RecordingFileError(src, missing[0], f"missing array (it has: "
                                          f"{', '.join(npz.files) or 'none'})")
             t, data, channels = npz["t"], npz["data"], npz["channels"]
+    except RecordingFileError:
+        raise  # a ValueError too, but already the precise one
     except (OSError, ValueError) as exc:
         raise RecordingFileError(src, None, f"cannot be read as NPZ: {exc}") from None
     if channels.dtype.kind not in "US":

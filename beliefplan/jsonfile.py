@@ -6,7 +6,7 @@ import json
 
 from beliefplan.errors import FileFieldError
 
-__all__ = ["FieldChecker", "is_comment", "pairs_hook", "read_text", "show"]
+__all__ = ["FieldChecker", "is_comment", "pairs_hook", "parse", "read_text", "show"]
 
 
 class _PairsDict(dict):
@@ -84,6 +84,16 @@ class FieldChecker:
                     self.fail(field, f"unknown field {key!r}; expected one of {allowed} "
                                      "(or 'notes' / a key starting with '_')")
         return value
+
+
+def parse(text: str, source: str, error: type[FileFieldError] = FileFieldError):
+    """A human-edited file's JSON, its duplicate keys recorded (:func:`pairs_hook`); a syntax
+    error raises ``error`` naming ``source``, the line and the column."""
+    try:
+        return json.loads(text, object_pairs_hook=pairs_hook)
+    except json.JSONDecodeError as e:
+        raise error(source, None, f"invalid JSON: {e.msg} (column {e.colno})",
+                    line=e.lineno) from e
 
 
 def read_text(path, error: type[FileFieldError] = FileFieldError) -> str:

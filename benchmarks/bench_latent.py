@@ -60,13 +60,8 @@ def conv_seconds(proto, x, a, present, groups, acts) -> tuple[float, float]:
     forward and backward, as torch's profiler records it), and the epoch's wall time."""
     from torch.profiler import ProfilerActivity, profile
 
-    with seeded(0):
-        model = proto._make_model(x.shape[2], x.shape[1], a.shape[1], 11)
     with profile(activities=[ProfilerActivity.CPU]) as prof:
-        t0 = time.perf_counter()
-        train_sequences(model, x, a, groups, acts, epochs=1, batch_size=32, lr=1e-3, seed=0,
-                        present=present)
-        wall = time.perf_counter() - t0
+        (wall,) = epoch_seconds(proto, x, a, present, groups, acts, 1, "cpu")
     conv_us = sum(e.self_cpu_time_total for e in prof.key_averages() if "conv" in e.key)
     return conv_us / 1e6, wall
 

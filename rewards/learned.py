@@ -114,9 +114,8 @@ def learn_table(X, success, actions, subgoals, info_actions, prototypes, categor
     if not 0.0 <= margin < 1.0:
         raise InvalidInputError(f"margin must lie in [0, 1); got {margin}")
     space = as_space(properties)
-    fit_x, fit_at = X, protos
-    if not space.is_default:  # the kernel's length scales are in units of the span
-        fit_x, fit_at = space.normalize(X), space.normalize(protos)
+    # the kernel's length scales are in units of the span
+    fit_x, fit_at = space.normalize(X), space.normalize(protos)
     task = np.array([2.0 * outcome_probabilities(fit_x, success[:, j], fit_at,
                                                  random_state=random_state) - 1.0
                      for j in range(len(actions))])

@@ -33,8 +33,7 @@ from types import MappingProxyType
 import numpy as np
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.jsonfile import pairs_hook as _pairs_hook
-from beliefplan.jsonfile import read_text
+from beliefplan.jsonfile import parse, read_text
 from beliefplan.properties import DEFAULT_SPACE, PropertySpace, as_space
 from beliefplan.rewards.fileformat import (
     _EXACT_ATOL,
@@ -216,8 +215,8 @@ class RewardTable:
                 raise InvalidInputError(f"action {a!r}: a task action needs a subgoal name and "
                                         f"an info action None; got kind {kd!r}, subgoal {s!r}")
         # Distances are measured in normalized coordinates (see the module docstring); the
-        # default space's are the prototypes themselves, so its results stay bit for bit.
-        unit = protos if space.is_default else _readonly(space.normalize(protos))
+        # default space's are the prototypes themselves, bit for bit.
+        unit = _readonly(space.normalize(protos))
         # Two categories on one point would make "the reward at a prototype" ambiguous.
         d2 = ((unit[:, None, :] - unit[None, :, :]) ** 2).sum(-1)
         i, j = np.nonzero(np.triu(d2 <= _EXACT_ATOL**2, 1))
@@ -319,12 +318,7 @@ class RewardTable:
 
     @classmethod
     def _from_text(cls, text: str, source: str) -> RewardTable:
-        try:
-            raw = json.loads(text, object_pairs_hook=_pairs_hook)
-        except json.JSONDecodeError as e:
-            raise RewardFileError(source, None, f"invalid JSON: {e.msg} (column {e.colno})",
-                                  line=e.lineno) from e
-        return cls.from_dict(raw, source=source)
+        return cls.from_dict(parse(text, source, RewardFileError), source=source)
 
     @classmethod
     def from_dict(cls, data: Mapping, source: str = "<dict>") -> RewardTable:
@@ -471,8 +465,7 @@ class RewardTable:
         # Points outside the space's bounds are allowed: Gaussian belief samples can fall
         # there.
         arr = arr.reshape(-1, d)
-        if not space.is_default:  # distances in normalized coordinates, as the prototypes'
-            arr = space.normalize(arr)
+        arr = space.normalize(arr)  # distances in normalized coordinates, as the prototypes'
         protos = self._unit_protos
         # Squared distances, one property at a time: faster than an (n, K, d) temporary, and
         # exact (unlike |y|^2 - 2 y.P + |P|^2), which the exact-match test below relies on.

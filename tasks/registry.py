@@ -46,7 +46,6 @@ holds out from training, or a list of catalog category names)::
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -55,7 +54,7 @@ from pathlib import Path
 
 from beliefplan.errors import FileFieldError, InvalidInputError, UnknownNameError
 from beliefplan.jsonfile import is_comment as _ignored
-from beliefplan.jsonfile import pairs_hook as _pairs_hook
+from beliefplan.jsonfile import parse
 from beliefplan.jsonfile import show as _show
 
 __all__ = ["DATASET_TEST", "TaskSpec", "TaskSpecError", "load_task", "task_names"]
@@ -265,12 +264,7 @@ def _parse(raw, source: str, catalog=None) -> TaskSpec:
 
 
 def _from_text(text: str, source: str, catalog=None) -> TaskSpec:
-    try:
-        raw = json.loads(text, object_pairs_hook=_pairs_hook)
-    except json.JSONDecodeError as e:
-        raise TaskSpecError(source, None, f"invalid JSON: {e.msg} (column {e.colno})",
-                            line=e.lineno) from e
-    return _parse(raw, source, catalog)
+    return _parse(parse(text, source, TaskSpecError), source, catalog)
 
 
 # ----------------------------------------------------------------------------- registry

@@ -107,5 +107,6 @@ def test_npz_channel_names_stored_as_bytes(tmp_path):
 def test_an_npz_without_its_arrays(tmp_path):
     np.savez(tmp_path / "p.npz", t=np.arange(3.0), data=np.zeros((3, 1)))
     folder = _folder(tmp_path, [["p.npz", "tap", "o", *["0.5"] * 6]])
-    with pytest.raises(RecordingFileError, match=r"p.npz, field 'channels': missing array"):
+    with pytest.raises(RecordingFileError, match=r"p.npz, field 'channels': missing array") as e:
         load_recordings(folder)
+    assert e.value.field == "channels" and "cannot be read" not in str(e.value)  # not rewrapped

@@ -17,6 +17,7 @@ import pytest
 from beliefplan.cli import main
 from beliefplan.data.dataset import DatasetConfig, load_or_generate
 from beliefplan.errors import InvalidInputError
+from beliefplan.experiment.ceiling import task_ceiling
 from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
 from beliefplan.experiment.outcomes import learn_rewards
 from beliefplan.experiment.runner import fit_models, run_task
@@ -124,6 +125,17 @@ def test_the_planners_meet_the_soft_cheese_and_the_run_says_its_rewards_are_inte
     assert c == {"greedy": 8, "random": 7}
     # greedy cuts its first soft cheese (knife and fork) and splits the second (forks)
     assert [r.result for r in result.records["greedy"][:2]] == ["success", "success"]
+
+
+def test_the_ceiling_meets_the_foods_of_its_data_sets_catalog(small, models, catalog):
+    # as in run_task, a data set probed in a catalog brings it along
+    own = task_ceiling(TASK_FILE, trials=3, models=models, dataset=small, progress=False)
+    given = task_ceiling(TASK_FILE, trials=3, models=models, catalog=catalog, progress=False)
+    assert own == given and own.trials == 3
+    assert [r["category"] for r in own.per_trial] == ["soft_cheese"] * 3
+    with pytest.raises(InvalidInputError, match="fitted on a data set probed in another "
+                                                "catalog"):
+        task_ceiling("salad", trials=1, models=models, progress=False)
 
 
 def test_the_command_line_plans_for_the_soft_cheese_through_its_catalog(

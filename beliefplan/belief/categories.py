@@ -350,9 +350,9 @@ def discover_categories(
 
     means, covs, counts, actions = [], [], [], []
     for action, y in data.items():
-        if space is None or space.is_default:  # the default space: exactly as before
+        if space is None:
             m, c, n = _fit_action(y, concentration, int(max_components), reg_covar, seed)
-        else:
+        else:  # the default space's normalized coordinates are the values, bit for bit
             m, c, n = _fit_action(space.normalize(y), concentration, int(max_components),
                                   reg_covar, seed)
             m, c = space.denormalize(m), space.denormalize_cov(c)

@@ -633,6 +633,38 @@ def with_catalog(dataset, catalog):
     return dataclasses.replace(dataset, catalog=None if catalog.is_builtin else catalog)
 
 
+def run_catalog(dataset, catalog):
+    """The food catalog a run meets: ``catalog`` (read once, so that a bad file fails before
+    anything is fitted), else the one ``dataset`` was probed in, else the built-in one.
+
+    Returns
+    -------
+    Catalog
+    """
+    from beliefplan.sim.food.catalogs import Catalog
+
+    if catalog is None and getattr(dataset, "catalog", None) is not None:
+        catalog = dataset.catalog  # a data set probed in a user's catalog brings it along
+    return Catalog.coerce(catalog)
+
+
+def check_models_catalog(models: FittedModels, catalog) -> None:
+    """Refuse models whose perceiver and categories never saw the foods of ``catalog``.
+
+    Raises
+    ------
+    InvalidInputError
+        When ``models`` were fitted on a data set probed in another catalog.
+    """
+    if models.catalog_key != catalog.key:
+        raise InvalidInputError(
+            f"the models were fitted on a data set probed in "
+            f"{'the built-in catalog' if models.catalog_key is None else 'another catalog'}"
+            f" (key {models.catalog_key}), this run uses "
+            f"{'the built-in catalog' if catalog.is_builtin else catalog.source} (key "
+            f"{catalog.key}); fit them with catalog=... (or pass the run that catalog)")
+
+
 def _catalog_key(cfg) -> str | None:
     return None if cfg.catalog is None else cfg.catalog.key
 

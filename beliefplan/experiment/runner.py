@@ -58,9 +58,11 @@ from beliefplan.experiment.models import (
     FittedModels,
     _jsonable,
     _settings,
+    check_models_catalog,
     default_dataset,
     fit_models,
     perception_settings,
+    run_catalog,
     with_catalog,
 )
 from beliefplan.experiment.plugins import check_plugins, plugin_record
@@ -176,13 +178,6 @@ def _strategies(strategies) -> tuple[str, ...]:
     if len(set(names)) != len(names):
         raise InvalidInputError(f"strategies names one twice: {', '.join(names)}")
     return names
-
-
-def _catalog(catalog):
-    """The run's food catalog, read once (a bad file fails before anything is fitted)."""
-    from beliefplan.sim.food.catalogs import Catalog
-
-    return Catalog.coerce(catalog)
 
 
 def _table_coverage(table, catalog, met) -> tuple[list, list]:
@@ -386,7 +381,7 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
               progress=progress, cache_dir=cache_dir, dataset=dataset, perception=perception,
               categories=categories, rule=rule, prior=prior, planner_options=planner_options,
               max_steps=max_steps, models=models, faults=faults, unseen=unseen, oracle=oracle,
-              catalog=None if catalog is None else _catalog(catalog))
+              catalog=run_catalog(dataset, catalog))
     if len(seed_list) == 1:
         run = _prepare(name, seed=seed_list[0], **kw)
         return _execute(run, workers=workers, backend=backend, progress=progress, out=out)
@@ -734,9 +729,7 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
     from beliefplan.sim.faults import Faults
     from beliefplan.tasks import load_task
 
-    if catalog is None and getattr(dataset, "catalog", None) is not None:
-        catalog = dataset.catalog  # a data set probed in a user's catalog brings it along
-    catalog = _catalog(catalog)
+    catalog = run_catalog(dataset, catalog)
     spec = load_task(name, catalog=catalog)
     fault_cfg = Faults.coerce(faults)
     names = _strategies(strategies)
@@ -790,14 +783,7 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
                                     "categories")}
     elif not isinstance(models, FittedModels):
         raise InvalidInputError(f"models must be FittedModels; got {type(models).__name__}")
-    if getattr(models, "catalog_key", None) != catalog.key:
-        # the perceiver and categories must have seen the foods the trials meet
-        raise InvalidInputError(
-            f"the models were fitted on a data set probed in "
-            f"{'the built-in catalog' if models.catalog_key is None else 'another catalog'}"
-            f" (key {models.catalog_key}), this run uses "
-            f"{'the built-in catalog' if catalog.is_builtin else catalog.source} (key "
-            f"{catalog.key}); fit them with catalog=... (or pass the run that catalog)")
+    check_models_catalog(models, catalog)  # they must have seen the foods the trials meet
     leaked = [c for c in unseen if c in (given_table.learned_from or ())]
     if leaked:
         raise InvalidInputError(

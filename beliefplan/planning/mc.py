@@ -408,7 +408,7 @@ def _check_covs(obs_covs, info_actions, table) -> dict:
         raise InvalidInputError("table.prototypes must have shape (K, d)")
     if obs_covs is None:
         space = _table_space(table)
-        if space is None or space.is_default:
+        if space is None:
             return {a: np.eye(dim) * DEFAULT_OBS_STD**2 for a in info_actions}
         # the default error is a share of each property's range, whatever its units
         return {a: np.diag((DEFAULT_OBS_STD * space.span) ** 2) for a in info_actions}

@@ -81,8 +81,6 @@ class SVRNNPlanner(Planner):
         self.prefer_new_info = bool(prefer_new_info)
         protos = np.asarray(table.prototypes, dtype=float)
         self._space = _table_space(table)
-        if self._space is not None and self._space.is_default:
-            self._space = None  # the default space's normalized coordinates are the values
         if self._space is not None:
             protos = self._space.normalize(protos)
         self._prototypes = protos

@@ -74,9 +74,8 @@ from pathlib import Path
 import numpy as np
 
 from beliefplan.errors import FileFieldError, InvalidInputError
-from beliefplan.jsonfile import FieldChecker, read_text
+from beliefplan.jsonfile import FieldChecker, parse, read_text
 from beliefplan.jsonfile import is_comment as _ignored
-from beliefplan.jsonfile import pairs_hook as _pairs_hook
 from beliefplan.jsonfile import show as _show
 from beliefplan.properties import PROPERTIES
 from beliefplan.sim.food.catalog import (
@@ -400,12 +399,7 @@ def read(path: str | os.PathLike) -> Catalog:
         raise CatalogFileError(repr(path), None, f"expected the path of a catalog file, got a "
                                                  f"{type(path).__name__}")
     path = Path(path)
-    text = read_text(path, CatalogFileError)
-    try:
-        raw = json.loads(text, object_pairs_hook=_pairs_hook)
-    except json.JSONDecodeError as e:
-        raise CatalogFileError(str(path), None, f"invalid JSON: {e.msg} (column {e.colno})",
-                               line=e.lineno) from e
+    raw = parse(read_text(path, CatalogFileError), str(path), CatalogFileError)
     return build(raw, str(path), name=path.stem)
 
 
@@ -427,7 +421,7 @@ class Catalog:
         each factor moves an instance's properties.
     layer : dict, optional
         What a user file changed, in the canonical form of
-        :func:`beliefplan.sim.food.catalogs.parse` (None: the built-in catalog).
+        :func:`beliefplan.sim.food.catalogs.build` (None: the built-in catalog).
     source : str
         Where the catalog came from (a path, ``"<dict>"`` or ``"<built-in>"``).
     name : str
