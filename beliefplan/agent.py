@@ -68,6 +68,8 @@ class Agent:
 
     Attributes
     ----------
+    space : PropertySpace
+        The perceiver's property space (the table's too).
     belief : MixtureBelief
         The current belief.
     prior : MixtureBelief
@@ -102,7 +104,7 @@ class Agent:
 
         self.perceiver, categories = _unpack(models)
         given = table if isinstance(table, RewardTable) else RewardTable.load(table)
-        space = getattr(self.perceiver, "properties_", None) or DEFAULT_SPACE
+        self.space = space = getattr(self.perceiver, "properties_", None) or DEFAULT_SPACE
         if given.properties != space:
             raise InvalidInputError(
                 f"reward table {given.name!r} is over {given.properties!r} but the perceiver "
@@ -254,7 +256,7 @@ class Agent:
         perceiver's units), its most likely haptic categories, and the expected reward of
         every allowed action.
         """
-        space = getattr(self.perceiver, "properties_", None) or DEFAULT_SPACE
+        space = self.space
         units = [f" {u}" if u else "" for u in space.units]
         lines = [f"subgoal {self.subgoal!r}, {len(self.actions)} of {self.max_steps} steps "
                  f"taken"]

@@ -112,6 +112,19 @@ def _check_rate(rate: object) -> float:
     return value
 
 
+def _real_array(data) -> np.ndarray:
+    """``data`` as a new float array; complex values are refused, as a cast would silently
+    drop their imaginary part."""
+    try:
+        raw = np.asarray(data)
+        values = None if np.iscomplexobj(raw) else np.array(raw, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise RecordingError(f"data must be a numeric (T, C) array: {exc}") from None
+    if values is None:
+        raise RecordingError("data must be real; got complex values")
+    return values
+
+
 @dataclass(frozen=True, eq=False)
 class HapticRecording:
     """One probe's haptic signals.
@@ -149,14 +162,7 @@ class HapticRecording:
     meta: Mapping = field(default_factory=dict)
 
     def __post_init__(self):
-        try:  # a private copy: freezing it must not freeze the caller's array
-            raw = np.asarray(self.data)
-            # a cast of complex values would silently drop the imaginary part
-            data = None if np.iscomplexobj(raw) else np.array(raw, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise RecordingError(f"data must be a numeric (T, C) array: {exc}") from None
-        if data is None:
-            raise RecordingError("data must be real; got complex values")
+        data = _real_array(self.data)  # a private copy: freezing it leaves the caller's be
         if data.ndim != 2:
             raise RecordingError(f"data must be 2-D (T, C); got shape {data.shape}")
         if isinstance(self.channels, str) or not isinstance(self.channels, Iterable):
@@ -267,12 +273,7 @@ class HapticRecording:
         rate = _check_rate(1.0 / median if rate is None else rate)
         n = int(np.floor((ts[-1] - ts[0]) * rate + 1e-9)) + 1
         grid = ts[0] + np.arange(n) / rate
-        if np.iscomplexobj(raw):
-            raise RecordingError("data must be real; got complex values")
-        try:
-            values = np.array(raw, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise RecordingError(f"data must be a numeric (T, C) array: {exc}") from None
+        values = _real_array(raw)
         # the constructor checks the resampled values (finite, not huge)
         resampled = np.column_stack([np.interp(grid, ts, values[:, c])
                                      for c in range(values.shape[1])])

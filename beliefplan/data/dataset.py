@@ -378,11 +378,11 @@ def save(ds: HapticDataset, path: Path) -> None:
     tmp = path.with_suffix(".tmp.npz")
     np.savez(tmp, **arrays)
     digest = hashlib.sha256(tmp.read_bytes()).hexdigest()
+    catalog = ds.config.catalog_dict
     manifest = {
         "format": FORMAT, "version": __version__, "sha256": digest,
         # a user catalog travels with its data set: load() rebuilds the same one
-        "config": {**ds.config.to_dict(), **({"catalog": ds.config.catalog_dict}
-                                             if ds.config.catalog_dict is not None else {})},
+        "config": {**ds.config.to_dict(), **({} if catalog is None else {"catalog": catalog})},
         "recordings": [{"channels": list(r.channels), "rate": r.rate, "action": r.action,
                         "params": dict(r.params), "meta": dict(r.meta)} for r in ds.recordings],
     }

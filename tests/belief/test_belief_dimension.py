@@ -199,8 +199,6 @@ def test_categories_refuse_covs_of_another_dimension():
 
 @pytest.mark.parametrize("span", [0.01, 100.0])
 def test_categories_in_a_space_of_its_own_do_not_depend_on_its_units(span):
-    from beliefplan.properties import PropertySpace
-
     rng = np.random.default_rng(4)
     centres = np.array([[0.2, 0.3], [0.5, 0.8], [0.8, 0.2]])
     unit = np.concatenate([c + 0.03 * rng.standard_normal((40, 2)) for c in centres])
