@@ -16,6 +16,7 @@ nav:
   - Home: index.md
   - User guide: guide.md
   - Your robot, properties, foods: your-robot.md
+  - Robots and difficulty: robots.md
   - Benchmark protocol: protocol.md
   - Figures (perception, speed): figures.md
   - Layers and the simulation: design.md

@@ -24,6 +24,7 @@ def _perception(args: argparse.Namespace) -> int:
                   else LATENT_PROBES_PER_INSTANCE * args.instances)
     cfg = DatasetConfig(n_probes=probes, n_instances=args.instances, seed=args.seed,
                         catalog=_catalog_file(args.catalog))
+    cfg = _conditions(args, cfg)[0]
     if args.perception != "svr":
         return _latent_perception(args, cfg)
     quiet = args.json
@@ -77,9 +78,11 @@ def _run(args: argparse.Namespace) -> int:
     if args.resume is None and args.task is None:
         raise InvalidInputError("run needs a task (food, salad or a spec file) or --resume DIR")
     if args.resume is not None and (args.seeds is not None or args.unseen is not None
-                                    or args.catalog is not None):
-        raise InvalidInputError("--seeds, --unseen and --catalog cannot change a recorded "
-                                "run; drop them with --resume")
+                                    or args.catalog is not None or _has_conditions(args)
+                                    or args.probe_damage is not None):
+        raise InvalidInputError("--seeds, --unseen, --catalog, --robot, --sensor-noise, "
+                                "--variability, --difficulty and --probe-damage cannot "
+                                "change a recorded run; drop them with --resume")
     seeds = _seed_list(args.seeds)
     catalog = _catalog_file(args.catalog)
     unseen = _category_list(args.unseen, catalog)
@@ -96,7 +99,9 @@ def _run(args: argparse.Namespace) -> int:
             result = run_task(args.task, strategies=args.strategies, trials=args.trials,
                               seed=seed, seeds=seeds, rewards=args.rewards, out=out,
                               unseen=unseen, oracle=not args.no_oracle, catalog=catalog,
-                              **common)
+                              robot=args.robot, sensor_noise=args.sensor_noise,
+                              variability=args.variability, difficulty=args.difficulty,
+                              probe_damage=args.probe_damage, **common)
     except KeyboardInterrupt:
         if (Path(out) / "config.json").exists():
             raise _Interrupted(f"interrupted; continue with: beliefplan run --resume {out}"
@@ -196,7 +201,8 @@ def _learn_rewards(args: argparse.Namespace) -> int:
     from beliefplan.experiment.outcomes import DEFAULT_PER_CATEGORY
 
     per = DEFAULT_PER_CATEGORY if args.per_category is None else args.per_category
-    table = learn_rewards(unseen=unseen, per_category=per, out=args.out,
+    dataset, catalog = _conditions(args, None, catalog)
+    table = learn_rewards(unseen=unseen, per_category=per, out=args.out, dataset=dataset,
                           workers=args.workers, cache_dir=args.cache_dir,
                           progress=not args.json, catalog=catalog)
     info = {"out": str(Path(args.out)), "categories": list(table.categories),
@@ -209,6 +215,56 @@ def _learn_rewards(args: argparse.Namespace) -> int:
               f"{len(table.categories)} training categories, learned from the kitchen's "
               f"outcomes; use it with --rewards {args.out}")
     return 0
+
+
+def _conditions(args: argparse.Namespace, dataset, catalog=None):
+    """``--robot``, ``--sensor-noise``, ``--variability`` and ``--difficulty`` applied to a
+    data set (:func:`~beliefplan.experiment.models.with_conditions`): (data set, catalog);
+    the catalog stays as given when none is set."""
+    from beliefplan.experiment.models import with_conditions
+
+    if not _has_conditions(args):
+        return dataset, catalog
+    return with_conditions(dataset, catalog=catalog, robot=args.robot,
+                           sensor_noise=args.sensor_noise, variability=args.variability,
+                           difficulty=args.difficulty)
+
+
+def _has_conditions(args: argparse.Namespace) -> bool:
+    return any(getattr(args, k, None) is not None
+               for k in ("robot", "sensor_noise", "variability", "difficulty"))
+
+
+def _multiplier(text: str) -> float:
+    from beliefplan.errors import InvalidInputError
+    from beliefplan.sim.robots import check_multiplier
+
+    try:
+        return check_multiplier("the multiplier", float(text))
+    except (ValueError, InvalidInputError):
+        raise argparse.ArgumentTypeError(
+            f"expected a finite number in [0, 100]; got {text!r}") from None
+
+
+def _add_conditions(parser: argparse.ArgumentParser) -> None:
+    """The robot and the difficulty axis (``run``, ``perception``, ``learn-rewards``)."""
+    from beliefplan.sim.robots import difficulty_names, robot_names
+
+    parser.add_argument("--robot", choices=robot_names(), default=None,
+                        help="whose sensors record the probes: panda (default, a Franka "
+                             "Panda with joint-torque and wrist F/T sensors) or pr2 (the "
+                             "paper's: efforts from motor currents, fingertip arrays); "
+                             "cached under its own keys")
+    parser.add_argument("--sensor-noise", type=_multiplier, default=None, metavar="X",
+                        help="multiply every channel's noise std by X in [0, 100] "
+                             "(default 1)")
+    parser.add_argument("--variability", type=_multiplier, default=None, metavar="X",
+                        help="multiply the foods' within-category spread (ripeness, "
+                             "temperature, jitter, size) by X in [0, 100] (default 1)")
+    parser.add_argument("--difficulty", choices=difficulty_names(), default=None,
+                        help="a level of the difficulty axis: both multipliers at the "
+                             "robot's value where one probe names the category about 90, "
+                             "80 or 70 %% of the time (seed 0, by perception)")
 
 
 def _unit(text: str) -> float:
@@ -306,6 +362,7 @@ def build_parser() -> argparse.ArgumentParser:
     perc.add_argument("--catalog", metavar="FILE", default=None,
                       help="a catalog file of your own foods (added to or replacing built-in "
                            "categories; format in docs/your-robot.md), probed with the rest")
+    _add_conditions(perc)
     perc.set_defaults(func=_perception)
 
     run = sub.add_parser(
@@ -362,6 +419,11 @@ def build_parser() -> argparse.ArgumentParser:
                      default="local",
                      help="trials on local processes or on Ray (extra: beliefplan[ray]); "
                           "--backend: the older name")
+    run.add_argument("--probe-damage", choices=("reaches", "spoils"), default=None,
+                     help="a cut or split an earlier probe already did (the object torn "
+                          "apart): reaches the subgoal (the built-in tasks' rule) or spoils "
+                          "the trial (overrides the task's probe_damage)")
+    _add_conditions(run)
     run.set_defaults(func=_run)
 
     rep = sub.add_parser(
@@ -406,6 +468,7 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--json", action="store_true", help="print what was written as JSON")
     learn.add_argument("--workers", type=_positive_int, default=None)
     learn.add_argument("--cache-dir", default=None)
+    _add_conditions(learn)
     learn.set_defaults(func=_learn_rewards)
     return parser
 

@@ -10,10 +10,14 @@ arms from Python at every step can go below it. With ``--dataset`` it also times
 the 941-probe data set from scratch (target: at most 90 s on 2 cores).
 
     python benchmarks/bench_probe.py [--repeats 5] [--dataset] [--workers 2] [--json]
+        [--robots panda,pr2]
 
 ``--json`` prints one object: ``{"ratio": {action: probe/bare}, "floor": {action:
 floor/bare}, "probe_us_per_step": {...}, "bare_us_per_step": {...}, "dataset_s": ...}``
-(medians over the repeats).
+(medians over the repeats). ``--robots`` measures the same probes for each robot profile
+(:mod:`beliefplan.sim.robots`), interleaved, and adds ``"by_robot": {robot: {action:
+probe/bare}}`` and ``"profile_cost": {robot: its median ratio / the Panda's}`` (target: a
+profile costs at most 5 % beyond the Panda's).
 """
 
 from __future__ import annotations
@@ -107,7 +111,12 @@ def main() -> None:
     parser.add_argument("--dataset", action="store_true")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--robots", default=None,
+                        help="comma list of robot profiles to compare (e.g. panda,pr2)")
     args = parser.parse_args()
+    if args.robots:
+        _compare_robots(args)
+        return
     kitchen = Kitchen(seed=0)
     rng = np.random.default_rng(0)
     out = {"ratio": {}, "floor": {}, "probe_us_per_step": {}, "bare_us_per_step": {},
@@ -155,6 +164,39 @@ def main() -> None:
                   f"with {args.workers} workers (target <= 90 s on 2 cores)")
     if args.json:
         print(json.dumps(out))
+
+
+def _compare_robots(args) -> None:
+    """Probe/bare ratios of the same objects and noise under each robot, interleaved."""
+    robots = args.robots.split(",")
+    kitchens = {r: Kitchen(seed=0, robot=r) for r in robots}
+    ratios = {r: {a: [] for a in INFO_ACTIONS} for r in robots}
+    for rep in range(args.repeats):
+        for action in INFO_ACTIONS:
+            for r, kitchen in kitchens.items():
+                rng = np.random.default_rng([rep, INFO_ACTIONS.index(action)])
+                obj = kitchen.sample_object(CATEGORIES[rep % len(CATEGORIES)], rng=rng)
+                t0 = time.perf_counter()
+                rec = kitchen.probe(obj, action, rng=rng)
+                t_probe = time.perf_counter() - t0
+                ratios[r][action].append(t_probe / bare_step_time(kitchen,
+                                                                  rec.meta["sim_steps"]))
+    for kitchen in kitchens.values():
+        kitchen.close()
+    by_robot = {r: {a: statistics.median(v) for a, v in per.items()}
+                for r, per in ratios.items()}
+    overall = {r: statistics.median([x for v in per.values() for x in v])
+               for r, per in ratios.items()}
+    base = overall.get("panda", overall[robots[0]])
+    out = {"by_robot": by_robot, "profile_cost": {r: overall[r] / base for r in robots},
+           "repeats": args.repeats}
+    if args.json:
+        print(json.dumps(out))
+        return
+    for r in robots:
+        print(f"{r:6s} " + " ".join(f"{a} {by_robot[r][a]:.2f}" for a in INFO_ACTIONS)
+              + f"  median {overall[r]:.2f} ({out['profile_cost'][r]:.3f} x the Panda's; "
+              "target <= 1.05)")
 
 
 if __name__ == "__main__":

@@ -52,6 +52,9 @@ RESULTS = {
     "bench-tiger": "PYTHONHASHSEED=0 python benchmarks/bench_tiger.py --episodes 100 --json",
     "bench-perception": "python benchmarks/bench_perception.py --speed --json",
     "bench-latent": "python benchmarks/bench_latent.py --full --json",
+    "pr2-calibration": "python benchmarks/bench_difficulty.py pr2 --effort-errors "
+                       "0.003,0.01,0.03 --json",
+    "difficulty-levels": "python benchmarks/bench_difficulty.py find --robots panda,pr2 --json",
 }
 NAMES = {"greedy": "greedy", "svr-nn": "SVR-NN", "random": "Random", "mc": "mc",
          "pouct": "pouct"}
@@ -526,6 +529,51 @@ def unseen_paired(d: dict) -> str:
     return "\n".join(rows)
 
 
+_TABLE_II_ACTIONS = ("pierce", "split", "bend", "cut")
+
+
+def pr2_calibration(d: dict) -> str:
+    """Linear Table II under the PR2 per candidate effort error, against the paper's."""
+    rows = ["| feature set | the paper (pierce / split / bend / cut) | "
+            + " | ".join(f"effort error {100 * r['effort_error']:g} %" for r in d["pr2"])
+            + " |", "|---|---|" + "---|" * len(d["pr2"])]
+    for row, paper in d["paper"].items():
+        cells = [" / ".join(f"{paper[a]:.2f}" for a in _TABLE_II_ACTIONS)]
+        for r in d["pr2"]:
+            ours = " / ".join(f"{r['actions'][a][row]:.2f}" for a in _TABLE_II_ACTIONS)
+            cells.append(f"{ours} ({r['distance']['rows'][row]:+.3f})")
+        rows.append(f"| {row} | " + " | ".join(cells) + " |")
+    rows.append("| RMS distance over the 28 cells | | "
+                + " | ".join(f"{r['distance']['rms']:.3f}" for r in d["pr2"]) + " |")
+    return "\n".join(rows)
+
+
+def _setting(r: dict) -> str:
+    return f"x{r['sensor_noise']:g} / x{r['variability']:g}"
+
+
+def difficulty_perception(d: dict) -> str:
+    """Perception at each setting the level search measured, per robot."""
+    rows = ["| robot | noise / variability | one probe names the category | held-out NRMSE "
+            "(pierce / split / bend / cut) | coverage 50 / 90 % |", "|---|---|---|---|---|"]
+    for r in sorted(d["rows"], key=lambda r: (r["robot"], r["variability"],
+                                              r["sensor_noise"])):
+        nrmse = " / ".join(f"{r['nrmse'][a]:.3f}" for a in _TABLE_II_ACTIONS)
+        rows.append(f"| {r['robot']} | {_setting(r)} | {_pct(r['naming']['rate'])} | {nrmse} "
+                    f"| {_pct(r['coverage']['0.5'])} / {_pct(r['coverage']['0.9'])} |")
+    return "\n".join(rows)
+
+
+def difficulty_levels(d: dict) -> str:
+    rows = ["| robot | level | multiplier s | one probe names the category (seed 0) |",
+            "|---|---|---|---|"]
+    for robot, found in d["levels"].items():
+        for f in found:
+            rows.append(f"| {robot} | d{round(100 * f['target'])} | {f['level']:g} | "
+                        f"{_pct(f['rate'])} |")
+    return "\n".join(rows)
+
+
 #: Block name -> how to render it.
 RENDER = {
     "salad-expert/headline": lambda: headline(load("salad-expert")),
@@ -561,6 +609,9 @@ RENDER = {
     "speed/planner": lambda: planner_speed(load("bench-planner")),
     "speed/tiger": lambda: tiger_speed(load("bench-tiger")),
     "speed/fit": lambda: fit_speed(load("bench-perception"), load("bench-latent")),
+    "pr2-calibration/distance": lambda: pr2_calibration(load("pr2-calibration")),
+    "difficulty/perception": lambda: difficulty_perception(load("difficulty-levels")),
+    "difficulty/levels": lambda: difficulty_levels(load("difficulty-levels")),
     "latent/salad": lambda: by_perception([("svr (the default nu-SVR)", load("salad-expert")),
                                            ("group-vae", load("salad-group-vae")),
                                            ("latent-filter", load("salad-latent-filter"))]),

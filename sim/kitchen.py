@@ -44,6 +44,7 @@ from beliefplan.sim.food.catalog import FoodObject, top_height
 from beliefplan.sim.food.catalogs import Catalog
 from beliefplan.sim.manipulation import Outcome
 from beliefplan.sim.material import FORK, AxialContact, BendHinge, CohesiveLink, knife_geometry
+from beliefplan.sim.robots import Robot
 from beliefplan.sim.tools import SPECS, create_tool
 
 DT = 1.0 / sensors.PHYSICS_RATE
@@ -77,6 +78,16 @@ class Kitchen:
         (:class:`~beliefplan.sim.food.catalogs.Catalog`, or the path of a user's catalog
         file); default: the built-in one. Its categories' instances of built-in categories
         are drawn exactly as in a kitchen without it.
+    robot : str or Robot, optional
+        The robot whose sensors record the probes and whose arms move the tools
+        (:mod:`beliefplan.sim.robots`: ``"panda"``, the default, or ``"pr2"``, the paper's).
+    sensor_noise : float, optional
+        Multiplier on every channel's noise std, in [0, 100] (default: the robot's, 1).
+    variability : float, optional
+        Multiplier on the within-category spread of the instances the kitchen samples
+        (:meth:`Catalog.with_variability
+        <beliefplan.sim.food.catalogs.Catalog.with_variability>`), in [0, 100]; default:
+        the catalog's own (1).
 
     Notes
     -----
@@ -84,12 +95,16 @@ class Kitchen:
     """
 
     def __init__(self, seed: int = 0, gui: bool = False, faults: Faults | None = None,
-                 catalog: Catalog | None = None):
+                 catalog: Catalog | None = None, robot: str | Robot | None = None,
+                 sensor_noise: float | None = None, variability: float | None = None):
         if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
             raise InvalidInputError(f"seed must be a non-negative integer; got {seed!r}")
         self.seed = int(seed)
         self.faults = faults
+        self.robot = Robot.coerce(robot, sensor_noise)
         self.catalog = Catalog.coerce(catalog)
+        if variability is not None:
+            self.catalog = self.catalog.with_variability(variability)
         seq = np.random.SeedSequence(self.seed)
         sensor_seq, object_seq, probe_seq = seq.spawn(3)
         self._fault_seq = seq.spawn(1)[0]  # a 4th child: the first three stay as they were
@@ -136,7 +151,7 @@ class Kitchen:
             for b in all_tools:
                 if a < b:
                     p.setCollisionFilterPair(a, b, -1, -1, 0, physicsClientId=c)
-        self._pads = {name: sensors.TaxelPad(np.random.default_rng(s))
+        self._pads = {name: sensors.make_pad(self.robot, np.random.default_rng(s))
                       for name, s in zip(ARMS, sensor_seq.spawn(2), strict=True)}
         self._food_body: int | None = None
         # every probe starts from this snapshot, so a recording depends only on the object,
@@ -278,7 +293,9 @@ class Kitchen:
         raw_rec = {arm: sensors.arm_signals(*raw[arm], self._pads[arm]) for arm in spec.recorded}
         meta = {"kitchen_seed": self.seed, "sim_steps": n_steps, "category": obj.category,
                 "instance_id": obj.instance_id, "depth_used": plan.depth}
-        rec = sensors.sample(raw_rec, noise_rng, action, prm, meta)
+        if not self.robot.is_default:
+            meta["robot"] = self.robot.to_dict()
+        rec = sensors.sample(raw_rec, noise_rng, action, prm, meta, self.robot)
         if fault_rng is not None:
             rec = apply_sensor_faults(rec, self._faults, fault_rng, _slip_events(slips))
         return rec
@@ -402,7 +419,11 @@ class Kitchen:
         q_des = np.concatenate([trajs[n].q for n in ARMS], axis=1).tolist()
         qd_des = np.concatenate([trajs[n].qd for n in ARMS], axis=1).tolist()
         tau_ff = np.concatenate([trajs[n].tau_ff for n in ARMS], axis=1).tolist()
-        kp, kd = np.tile(KP, 2).tolist(), np.tile(KD, 2).tolist()
+        stiff = self.robot.profile.stiffness
+        if stiff == 1.0:
+            kp, kd = np.tile(KP, 2).tolist(), np.tile(KD, 2).tolist()
+        else:  # a more compliant arm at the same damping ratio
+            kp, kd = np.tile(KP * stiff, 2).tolist(), np.tile(KD * stiff**0.5, 2).tolist()
         limit = np.tile(TORQUE_LIMIT, 2).tolist()
         alpha = DT / ACTUATOR_LAG
         tau = list(tau_ff[0])

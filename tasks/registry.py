@@ -15,6 +15,7 @@ A UTF-8 JSON object::
       "headline": "success",                        # the rate the 95 % interval bounds
       "no_task_action": "failure",                  # a trial that never acts counts as
                                                     # "failure" or "undecided"
+      "probe_damage": "reaches",                    # optional: "reaches" or "spoils"
       "trials": [                                   # either an explicit list ...
         {"category": "tomato", "subgoal": "cut"},
         ...
@@ -33,6 +34,12 @@ holds out from training, or a list of catalog category names)::
 - ``headline``: ``"success"`` or ``"failure"``.
 - ``no_task_action``: ``"failure"`` (a trial that runs out of steps without a task action
   failed its subgoal) or ``"undecided"`` (counted apart, neither success nor failure).
+- ``probe_damage`` (optional): what a cut or split subgoal counts when an earlier probe
+  already left the object in pieces (two forks tearing a tomato apart). ``"reaches"`` (the
+  default, and the rule of every figure published before the option existed): the task
+  action succeeds, reason ``"already in pieces from an earlier probe"``. ``"spoils"``: the
+  trial fails, reason ``"spoiled: an earlier probe left it in pieces"`` (the food is torn,
+  not cut; the success must be the task action's own).
 - ``trials[i].category``: a catalog category (:func:`beliefplan.sim.food.catalog.category_names`
   with the unseen ones, or a category of the user's catalog file when the task is loaded
   with ``catalog=``: ``load_task(path, catalog=...)``, ``beliefplan run --catalog FILE``);
@@ -57,17 +64,18 @@ from beliefplan.jsonfile import is_comment as _ignored
 from beliefplan.jsonfile import parse
 from beliefplan.jsonfile import show as _show
 
-__all__ = ["DATASET_TEST", "TaskSpec", "TaskSpecError", "load_task", "task_names"]
+__all__ = ["DATASET_TEST", "PROBE_DAMAGE", "TaskSpec", "TaskSpecError", "load_task", "task_names"]
 
 #: ``objects`` value that selects the data set's held-out test instances.
 DATASET_TEST = "dataset_test"
 
 HEADLINES = ("success", "failure")
 NO_TASK_ACTION = ("failure", "undecided")
+PROBE_DAMAGE = ("reaches", "spoils")
 MAX_STEPS_LIMIT = 100
 
 _TOP_KEYS = ("name", "description", "max_steps", "headline", "no_task_action", "trials",
-             "objects", "subgoals")
+             "objects", "subgoals", "probe_damage")
 _TRIAL_KEYS = ("category", "subgoal")
 
 
@@ -98,6 +106,9 @@ class TaskSpec:
     subgoals : tuple of str or None
     source : str
         Where the spec came from (a path or ``"<built-in NAME>"``).
+    probe_damage : {"reaches", "spoils"}
+        Whether a cut or split an earlier probe already did reaches the subgoal
+        (``"reaches"``, the default) or spoils the trial.
     """
 
     name: str
@@ -109,6 +120,7 @@ class TaskSpec:
     objects: str | tuple | None = None
     subgoals: tuple | None = None
     source: str = "<dict>"
+    probe_damage: str = "reaches"
 
     @property
     def uses_dataset_test(self) -> bool:
@@ -218,6 +230,7 @@ def _parse(raw, source: str, catalog=None) -> TaskSpec:
         fail("max_steps", f"expected an integer in [1, {MAX_STEPS_LIMIT}], got {_show(steps)}")
     headline = choice(raw["headline"], "headline", HEADLINES)
     no_act = choice(raw["no_task_action"], "no_task_action", NO_TASK_ACTION)
+    damage = choice(raw.get("probe_damage", "reaches"), "probe_damage", PROBE_DAMAGE)
 
     has_trials = "trials" in raw
     has_cross = "objects" in raw or "subgoals" in raw
@@ -260,7 +273,7 @@ def _parse(raw, source: str, catalog=None) -> TaskSpec:
             dup = next(s for s in subgoals if subgoals.count(s) > 1)
             fail("subgoals", f"duplicate subgoal {dup!r}")
     return TaskSpec(spec_name, desc, steps, headline, no_act, trials, objects, subgoals,
-                    source)
+                    source, damage)
 
 
 def _from_text(text: str, source: str, catalog=None) -> TaskSpec:

@@ -54,6 +54,16 @@ class DatasetConfig:
         (:class:`~beliefplan.sim.food.catalogs.Catalog`, or the path of a user's catalog
         file); default None, the built-in one. A user catalog's categories then belong to
         the default ``categories``, and its content enters the cache key.
+    robot : str or Robot, optional
+        The robot whose sensors record the probes (:mod:`beliefplan.sim.robots`:
+        ``"panda"``, the default, or ``"pr2"``); a robot other than the Panda at noise 1
+        enters the cache key.
+    sensor_noise : float, optional
+        Multiplier on every channel's noise std, in [0, 100] (default 1).
+    variability : float, optional
+        Multiplier on the instances' within-category spread, in [0, 100] (default 1;
+        :meth:`Catalog.with_variability
+        <beliefplan.sim.food.catalogs.Catalog.with_variability>`): resolved into the catalog.
     """
 
     n_probes: int = 941
@@ -64,17 +74,25 @@ class DatasetConfig:
     param_jitter: float = 0.03
     seed: int = 0
     catalog: object = None
+    robot: object = None
+    sensor_noise: float | None = None
+    variability: float | None = None
 
     def resolved(self) -> DatasetConfig:
-        """Fill the defaults and validate (the built-in catalog becomes None)."""
+        """Fill the defaults and validate (the built-in catalog and the default robot become
+        None; ``sensor_noise`` moves into the robot, ``variability`` into the catalog)."""
         from beliefplan.sim.actions import INFO_ACTIONS, get_action
         from beliefplan.sim.food.catalogs import Catalog
+        from beliefplan.sim.robots import Robot
 
         for field_name in ("categories", "actions"):
             if isinstance(getattr(self, field_name), str):
                 raise InvalidInputError(f"{field_name} must be a sequence of names, not the "
                                         f"string {getattr(self, field_name)!r}")
+        robot = Robot.coerce(self.robot, self.sensor_noise)
         catalog = Catalog.coerce(self.catalog)
+        if self.variability is not None:
+            catalog = catalog.with_variability(self.variability)
         cats = (tuple(self.categories) if self.categories
                 else catalog.names(include_unseen=False))
         acts = tuple(self.actions) if self.actions else INFO_ACTIONS
@@ -102,11 +120,21 @@ class DatasetConfig:
             raise InvalidInputError(f"seed must be a non-negative integer; got {self.seed!r}")
         return DatasetConfig(self.n_probes, self.n_instances, cats, acts, self.test_fraction,
                              self.param_jitter, self.seed,
-                             None if catalog.is_builtin else catalog)
+                             None if catalog.is_builtin else catalog,
+                             None if robot.is_default else robot)
 
     def to_dict(self) -> dict:
-        """The settings as plain values, without the catalog (:attr:`catalog_dict` has it)."""
-        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "catalog"}
+        """The settings as plain values, without the catalog (:attr:`catalog_dict` has it)
+        and the robot (:attr:`robot_dict`)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name not in _APART}
+
+    @property
+    def robot_dict(self) -> dict | None:
+        """The robot as ``{"name", "sensor_noise"}`` (None for the Panda at noise 1)."""
+        from beliefplan.sim.robots import Robot
+
+        robot = Robot.coerce(self.robot, self.sensor_noise)
+        return None if robot.is_default else robot.to_dict()
 
     @property
     def catalog_dict(self) -> dict | None:
@@ -127,8 +155,14 @@ class DatasetConfig:
                 "sim": _sim_fingerprint()}
         if cfg.catalog is not None:
             blob["catalog"] = cfg.catalog.key
+        if cfg.robot is not None:
+            blob["robot"] = cfg.robot.key
         return hashlib.sha256(json.dumps(blob, sort_keys=True).encode()).hexdigest()[:16]
 
+
+#: Settings :meth:`DatasetConfig.to_dict` leaves to their own entries (the catalog's content,
+#: the robot; the two multipliers resolve into them).
+_APART = frozenset({"catalog", "robot", "sensor_noise", "variability"})
 
 #: Simulator files that never touch a probe (task actions, rendering, the consensus labels
 #: the catalog does not use), kept out of the cache key; and the reader of users' catalog
@@ -251,14 +285,16 @@ def instances(config: DatasetConfig | None = None) -> list[Instance]:
 _KITCHEN = None
 
 
-def _worker_init(seed: int, catalog=None) -> None:
+def _worker_init(seed: int, catalog=None, robot=None) -> None:
     global _KITCHEN
     from beliefplan.sim import Kitchen
 
-    _KITCHEN = Kitchen(seed=seed, catalog=catalog)
+    _KITCHEN = Kitchen(seed=seed, catalog=catalog, robot=robot)
 
 
-def _run_instance(job: tuple, jitter: float) -> list[tuple]:
+def _run_instance(job: tuple, jitter: float) -> tuple[list[tuple], str | None]:
+    """One instance's probes, and why its probing stopped early (None: it did not)."""
+    from beliefplan.errors import SimulationError
     from beliefplan.sim.actions import get_action
 
     instance_id, category, seed, actions = job
@@ -272,10 +308,15 @@ def _run_instance(job: tuple, jitter: float) -> list[tuple]:
             if name in ("speed", "depth"):
                 v = prm.default * (1.0 + jitter * rng.uniform(-1.0, 1.0))
                 params[name] = float(min(max(v, prm.low), prm.high))
-        rec = _KITCHEN.probe(obj, action, rng=np.random.default_rng(rng.integers(2**63)),
-                             **params)
+        try:
+            rec = _KITCHEN.probe(obj, action, rng=np.random.default_rng(rng.integers(2**63)),
+                                 **params)
+        except SimulationError as exc:
+            # far outside the categories' spread (a large variability) the contact model
+            # can blow up: the instance keeps the probes made before, the rest are left out
+            return out, f"instance {instance_id} ({category}): {exc}"
         out.append((rec, obj.label.copy(), obj.properties.copy(), instance_id, category))
-    return out
+    return out, None
 
 
 def _split(cfg: DatasetConfig, groups: np.ndarray, categories: np.ndarray) -> np.ndarray:
@@ -307,13 +348,15 @@ def generate(config: DatasetConfig | None = None, workers: int | None = None,
     if workers < 1:
         raise InvalidInputError(f"workers must be at least 1; got {workers}")
     bar = tqdm(total=cfg.n_probes, desc="probing", unit="probe", disable=not progress)
-    rows = []
+    rows, failed = [], []
     if workers == 1:
         global _KITCHEN
-        _worker_init(cfg.seed, cfg.catalog)
+        _worker_init(cfg.seed, cfg.catalog, cfg.robot)
         try:
             for job in jobs:
-                rows.extend(_run_instance(job, cfg.param_jitter))
+                res, why = _run_instance(job, cfg.param_jitter)
+                rows.extend(res)
+                failed += [(job, len(res), why)] if why else []
                 bar.update(len(job[3]))
         finally:
             _KITCHEN.close()
@@ -323,12 +366,20 @@ def generate(config: DatasetConfig | None = None, workers: int | None = None,
         method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
         ctx = mp.get_context(method)
         with ctx.Pool(workers, initializer=_worker_init,
-                      initargs=(cfg.seed, cfg.catalog)) as pool:
-            for res in pool.imap(partial(_run_instance, jitter=cfg.param_jitter), jobs,
-                                 chunksize=2):
+                      initargs=(cfg.seed, cfg.catalog, cfg.robot)) as pool:
+            results = pool.imap(partial(_run_instance, jitter=cfg.param_jitter), jobs,
+                                chunksize=2)
+            for job, (res, why) in zip(jobs, results, strict=True):
                 rows.extend(res)
-                bar.update(len(res))
+                failed += [(job, len(res), why)] if why else []
+                bar.update(len(job[3]))
     bar.close()
+    if failed:
+        lost = sum(len(job[3]) - done for job, done, _ in failed)
+        warnings.warn(f"{lost} of {cfg.n_probes} probes are left out: the simulation failed "
+                      f"on {len(failed)} instance(s) and their later probes were not made "
+                      f"({'; '.join(why for _, _, why in failed[:3])}"
+                      f"{'; ...' if len(failed) > 3 else ''})", UserWarning, stacklevel=2)
     recs, y, y_true, groups, cats = zip(*rows, strict=True)
     groups, cats = np.array(groups), np.array(cats)
     return HapticDataset(list(recs), np.array(y), np.array(y_true), groups, cats,
@@ -378,11 +429,12 @@ def save(ds: HapticDataset, path: Path) -> None:
     tmp = path.with_suffix(".tmp.npz")
     np.savez(tmp, **arrays)
     digest = hashlib.sha256(tmp.read_bytes()).hexdigest()
-    catalog = ds.config.catalog_dict
+    catalog, robot = ds.config.catalog_dict, ds.config.robot_dict
     manifest = {
         "format": FORMAT, "version": __version__, "sha256": digest,
-        # a user catalog travels with its data set: load() rebuilds the same one
-        "config": {**ds.config.to_dict(), **({} if catalog is None else {"catalog": catalog})},
+        # a user catalog and a robot travel with their data set: load() rebuilds them
+        "config": {**ds.config.to_dict(), **({} if catalog is None else {"catalog": catalog}),
+                   **({} if robot is None else {"robot": robot})},
         "recordings": [{"channels": list(r.channels), "rate": r.rate, "action": r.action,
                         "params": dict(r.params), "meta": dict(r.meta)} for r in ds.recordings],
     }
@@ -420,8 +472,14 @@ def load(path: Path) -> HapticDataset:
                 from beliefplan.sim.food.catalogs import Catalog
 
                 catalog = Catalog.from_dict(catalog, source=f"{js} config.catalog")
+            robot = cfg.get("robot")
+            if robot is not None:
+                from beliefplan.sim.robots import Robot
+
+                robot = Robot.from_dict(robot)
             cfg = DatasetConfig(**{**cfg, "categories": tuple(cfg["categories"]),
-                                   "actions": tuple(cfg["actions"]), "catalog": catalog})
+                                   "actions": tuple(cfg["actions"]), "catalog": catalog,
+                                   "robot": robot})
             return HapticDataset(recs, z["y"], z["y_true"], z["groups"], z["categories"],
                                  z["train"], cfg)
     except (KeyError, ValueError, TypeError, OSError) as exc:

@@ -143,6 +143,10 @@ class FoodProbeEnv(gym.Env):
         A food catalog of the user's own (:class:`beliefplan.sim.food.catalogs.Catalog` or
         its file): the kitchen samples its foods, ``categories`` may name them, and the
         models are fitted on a data set probed in it (given ``models`` must have been).
+    robot, sensor_noise, variability, difficulty : optional
+        The robot and the difficulty axis, as :func:`~beliefplan.run_task`: the models are
+        fitted on recordings of that robot (given ``models`` must have been) and the
+        kitchen senses with it; without them, the kitchen senses with the models' robot.
 
     Attributes
     ----------
@@ -161,7 +165,8 @@ class FoodProbeEnv(gym.Env):
                  category_settings: Mapping | None = None, cache_dir=None, max_steps: int = 6,
                  rule: str = "bayes", prior: str = "uniform", info_reward="table",
                  failure_penalty: float = -1.0, feature_inputs: Sequence[str] = DEFAULT_INPUTS,
-                 faults=None, workers: int | None = None, catalog=None):
+                 faults=None, workers: int | None = None, catalog=None, robot=None,
+                 sensor_noise=None, variability=None, difficulty=None):
         from beliefplan.belief import MixtureBelief
         from beliefplan.experiment.runner import FittedModels, fit_models, observable_table
         from beliefplan.rewards import RewardTable
@@ -190,6 +195,12 @@ class FoodProbeEnv(gym.Env):
         table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
         self.subgoals = _names(table.subgoals if subgoal is None else subgoal, "subgoal",
                                table.subgoals)
+        from beliefplan.experiment.models import check_models_robot, with_conditions
+
+        asked_robot = robot is not None or sensor_noise is not None or difficulty is not None
+        dataset, catalog = with_conditions(dataset, perception, catalog=catalog, robot=robot,
+                                           sensor_noise=sensor_noise, variability=variability,
+                                           difficulty=difficulty)
         catalog = Catalog.coerce(catalog)
         self.categories = _names(catalog.names(include_unseen=False) if categories is None
                                  else categories, "food category", catalog.names())
@@ -208,6 +219,8 @@ class FoodProbeEnv(gym.Env):
             raise InvalidInputError(
                 f"models were fitted in catalog key {models.catalog_key} but the environment "
                 f"uses {catalog.source} (key {catalog.key}); fit them with catalog=...")
+        if asked_robot:  # the perceiver must have learned this robot's sensors
+            check_models_robot(models, dataset.robot)
         self.models = models
         self.table = observable_table(table, models.perceiver.actions_)
         self._prior = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
@@ -231,7 +244,8 @@ class FoodProbeEnv(gym.Env):
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Discrete(len(self.actions))
         self._low, self._high = low, high
-        self._kitchen = Kitchen(seed=models.kitchen_seed, faults=fault_cfg, catalog=catalog)
+        self._kitchen = Kitchen(seed=models.kitchen_seed, faults=fault_cfg, catalog=catalog,
+                                robot=getattr(models, "robot", None))
         self._episode = None
 
     # -- the episode ------------------------------------------------------------------

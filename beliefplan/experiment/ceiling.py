@@ -98,7 +98,8 @@ def task_ceiling(name, *, trials: int | None = None, seed: int = 0, rewards=None
     check_models_catalog(models, catalog)
     n = (len(spec.base_trials(models.test_instances)) if trials is None
          else check_int("trials", trials, 1))
-    kitchen = Kitchen(seed=models.kitchen_seed, catalog=catalog)
+    kitchen = Kitchen(seed=models.kitchen_seed, catalog=catalog,
+                      robot=getattr(models, "robot", None))
     rows = []
     try:
         for t in tqdm(make_trials(spec, n, seed, models.test_instances),

@@ -116,6 +116,9 @@ class FittedModels:
     catalog_key : str or None
         :attr:`Catalog.key <beliefplan.sim.food.catalogs.Catalog.key>` of the food catalog
         the data set was probed in (None: the built-in one); a run checks its own against it.
+    robot : Robot or None
+        The robot whose sensors recorded the data set (:mod:`beliefplan.sim.robots`; None:
+        the Panda at noise 1): trials run in a kitchen with the same robot.
     """
 
     perceiver: object
@@ -124,6 +127,7 @@ class FittedModels:
     kitchen_seed: int
     key: str = ""
     catalog_key: str | None = None
+    robot: object = None
 
 
 def _jsonable(value, name: str):
@@ -584,7 +588,7 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
         cats = discover_categories(perceiver.oof_, **cats_kw,
                                    properties=getattr(perceiver, "properties_", None))
         models = FittedModels(perceiver, cats, _test_instances(ds), int(cfg.seed), key,
-                              _catalog_key(cfg))
+                              _catalog_key(cfg), cfg.robot)
         _cache(models, path)
         return models
     fs = perc["feature_sets"]
@@ -606,7 +610,7 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     bar.update(1)
     bar.close()
     models = FittedModels(perceiver, cats, _test_instances(ds), int(cfg.seed), key,
-                          _catalog_key(cfg))
+                          _catalog_key(cfg), cfg.robot)
     _cache(models, path)
     return models
 
@@ -635,7 +639,8 @@ def with_catalog(dataset, catalog):
 
 def run_catalog(dataset, catalog):
     """The food catalog a run meets: ``catalog`` (read once, so that a bad file fails before
-    anything is fitted), else the one ``dataset`` was probed in, else the built-in one.
+    anything is fitted), else the one ``dataset`` was probed in, else the built-in one; with
+    the data set's ``variability`` when it sets one.
 
     Returns
     -------
@@ -645,7 +650,81 @@ def run_catalog(dataset, catalog):
 
     if catalog is None and getattr(dataset, "catalog", None) is not None:
         catalog = dataset.catalog  # a data set probed in a user's catalog brings it along
-    return Catalog.coerce(catalog)
+    catalog = Catalog.coerce(catalog)
+    spread = getattr(dataset, "variability", None)  # and its instances' spread
+    return catalog if spread is None else catalog.with_variability(spread)
+
+
+def with_conditions(dataset, perception=None, *, catalog=None, robot=None, sensor_noise=None,
+                    variability=None, difficulty=None):
+    """The data set and catalog of a run under a robot and a difficulty setting.
+
+    Parameters
+    ----------
+    dataset : DatasetConfig or None
+    perception : str or mapping, optional
+        The backend, for the default data set.
+    catalog : Catalog or path, optional
+    robot : str or Robot, optional
+        :mod:`beliefplan.sim.robots` (default: the data set's, the Panda).
+    sensor_noise, variability : float, optional
+        Multipliers in [0, 100] (default: the level's, else the data set's, else 1).
+    difficulty : str, optional
+        An axis level (:func:`~beliefplan.sim.robots.difficulty_names`: ``"d90"``,
+        ``"d80"``, ``"d70"``) of the robot: both multipliers at its value unless given.
+
+    Returns
+    -------
+    tuple of (DatasetConfig or None, Catalog)
+        ``dataset`` unchanged (None stays None) when nothing is asked for; else a data set
+        whose robot and catalog carry the setting, and that catalog.
+
+    Raises
+    ------
+    UnknownNameError
+        For an unknown robot or level.
+    InvalidInputError
+        For a multiplier that is not a finite number in [0, 100].
+    """
+    import dataclasses
+
+    from beliefplan.sim.robots import Robot, check_multiplier, difficulty_level
+
+    if robot is None and sensor_noise is None and variability is None and difficulty is None:
+        return dataset, run_catalog(dataset, catalog)
+    ds = default_dataset(perception) if dataset is None else dataset
+    own = Robot.coerce(ds.robot, ds.sensor_noise)
+    robot = own if robot is None else Robot.coerce(robot)
+    if difficulty is not None:
+        level = difficulty_level(difficulty, robot.name)
+        sensor_noise = level if sensor_noise is None else sensor_noise
+        variability = level if variability is None else variability
+    if sensor_noise is not None:
+        robot = Robot(robot.name, check_multiplier("sensor_noise", sensor_noise))
+    catalog = run_catalog(ds, catalog)
+    if variability is not None:
+        catalog = catalog.with_variability(variability)
+    ds = dataclasses.replace(ds, catalog=None if catalog.is_builtin else catalog,
+                             variability=None, sensor_noise=None,
+                             robot=None if robot.is_default else robot)
+    return ds, catalog
+
+
+def check_models_robot(models: FittedModels, robot) -> None:
+    """Refuse models fitted on recordings of another robot or sensor noise.
+
+    Raises
+    ------
+    InvalidInputError
+        Naming both robots.
+    """
+    from beliefplan.sim.robots import Robot
+
+    have = Robot.coerce(getattr(models, "robot", None))
+    if have != Robot.coerce(robot):
+        raise InvalidInputError(
+            f"the models were fitted on recordings of {have!r}, this run asks for "
+            f"{Robot.coerce(robot)!r}; fit them with robot=... (or run with their robot)")
 
 
 def check_models_catalog(models: FittedModels, catalog) -> None:

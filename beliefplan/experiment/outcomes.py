@@ -142,11 +142,11 @@ def _mask(reason: str) -> str:
 _KITCHEN = None
 
 
-def _init(seed: int, catalog=None) -> None:
+def _init(seed: int, catalog=None, robot=None) -> None:
     global _KITCHEN
     from beliefplan.sim import Kitchen
 
-    _KITCHEN = Kitchen(seed=seed, catalog=catalog)
+    _KITCHEN = Kitchen(seed=seed, catalog=catalog, robot=robot)
 
 
 def _execute_all(job) -> tuple:
@@ -228,7 +228,7 @@ def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
     rows = []
     if n_workers == 1:
         global _KITCHEN
-        _init(cfg.seed, cfg.catalog)
+        _init(cfg.seed, cfg.catalog, cfg.robot)
         try:
             for job in jobs:
                 rows.append(_execute_all(job))
@@ -239,7 +239,7 @@ def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
     else:
         method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
         with mp.get_context(method).Pool(n_workers, initializer=_init,
-                                         initargs=(cfg.seed, cfg.catalog)) as pool:
+                                         initargs=(cfg.seed, cfg.catalog, cfg.robot)) as pool:
             for row in pool.imap(_execute_all, jobs):  # in job order: deterministic
                 rows.append(row)
                 bar.update()

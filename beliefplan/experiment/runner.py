@@ -35,6 +35,7 @@ and resume.
 
 from __future__ import annotations
 
+import dataclasses
 import numbers
 import os
 import sys
@@ -59,11 +60,13 @@ from beliefplan.experiment.models import (
     _jsonable,
     _settings,
     check_models_catalog,
+    check_models_robot,
     default_dataset,
     fit_models,
     perception_settings,
     run_catalog,
     with_catalog,
+    with_conditions,
 )
 from beliefplan.experiment.plugins import check_plugins, plugin_record
 from beliefplan.experiment.results import (
@@ -246,7 +249,8 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
              planner_options: Mapping | None = None, max_steps: int | None = None,
              models: FittedModels | None = None, out: str | os.PathLike | None = None,
              backend: str = "local", faults=None, seeds=None, unseen=None,
-             oracle: bool = True, catalog=None) -> TaskResult:
+             oracle: bool = True, catalog=None, robot=None, sensor_noise=None,
+             variability=None, difficulty=None, probe_damage=None) -> TaskResult:
     """Run a task with several strategies on the same objects.
 
     Parameters
@@ -339,6 +343,23 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
         column for gets rewards interpolated from the table's prototypes, as an unseen
         one: the run warns and the result lists it (``interpolated``); ``beliefplan
         learn-rewards --catalog FILE`` learns a table that covers it.
+    robot : str or Robot, optional
+        The robot whose sensors record the probes, in training and in the trials
+        (:mod:`beliefplan.sim.robots`: ``"panda"``, the default, or ``"pr2"``, the paper's);
+        its models are fitted and cached apart. Given with ``models``: theirs must match.
+    sensor_noise : float, optional
+        Multiplier on every channel's noise std, in [0, 100] (default 1).
+    variability : float, optional
+        Multiplier on the food instances' within-category spread (ripeness, temperature,
+        jitter, size), in [0, 100] (default 1), in the data set and the trials.
+    difficulty : str, optional
+        A level of the difficulty axis (``"d90"``, ``"d80"``, ``"d70"``:
+        :data:`~beliefplan.sim.robots.DIFFICULTY_LEVELS`): the robot's multiplier at which
+        one probe names the category that often, for both multipliers not given.
+    probe_damage : {"reaches", "spoils"}, optional
+        Override the task's rule for a cut or split an earlier probe already did
+        (:mod:`beliefplan.tasks.registry`: ``"reaches"``, the built-in tasks' rule, counts it
+        as a success; ``"spoils"`` as a failure). Recorded in the run's task spec.
 
     Returns
     -------
@@ -377,11 +398,16 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
         from beliefplan.experiment.rundir import check_new_run_dir
 
         check_new_run_dir(out, writable=True)
+    asked_robot = robot is not None or sensor_noise is not None or difficulty is not None
+    dataset, catalog = with_conditions(dataset, perception, catalog=catalog, robot=robot,
+                                       sensor_noise=sensor_noise, variability=variability,
+                                       difficulty=difficulty)
     kw = dict(strategies=strategies, trials=trials, rewards=rewards, workers=workers,
               progress=progress, cache_dir=cache_dir, dataset=dataset, perception=perception,
               categories=categories, rule=rule, prior=prior, planner_options=planner_options,
               max_steps=max_steps, models=models, faults=faults, unseen=unseen, oracle=oracle,
-              catalog=run_catalog(dataset, catalog))
+              catalog=catalog, robot=dataset.robot if asked_robot else None,
+              probe_damage=probe_damage)
     if len(seed_list) == 1:
         run = _prepare(name, seed=seed_list[0], **kw)
         return _execute(run, workers=workers, backend=backend, progress=progress, out=out)
@@ -600,6 +626,14 @@ def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, t
             dataset = DatasetConfig(**ds)
         except TypeError as exc:
             raise RunDirError(where, "options.dataset", str(exc)) from exc
+        if opts.get("robot") is not None:
+            from beliefplan.sim.robots import Robot
+
+            try:
+                robot = Robot.from_dict(opts["robot"])
+            except InvalidInputError as exc:
+                raise RunDirError(where, "options.robot", str(exc)) from exc
+            dataset = dataclasses.replace(dataset, robot=robot)
     if not isinstance(cfg["strategies"], list) or not all(
             isinstance(x, str) for x in cfg["strategies"]):
         raise RunDirError(where, "strategies", f"must be a list of planner names; got "
@@ -628,7 +662,7 @@ def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, t
                                               "max_steps", "reward_table", "components")]
     checks += [(f"options.{k}", fresh["options"].get(k), opts.get(k))
                for k in ("task_spec", "rule", "prior", "planner_options", "kitchen_seed",
-                         "models_key", "derived_planner_options", "catalog")]
+                         "models_key", "derived_planner_options", "catalog", "robot")]
     for key, now, then in checks:
         if now != then:
             hint = (" (the models differ from the run's: another cache, data set or "
@@ -693,6 +727,8 @@ def _spec_dict(spec) -> dict:
     """A task spec in the file format of :mod:`beliefplan.tasks.registry`."""
     out = {"name": spec.name, "description": spec.description, "max_steps": spec.max_steps,
            "headline": spec.headline, "no_task_action": spec.no_task_action}
+    if spec.probe_damage != "reaches":  # recorded where it is not the default (older runs)
+        out["probe_damage"] = spec.probe_damage
     if spec.trials is not None:
         out["trials"] = [{"category": c, "subgoal": s} for c, s in spec.trials]
     else:
@@ -718,7 +754,7 @@ def _versions() -> dict:
 def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cache_dir,
              dataset, perception, categories, rule, prior, planner_options, max_steps,
              models, rewards_label=None, faults=None, unseen=None, oracle=True,
-             fitted=None, catalog=None) -> _Run:
+             fitted=None, catalog=None, robot=None, probe_damage=None) -> _Run:
     from datetime import datetime, timezone
 
     from beliefplan.belief import MixtureBelief
@@ -731,6 +767,12 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
 
     catalog = run_catalog(dataset, catalog)
     spec = load_task(name, catalog=catalog)
+    if probe_damage is not None:
+        from beliefplan.tasks.registry import PROBE_DAMAGE
+
+        if probe_damage not in PROBE_DAMAGE:
+            raise UnknownNameError("probe_damage rule", probe_damage, PROBE_DAMAGE)
+        spec = dataclasses.replace(spec, probe_damage=probe_damage)
     fault_cfg = Faults.coerce(faults)
     names = _strategies(strategies)
     unseen = check_unseen(unseen, catalog)
@@ -784,6 +826,11 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
     elif not isinstance(models, FittedModels):
         raise InvalidInputError(f"models must be FittedModels; got {type(models).__name__}")
     check_models_catalog(models, catalog)  # they must have seen the foods the trials meet
+    if robot is not None:  # a robot asked for: the models must have learned its sensors
+        check_models_robot(models, robot)
+    from beliefplan.sim.robots import Robot
+
+    run_robot = Robot.coerce(models.robot)
     leaked = [c for c in unseen if c in (given_table.learned_from or ())]
     if leaked:
         raise InvalidInputError(
@@ -855,6 +902,8 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
             # a user catalog as its canonical content (none: the built-in one, no key)
             **({"catalog": catalog.to_dict(), "interpolated_categories": interpolated}
                if not catalog.is_builtin else {}),
+            # the robot of the data set and the trials (none: the Panda at noise 1)
+            **({"robot": run_robot.to_dict()} if not run_robot.is_default else {}),
             # where a planner or perceiver of another package came from (none: no key)
             **({"plugins": plugins} if (plugins := plugin_record(
                 names, fit_settings["perception"])) else {}),
@@ -910,7 +959,8 @@ def _execute(run: _Run, *, workers, backend, progress, out=None, resume=None,
         try:
             ctx_args = (run.models.kitchen_seed, run.models.perceiver, run.prior_belief,
                         run.table, run.planners, run.steps, run.spec.no_task_action,
-                        run.faults, run.best_table, run.catalog)
+                        run.faults, run.best_table, run.catalog, run.models.robot,
+                        run.spec.probe_damage)
             job_fn = run_job if log is None else run_job_line
             for item in map_jobs(job_fn, jobs, ctx_args, workers, backend):
                 rec, line = (item, None) if log is None else item

@@ -18,7 +18,12 @@ import numpy as np
 
 from beliefplan.errors import InvalidInputError, SimulationError
 from beliefplan.experiment.models import HeldOutInstance
-from beliefplan.experiment.results import BeliefSummary, ObservationSummary, TrialRecord
+from beliefplan.experiment.results import (
+    BY_PROBE_REASON,
+    BeliefSummary,
+    ObservationSummary,
+    TrialRecord,
+)
 from beliefplan.perception.base import integrate
 
 __all__ = ["ORACLE", "Trial", "best_task_actions", "check_int", "close_context",
@@ -69,7 +74,10 @@ def best_task_actions(table, subgoal: str, category: str, properties) -> tuple[s
 
 
 _CTX = None  # per process: (kitchen, perceiver, prior, table, planners, max_steps, undecided,
-#              the table that names the best actions, the oracle's fault-free kitchen)
+#              the table that names the best actions, the oracle's fault-free kitchen,
+#              the task's probe_damage rule)
+#: The reason of a cut or split subgoal an earlier probe spoiled (``probe_damage="spoils"``).
+SPOILED_REASON = "spoiled: an earlier probe left it in pieces"
 #: The job "strategy" of an oracle row (not a planner name: those cannot start with "<").
 ORACLE = "<oracle>"
 
@@ -88,17 +96,19 @@ def init_worker(*args) -> None:
 
 
 def init_context(kitchen_seed, perceiver, prior, table, planners, max_steps, no_act,
-                  faults=None, best_table=None, catalog=None):
+                  faults=None, best_table=None, catalog=None, robot=None,
+                  probe_damage="reaches"):
     global _CTX
     from beliefplan.sim import Kitchen
 
-    # the run's food catalog reaches every worker (a user's categories are sampled there)
-    kitchen = Kitchen(seed=kitchen_seed, faults=faults, catalog=catalog)
+    # the run's food catalog reaches every worker (a user's categories are sampled there),
+    # and the robot that recorded the training data senses the trials' probes
+    kitchen = Kitchen(seed=kitchen_seed, faults=faults, catalog=catalog, robot=robot)
     # the oracle executes on undamaged copies in a kitchen without injected faults
     clean = (kitchen if faults is None or not faults.active
-             else Kitchen(seed=kitchen_seed, catalog=catalog))
+             else Kitchen(seed=kitchen_seed, catalog=catalog, robot=robot))
     _CTX = (kitchen, perceiver, prior, table, planners, max_steps, no_act,
-            table if best_table is None else best_table, clean)
+            table if best_table is None else best_table, clean, probe_damage)
 
 
 def close_context():
@@ -119,7 +129,8 @@ def trial_streams(seed: int, index: int, max_steps: int):
 
 def run_job(job) -> TrialRecord | dict:
     strategy, trial, seed = job
-    kitchen, perceiver, prior, table, planners, max_steps, no_act, best_table, clean = _CTX
+    (kitchen, perceiver, prior, table, planners, max_steps, no_act, best_table, clean,
+     probe_damage) = _CTX
     if strategy == ORACLE:
         return oracle_row(clean, best_table, trial, seed)
     planner = planners[strategy]
@@ -163,6 +174,9 @@ def run_job(job) -> TrialRecord | dict:
         reason = (f"stopped after {probes}: no task action expected to beat not acting"
                   if len(actions) < max_steps else f"no task action in {max_steps} steps")
         details = {}
+    elif probe_damage == "spoils" and outcome.reason == BY_PROBE_REASON:
+        # the task's rule: a probe that tore the object apart did not cut or split it
+        result, reason, details = "failure", SPOILED_REASON, {}
     else:
         result = "success" if outcome.success else "failure"
         reason, details = str(outcome.reason), dict(outcome.details)

@@ -14,8 +14,8 @@ from beliefplan.perception.uncertainty import LEVELS, coverage_shares, mahalanob
 from beliefplan.properties import as_property_array
 from beliefplan.recording import HapticRecording
 
-__all__ = ["DEFAULT_ROW", "PROPERTY_RANGE", "format_table", "nrmse", "observation_coverage",
-           "perception_table", "row_name", "sequence_coverage"]
+__all__ = ["DEFAULT_ROW", "PROPERTY_RANGE", "category_naming", "format_table", "nrmse",
+           "observation_coverage", "perception_table", "row_name", "sequence_coverage"]
 
 #: The row of :func:`perception_table` that is the default perceiver's configuration.
 DEFAULT_ROW = "rbf C+E+D"
@@ -158,6 +158,51 @@ def observation_coverage(perceiver, recordings: Sequence[HapticRecording], y) ->
     per = {a: {"n": int(np.sum(actions == a)), **coverage_shares(d2[actions == a], 6)}
            for a in sorted(set(actions.tolist()))}
     return {"pooled": {"n": len(d2), **coverage_shares(d2, 6)}, "actions": per}
+
+
+def category_naming(estimates, categories, prototypes, names, actions=None) -> dict:
+    """How often one probe's nearest prototype names the object's category.
+
+    SVR-NN's decision rule (nearest prototype in property space, Euclidean), scored on
+    single probes: the measure of how much one probe settles and so of how much a belief
+    over several probes can add.
+
+    Parameters
+    ----------
+    estimates : array_like, shape (n, d)
+        One estimate per probe.
+    categories : sequence of str, length n
+        Each probe's object category.
+    prototypes : array_like, shape (K, d)
+        The categories' label vectors.
+    names : sequence of str, length K
+        Their names.
+    actions : sequence of str, length n, optional
+        Each probe's action, for a per-action share.
+
+    Returns
+    -------
+    dict
+        ``{"n", "rate", "actions": {action: {"n", "rate"}}}`` (``actions`` empty without
+        ``actions``).
+    """
+    est = np.atleast_2d(np.asarray(estimates, dtype=float))
+    proto = np.atleast_2d(np.asarray(prototypes, dtype=float))
+    names, cats = list(names), np.asarray(list(categories))
+    if len(cats) != len(est) or not len(est):
+        raise InvalidInputError(f"need one category per estimate; got {len(cats)} for "
+                                f"{len(est)} estimates")
+    if len(names) != len(proto):
+        raise InvalidInputError(f"need one name per prototype; got {len(names)} for "
+                                f"{len(proto)} prototypes")
+    d2 = ((est[:, None, :] - proto[None, :, :]) ** 2).sum(-1)
+    hit = np.asarray(names)[d2.argmin(axis=1)] == cats
+    per = {}
+    if actions is not None:
+        acts = np.asarray(list(actions))
+        per = {a: {"n": int(np.sum(acts == a)), "rate": float(hit[acts == a].mean())}
+               for a in sorted(set(acts.tolist()))}
+    return {"n": int(len(hit)), "rate": float(hit.mean()), "actions": per}
 
 
 def sequence_coverage(perceiver, recordings: Sequence[HapticRecording], y, index,

@@ -60,6 +60,11 @@ class GreedyPlanner(Planner):
         With ``max_steps``: where the action the planner would take is a task action whose
         expected reward is below this value (at the last step, or with every probe used
         up), :meth:`choose` returns None (stop). ``None`` (default): act.
+    max_probes : int or None
+        How many info actions, of any kind, one object may get (``None``, the default: no
+        limit beyond ``max_info_uses``). ``1`` is the greedy of the registry id
+        ``"greedy-1probe"``: it chooses its first probe as greedy does and then must act,
+        so paired against ``"greedy"`` it measures what the later probes tell the belief.
 
     Raises
     ------
@@ -76,7 +81,8 @@ class GreedyPlanner(Planner):
 
     def __init__(self, table, n_samples: int = DEFAULT_SAMPLES,
                  max_info_uses: int | None = 1, clip: bool = False,
-                 max_steps: int | None = None, no_act_value: float | None = None):
+                 max_steps: int | None = None, no_act_value: float | None = None,
+                 max_probes: int | None = None):
         super().__init__(table)
         self.n_samples = _check_samples("n_samples", n_samples)
         if max_info_uses is not None and (
@@ -87,6 +93,13 @@ class GreedyPlanner(Planner):
                 f"max_info_uses must be None (no limit) or an integer >= 0; got {max_info_uses!r}"
             )
         self.max_info_uses = None if max_info_uses is None else int(max_info_uses)
+        if max_probes is not None and (
+            not isinstance(max_probes, numbers.Integral) or isinstance(max_probes, bool)
+            or max_probes < 0
+        ):
+            raise InvalidInputError(
+                f"max_probes must be None (no limit) or an integer >= 0; got {max_probes!r}")
+        self.max_probes = None if max_probes is None else int(max_probes)
         if not isinstance(clip, bool | np.bool_):
             raise InvalidInputError(f"clip must be True or False; got {clip!r}")
         self.clip = bool(clip)
@@ -104,12 +117,15 @@ class GreedyPlanner(Planner):
         Returns
         -------
         numpy.ndarray of int, shape (n,)
-            The allowed actions less the info actions used up (see ``max_info_uses``).
+            The allowed actions less the info actions used up (see ``max_info_uses`` and
+            ``max_probes``).
         """
         idx = self.allowed_indices(subgoal)
         entries = normalize_history(history)
         if self.max_steps is not None and len(entries) >= self.max_steps - 1:
             return idx[[self.table.kinds[j] != "info" for j in idx]]  # the last step: act
+        if self.max_probes is not None and len(entries) >= self.max_probes:
+            return idx[[self.table.kinds[j] != "info" for j in idx]]  # probes used up: act
         if self.max_info_uses is None:
             return idx
         used = Counter(action for action, _ in entries)

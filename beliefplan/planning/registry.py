@@ -6,7 +6,8 @@ use and calls it as ``entry_point(table, **defaults, **kwargs)``. An entry point
 ``"module:attribute"`` string (the attribute may be dotted, ``"module:Class.factory"``) or a
 callable; either way it must return a :class:`~beliefplan.planning.base.Planner`.
 
-Built in: ``"greedy"`` (:class:`GreedyPlanner`), ``"random"`` (:class:`RandomPlanner`),
+Built in: ``"greedy"`` (:class:`GreedyPlanner`), ``"greedy-1probe"`` (the same, held to
+one probe per object: ``max_probes=1``), ``"random"`` (:class:`RandomPlanner`),
 ``"svr-nn"`` (:class:`SVRNNPlanner`), ``"mc"`` (:class:`~beliefplan.planning.mc.MCPlanner`),
 ``"pouct"`` (:class:`~beliefplan.planning.tree.TreePlanner`).
 
@@ -364,6 +365,8 @@ def make(name: str, table: RewardTable, **kwargs) -> Planner:
 
 
 register("greedy", "beliefplan.planning.greedy:GreedyPlanner")
+# greedy held to one probe per object: paired with greedy, what later probes add
+register("greedy-1probe", "beliefplan.planning.greedy:GreedyPlanner", max_probes=1)
 register("random", "beliefplan.planning.random:RandomPlanner")
 register("svr-nn", "beliefplan.planning.svrnn:SVRNNPlanner")
 register("mc", "beliefplan.planning.mc:MCPlanner")

@@ -139,6 +139,13 @@ class RunDirectory:
             raw, source=f"{self.path / 'config.json'} options.catalog")
 
     @property
+    def robot(self):
+        """The robot the trials sensed with (``options.robot``; default: the Panda)."""
+        from beliefplan.sim.robots import Robot
+
+        return Robot.from_dict(self.config.get("options", {}).get("robot"))
+
+    @property
     def kitchen_seed(self) -> int:
         """The seed of the kitchen the trials ran in (the data set's), else the run seed."""
         seed = self.config.get("options", {}).get("kitchen_seed")
@@ -909,7 +916,7 @@ def write_report(run_dir: str | Path, out: str | Path | None = None, *,
         captions["categories"] = _fig_categories(run, files["categories"], pairs)
         from beliefplan.sim import Kitchen
 
-        with Kitchen(seed=run.kitchen_seed, catalog=run.catalog) as kitchen:
+        with Kitchen(seed=run.kitchen_seed, catalog=run.catalog, robot=run.robot) as kitchen:
             captions["probe_spectrum"] = _fig_probe(run, files["probe_spectrum"], kitchen)
             captions["kitchen"] = _fig_kitchen(run, files["kitchen"], kitchen)
         md = target / "report.md"

@@ -313,19 +313,38 @@ def prototype_of(cat: Category) -> FoodObject:
     return _build(cat, cat.label.copy(), dims, np.zeros(3), -1)
 
 
+#: How far a widened size spread may take an instance from its category's middle size
+#: (a fraction of it): the arms' plans and the board hold objects within it.
+MAX_SIZE_SPREAD = 0.5
+
+
 def draw_instance(cat: Category, effects: dict, rng: np.random.Generator,
-                  instance_id: int = 0) -> FoodObject:
+                  instance_id: int = 0, spread: float = 1.0) -> FoodObject:
     """Draw one instance of a category, its properties moved by ``effects`` (the catalog's
-    ``ripeness_effect`` and ``temperature_effect``)."""
+    ``ripeness_effect`` and ``temperature_effect``).
+
+    ``spread`` multiplies the within-category variability: the ripeness, temperature and
+    jitter stds and the size range's half width about its middle (sizes kept within
+    :data:`MAX_SIZE_SPREAD` of the middle). The draws are the same for every ``spread``,
+    so instances of one seed differ only in how far they lie from their category.
+    """
     v = cat.variability
+    if spread == 1.0:
+        v_r, v_t, v_j = v["ripeness"], v["temperature"], v["jitter"]
+    else:
+        v_r, v_t, v_j = (spread * v[k] for k in ("ripeness", "temperature", "jitter"))
     props = (
         cat.label
-        + v["ripeness"] * rng.standard_normal() * effects["ripeness_effect"]
-        + v["temperature"] * rng.standard_normal() * effects["temperature_effect"]
-        + v["jitter"] * rng.standard_normal(len(PROPERTIES))
+        + v_r * rng.standard_normal() * effects["ripeness_effect"]
+        + v_t * rng.standard_normal() * effects["temperature_effect"]
+        + v_j * rng.standard_normal(len(PROPERTIES))
     )
     props = np.clip(props, 0.0, 1.0)
     first = rng.uniform(*cat.size)
+    if spread != 1.0:
+        mid = 0.5 * (cat.size[0] + cat.size[1])
+        first = float(np.clip(mid + spread * (first - mid), (1.0 - MAX_SIZE_SPREAD) * mid,
+                              (1.0 + MAX_SIZE_SPREAD) * mid))
     dims = (first, *(first * a for a in cat.aspect))
     offset = np.array([rng.uniform(-0.01, 0.01), rng.uniform(-0.01, 0.01),
                        rng.uniform(-0.3, 0.3)])

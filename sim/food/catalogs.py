@@ -95,7 +95,7 @@ from beliefplan.sim.food.catalog import (
 
 __all__ = ["Catalog", "CatalogFileError", "build", "read"]
 
-_TOP_KEYS = ("name", "categories", "orderings")
+_TOP_KEYS = ("name", "categories", "orderings", "variability")
 _ENTRY_KEYS = ("replace", "properties", "shape", "size", "aspect", "density", "variability",
                "surface", "unseen")
 _VARIABILITY_KEYS = ("ripeness", "temperature", "jitter")
@@ -110,6 +110,8 @@ MAX_ASPECT = 10.0
 MAX_DENSITY = 3000.0
 MAX_VARIABILITY = 0.5
 MAX_GRIP_FRICTION = 2.0
+#: The largest within-category spread multiplier (a catalog's ``"variability"``).
+MAX_SPREAD = 100.0
 
 
 class CatalogFileError(FileFieldError):
@@ -283,6 +285,9 @@ def build(data, source: str = "<dict>", name: str | None = None) -> Catalog:
     """
     c = _Checker(source)
     c.obj(data, None, required=("categories",), allowed=_TOP_KEYS)
+    spread = 1.0
+    if "variability" in data:
+        spread = c.number(data["variability"], "variability", 0.0, MAX_SPREAD)
     default = name if name is not None else (
         "catalog" if source.startswith("<") else Path(source).stem or "catalog")
     cat_name = data.get("name", default)
@@ -292,8 +297,9 @@ def build(data, source: str = "<dict>", name: str | None = None) -> Catalog:
     lower = {n.lower(): n for n in builtin}
     entries = c.obj(data["categories"], "categories")
     user = [n for n in entries if not _ignored(n)]
-    if not user and "orderings" not in data:
-        c.fail("categories", "expected at least one category (or orderings), got none")
+    if not user and "orderings" not in data and "variability" not in data:
+        c.fail("categories", "expected at least one category (or orderings or a "
+                             "variability), got none")
     fields, given = {}, {}
     for n in user:
         field = f"categories.{n}"
@@ -349,9 +355,11 @@ def build(data, source: str = "<dict>", name: str | None = None) -> Catalog:
     if len([n for n, k in cats.items() if not k.unseen]) < 2:
         c.fail("categories", "the catalog needs at least two training (not unseen) categories")
     layer = _layer(cats, builtin)
+    if spread != 1.0:
+        layer["variability"] = spread
     # a file that changes nothing is the built-in catalog (and shares its caches)
-    return Catalog(cats, effects, layer=layer if layer["categories"] else None, source=source,
-                   name=cat_name)
+    return Catalog(cats, effects, layer=layer if len(layer) > 1 or layer["categories"]
+                   else None, source=source, name=cat_name)
 
 
 def _check_distinct(c: _Checker, cats: dict, user: list) -> None:
@@ -440,6 +448,7 @@ class Catalog:
         self.changed = tuple(n for n in self._cats if n in builtin
                              and not _same_category(self._cats[n], builtin[n]))
         self._key = None if layer is None else _digest(layer)
+        self.variability = float((layer or {}).get("variability", 1.0))
 
     # -- construction ----------------------------------------------------------------
     @classmethod
@@ -497,6 +506,41 @@ class Catalog:
         raise InvalidInputError(f"catalog must be None, a Catalog or the path of a catalog "
                                 f"file; got {type(value).__name__}")
 
+    def with_variability(self, variability: float) -> Catalog:
+        """This catalog with its instances' within-category spread multiplied.
+
+        Parameters
+        ----------
+        variability : float
+            In [0, 100]: multiplies every category's ripeness, temperature and jitter stds
+            and its size range about the middle (replacing the catalog's own multiplier);
+            1 gives the catalog without one, 0 every instance at its category's label.
+
+        Returns
+        -------
+        Catalog
+            A catalog whose :attr:`key` differs unless the multiplier is its own.
+
+        Raises
+        ------
+        InvalidInputError
+            For a multiplier that is not a finite number in [0, 100].
+        """
+        from beliefplan.sim.robots import check_multiplier
+
+        value = check_multiplier("variability", variability)
+        if value == self.variability:
+            return self
+        layer = {"categories": {}} if self._layer is None else json.loads(
+            json.dumps(self._layer))
+        layer.pop("variability", None)
+        if value != 1.0:
+            layer["variability"] = value
+        if len(layer) == 1 and not layer["categories"]:
+            return _builtin()
+        return Catalog(self._cats, self._effects, layer=layer, source=self.source,
+                       name=self.name)
+
     # -- identity --------------------------------------------------------------------
     @property
     def is_builtin(self) -> bool:
@@ -534,8 +578,9 @@ class Catalog:
     def __repr__(self) -> str:
         if self._layer is None:
             return "Catalog(<built-in>)"
+        spread = "" if self.variability == 1.0 else f", variability={self.variability:g}"
         return (f"Catalog({self.name!r}, added={list(self.added)}, "
-                f"changed={list(self.changed)}, key={self._key!r})")
+                f"changed={list(self.changed)}{spread}, key={self._key!r})")
 
     # -- lookup ----------------------------------------------------------------------
     def __contains__(self, name) -> bool:
@@ -595,7 +640,8 @@ class Catalog:
         -------
         FoodObject
         """
-        return draw_instance(self.get(category), self._effects, rng, instance_id)
+        return draw_instance(self.get(category), self._effects, rng, instance_id,
+                             self.variability)
 
 
 @cache

@@ -82,7 +82,9 @@ def test_the_builtin_catalog_adds_nothing_to_the_key(monkeypatch):
     # before catalogs existed stay valid as long as the simulator's files are unchanged
     monkeypatch.setattr(module, "_sim_fingerprint", lambda: "fingerprint")
     cfg = SMALL.resolved()
-    old = {k: v for k, v in asdict(cfg).items() if k != "catalog"}
+    # (the fields added since, the catalog, the robot and the multipliers, add nothing)
+    later = {"catalog", "robot", "sensor_noise", "variability"}
+    old = {k: v for k, v in asdict(cfg).items() if k not in later}
     blob = json.dumps({"config": old, "version": __version__, "format": module.FORMAT,
                        "sim": "fingerprint"}, sort_keys=True)
     assert SMALL.key() == hashlib.sha256(blob.encode()).hexdigest()[:16]
@@ -121,3 +123,35 @@ def test_a_user_catalog_is_probed_keyed_and_cached_with_its_data_set(tmp_path):
     apple = generate(plain, workers=1, progress=False)
     assert (ds.recordings[0].data.tobytes() == apple.recordings[0].data.tobytes()
             and ds.categories[0] == apple.categories[0] == "apple")
+
+
+def test_an_instance_the_simulation_fails_on_keeps_its_earlier_probes(small, monkeypatch):
+    from beliefplan.errors import SimulationError
+    from beliefplan.sim import Kitchen
+
+    victim = int(small.groups[np.argmax(np.bincount(small.groups))])  # one with 2+ probes
+    real, seen = Kitchen.probe, []
+
+    def probe(self, obj, action, **kw):  # the victim's first probe works, its second fails
+        if obj.instance_id == victim:
+            seen.append(action)
+            if len(seen) > 1:
+                raise SimulationError("contact force exploded (stand-in)", action=action,
+                                      step=0)
+        return real(self, obj, action, **kw)
+
+    monkeypatch.setattr(Kitchen, "probe", probe)
+    with pytest.warns(UserWarning, match=rf"probes are left out: the simulation failed on 1 "
+                                         rf"instance\(s\).*instance {victim} "):
+        ds = generate(SMALL, workers=1, progress=False)
+    kept = int(np.sum(ds.groups == victim))
+    assert kept == 1 and len(ds) == len(small) - int(np.sum(small.groups == victim)) + 1
+    # every other instance is probed as before
+    others = small.groups != victim
+    assert np.array_equal(np.concatenate([r.data.ravel() for r, g in
+                                          zip(small.recordings, small.groups, strict=True)
+                                          if g != victim]),
+                          np.concatenate([r.data.ravel() for r, g in
+                                          zip(ds.recordings, ds.groups, strict=True)
+                                          if g != victim]))
+    assert others.sum() == len(ds) - kept

@@ -28,6 +28,7 @@ from beliefplan.experiment.runner import (
     wilson_interval,
 )
 from beliefplan.perception import SVRPerceiver
+from beliefplan.planning.base import Planner
 from beliefplan.rewards import RewardTable
 from beliefplan.sim import Kitchen
 
@@ -391,3 +392,44 @@ def test_a_perceiver_entry_point_cannot_take_a_builtin_name(plugin_site):
                                          r"beliefplan-fake-svr 1.0 is ignored"):
         assert perception_backends() == ("svr", "group-vae", "latent-filter")
     assert "backend" not in perception_settings("svr")  # the built-in nu-SVR's settings
+
+
+class _SplitThenAct(Planner):
+    """Splits the object with two forks first, then takes the subgoal's first task action."""
+
+    def choose(self, belief, subgoal, rng, history=()):
+        return "split" if not history else self.table.actions_for(subgoal)[0]
+
+
+def test_the_probe_damage_rule_decides_a_cut_that_a_probe_already_did(models, tmp_path):
+    from beliefplan.experiment.trials import SPOILED_REASON
+    from beliefplan.planning.registry import register, unregister
+
+    spec = tmp_path / "torn.json"
+    spec.write_text(json.dumps({
+        "max_steps": 3, "headline": "success", "no_task_action": "failure",
+        "trials": [{"category": "tomato", "subgoal": "cut"}]}))
+    register("test-split-then-act", _SplitThenAct)
+    try:
+        kw = dict(strategies=["test-split-then-act"], trials=2, models=models, workers=1,
+                  progress=False, oracle=False)
+        reaches = run_task(spec, **kw)
+        out = tmp_path / "spoils"
+        spoils = run_task(spec, probe_damage="spoils", out=out, **kw)
+        with pytest.raises(UnknownNameError, match="probe_damage rule 'torn'"):
+            run_task(spec, probe_damage="torn", **kw)
+    finally:
+        unregister("test-split-then-act")
+    # two forks tear a tomato apart: today's rule counts the torn tomato as cut
+    for r in reaches.records["test-split-then-act"]:
+        assert r.actions[0] == "split" and r.result == "success"
+        assert r.reason == BY_PROBE_REASON
+    assert reaches.counts("test-split-then-act")["success"] == 2
+    # the same objects and probes under "spoils": the trial fails, and says why
+    for a, b in zip(reaches.records["test-split-then-act"],
+                    spoils.records["test-split-then-act"], strict=True):
+        assert a.actions == b.actions and b.result == "failure"
+        assert b.reason == SPOILED_REASON
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["options"]["task_spec"]["probe_damage"] == "spoils"
+    assert "probe_damage" not in json.dumps(reaches.to_dict())

@@ -131,6 +131,26 @@ def test_greedy_max_info_uses_excludes_performed_info_actions(table):
                                               once.candidates("cut", used_up))
 
 
+def test_greedy_held_to_one_probe_chooses_it_as_greedy_and_then_acts(table):
+    from beliefplan.planning import make
+
+    belief = _belief(table, var=0.05)  # flat: greedy probes
+    greedy, one = GreedyPlanner(table), make("greedy-1probe", table)
+    assert one.max_probes == 1 and greedy.max_probes is None
+    first = greedy.choose(belief, "cut", np.random.default_rng(2))
+    assert first in table.info_actions
+    assert one.choose(belief, "cut", np.random.default_rng(2)) == first
+    # greedy would probe again; held to one probe, it must act
+    assert greedy.choose(belief, "cut", np.random.default_rng(2), [first]) in table.info_actions
+    assert one.choose(belief, "cut", np.random.default_rng(2), [first]) in table.actions_for(
+        "cut")
+    assert GreedyPlanner(table, max_probes=0).choose(
+        belief, "cut", np.random.default_rng(2)) in table.actions_for("cut")
+    for bad in (-1, 1.5, True):
+        with pytest.raises(InvalidInputError, match="max_probes"):
+            GreedyPlanner(table, max_probes=bad)
+
+
 def test_greedy_with_a_horizon_acts_at_the_last_step_or_stops(table):
     belief = _belief(table, var=0.05)  # flat: the paper's greedy would probe
     paper = GreedyPlanner(table)

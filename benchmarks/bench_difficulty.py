@@ -1,0 +1,298 @@
+"""The difficulty axis read in perception's terms, per robot and setting.
+
+For every robot and (sensor noise, variability) setting, the default perceiver is fitted on
+the data set of the development seed 0 (or ``--dataset-seed``) probed under that setting,
+and scored on its held-out instances: the held-out NRMSE per action (Table II's default
+row), how often one probe's nearest prototype names the object's category (SVR-NN's rule;
+98.6 % in the default kitchen by the issue's count), and the observations' 50 / 90 %
+ellipsoid coverage. ``--find`` bisects, per robot, the variability (sensor noise scaled with
+it) at which one probe names the category 90, 80 and 70 % of the time: the axis levels
+``d90``, ``d80``, ``d70``.
+
+    python benchmarks/bench_difficulty.py perception [--robots panda,pr2]
+        [--settings 1:1,1:3] [--workers 2] [--json]
+    python benchmarks/bench_difficulty.py find [--robots panda] [--targets 0.9,0.8,0.7]
+    python benchmarks/bench_difficulty.py pr2 [--effort-errors 0.003,0.01,0.03]
+        [--kernels linear]
+
+    python benchmarks/bench_difficulty.py planners [--robots panda,pr2]
+        [--levels d1,d90,d80,d70] [--tasks salad,food] [--seeds 1-10]
+        [--strategies greedy,greedy-1probe,svr-nn,random] [--out DIR]
+
+``planners`` runs the tasks at each robot and level (``d1``: both multipliers at 1) on the
+evaluation seeds under the task rule ``probe_damage="spoils"`` (a cut or split a probe
+already did fails; see the protocol page), with the oracle, and prints every strategy's
+success and failure with Wilson intervals, the oracle's bounds and the paired tests. With
+``--out DIR`` each run keeps a run directory (``DIR/<robot>-<level>-<task>``) and a run
+interrupted or cut short by a session resumes from it.
+
+``pr2`` is the calibration of the PR2 profile's one unknown number, the error of its
+current-based effort estimates (:data:`beliefplan.sim.robots.PR2_EFFORT_ERROR`): for each
+candidate, Table II (``beliefplan perception``'s rows, the linear nu-SVR by default) on the
+data set of seed 0 recorded by the PR2, and its distance to the paper's Table II, row by row
+and over all 28 cells. No planner runs: the choice is made against perception only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+
+import numpy as np
+
+from beliefplan.data.dataset import DatasetConfig, load_or_generate
+from beliefplan.experiment.models import fit_models
+from beliefplan.perception.evaluate import category_naming, nrmse, observation_coverage
+from beliefplan.sim.food.catalogs import Catalog
+
+
+def _saved(path) -> dict:
+    """Rows a ``--save`` file holds, by (robot, noise, variability, seed)."""
+    from pathlib import Path
+
+    if path is None or not Path(path).exists():
+        return {}
+    rows = [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
+    return {(r["robot"], r["sensor_noise"], r["variability"], r["dataset_seed"]): r
+            for r in rows}
+
+
+def perception_at(robot: str, noise: float, variability: float, *, seed: int = 0,
+                  workers=None, cache_dir=None, save=None) -> dict:
+    """Perception figures of one setting (see the module docstring); with ``save`` (a
+    JSON-lines path) a setting measured before is read back and a new one appended."""
+    done = _saved(save).get((robot, float(noise), float(variability), seed))
+    if done is not None:
+        return done
+    row = _measure(robot, noise, variability, seed=seed, workers=workers,
+                   cache_dir=cache_dir)
+    if save is not None:
+        with open(save, "a") as f:
+            f.write(json.dumps(row) + "\n")
+    return row
+
+
+def _measure(robot: str, noise: float, variability: float, *, seed: int, workers,
+             cache_dir) -> dict:
+    cfg = DatasetConfig(seed=seed, robot=robot, sensor_noise=noise, variability=variability)
+    models = fit_models(cfg, workers=workers, progress=False, cache_dir=cache_dir)
+    ds = load_or_generate(cfg, cache_dir=cache_dir, workers=workers, progress=False)
+    test = ds.subset(~ds.train)
+    perceiver = models.perceiver
+    est = perceiver.predict(test.recordings)
+    actions = np.array([r.action for r in test.recordings])
+    catalog = Catalog.builtin()
+    trained = catalog.names(include_unseen=False)
+    naming = category_naming(est, test.categories, catalog.label_matrix(trained), trained,
+                             actions)
+    cover = observation_coverage(perceiver, test.recordings, test.y)["pooled"]
+    per_action = {a: nrmse(test.y[actions == a], est[actions == a])
+                  for a in sorted(set(actions.tolist()))}
+    return {"robot": robot, "sensor_noise": float(noise), "variability": float(variability),
+            "dataset_seed": seed, "nrmse": per_action, "best_nrmse": min(per_action.values()),
+            "naming": naming, "coverage": {"0.5": cover["0.5"], "0.9": cover["0.9"]}}
+
+
+#: Gemici & Saxena's Table II (linear nu-SVR), NRMSE per feature set and action.
+PAPER_TABLE_II = {
+    "C": {"pierce": .17, "split": .14, "bend": .15, "cut": .19},
+    "E": {"pierce": .14, "split": .13, "bend": .13, "cut": .18},
+    "D": {"pierce": .11, "split": .11, "bend": .07, "cut": .09},
+    "C+E": {"pierce": .11, "split": .10, "bend": .09, "cut": .14},
+    "C+D": {"pierce": .09, "split": .05, "bend": .06, "cut": .09},
+    "E+D": {"pierce": .09, "split": .08, "bend": .09, "cut": .11},
+    "C+E+D": {"pierce": .06, "split": .06, "bend": .09, "cut": .09},
+}
+
+
+def table_distance(actions: dict) -> dict:
+    """Our Table II (``perception_table``'s ``actions``) against the paper's linear rows:
+    per row the mean signed difference, and the RMS difference over all cells."""
+    rows, cells = {}, []
+    for row, paper in PAPER_TABLE_II.items():
+        diff = [actions[a][row] - v for a, v in paper.items() if row in actions.get(a, {})]
+        if diff:
+            rows[row] = float(np.mean(diff))
+            cells += diff
+    return {"rows": rows, "rms": float(np.sqrt(np.mean(np.square(cells))))}
+
+
+def pr2_table(effort_error: float, kernels, *, seed: int, workers, cache_root) -> dict:
+    """Table II on seed 0's data set recorded by a PR2 with this effort error."""
+    import os
+    from pathlib import Path
+
+    from beliefplan.perception.evaluate import perception_table
+    from beliefplan.sim import robots
+
+    saved = robots.PROFILES["pr2"]
+    # the constant is not in the cache key: each candidate gets a cache of its own
+    cache = Path(cache_root) / f"pr2-effort-{effort_error:g}"
+    robots.PROFILES["pr2"] = robots.pr2_profile(effort_error)
+    try:
+        ds = load_or_generate(DatasetConfig(seed=seed, robot="pr2"), cache_dir=cache,
+                              workers=workers, progress=False)
+    finally:
+        robots.PROFILES["pr2"] = saved
+    train, test = ds.subset(ds.train), ds.subset(~ds.train)
+    table = perception_table(train.recordings, train.y, train.groups, test.recordings,
+                             test.y, kernels=kernels, n_jobs=workers or os.cpu_count())
+    return {"effort_error": effort_error, "actions": table["actions"],
+            "best_set": table["best_set"], "distance": table_distance(table["actions"])}
+
+
+def _summary(result) -> dict:
+    """The figures of one task result the sweep publishes."""
+    d = result.to_dict()
+    keep = ("successes", "failures", "undecided", "success_rate", "failure_rate",
+            "undecided_rate", "ci95_success", "ci95_failure", "best_rate", "regret",
+            "successes_by_probe", "mean_steps")
+    out = {"trials": d["trials"], "seeds": d.get("seeds"), "oracle": d.get("oracle"),
+           "paired": d["paired"], "strategies": {}}
+    for s, g in d["strategies"].items():
+        steps = g["steps"]
+        out["strategies"][s] = {**{k: g[k] for k in keep if k in g},
+                                "best_by_step3": steps[min(2, len(steps) - 1)]["best"]}
+    return out
+
+
+def planners_at(robot: str, level: str, task: str, args) -> dict:
+    """One task at one robot and level on the evaluation seeds (resumable)."""
+    from pathlib import Path
+
+    from beliefplan.experiment.rundir import read_seeds
+    from beliefplan.experiment.runner import resume_run, run_task
+
+    kw = {} if level == "d1" else {"difficulty": level}
+    out = None if args.out is None else Path(args.out) / f"{robot}-{level}-{task}"
+    common = dict(workers=args.workers, progress=False)
+    if out is not None and read_seeds(out) is not None:
+        result = resume_run(out, **common)
+    else:
+        result = run_task(task, strategies=args.strategies.split(","), seeds=args.seeds,
+                          robot=robot, probe_damage="spoils", out=out, **kw, **common)
+    return {"robot": robot, "level": level, "task": task, **_summary(result)}
+
+
+def _settings(text: str) -> list[tuple[float, float]]:
+    out = []
+    for item in text.split(","):
+        noise, var = item.split(":")
+        out.append((float(noise), float(var)))
+    return out
+
+
+def _find(robot: str, target: float, args, cache: dict) -> dict:
+    """Bisect the joint multiplier s (noise = variability = s) for a naming rate."""
+    def rate(s: float) -> float:
+        s = round(s, 2)
+        key = (robot, s)
+        if key not in cache:
+            cache[key] = perception_at(robot, s, s, seed=args.dataset_seed,
+                                       workers=args.workers, save=args.save)
+        return cache[key]["naming"]["rate"]
+
+    lo, hi = 1.0, args.max_level
+    if rate(lo) <= target:
+        return {"target": target, "level": lo, "rate": rate(lo)}
+    for _ in range(args.steps):
+        mid = round(math.sqrt(lo * hi), 2)  # multipliers act by ratios: bisect their log
+        if rate(mid) > target:
+            lo = mid
+        else:
+            hi = mid
+    best = min((lo, hi), key=lambda s: abs(rate(s) - target))
+    return {"target": target, "level": round(best, 2), "rate": rate(best)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("mode", choices=("perception", "find", "pr2", "planners"))
+    ap.add_argument("--levels", default="d1,d90,d80,d70")
+    ap.add_argument("--tasks", default="salad,food")
+    ap.add_argument("--seeds", default="1-10")
+    ap.add_argument("--strategies", default="greedy,greedy-1probe,svr-nn,random")
+    ap.add_argument("--out", default=None, help="planners: keep (and resume) run directories")
+    ap.add_argument("--effort-errors", default="0.003,0.01,0.03")
+    ap.add_argument("--kernels", default="linear")
+    ap.add_argument("--cache-root", default=None,
+                    help="pr2: where each candidate's data set is cached (default: a "
+                         "folder of the cache directory)")
+    ap.add_argument("--robots", default="panda,pr2")
+    ap.add_argument("--settings", default="1:1", help="noise:variability pairs, comma list")
+    ap.add_argument("--targets", default="0.9,0.8,0.7")
+    ap.add_argument("--max-level", type=float, default=16.0)
+    ap.add_argument("--steps", type=int, default=4)
+    ap.add_argument("--dataset-seed", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--save", default=None,
+                    help="perception, find: a JSON-lines file that keeps every measured "
+                         "setting (read back, so an interrupted search resumes)")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    robots = args.robots.split(",")
+    t0 = time.perf_counter()
+    if args.mode == "pr2":
+        from beliefplan.data.dataset import cache_dir_of
+
+        root = args.cache_root or (cache_dir_of(None) / "pr2-calibration")
+        rows = [pr2_table(float(e), tuple(args.kernels.split(",")), seed=args.dataset_seed,
+                          workers=args.workers, cache_root=root)
+                for e in args.effort_errors.split(",")]
+        out = {"pr2": rows, "paper": PAPER_TABLE_II, "seconds": time.perf_counter() - t0}
+        if args.json:
+            print(json.dumps(out))
+            return
+        for r in rows:
+            d = r["distance"]
+            print(f"effort error {r['effort_error']:g}: RMS to the paper {d['rms']:.3f}; "
+                  + ", ".join(f"{k} {v:+.3f}" for k, v in d["rows"].items()))
+        return
+    if args.mode == "planners":
+        runs = [planners_at(r, lv, t, args) for r in robots for lv in args.levels.split(",")
+                for t in args.tasks.split(",")]
+        out = {"runs": runs, "probe_damage": "spoils", "seconds": time.perf_counter() - t0}
+        if args.json:
+            print(json.dumps(out))
+            return
+        for run in runs:
+            o = run["oracle"] or {}
+            print(f"{run['robot']} {run['level']} {run['task']} ({run['trials']} trials; "
+                  f"oracle any {o.get('any_action_rate', float('nan')):.3f}, best "
+                  f"{o.get('best_action_rate', float('nan')):.3f})")
+            for s, g in run["strategies"].items():
+                print(f"  {s:14s} success {g['success_rate']:.3f} failure "
+                      f"{g['failure_rate']:.3f} best by step 3 {g['best_by_step3']:.3f}")
+            for p in run["paired"]:
+                print(f"  {p['a']} vs {p['b']}: {p['a_only']} / {p['b_only']}, "
+                      f"p = {p['p_value']:.2g}")
+        return
+    if args.mode == "perception":
+        rows = [perception_at(r, n, v, seed=args.dataset_seed, workers=args.workers,
+                              save=args.save)
+                for r in robots for n, v in _settings(args.settings)]
+        out = {"rows": rows}
+    else:
+        cache: dict = {}
+        levels = {r: [_find(r, float(t), args, cache) for t in args.targets.split(",")]
+                  for r in robots}
+        out = {"levels": levels, "rows": list(cache.values())}
+    out["seconds"] = time.perf_counter() - t0
+    if args.json:
+        print(json.dumps(out))
+        return
+    for row in out["rows"]:
+        print(f"{row['robot']:6s} noise x{row['sensor_noise']:<6g} variability "
+              f"x{row['variability']:<6g} naming {row['naming']['rate']:.3f}  best NRMSE "
+              f"{row['best_nrmse']:.3f}  coverage 50/90 {row['coverage']['0.5']:.2f}/"
+              f"{row['coverage']['0.9']:.2f}")
+    for robot, found in out.get("levels", {}).items():
+        for f in found:
+            print(f"{robot}: d{round(100 * f['target'])} at x{f['level']:g} "
+                  f"(naming {f['rate']:.3f})")
+
+
+if __name__ == "__main__":
+    main()
