@@ -5,13 +5,15 @@ the data set of the development seed 0 (or ``--dataset-seed``) probed under that
 and scored on its held-out instances: the held-out NRMSE per action (Table II's default
 row), how often one probe's nearest prototype names the object's category (SVR-NN's rule;
 98.6 % in the default kitchen by the issue's count), and the observations' 50 / 90 %
-ellipsoid coverage. ``--find`` bisects, per robot, the variability (sensor noise scaled with
-it) at which one probe names the category 90, 80 and 70 % of the time: the axis levels
-``d90``, ``d80``, ``d70``.
+ellipsoid coverage. ``find`` searches, per robot, the variability (sensor noise scaled with
+it) at which one probe names the category 90, 80 and 70 % of the time (a grid, then
+interpolation in log s and secant steps, every point measured): the axis levels ``d90``,
+``d80``, ``d70``.
 
     python benchmarks/bench_difficulty.py perception [--robots panda,pr2]
         [--settings 1:1,1:3] [--workers 2] [--json]
     python benchmarks/bench_difficulty.py find [--robots panda] [--targets 0.9,0.8,0.7]
+        [--grid 2,3,4.5,6.5] [--save points.jsonl]
     python benchmarks/bench_difficulty.py pr2 [--effort-errors 0.003,0.01,0.03]
         [--kernels linear]
 
@@ -184,27 +186,44 @@ def _settings(text: str) -> list[tuple[float, float]]:
     return out
 
 
-def _find(robot: str, target: float, args, cache: dict) -> dict:
-    """Bisect the joint multiplier s (noise = variability = s) for a naming rate."""
-    def rate(s: float) -> float:
-        s = round(s, 2)
-        key = (robot, s)
-        if key not in cache:
-            cache[key] = perception_at(robot, s, s, seed=args.dataset_seed,
-                                       workers=args.workers, save=args.save)
-        return cache[key]["naming"]["rate"]
+def _find(robot: str, targets: list[float], args, cache: dict) -> list[dict]:
+    """The joint multiplier s (noise = variability = s) of each target naming rate.
 
-    lo, hi = 1.0, args.max_level
-    if rate(lo) <= target:
-        return {"target": target, "level": lo, "rate": rate(lo)}
-    for _ in range(args.steps):
-        mid = round(math.sqrt(lo * hi), 2)  # multipliers act by ratios: bisect their log
-        if rate(mid) > target:
-            lo = mid
-        else:
-            hi = mid
-    best = min((lo, hi), key=lambda s: abs(rate(s) - target))
-    return {"target": target, "level": round(best, 2), "rate": rate(best)}
+    Perception is measured at the grid's multipliers (and at 1); for each target, s is
+    interpolated linearly in log s between the two measured points that bracket it, measured
+    there, and refined by up to ``--steps`` secant steps while the measured rate misses the
+    target by more than ``--tol``. Every measured point is kept (``--save``).
+    """
+    def rate(x: float) -> float:
+        x = round(x, 2)
+        if (robot, x) not in cache:
+            cache[robot, x] = perception_at(robot, x, x, seed=args.dataset_seed,
+                                            workers=args.workers, save=args.save)
+        return cache[robot, x]["naming"]["rate"]
+
+    for x in [1.0, *(float(g) for g in args.grid.split(","))]:
+        rate(x)
+    out = []
+    for target in targets:
+        for _ in range(args.steps + 1):
+            pts = sorted((x, rate(x)) for (r, x) in cache if r == robot)
+            near = min(pts, key=lambda p: abs(p[1] - target))
+            if abs(near[1] - target) <= args.tol:
+                break
+            above = [p for p in pts if p[1] > target]
+            below = [p for p in pts if p[1] <= target]
+            if not above or not below:  # the grid does not bracket it
+                break
+            (x0, r0), (x1, r1) = max(above), min(below)
+            t = (r0 - target) / (r0 - r1)
+            x = round(math.exp(math.log(x0) + t * (math.log(x1) - math.log(x0))), 2)
+            if (robot, x) in cache:
+                break
+            rate(x)
+        pts = sorted((x, rate(x)) for (r, x) in cache if r == robot)
+        best = min(pts, key=lambda p: abs(p[1] - target))
+        out.append({"target": target, "level": best[0], "rate": best[1]})
+    return out
 
 
 def main() -> None:
@@ -223,8 +242,11 @@ def main() -> None:
     ap.add_argument("--robots", default="panda,pr2")
     ap.add_argument("--settings", default="1:1", help="noise:variability pairs, comma list")
     ap.add_argument("--targets", default="0.9,0.8,0.7")
-    ap.add_argument("--max-level", type=float, default=16.0)
-    ap.add_argument("--steps", type=int, default=4)
+    ap.add_argument("--grid", default="2,3,4.5,6.5",
+                    help="find: the multipliers measured first (besides 1)")
+    ap.add_argument("--steps", type=int, default=2, help="find: secant steps per target")
+    ap.add_argument("--tol", type=float, default=0.02,
+                    help="find: how near a level's rate must come to its target")
     ap.add_argument("--dataset-seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--save", default=None,
@@ -276,8 +298,8 @@ def main() -> None:
         out = {"rows": rows}
     else:
         cache: dict = {}
-        levels = {r: [_find(r, float(t), args, cache) for t in args.targets.split(",")]
-                  for r in robots}
+        targets = [float(t) for t in args.targets.split(",")]
+        levels = {r: _find(r, targets, args, cache) for r in robots}
         out = {"levels": levels, "rows": list(cache.values())}
     out["seconds"] = time.perf_counter() - t0
     if args.json:

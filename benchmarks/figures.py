@@ -54,7 +54,9 @@ RESULTS = {
     "bench-latent": "python benchmarks/bench_latent.py --full --json",
     "pr2-calibration": "python benchmarks/bench_difficulty.py pr2 --effort-errors "
                        "0.003,0.01,0.03 --json",
-    "difficulty-levels": "python benchmarks/bench_difficulty.py find --robots panda,pr2 --json",
+    "difficulty-levels": "python benchmarks/bench_difficulty.py find --robots panda --json",
+    "difficulty-planners": "python benchmarks/bench_difficulty.py planners --robots panda "
+                           "--levels d1,d80 --tasks salad --seeds 1-10 --out sweep --json",
 }
 NAMES = {"greedy": "greedy", "svr-nn": "SVR-NN", "random": "Random", "mc": "mc",
          "pouct": "pouct"}
@@ -574,6 +576,39 @@ def difficulty_levels(d: dict) -> str:
     return "\n".join(rows)
 
 
+def difficulty_planners(d: dict) -> str:
+    """Each strategy's headline rate per robot, level and task, with the oracle's bounds."""
+    rows = ["| robot | level | task (trials) | strategy | success | failure | 95 % CI of "
+            "the headline | best by step 3 |", "|---|---|---|---|---|---|---|---|"]
+    for run in d["runs"]:
+        head = "ci95_failure" if run["task"] == "food" else "ci95_success"
+        first = True
+        for s, g in run["strategies"].items():
+            where = (f"| {run['robot']} | {run['level']} | {run['task']} ({run['trials']}) "
+                     if first else "| | | ")
+            first = False
+            rows.append(f"{where}| {NAMES.get(s, s)} | {_pct(g['success_rate'])} | "
+                        f"{_pct(g['failure_rate'])} | {_ci(g[head])} | "
+                        f"{_pct(g['best_by_step3'])} |")
+        o = run.get("oracle")
+        if o:
+            rows.append(f"| | | | oracle | some action {_pct(o['any_action_rate'])}, "
+                        f"table-best {_pct(o['best_action_rate'])} | | | |")
+    return "\n".join(rows)
+
+
+def difficulty_paired(d: dict) -> str:
+    """The paired tests of the first strategy against each other, per run."""
+    rows = ["| robot | level | task | pair | discordant trials (a only / b only) | exact "
+            "McNemar p |", "|---|---|---|---|---|---|"]
+    for run in d["runs"]:
+        for p in run["paired"]:
+            rows.append(f"| {run['robot']} | {run['level']} | {run['task']} | "
+                        f"{NAMES.get(p['a'], p['a'])} vs {NAMES.get(p['b'], p['b'])} | "
+                        f"{p['a_only']} / {p['b_only']} | {_p(p['p_value'])} |")
+    return "\n".join(rows)
+
+
 #: Block name -> how to render it.
 RENDER = {
     "salad-expert/headline": lambda: headline(load("salad-expert")),
@@ -612,6 +647,8 @@ RENDER = {
     "pr2-calibration/distance": lambda: pr2_calibration(load("pr2-calibration")),
     "difficulty/perception": lambda: difficulty_perception(load("difficulty-levels")),
     "difficulty/levels": lambda: difficulty_levels(load("difficulty-levels")),
+    "difficulty/planners": lambda: difficulty_planners(load("difficulty-planners")),
+    "difficulty/paired": lambda: difficulty_paired(load("difficulty-planners")),
     "latent/salad": lambda: by_perception([("svr (the default nu-SVR)", load("salad-expert")),
                                            ("group-vae", load("salad-group-vae")),
                                            ("latent-filter", load("salad-latent-filter"))]),

@@ -25,6 +25,8 @@ import hashlib
 import json
 import math
 from dataclasses import dataclass
+from functools import cache
+from importlib import resources
 
 import numpy as np
 
@@ -94,8 +96,9 @@ PR2_EFFORT_LIMIT = (30.0, 30.0, 30.0, 30.0, 30.0, 10.0, 10.0)
 PR2_REACH = 0.721
 #: Error of an effort estimated from motor current, as a share of the joint's effort limit
 #: (transmission friction, cogging and current-sense noise; no datasheet gives it: chosen on
-#: seed 0 against Table II, see the docs page).
-PR2_EFFORT_ERROR = 0.01
+#: seed 0 against Table II of the linear nu-SVR among 0.3, 1 and 3 %, the nearest to the
+#: paper's rows; see the docs page).
+PR2_EFFORT_ERROR = 0.003
 #: Fingertip array: counts per newton of each of the 22 elements (the PR2's
 #: fingertip_pressure sensor_info: 600 on the back, 400 on the two sides, 600 on the four
 #: corner and front-edge elements, 1600 on the 3x5 front array), read as int16 counts.
@@ -134,11 +137,23 @@ def pr2_profile(effort_error: float = PR2_EFFORT_ERROR) -> SensingProfile:
 PROFILES: dict[str, SensingProfile] = {"panda": PANDA, "pr2": pr2_profile()}
 DEFAULT_ROBOT = "panda"
 
-#: The difficulty axis's levels per robot: the multiplier s (sensor noise x s, within-category
-#: variability x s) at which one probe's nearest prototype names the category about 90, 80
-#: and 70 % of the time, found on the development seed 0 by perception alone
-#: (``benchmarks/bench_difficulty.py find``).
-DIFFICULTY_LEVELS: dict[str, dict[str, float]] = {}
+def difficulty_levels() -> dict[str, dict[str, float]]:
+    """The difficulty axis's levels per robot, ``{robot: {level: s}}``.
+
+    The multiplier s (sensor noise x s, within-category variability x s) at which one
+    probe's nearest prototype names the category about 90, 80 and 70 % of the time, found on
+    the development seed 0 by perception alone (``benchmarks/bench_difficulty.py find``) and
+    kept in ``difficulty.json`` beside this module (a level only picks multipliers, which
+    enter the cache keys themselves, so the file is not part of the simulator's
+    fingerprint).
+    """
+    return json.loads(_levels_text())
+
+
+@cache
+def _levels_text() -> str:
+    return resources.files("beliefplan.sim").joinpath("difficulty.json").read_text(
+        encoding="utf-8")
 
 
 def difficulty_names() -> tuple[str, ...]:
@@ -158,7 +173,7 @@ def difficulty_level(name: str, robot: str = DEFAULT_ROBOT) -> float:
         raise UnknownNameError("difficulty level", name, difficulty_names())
     if robot not in PROFILES:
         raise UnknownNameError("robot", robot, PROFILES)
-    levels = DIFFICULTY_LEVELS.get(robot, {})
+    levels = difficulty_levels().get(robot, {})
     if name not in levels:
         raise UnknownNameError(f"difficulty level of robot {robot!r}", name, levels)
     return levels[name]

@@ -16,10 +16,10 @@ from beliefplan.cli import main
 from beliefplan.data.dataset import DatasetConfig, load_or_generate
 from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
-from beliefplan.experiment.models import check_models_robot, with_conditions
+from beliefplan.experiment.models import check_models_robot, with_catalog, with_conditions
 from beliefplan.experiment.runner import fit_models, resume_run, run_task
 from beliefplan.sim.food.catalogs import Catalog
-from beliefplan.sim.robots import Robot
+from beliefplan.sim.robots import Robot, difficulty_level
 
 CATS = ("tomato", "cucumber", "bread", "cream_cheese")
 FIT = {**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1], "cv": 2}
@@ -65,10 +65,39 @@ def test_with_conditions_leaves_a_run_without_them_alone():
     ds, catalog = with_conditions(None, robot="pr2", sensor_noise=3, variability=0.5)
     assert ds.robot == Robot("pr2", 3) and catalog.variability == 0.5 and ds.catalog == catalog
     assert ds.n_probes == DatasetConfig().n_probes  # the backend's default data set
+    # a robot by name keeps the data set's own noise; a level sets both multipliers
+    ds, _ = with_conditions(DatasetConfig(sensor_noise=2.0), robot="pr2")
+    assert ds.robot == Robot("pr2", 2.0)
+    for level in ("d90", "d80", "d70"):
+        ds, catalog = with_conditions(None, difficulty=level)
+        s = difficulty_level(level)
+        assert ds.robot == Robot("panda", s) and catalog.variability == s > 1
     with pytest.raises(UnknownNameError, match="unknown robot"):
         with_conditions(None, robot="atlas")
     with pytest.raises(UnknownNameError, match="difficulty level"):
         with_conditions(None, difficulty="d10")
+    with pytest.raises(InvalidInputError, match="dataset must be a DatasetConfig"):
+        with_conditions("salad", robot="pr2")
+
+
+def test_a_user_catalog_takes_a_variability_and_a_conflicting_one_is_refused():
+    user = Catalog.from_dict({"categories": {"cheddar": {"replace": True,
+                                                         "size": [0.03, 0.04]}}})
+    cfg = DatasetConfig(catalog=user, variability=2.0)
+    ds, catalog = with_conditions(cfg, robot="pr2")
+    assert catalog == user.with_variability(2.0) and ds.catalog == catalog
+    assert with_catalog(cfg, user.with_variability(2.0)).resolved() == cfg.resolved()
+    with pytest.raises(InvalidInputError, match="give one of them"):
+        with_conditions(DatasetConfig(catalog=user), catalog=Catalog.builtin(), robot="pr2")
+
+
+def test_a_bad_setting_leaves_no_run_directory(tmp_path):
+    for kw in ({"robot": "atlas"}, {"sensor_noise": -1}, {"difficulty": "d5"},
+               {"probe_damage": "torn"}):
+        out = tmp_path / "run"
+        with pytest.raises((InvalidInputError, UnknownNameError)):
+            run_task("salad", trials=1, out=out, progress=False, **kw)
+        assert not out.exists(), kw
 
 
 def test_the_data_set_is_recorded_by_the_pr2_and_comes_back_with_it(small, cache, models):

@@ -165,11 +165,11 @@ class DatasetConfig:
 _APART = frozenset({"catalog", "robot", "sensor_noise", "variability"})
 
 #: Simulator files that never touch a probe (task actions, rendering, the consensus labels
-#: the catalog does not use), kept out of the cache key; and the reader of users' catalog
+#: the catalog does not use), kept out of the cache key; the reader of users' catalog
 #: files, whose result (the merged catalog's content) enters the key of a data set that
-#: uses one.
+#: uses one; and the difficulty levels, which only pick multipliers the key holds.
 _NOT_RECORDING = frozenset({"manipulation.py", "render.py", "consensus.py", "experts.json",
-                            "catalogs.py"})
+                            "catalogs.py", "difficulty.json"})
 
 
 def _sim_fingerprint() -> str:
@@ -382,8 +382,12 @@ def generate(config: DatasetConfig | None = None, workers: int | None = None,
                       f"{'; ...' if len(failed) > 3 else ''})", UserWarning, stacklevel=2)
     recs, y, y_true, groups, cats = zip(*rows, strict=True)
     groups, cats = np.array(groups), np.array(cats)
+    # split over the scheduled instances, as instances() does, so that an instance the
+    # simulation failed on cannot move another between training and test
+    ids = np.array([j[0] for j in jobs])
+    test = ids[~_split(cfg, ids, np.array([j[1] for j in jobs]))]
     return HapticDataset(list(recs), np.array(y), np.array(y_true), groups, cats,
-                         _split(cfg, groups, cats), cfg)
+                         ~np.isin(groups, test), cfg)
 
 
 def default_cache_dir() -> Path:

@@ -195,9 +195,14 @@ class FoodProbeEnv(gym.Env):
         table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
         self.subgoals = _names(table.subgoals if subgoal is None else subgoal, "subgoal",
                                table.subgoals)
-        from beliefplan.experiment.models import check_models_robot, with_conditions
+        from beliefplan.experiment.models import (
+            check_models_robot,
+            dataset_robot,
+            with_conditions,
+        )
 
-        asked_robot = robot is not None or sensor_noise is not None or difficulty is not None
+        asked_robot = (robot is not None or sensor_noise is not None or difficulty is not None
+                       or dataset_robot(dataset) is not None)
         dataset, catalog = with_conditions(dataset, perception, catalog=catalog, robot=robot,
                                            sensor_noise=sensor_noise, variability=variability,
                                            difficulty=difficulty)
@@ -220,7 +225,7 @@ class FoodProbeEnv(gym.Env):
                 f"models were fitted in catalog key {models.catalog_key} but the environment "
                 f"uses {catalog.source} (key {catalog.key}); fit them with catalog=...")
         if asked_robot:  # the perceiver must have learned this robot's sensors
-            check_models_robot(models, dataset.robot)
+            check_models_robot(models, dataset.robot or "panda")
         self.models = models
         self.table = observable_table(table, models.perceiver.actions_)
         self._prior = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)

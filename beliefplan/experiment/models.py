@@ -630,11 +630,14 @@ def with_catalog(dataset, catalog):
     if catalog is None:
         return dataset
     catalog = Catalog.coerce(catalog)
-    own = Catalog.coerce(dataset.catalog)
-    if dataset.catalog is not None and own != catalog:
-        raise InvalidInputError(f"the data set is probed in catalog {own.source} but catalog "
-                                f"{catalog.source} was given; give one of them")
-    return dataclasses.replace(dataset, catalog=None if catalog.is_builtin else catalog)
+    own = run_catalog(dataset, None)  # with the data set's own variability, if it sets one
+    named = dataset.catalog is not None or getattr(dataset, "variability", None) is not None
+    if named and own != catalog:
+        raise InvalidInputError(f"the data set is probed in catalog {own.source} (key "
+                                f"{own.key}) but catalog {catalog.source} (key {catalog.key}) "
+                                "was given; give one of them")
+    return dataclasses.replace(dataset, catalog=None if catalog.is_builtin else catalog,
+                               variability=None)
 
 
 def run_catalog(dataset, catalog):
@@ -688,26 +691,45 @@ def with_conditions(dataset, perception=None, *, catalog=None, robot=None, senso
     """
     import dataclasses
 
+    from beliefplan.data.dataset import DatasetConfig
     from beliefplan.sim.robots import Robot, check_multiplier, difficulty_level
 
     if robot is None and sensor_noise is None and variability is None and difficulty is None:
         return dataset, run_catalog(dataset, catalog)
     ds = default_dataset(perception) if dataset is None else dataset
+    if not isinstance(ds, DatasetConfig):
+        raise InvalidInputError(f"dataset must be a DatasetConfig; got {type(ds).__name__}")
     own = Robot.coerce(ds.robot, ds.sensor_noise)
-    robot = own if robot is None else Robot.coerce(robot)
+    if robot is None:
+        robot = own
+    elif not isinstance(robot, Robot):  # a name keeps the data set's noise multiplier
+        robot = Robot.coerce(robot, own.sensor_noise)
     if difficulty is not None:
         level = difficulty_level(difficulty, robot.name)
         sensor_noise = level if sensor_noise is None else sensor_noise
         variability = level if variability is None else variability
     if sensor_noise is not None:
         robot = Robot(robot.name, check_multiplier("sensor_noise", sensor_noise))
+    if variability is not None:
+        check_multiplier("variability", variability)
     catalog = run_catalog(ds, catalog)
+    ds = with_catalog(ds, catalog)  # a catalog given besides the data set's must be its own
     if variability is not None:
         catalog = catalog.with_variability(variability)
     ds = dataclasses.replace(ds, catalog=None if catalog.is_builtin else catalog,
                              variability=None, sensor_noise=None,
                              robot=None if robot.is_default else robot)
     return ds, catalog
+
+
+def dataset_robot(dataset):
+    """The robot a data set names (None: it names none, the default)."""
+    from beliefplan.sim.robots import Robot
+
+    if dataset is None or (getattr(dataset, "robot", None) is None
+                           and getattr(dataset, "sensor_noise", None) is None):
+        return None
+    return Robot.coerce(dataset.robot, dataset.sensor_noise)
 
 
 def check_models_robot(models: FittedModels, robot) -> None:

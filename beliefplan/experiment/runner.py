@@ -61,6 +61,7 @@ from beliefplan.experiment.models import (
     _settings,
     check_models_catalog,
     check_models_robot,
+    dataset_robot,
     default_dataset,
     fit_models,
     perception_settings,
@@ -354,7 +355,7 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
         jitter, size), in [0, 100] (default 1), in the data set and the trials.
     difficulty : str, optional
         A level of the difficulty axis (``"d90"``, ``"d80"``, ``"d70"``:
-        :data:`~beliefplan.sim.robots.DIFFICULTY_LEVELS`): the robot's multiplier at which
+        :func:`~beliefplan.sim.robots.difficulty_levels`): the robot's multiplier at which
         one probe names the category that often, for both multipliers not given.
     probe_damage : {"reaches", "spoils"}, optional
         Override the task's rule for a cut or split an earlier probe already did
@@ -394,19 +395,26 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
     if trials is not None:
         check_int("trials", trials, 1, MAX_TRIALS)
     cache_dir_of(cache_dir)  # a file there would make every cache write fail
+    # the robot and the difficulty: checked (and a catalog file read) before anything is made
+    asked_robot = (robot is not None or sensor_noise is not None or difficulty is not None
+                   or dataset_robot(dataset) is not None)
+    dataset, catalog = with_conditions(dataset, perception, catalog=catalog, robot=robot,
+                                       sensor_noise=sensor_noise, variability=variability,
+                                       difficulty=difficulty)
+    if probe_damage is not None:
+        from beliefplan.tasks.registry import PROBE_DAMAGE
+
+        if probe_damage not in PROBE_DAMAGE:
+            raise UnknownNameError("probe_damage rule", probe_damage, PROBE_DAMAGE)
     if out is not None:
         from beliefplan.experiment.rundir import check_new_run_dir
 
         check_new_run_dir(out, writable=True)
-    asked_robot = robot is not None or sensor_noise is not None or difficulty is not None
-    dataset, catalog = with_conditions(dataset, perception, catalog=catalog, robot=robot,
-                                       sensor_noise=sensor_noise, variability=variability,
-                                       difficulty=difficulty)
     kw = dict(strategies=strategies, trials=trials, rewards=rewards, workers=workers,
               progress=progress, cache_dir=cache_dir, dataset=dataset, perception=perception,
               categories=categories, rule=rule, prior=prior, planner_options=planner_options,
               max_steps=max_steps, models=models, faults=faults, unseen=unseen, oracle=oracle,
-              catalog=catalog, robot=dataset.robot if asked_robot else None,
+              catalog=catalog, robot=(dataset.robot or "panda") if asked_robot else None,
               probe_damage=probe_damage)
     if len(seed_list) == 1:
         run = _prepare(name, seed=seed_list[0], **kw)
@@ -631,7 +639,7 @@ def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, t
 
             try:
                 robot = Robot.from_dict(opts["robot"])
-            except InvalidInputError as exc:
+            except (InvalidInputError, UnknownNameError) as exc:
                 raise RunDirError(where, "options.robot", str(exc)) from exc
             dataset = dataclasses.replace(dataset, robot=robot)
     if not isinstance(cfg["strategies"], list) or not all(

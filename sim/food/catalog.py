@@ -325,8 +325,9 @@ def draw_instance(cat: Category, effects: dict, rng: np.random.Generator,
 
     ``spread`` multiplies the within-category variability: the ripeness, temperature and
     jitter stds and the size range's half width about its middle (sizes kept within
-    :data:`MAX_SIZE_SPREAD` of the middle). The draws are the same for every ``spread``,
-    so instances of one seed differ only in how far they lie from their category.
+    :data:`MAX_SIZE_SPREAD` of the middle, or the category's own range where that is
+    wider). The draws are the same for every ``spread``, so instances of one seed differ
+    only in how far they lie from their category.
     """
     v = cat.variability
     if spread == 1.0:
@@ -343,8 +344,9 @@ def draw_instance(cat: Category, effects: dict, rng: np.random.Generator,
     first = rng.uniform(*cat.size)
     if spread != 1.0:
         mid = 0.5 * (cat.size[0] + cat.size[1])
-        first = float(np.clip(mid + spread * (first - mid), (1.0 - MAX_SIZE_SPREAD) * mid,
-                              (1.0 + MAX_SIZE_SPREAD) * mid))
+        first = float(np.clip(mid + spread * (first - mid),
+                              min(cat.size[0], (1.0 - MAX_SIZE_SPREAD) * mid),
+                              max(cat.size[1], (1.0 + MAX_SIZE_SPREAD) * mid)))
     dims = (first, *(first * a for a in cat.aspect))
     offset = np.array([rng.uniform(-0.01, 0.01), rng.uniform(-0.01, 0.01),
                        rng.uniform(-0.3, 0.3)])

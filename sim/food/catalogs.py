@@ -538,8 +538,8 @@ class Catalog:
             layer["variability"] = value
         if len(layer) == 1 and not layer["categories"]:
             return _builtin()
-        return Catalog(self._cats, self._effects, layer=layer, source=self.source,
-                       name=self.name)
+        name = self.name if self._layer is not None else f"built-in, variability x{value:g}"
+        return Catalog(self._cats, self._effects, layer=layer, source=self.source, name=name)
 
     # -- identity --------------------------------------------------------------------
     @property

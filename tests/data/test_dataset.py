@@ -155,3 +155,5 @@ def test_an_instance_the_simulation_fails_on_keeps_its_earlier_probes(small, mon
                                           zip(ds.recordings, ds.groups, strict=True)
                                           if g != victim]))
     assert others.sum() == len(ds) - kept
+    # the split is the scheduled one: no other instance moves between training and test
+    assert np.array_equal(ds.train[ds.groups != victim], small.train[others])

@@ -24,6 +24,7 @@ from beliefplan.experiment.runner import (
     TrialRecord,
     best_task_actions,
     fit_models,
+    resume_run,
     run_task,
     wilson_interval,
 )
@@ -416,6 +417,10 @@ def test_the_probe_damage_rule_decides_a_cut_that_a_probe_already_did(models, tm
         reaches = run_task(spec, **kw)
         out = tmp_path / "spoils"
         spoils = run_task(spec, probe_damage="spoils", out=out, **kw)
+        # resumed, the run keeps its rule
+        log = out / "trials.jsonl"
+        log.write_text(log.read_text().splitlines(keepends=True)[0])
+        again = resume_run(out, models=models, workers=1, progress=False)
         with pytest.raises(UnknownNameError, match="probe_damage rule 'torn'"):
             run_task(spec, probe_damage="torn", **kw)
     finally:
@@ -432,4 +437,5 @@ def test_the_probe_damage_rule_decides_a_cut_that_a_probe_already_did(models, tm
         assert b.reason == SPOILED_REASON
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["options"]["task_spec"]["probe_damage"] == "spoils"
+    assert again.records == spoils.records
     assert "probe_damage" not in json.dumps(reaches.to_dict())

@@ -72,6 +72,11 @@ def test_a_named_default_robot_records_bit_identically(recordings):
         rec = k.probe(obj, "pierce", rng=np.random.default_rng(4))
     assert np.array_equal(rec.data, recordings["panda", 1.0].data)
     assert "robot" not in rec.meta
+    # and both are the pinned recording of a kitchen made before robots existed
+    from test_kitchen import PINNED_PROBES
+
+    assert float(np.abs(rec.data).sum()) == pytest.approx(PINNED_PROBES["pierce"][1],
+                                                           rel=1e-12)
 
 
 def test_the_noise_multiplier_scales_every_channels_noise(recordings):
@@ -95,7 +100,8 @@ def test_the_pr2_senses_the_same_motion_through_its_own_sensors(recordings):
     # efforts from motor currents: the same draws times the PR2's larger error
     cols = _columns(panda, "E2")
     diff = (pr2.data[:, cols] - panda.data[:, cols]).std(axis=0)
-    want = PR2_EFFORT_ERROR * np.tile(PR2_EFFORT_LIMIT, 2) - 0.05
+    # |sigma_pr2 - sigma_panda| per joint, and two independent roundings to 0.01 N m
+    want = np.hypot(PR2_EFFORT_ERROR * np.tile(PR2_EFFORT_LIMIT, 2) - 0.05, 0.01 / 6**0.5)
     assert diff == pytest.approx(want, rel=0.15)
     assert pr2.meta["robot"] == {"name": "pr2", "sensor_noise": 1.0}
 
