@@ -3,12 +3,12 @@
 For every robot and (sensor noise, variability) setting, the default perceiver is fitted on
 the data set of the development seed 0 (or ``--dataset-seed``) probed under that setting,
 and scored on its held-out instances: the held-out NRMSE per action (Table II's default
-row), how often one probe's nearest prototype names the object's category (SVR-NN's rule;
-98.6 % in the default kitchen by the issue's count), and the observations' 50 / 90 %
-ellipsoid coverage. ``find`` searches, per robot, the variability (sensor noise scaled with
-it) at which one probe names the category 90, 80 and 70 % of the time (a grid, then
-interpolation in log s and secant steps, every point measured): the axis levels ``d90``,
-``d80``, ``d70``.
+row), how often one probe's nearest prototype (the eleven training categories' expert
+labels) names the object's category (SVR-NN's rule, on every held-out probe of the data
+set), and the observations' 50 / 90 % ellipsoid coverage. ``find`` searches, per robot,
+the variability (sensor noise scaled with it) at which one probe names the category 90, 80
+and 70 % of the time (a grid, then interpolation in log s and secant steps, every point
+measured): the axis levels ``d90``, ``d80``, ``d70``.
 
     python benchmarks/bench_difficulty.py perception [--robots panda,pr2]
         [--settings 1:1,1:3] [--workers 2] [--json]

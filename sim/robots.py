@@ -168,12 +168,19 @@ def difficulty_level(name: str, robot: str = DEFAULT_ROBOT) -> float:
     ------
     UnknownNameError
         For an unknown level or robot.
+    InvalidInputError
+        For a robot whose levels have not been found yet.
     """
     if not isinstance(name, str) or name not in difficulty_names():
         raise UnknownNameError("difficulty level", name, difficulty_names())
     if robot not in PROFILES:
         raise UnknownNameError("robot", robot, PROFILES)
     levels = difficulty_levels().get(robot, {})
+    if not levels:
+        raise InvalidInputError(
+            f"robot {robot!r} has no difficulty levels yet (they are found on seed 0 by "
+            f"'python benchmarks/bench_difficulty.py find --robots {robot}'); give "
+            "--sensor-noise and --variability instead")
     if name not in levels:
         raise UnknownNameError(f"difficulty level of robot {robot!r}", name, levels)
     return levels[name]

@@ -64,6 +64,9 @@ def test_an_unknown_robot_is_refused_with_the_known_ones():
         Robot.from_dict({"name": "pr2"})
     with pytest.raises(UnknownNameError, match="difficulty level"):
         difficulty_level("d50")
+    assert difficulty_level("d80") == 1.74 and difficulty_level("d90", "panda") == 1.0
+    with pytest.raises(InvalidInputError, match="robot 'pr2' has no difficulty levels yet"):
+        difficulty_level("d80", "pr2")
 
 
 def test_a_named_default_robot_records_bit_identically(recordings):
