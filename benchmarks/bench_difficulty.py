@@ -145,9 +145,11 @@ def pr2_table(effort_error: float, kernels, *, seed: int, workers, cache_root) -
             "best_set": table["best_set"], "distance": table_distance(table["actions"])}
 
 
-def _summary(result) -> dict:
-    """The figures of one task result the sweep publishes."""
-    d = result.to_dict()
+def _summary(d: dict, records: dict) -> dict:
+    """The figures of one task result (``to_dict``) the sweep publishes; ``records`` (by
+    strategy) give the failures an earlier probe spoiled."""
+    from beliefplan.experiment.trials import SPOILED_REASON
+
     keep = ("successes", "failures", "undecided", "success_rate", "failure_rate",
             "undecided_rate", "ci95_success", "ci95_failure", "best_rate", "regret",
             "successes_by_probe", "mean_steps")
@@ -156,8 +158,23 @@ def _summary(result) -> dict:
     for s, g in d["strategies"].items():
         steps = g["steps"]
         out["strategies"][s] = {**{k: g[k] for k in keep if k in g},
-                                "best_by_step3": steps[min(2, len(steps) - 1)]["best"]}
+                                "best_by_step3": steps[min(2, len(steps) - 1)]["best"],
+                                "spoiled": sum(r.reason == SPOILED_REASON
+                                               for r in records[s])}
     return out
+
+
+def _from_run_dirs(out) -> tuple[dict, dict]:
+    """A finished multi-seed run directory's pooled summary and records, read without
+    resuming (so without its models)."""
+    from beliefplan.experiment.rundir import read_seeds, read_trials, seed_dir
+
+    summary = json.loads((out / "summary.json").read_text())
+    records: dict = {}
+    for seed in read_seeds(out):
+        for r in read_trials(seed_dir(out, seed)):
+            records.setdefault(r.strategy, []).append(r)
+    return summary, records
 
 
 def planners_at(robot: str, level: str, task: str, args) -> dict:
@@ -170,12 +187,16 @@ def planners_at(robot: str, level: str, task: str, args) -> dict:
     kw = {} if level == "d1" else {"difficulty": level}
     out = None if args.out is None else Path(args.out) / f"{robot}-{level}-{task}"
     common = dict(workers=args.workers, progress=False)
-    if out is not None and read_seeds(out) is not None:
-        result = resume_run(out, **common)
+    if out is not None and (out / "summary.json").exists():
+        summary, records = _from_run_dirs(out)  # finished: read it back
     else:
-        result = run_task(task, strategies=args.strategies.split(","), seeds=args.seeds,
-                          robot=robot, probe_damage="spoils", out=out, **kw, **common)
-    return {"robot": robot, "level": level, "task": task, **_summary(result)}
+        if out is not None and read_seeds(out) is not None:
+            result = resume_run(out, **common)
+        else:
+            result = run_task(task, strategies=args.strategies.split(","), seeds=args.seeds,
+                              robot=robot, probe_damage="spoils", out=out, **kw, **common)
+        summary, records = result.to_dict(), result.records
+    return {"robot": robot, "level": level, "task": task, **_summary(summary, records)}
 
 
 def _settings(text: str) -> list[tuple[float, float]]:

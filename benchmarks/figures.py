@@ -56,7 +56,8 @@ RESULTS = {
                        "0.003,0.01,0.03 --json",
     "difficulty-levels": "python benchmarks/bench_difficulty.py find --robots panda --json",
     "difficulty-planners": "python benchmarks/bench_difficulty.py planners --robots panda "
-                           "--levels d1,d80 --tasks salad --seeds 1-10 --out sweep --json",
+                           "--levels d80 --tasks salad --seeds 1-10 --strategies "
+                           "greedy,greedy-1probe,svr-nn,random,mc --out sweep --json",
 }
 NAMES = {"greedy": "greedy", "svr-nn": "SVR-NN", "random": "Random", "mc": "mc",
          "pouct": "pouct"}
@@ -579,7 +580,8 @@ def difficulty_levels(d: dict) -> str:
 def difficulty_planners(d: dict) -> str:
     """Each strategy's headline rate per robot, level and task, with the oracle's bounds."""
     rows = ["| robot | level | task (trials) | strategy | success | failure | 95 % CI of "
-            "the headline | best by step 3 |", "|---|---|---|---|---|---|---|---|"]
+            "the headline | failures a probe spoiled | best by step 3 |",
+            "|---|---|---|---|---|---|---|---|---|"]
     for run in d["runs"]:
         head = "ci95_failure" if run["task"] == "food" else "ci95_success"
         first = True
@@ -588,12 +590,12 @@ def difficulty_planners(d: dict) -> str:
                      if first else "| | | ")
             first = False
             rows.append(f"{where}| {NAMES.get(s, s)} | {_pct(g['success_rate'])} | "
-                        f"{_pct(g['failure_rate'])} | {_ci(g[head])} | "
+                        f"{_pct(g['failure_rate'])} | {_ci(g[head])} | {g['spoiled']} | "
                         f"{_pct(g['best_by_step3'])} |")
         o = run.get("oracle")
         if o:
             rows.append(f"| | | | oracle | some action {_pct(o['any_action_rate'])}, "
-                        f"table-best {_pct(o['best_action_rate'])} | | | |")
+                        f"table-best {_pct(o['best_action_rate'])} | | | | |")
     return "\n".join(rows)
 
 

@@ -71,7 +71,9 @@ def test_with_conditions_leaves_a_run_without_them_alone():
     for level in ("d90", "d80", "d70"):
         ds, catalog = with_conditions(None, difficulty=level)
         s = difficulty_level(level)
-        assert ds.robot == Robot("panda", s) and catalog.variability == s > 1
+        assert Robot.coerce(ds.robot) == Robot("panda", s) and catalog.variability == s
+    assert difficulty_level("d90") == 1.0  # the default kitchen names 89.8 % (seed 0)
+    assert with_conditions(None, difficulty="d90")[1].is_builtin
     with pytest.raises(UnknownNameError, match="unknown robot"):
         with_conditions(None, robot="atlas")
     with pytest.raises(UnknownNameError, match="difficulty level"):

@@ -365,9 +365,9 @@ def make(name: str, table: RewardTable, **kwargs) -> Planner:
 
 
 register("greedy", "beliefplan.planning.greedy:GreedyPlanner")
-# greedy held to one probe per object: paired with greedy, what later probes add
-register("greedy-1probe", "beliefplan.planning.greedy:GreedyPlanner", max_probes=1)
 register("random", "beliefplan.planning.random:RandomPlanner")
 register("svr-nn", "beliefplan.planning.svrnn:SVRNNPlanner")
 register("mc", "beliefplan.planning.mc:MCPlanner")
 register("pouct", "beliefplan.planning.tree:TreePlanner")
+# greedy held to one probe per object: paired with greedy, what later probes add
+register("greedy-1probe", "beliefplan.planning.greedy:GreedyPlanner", max_probes=1)
