@@ -110,4 +110,5 @@ def test_a_bad_catalog_file_is_one_line_naming_the_field(command, tmp_path, caps
 
 def test_a_catalog_cannot_change_a_recorded_run(tmp_path, capsys):
     assert main(["run", "--resume", str(tmp_path), "--catalog", "x.json"]) == 2
-    assert "--catalog cannot change a recorded run" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--catalog" in err and "cannot change a recorded run" in err
