@@ -56,7 +56,7 @@ RESULTS = {
                        "0.003,0.01,0.03 --json",
     "difficulty-levels": "python benchmarks/bench_difficulty.py find --robots panda --json",
     "difficulty-planners": "python benchmarks/bench_difficulty.py planners --robots panda "
-                           "--levels d80 --tasks salad --seeds 1-10 --strategies "
+                           "--levels d80,d70 --tasks salad --seeds 1-10 --strategies "
                            "greedy,greedy-1probe,svr-nn,random,mc --out sweep --json",
 }
 NAMES = {"greedy": "greedy", "svr-nn": "SVR-NN", "random": "Random", "mc": "mc",
