@@ -419,11 +419,7 @@ class Kitchen:
         q_des = np.concatenate([trajs[n].q for n in ARMS], axis=1).tolist()
         qd_des = np.concatenate([trajs[n].qd for n in ARMS], axis=1).tolist()
         tau_ff = np.concatenate([trajs[n].tau_ff for n in ARMS], axis=1).tolist()
-        stiff = self.robot.profile.stiffness
-        if stiff == 1.0:
-            kp, kd = np.tile(KP, 2).tolist(), np.tile(KD, 2).tolist()
-        else:  # a more compliant arm at the same damping ratio
-            kp, kd = np.tile(KP * stiff, 2).tolist(), np.tile(KD * stiff**0.5, 2).tolist()
+        kp, kd = np.tile(KP, 2).tolist(), np.tile(KD, 2).tolist()
         limit = np.tile(TORQUE_LIMIT, 2).tolist()
         alpha = DT / ACTUATOR_LAG
         tau = list(tau_ff[0])

@@ -1,9 +1,10 @@
-"""Robots as sensing profiles: what the kitchen's arms sense, and how precisely they move.
+"""Robots as sensing profiles: what the kitchen's arms sense.
 
 The kitchen's physics (the food, the tools, the contact models) is the same for every
 robot; a profile changes the sensors between that physics and the
 :class:`~beliefplan.recording.HapticRecording` (noise, quantization, sample-and-hold of a
-slow sensor, the fingertip array) and the stiffness of the arms' joint controller.
+slow sensor, the fingertip array); the arms move alike (the PR2's compliance is not
+modelled: no measured tracking error was found to calibrate it against).
 
 - ``panda`` (the default): a Franka Panda with joint-torque sensors and a Mini40-class
   wrist force/torque sensor, the kitchen as it always was.
@@ -38,7 +39,7 @@ MAX_MULTIPLIER = 100.0
 
 @dataclass(frozen=True)
 class SensingProfile:
-    """One robot's sensors and arm compliance.
+    """One robot's sensors.
 
     Parameters
     ----------
@@ -58,10 +59,6 @@ class SensingProfile:
     pressure_full_scale : float or None
         The fingertip array's range in counts: its noisy readings are clipped to
         [0, full scale] as its converter clips them (None: not clipped after the noise).
-    stiffness : float
-        Multiplier on the joint controller's stiffness (damping scales with its square
-        root, keeping the damping ratio): below 1, a more compliant arm that tracks its
-        trajectory less precisely under load.
     """
 
     name: str
@@ -70,7 +67,6 @@ class SensingProfile:
     quantum: dict
     fingertip: str = "panda"
     pressure_rate: float | None = None
-    stiffness: float = 1.0
     pressure_full_scale: float | None = None
 
 
@@ -130,7 +126,6 @@ def pr2_profile(effort_error: float = PR2_EFFORT_ERROR) -> SensingProfile:
         fingertip="pr2",
         pressure_rate=24.4,
         pressure_full_scale=PR2_PRESSURE_FULL_SCALE,
-        stiffness=1.0,
     )
 
 

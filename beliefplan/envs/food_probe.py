@@ -195,14 +195,9 @@ class FoodProbeEnv(gym.Env):
         table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
         self.subgoals = _names(table.subgoals if subgoal is None else subgoal, "subgoal",
                                table.subgoals)
-        from beliefplan.experiment.models import (
-            check_models_robot,
-            dataset_robot,
-            with_conditions,
-        )
+        from beliefplan.experiment.models import asked_robot, check_models_robot, with_conditions
 
-        asked_robot = (robot is not None or sensor_noise is not None or difficulty is not None
-                       or dataset_robot(dataset) is not None)
+        asked = asked_robot(dataset, robot, sensor_noise, difficulty)
         dataset, catalog = with_conditions(dataset, perception, catalog=catalog, robot=robot,
                                            sensor_noise=sensor_noise, variability=variability,
                                            difficulty=difficulty)
@@ -224,7 +219,7 @@ class FoodProbeEnv(gym.Env):
             raise InvalidInputError(
                 f"models were fitted in catalog key {models.catalog_key} but the environment "
                 f"uses {catalog.source} (key {catalog.key}); fit them with catalog=...")
-        if asked_robot:  # the perceiver must have learned this robot's sensors
+        if asked:  # the perceiver must have learned this robot's sensors
             check_models_robot(models, dataset.robot or "panda")
         self.models = models
         self.table = observable_table(table, models.perceiver.actions_)

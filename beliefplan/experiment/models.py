@@ -710,8 +710,6 @@ def with_conditions(dataset, perception=None, *, catalog=None, robot=None, senso
         variability = level if variability is None else variability
     if sensor_noise is not None:
         robot = Robot(robot.name, check_multiplier("sensor_noise", sensor_noise))
-    if variability is not None:
-        check_multiplier("variability", variability)
     catalog = run_catalog(ds, catalog)
     ds = with_catalog(ds, catalog)  # a catalog given besides the data set's must be its own
     if variability is not None:
@@ -722,14 +720,12 @@ def with_conditions(dataset, perception=None, *, catalog=None, robot=None, senso
     return ds, catalog
 
 
-def dataset_robot(dataset):
-    """The robot a data set names (None: it names none, the default)."""
-    from beliefplan.sim.robots import Robot
-
-    if dataset is None or (getattr(dataset, "robot", None) is None
-                           and getattr(dataset, "sensor_noise", None) is None):
-        return None
-    return Robot.coerce(dataset.robot, dataset.sensor_noise)
+def asked_robot(dataset, robot=None, sensor_noise=None, difficulty=None) -> bool:
+    """Whether a run names a robot (by argument, level or its data set), so that given
+    models must have been fitted on that robot's recordings."""
+    return (robot is not None or sensor_noise is not None or difficulty is not None
+            or (dataset is not None and (getattr(dataset, "robot", None) is not None
+                                         or getattr(dataset, "sensor_noise", None) is not None)))
 
 
 def check_models_robot(models: FittedModels, robot) -> None:

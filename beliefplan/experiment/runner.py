@@ -59,9 +59,9 @@ from beliefplan.experiment.models import (
     FittedModels,
     _jsonable,
     _settings,
+    asked_robot,
     check_models_catalog,
     check_models_robot,
-    dataset_robot,
     default_dataset,
     fit_models,
     perception_settings,
@@ -396,8 +396,7 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
         check_int("trials", trials, 1, MAX_TRIALS)
     cache_dir_of(cache_dir)  # a file there would make every cache write fail
     # the robot and the difficulty: checked (and a catalog file read) before anything is made
-    asked_robot = (robot is not None or sensor_noise is not None or difficulty is not None
-                   or dataset_robot(dataset) is not None)
+    asked = asked_robot(dataset, robot, sensor_noise, difficulty)
     dataset, catalog = with_conditions(dataset, perception, catalog=catalog, robot=robot,
                                        sensor_noise=sensor_noise, variability=variability,
                                        difficulty=difficulty)
@@ -414,7 +413,7 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
               progress=progress, cache_dir=cache_dir, dataset=dataset, perception=perception,
               categories=categories, rule=rule, prior=prior, planner_options=planner_options,
               max_steps=max_steps, models=models, faults=faults, unseen=unseen, oracle=oracle,
-              catalog=catalog, robot=(dataset.robot or "panda") if asked_robot else None,
+              catalog=catalog, robot=(dataset.robot or "panda") if asked else None,
               probe_damage=probe_damage)
     if len(seed_list) == 1:
         run = _prepare(name, seed=seed_list[0], **kw)
