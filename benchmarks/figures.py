@@ -599,16 +599,87 @@ def difficulty_planners(d: dict) -> str:
     return "\n".join(rows)
 
 
+#: The pairs the axis's targets are about (the stored results hold every pair).
+_AXIS_PAIRS = {frozenset(p) for p in (
+    ("greedy", "svr-nn"), ("greedy", "greedy-1probe"), ("greedy", "mc"),
+    ("greedy-safe", "greedy"), ("greedy-safe", "greedy-1probe"), ("greedy-safe", "svr-nn"),
+    ("mc-safe", "greedy"), ("mc-safe", "greedy-safe"), ("mc-safe", "mc"))}
+
+
 def difficulty_paired(d: dict) -> str:
-    """The paired tests of the first strategy against each other, per run."""
+    """The paired tests the axis's targets name, per run (all pairs where a run has fewer
+    than three of those strategies)."""
     rows = ["| robot | level | task | pair | discordant trials (a only / b only) | exact "
             "McNemar p |", "|---|---|---|---|---|---|"]
     for run in d["runs"]:
-        for p in run["paired"]:
+        chosen = [p for p in run["paired"] if frozenset((p["a"], p["b"])) in _AXIS_PAIRS]
+        for p in chosen if len(chosen) >= 3 else run["paired"]:
             rows.append(f"| {run['robot']} | {run['level']} | {run['task']} | "
                         f"{NAMES.get(p['a'], p['a'])} vs {NAMES.get(p['b'], p['b'])} | "
                         f"{p['a_only']} / {p['b_only']} | {_p(p['p_value'])} |")
     return "\n".join(rows)
+
+
+#: Line colours of the axis figure, by strategy (the order of first appearance otherwise).
+_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
+            "#7f7f7f", "#bcbd22", "#17becf")
+#: The axis's level names, by the multiplier a run's ``level`` stands for.
+_LEVEL_ORDER = ("d1", "d90", "d80", "d70")
+
+
+def difficulty_figure(d: dict, task: str = "salad", robot: str = "panda") -> str:
+    """Success rate against level, one line per strategy, the oracle's bounds shaded.
+
+    Written as SVG text here, not through matplotlib: the pages are checked against
+    their results as text, and matplotlib's SVG output changes between its releases.
+    """
+    runs = sorted((r for r in d["runs"] if r["task"] == task and r["robot"] == robot),
+                  key=lambda r: _LEVEL_ORDER.index(r["level"]))
+    if not runs:
+        return f"(no {robot} {task} runs stored)"
+    w, h, left, right, top, bottom = 560, 300, 50, 130, 15, 40
+    lo = min(min(g["success_rate"] for g in r["strategies"].values()) for r in runs)
+    lo = math.floor(lo * 10) / 10
+    hi = 1.0
+    xs = [left + (w - left - right) * (i / max(1, len(runs) - 1)) for i in range(len(runs))]
+
+    def y(v):
+        return top + (h - top - bottom) * (hi - v) / (hi - lo)
+
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" '
+           f'viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="11">']
+    at = list(zip(xs, runs, strict=True))
+    band = [(x, y(r["oracle"]["any_action_rate"])) for x, r in at]
+    band += [(x, y(r["oracle"]["best_action_rate"])) for x, r in reversed(at)]
+    out.append('<polygon fill="#dddddd" points="'
+               + " ".join(f"{a:.1f},{b:.1f}" for a, b in band) + '"/>')
+    for k in range(int(round((hi - lo) * 10)) + 1):
+        v = lo + k / 10
+        out.append(f'<line x1="{left}" x2="{w - right}" y1="{y(v):.1f}" y2="{y(v):.1f}" '
+                   f'stroke="#eeeeee"/><text x="{left - 6}" y="{y(v) + 4:.1f}" '
+                   f'text-anchor="end">{100 * v:.0f} %</text>')
+    for x, r in at:
+        label = "x1" if r["level"] == "d1" else r["level"]
+        out.append(f'<text x="{x:.1f}" y="{h - bottom + 16}" text-anchor="middle">'
+                   f'{label}</text>')
+    names = list(dict.fromkeys(s for r in runs for s in r["strategies"]))
+    for i, s in enumerate(names):
+        colour = _COLOURS[i % len(_COLOURS)]
+        pts = [(x, y(r["strategies"][s]["success_rate"])) for x, r in at
+               if s in r["strategies"]]
+        out.append(f'<polyline fill="none" stroke="{colour}" stroke-width="2" points="'
+                   + " ".join(f"{a:.1f},{b:.1f}" for a, b in pts) + '"/>')
+        out.append(f'<text x="{w - right + 8}" y="{top + 14 * i + 8}" fill="{colour}">'
+                   f'{NAMES.get(s, s)}</text>')
+    n = len(names)
+    out.append(f'<rect x="{w - right + 8}" y="{top + 14 * n}" width="10" height="10" '
+               f'fill="#dddddd"/><text x="{w - right + 22}" y="{top + 14 * n + 9}">oracle: '
+               'table-best to some action</text>')
+    out.append(f'<text x="{left + (w - left - right) / 2:.1f}" y="{h - 6}" '
+               f'text-anchor="middle">difficulty level ({robot}, {task} success, '
+               f'{runs[0]["trials"]} trials per point)</text>')
+    out.append("</svg>")
+    return "".join(out)
 
 
 #: Block name -> how to render it.
@@ -651,6 +722,7 @@ RENDER = {
     "difficulty/levels": lambda: difficulty_levels(load("difficulty-levels")),
     "difficulty/planners": lambda: difficulty_planners(load("difficulty-planners")),
     "difficulty/paired": lambda: difficulty_paired(load("difficulty-planners")),
+    "difficulty/figure": lambda: difficulty_figure(load("difficulty-planners")),
     "latent/salad": lambda: by_perception([("svr (the default nu-SVR)", load("salad-expert")),
                                            ("group-vae", load("salad-group-vae")),
                                            ("latent-filter", load("salad-latent-filter"))]),

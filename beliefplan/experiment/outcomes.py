@@ -7,7 +7,11 @@ action, the success rate over instances and the commonest physical reason of fai
 :func:`learn_rewards` fits an outcome model of each task action over property space on
 those executions (:func:`beliefplan.rewards.learned.learn_table`) and returns a reward table
 that needs no expert: built only from training categories, never from a held-out or unseen
-one.
+one. :func:`collect_probe_damage` performs every information action on fresh copies of the
+same instances and records which subgoals the probe left already reached (an object in
+pieces is cut and split): under the task rule ``probe_damage="spoils"`` those probes spoil the
+trial, and :meth:`ProbeDamage.probabilities` is what the damage-aware planners
+(``greedy-safe``, ``mc-safe``) weigh a probe's information against.
 """
 
 from __future__ import annotations
@@ -29,7 +33,8 @@ from tqdm.auto import tqdm
 from beliefplan import __version__
 from beliefplan.errors import CacheError, InvalidInputError
 
-__all__ = ["DEFAULT_PER_CATEGORY", "Outcomes", "collect_outcomes", "learn_rewards"]
+__all__ = ["DEFAULT_PER_CATEGORY", "Outcomes", "ProbeDamage", "collect_outcomes",
+           "collect_probe_damage", "learn_rewards"]
 
 #: Training instances per category whose task-action outcomes are collected by default.
 DEFAULT_PER_CATEGORY = 8
@@ -202,7 +207,7 @@ def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
     Outcomes
         Over every training category of the data set (no unseen one).
     """
-    from beliefplan.data.dataset import DatasetConfig, cache_dir_of, instances
+    from beliefplan.data.dataset import DatasetConfig, cache_dir_of
     from beliefplan.experiment.models import with_catalog
     from beliefplan.sim.manipulation import TASK_ACTIONS
 
@@ -216,22 +221,43 @@ def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
         except CacheError as exc:
             warnings.warn(f"{exc}; collecting again", stacklevel=2)
     actions = tuple(TASK_ACTIONS)
+    jobs = [(*inst, actions) for inst in _training_instances(cfg, per_category)]
+    rows = _map_instances(_execute_all, jobs, cfg, workers, progress, "task actions")
+    ids, cats, props, ok, why = zip(*rows, strict=True)
+    out = Outcomes(np.array(ids, dtype=int), np.array(cats), np.array(props, dtype=float),
+                   actions, tuple(TASK_ACTIONS[a].subgoal for a in actions),
+                   np.array(ok, dtype=bool), tuple(tuple(w) for w in why))
+    _write_cache(path, out.to_dict(), "outcomes")
+    return out
+
+
+def _training_instances(cfg, per_category: int) -> list[tuple]:
+    """``(instance id, category, seed)`` of the first ``per_category`` training instances
+    of each category, by instance id."""
+    from beliefplan.data.dataset import instances
+
     taken: Counter = Counter()
-    jobs = []
+    out = []
     for inst in instances(cfg):
         if inst.train and taken[inst.category] < per_category:
             taken[inst.category] += 1
-            jobs.append((inst.instance_id, inst.category, inst.seed, actions))
+            out.append((inst.instance_id, inst.category, inst.seed))
+    return out
+
+
+def _map_instances(fn, jobs: list, cfg, workers, progress: bool, desc: str) -> list:
+    """``fn`` over ``jobs`` in kitchens of ``cfg``'s seed, catalog and robot (in parallel
+    with ``workers`` > 1), the rows in job order whatever the workers."""
     n_workers = max(1, min((os.cpu_count() or 1) if workers is None else int(workers),
                            len(jobs)))
-    bar = tqdm(total=len(jobs), desc="task actions", unit="instance", disable=not progress)
+    bar = tqdm(total=len(jobs), desc=desc, unit="instance", disable=not progress)
     rows = []
     if n_workers == 1:
         global _KITCHEN
         _init(cfg.seed, cfg.catalog, cfg.robot)
         try:
             for job in jobs:
-                rows.append(_execute_all(job))
+                rows.append(fn(job))
                 bar.update()
         finally:
             _KITCHEN.close()
@@ -240,32 +266,201 @@ def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
         method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
         with mp.get_context(method).Pool(n_workers, initializer=_init,
                                          initargs=(cfg.seed, cfg.catalog, cfg.robot)) as pool:
-            for row in pool.imap(_execute_all, jobs):  # in job order: deterministic
+            for row in pool.imap(fn, jobs):  # in job order: deterministic
                 rows.append(row)
                 bar.update()
     bar.close()
-    ids, cats, props, ok, why = zip(*rows, strict=True)
-    out = Outcomes(np.array(ids, dtype=int), np.array(cats), np.array(props, dtype=float),
-                   actions, tuple(TASK_ACTIONS[a].subgoal for a in actions),
-                   np.array(ok, dtype=bool), tuple(tuple(w) for w in why))
+    return rows
+
+
+def _write_cache(path: Path, data: dict, what: str) -> None:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps(out.to_dict()), encoding="utf-8")
+        tmp.write_text(json.dumps(data), encoding="utf-8")
         os.replace(tmp, path)
     except OSError as exc:
-        warnings.warn(f"could not cache the outcomes at {path}: {exc}", stacklevel=2)
+        warnings.warn(f"could not cache the {what} at {path}: {exc}", stacklevel=3)
+
+
+@dataclass(frozen=True)
+class ProbeDamage:
+    """Every information action performed on fresh copies of training instances.
+
+    Attributes
+    ----------
+    instance_ids : numpy.ndarray of int, shape (n,)
+    categories : numpy.ndarray of str, shape (n,)
+    properties : numpy.ndarray, shape (n, d)
+        Each instance's true properties.
+    actions : tuple of str, length A
+        The kitchen's information actions, at their default parameters.
+    subgoals : tuple of str, length S
+        The kitchen's subgoals.
+    reached : numpy.ndarray of bool, shape (n, A, S)
+        Whether the probe left the object with the subgoal already reached (the kitchen's
+        reason :data:`~beliefplan.sim.manipulation.BY_PROBE_REASON`: a cut or split of an
+        object in pieces), i.e. spoiled it under the task rule ``probe_damage="spoils"``.
+    """
+
+    instance_ids: np.ndarray
+    categories: np.ndarray
+    properties: np.ndarray
+    actions: tuple
+    subgoals: tuple
+    reached: np.ndarray
+
+    def rates(self) -> dict:
+        """Per subgoal, information action and category: the share of probes that
+        reached (spoiled) it, ``{subgoal: {action: {category: rate}}}``."""
+        cats = tuple(dict.fromkeys(self.categories.tolist()))
+        return {s: {a: {c: float(self.reached[self.categories == c, j, k].mean())
+                        for c in cats}
+                    for j, a in enumerate(self.actions)}
+                for k, s in enumerate(self.subgoals)}
+
+    def probabilities(self, prototypes, categories, *, properties=None,
+                      random_state: int = 0) -> dict:
+        """Probability that each probe spoils each subgoal, at a reward table's columns.
+
+        One outcome model per information action and subgoal over property space (the
+        learned tables' Gaussian-process classifier,
+        :func:`~beliefplan.rewards.learned.outcome_probabilities`, on the instances' true
+        properties), evaluated at the columns' prototypes. A subgoal that no probe ever
+        reached gets no entry: no probe can spoil it (in the kitchen, flip and move).
+
+        Parameters
+        ----------
+        prototypes : array_like, shape (K, d)
+            Where the table's columns sit.
+        categories : sequence of str, length K
+            The columns' names.
+        properties : PropertySpace, optional
+            The space of ``prototypes`` and of the instances (default: the six on [0, 1]).
+        random_state : int
+
+        Returns
+        -------
+        dict
+            ``{subgoal: {action: {category: p}}}``, the ``probe_damage`` argument of the
+            damage-aware planners.
+        """
+        from beliefplan.properties import as_space
+        from beliefplan.rewards.learned import outcome_probabilities
+
+        space = as_space(properties)
+        x, at = space.normalize(self.properties), space.normalize(np.asarray(prototypes, float))
+        fitted: dict = {}  # columns that agree (cut and split both read "in pieces") fit once
+        out = {}
+        for k, s in enumerate(self.subgoals):
+            if not self.reached[:, :, k].any():
+                continue
+            out[s] = {}
+            for j, a in enumerate(self.actions):
+                col = self.reached[:, j, k]
+                key = col.tobytes()
+                if key not in fitted:
+                    fitted[key] = outcome_probabilities(x, col, at, random_state=random_state)
+                out[s][a] = {c: float(p) for c, p in zip(categories, fitted[key], strict=True)}
+        return out
+
+    def without(self, categories) -> ProbeDamage:
+        """The probes of instances of other categories than ``categories``."""
+        idx = np.flatnonzero(~np.isin(self.categories, list(categories)))
+        return ProbeDamage(self.instance_ids[idx], self.categories[idx], self.properties[idx],
+                           self.actions, self.subgoals, self.reached[idx])
+
+    def to_dict(self) -> dict:
+        return {"format": FORMAT, "instance_ids": self.instance_ids.tolist(),
+                "categories": self.categories.tolist(),
+                "properties": self.properties.tolist(), "actions": list(self.actions),
+                "subgoals": list(self.subgoals), "reached": self.reached.tolist()}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> ProbeDamage:
+        reached = np.array(data["reached"], dtype=bool).reshape(
+            len(data["instance_ids"]), len(data["actions"]), len(data["subgoals"]))
+        return cls(np.array(data["instance_ids"], dtype=int), np.array(data["categories"]),
+                   np.array(data["properties"], dtype=float), tuple(data["actions"]),
+                   tuple(data["subgoals"]), reached)
+
+
+def _probe_all(job) -> tuple:
+    """Every info action on its own fresh copy of one instance; then, where the probe left
+    the object in pieces, which subgoals one of their task actions finds already reached."""
+    from beliefplan.sim.manipulation import BY_PROBE_REASON
+
+    instance_id, category, seed, actions, checks = job
+    props, reached = None, []
+    for a in actions:
+        obj = _KITCHEN.sample_object(category, rng=np.random.default_rng(seed))
+        obj.instance_id = instance_id
+        props = obj.properties.copy()
+        _KITCHEN.probe(obj, a, rng=np.random.default_rng(seed))
+        # an object in one piece reaches no subgoal (and a flip or move needs no run)
+        reached.append([obj.state.pieces > 1
+                        and _KITCHEN.execute(obj, task).reason == BY_PROBE_REASON
+                        for task in checks])
+    return instance_id, category, props, reached
+
+
+def collect_probe_damage(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
+                         workers: int | None = None,
+                         cache_dir: str | os.PathLike | None = None,
+                         progress: bool = True, catalog=None) -> ProbeDamage:
+    """Perform every information action on fresh copies of training instances (cached).
+
+    The instances are :func:`collect_outcomes`' (the first ``per_category`` training
+    instances of each category); each probe runs at the action's default parameters, as
+    the trials' do, on a copy no earlier probe touched.
+
+    Parameters
+    ----------
+    dataset, per_category, workers, cache_dir, progress, catalog
+        As :func:`collect_outcomes`.
+
+    Returns
+    -------
+    ProbeDamage
+    """
+    from beliefplan.data.dataset import DatasetConfig, cache_dir_of
+    from beliefplan.experiment.models import with_catalog
+    from beliefplan.sim.actions import INFO_ACTIONS
+    from beliefplan.sim.manipulation import TASK_ACTIONS
+
+    if isinstance(per_category, bool) or not isinstance(per_category, int) or per_category < 1:
+        raise InvalidInputError(f"per_category must be an integer >= 1; got {per_category!r}")
+    cfg = with_catalog(dataset or DatasetConfig(), catalog).resolved()
+    path = cache_dir_of(cache_dir) / f"probe-damage-{_key(cfg, per_category)}.json"
+    if path.exists():
+        try:
+            return _load(path, ProbeDamage, "probe damage")
+        except CacheError as exc:
+            warnings.warn(f"{exc}; collecting again", stacklevel=2)
+    # one task action per subgoal tells whether a probe reached it (the first in the kitchen)
+    checks = {}
+    for a, spec in TASK_ACTIONS.items():
+        checks.setdefault(spec.subgoal, a)
+    actions, subgoals = tuple(INFO_ACTIONS), tuple(checks)
+    jobs = [(*inst, actions, tuple(checks.values()))
+            for inst in _training_instances(cfg, per_category)]
+    rows = _map_instances(_probe_all, jobs, cfg, workers, progress, "probe damage")
+    ids, cats, props, reached = zip(*rows, strict=True)
+    out = ProbeDamage(np.array(ids, dtype=int), np.array(cats), np.array(props, dtype=float),
+                      actions, subgoals, np.array(reached, dtype=bool))
+    _write_cache(path, out.to_dict(), "probe damage")
     return out
 
 
-def _load(path: Path) -> Outcomes:
+def _load(path: Path, cls=None, what: str = "outcomes"):
+    cls = Outcomes if cls is None else cls
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
         if data.get("format") != FORMAT:
             raise ValueError("another format")
-        return Outcomes.from_dict(data)
+        return cls.from_dict(data)
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
-        raise CacheError(f"cached outcomes {path} cannot be read ({exc})") from exc
+        raise CacheError(f"cached {what} {path} cannot be read ({exc})") from exc
 
 
 # -------------------------------------------------------------------------------- learn

@@ -124,11 +124,14 @@ DEFAULT_PLANNER_OPTIONS = {"greedy": {"max_info_uses": 1}}
 
 
 #: The planners that simulate probes: they get the perceiver's errors and the horizon.
-_SIMULATING = ("mc", "pouct")
+_SIMULATING = ("mc", "pouct", "mc-safe")
+#: The damage-aware planners: under the task rule ``probe_damage="spoils"`` they get the
+#: kitchen's measured probe damage (:func:`~beliefplan.experiment.outcomes.collect_probe_damage`).
+_DAMAGE_AWARE = ("greedy-safe", "mc-safe")
 
 
 def planner_kwargs(strategy: str, options: Mapping, perceiver, table, max_steps: int,
-                   no_task_action: str = "undecided") -> dict:
+                   no_task_action: str = "undecided", probe_damage=None) -> dict:
     """The keyword arguments a run builds a planner with (``make(strategy, table, **kw)``).
 
     Parameters
@@ -145,6 +148,11 @@ def planner_kwargs(strategy: str, options: Mapping, perceiver, table, max_steps:
         The task's horizon.
     no_task_action : {"undecided", "failure"}
         What a trial that never acts counts as.
+    probe_damage : mapping, optional
+        The probability that each probe spoils each subgoal at the table's columns
+        (:meth:`~beliefplan.experiment.outcomes.ProbeDamage.probabilities`), for the
+        damage-aware planners (``greedy-safe``, ``mc-safe``); None: they plan as their
+        blind counterparts.
 
     Returns
     -------
@@ -159,6 +167,8 @@ def planner_kwargs(strategy: str, options: Mapping, perceiver, table, max_steps:
         # (undecided: nothing gained or lost; failure: the robot must act)
         kw.setdefault("max_steps", max_steps)
         kw.setdefault("no_act_value", 0.0 if no_task_action == "undecided" else None)
+    if strategy in _DAMAGE_AWARE and probe_damage is not None:
+        kw.setdefault("probe_damage", probe_damage)
     return kw
 
 
@@ -707,6 +717,17 @@ class _Run:
     interpolated: tuple = ()  # trained categories the planners' table has no column for
 
 
+def _probe_damage(dataset, perception, catalog, unseen, table, **kw) -> dict:
+    """The kitchen's probe damage on the run's training instances (less the held-out
+    categories), at the planners' table's columns."""
+    from beliefplan.experiment.outcomes import collect_probe_damage
+
+    cfg = with_catalog(default_dataset(perception) if dataset is None else dataset, catalog)
+    damage = collect_probe_damage(cfg, **kw).without(unseen)
+    return damage.probabilities(table.prototypes, table.categories,
+                                properties=getattr(table, "properties", None))
+
+
 def _rewards_label(rewards) -> str:
     """The ``rewards`` entry of config.json: a built-in name, a file's absolute path."""
     from beliefplan.rewards import RewardTable
@@ -849,8 +870,12 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
     hidden = set(unseen) | (set(catalog.names()) - set(trained))
     table = observable_table(given_table.without_categories(hidden),
                               models.perceiver.actions_)
+    damage = None
+    if spec.probe_damage == "spoils" and any(s in _DAMAGE_AWARE for s in names):
+        damage = _probe_damage(dataset, perception, catalog, unseen, table, workers=workers,
+                               cache_dir=cache_dir, progress=progress)
     build = {s: planner_kwargs(s, opts.get(s, {}), models.perceiver, table, steps,
-                               spec.no_task_action) for s in names}
+                               spec.no_task_action, damage) for s in names}
     # recorded, so that a resumed run made before these settings existed is refused
     derived = {s: {k: build[s][k] for k in ("max_steps", "no_act_value")}
                for s in names if s in _SIMULATING}

@@ -36,7 +36,7 @@ from __future__ import annotations
 import inspect
 import numbers
 from abc import ABC, abstractmethod
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -52,8 +52,11 @@ __all__ = [
     "HistoryEntry",
     "Planner",
     "check_generator",
+    "check_probe_damage",
+    "check_spoil_value",
     "expected_rewards",
     "normalize_history",
+    "spoil_probabilities",
 ]
 
 #: Monte-Carlo samples drawn from a belief when none are configured.
@@ -237,6 +240,96 @@ def expected_rewards(table: RewardTable, samples: np.ndarray) -> np.ndarray:
     return np.asarray(table.rewards_all(samples), dtype=float).mean(axis=0)
 
 
+def check_probe_damage(table, probe_damage) -> dict[str, np.ndarray]:
+    """A damage-aware planner's ``probe_damage``, checked and laid out over ``table``.
+
+    Parameters
+    ----------
+    table : RewardTable
+    probe_damage : mapping or None
+        ``{subgoal: {info action: {category: p}}}``: the probability that the probe leaves
+        an object of the category with the subgoal spoiled (e.g.
+        :meth:`beliefplan.experiment.outcomes.ProbeDamage.probabilities`). A subgoal or
+        action without an entry is never spoiled; a listed action needs every one of the
+        table's categories.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray, shape (K, A)
+        Per subgoal, the probabilities at the table's K columns for its A actions (0 for task
+        actions and unlisted info actions); empty for None.
+
+    Raises
+    ------
+    UnknownNameError
+        For a subgoal or info action the table does not have.
+    InvalidInputError
+        For a missing category or a probability that is not a number in [0, 1].
+    """
+    if probe_damage is None:
+        return {}
+    if not hasattr(table, "interpolation_weights"):
+        raise InvalidInputError("probe_damage needs a RewardTable (its interpolation_weights); "
+                                f"a {type(table).__name__} lacks them")
+    if not isinstance(probe_damage, Mapping):
+        raise InvalidInputError("probe_damage must map subgoals to {info action: {category: "
+                                f"probability}}; got {type(probe_damage).__name__}")
+    cats, out = tuple(table.categories), {}
+    for subgoal, by_action in probe_damage.items():
+        if subgoal not in table.subgoals:
+            raise UnknownNameError("subgoal", subgoal, tuple(table.subgoals))
+        if not isinstance(by_action, Mapping):
+            raise InvalidInputError(f"probe_damage[{subgoal!r}] must map info actions to "
+                                    f"{{category: probability}}; got {type(by_action).__name__}")
+        d = np.zeros((len(cats), len(table.actions)))
+        for action, by_cat in by_action.items():
+            if action not in table.info_actions:
+                raise UnknownNameError("info action", action, tuple(table.info_actions))
+            where = f"probe_damage[{subgoal!r}][{action!r}]"
+            if not isinstance(by_cat, Mapping):
+                raise InvalidInputError(f"{where} must map categories to probabilities; "
+                                        f"got {type(by_cat).__name__}")
+            missing = [c for c in cats if c not in by_cat]
+            if missing:
+                raise InvalidInputError(f"{where} lacks the table's categories "
+                                        f"{', '.join(missing)}")
+            j = table.action_index(action)
+            for k, c in enumerate(cats):
+                v = by_cat[c]
+                if isinstance(v, bool) or not isinstance(v, numbers.Real) or not 0 <= v <= 1:
+                    raise InvalidInputError(f"{where}[{c!r}] must be a probability in "
+                                            f"[0, 1]; got {v!r}")
+                d[k, j] = float(v)
+        out[subgoal] = d
+    return out
+
+
+def check_spoil_value(value) -> float:
+    """A damage-aware planner's ``spoil_value``: a finite number, else a typed error."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value):
+        raise InvalidInputError(f"spoil_value must be a finite number; got {value!r}")
+    return float(value)
+
+
+def spoil_probabilities(table, damage: np.ndarray, samples: np.ndarray) -> np.ndarray:
+    """Per sample and action, the probability that the probe spoils the subgoal.
+
+    Interpolated over the prototypes as the rewards are (the same inverse-distance
+    weights), from one subgoal's layout of :func:`check_probe_damage`.
+
+    Parameters
+    ----------
+    table : RewardTable
+    damage : numpy.ndarray, shape (K, A)
+    samples : numpy.ndarray, shape (M, d)
+
+    Returns
+    -------
+    numpy.ndarray, shape (M, A)
+    """
+    return np.clip(table.interpolation_weights(samples) @ damage, 0.0, 1.0)
+
+
 class Planner(ABC):
     """Abstract planner: chooses the next action for a belief and a subgoal.
 
@@ -380,9 +473,33 @@ class Planner(ABC):
         if n_samples is None:
             n_samples = getattr(self, "n_samples", DEFAULT_SAMPLES)
         n = _check_samples("n_samples", n_samples)
-        values = expected_rewards(self.table, _draw(belief, n, rng,
-                                                    getattr(self, "clip", False), self.table))
+        values = self.expected_values(_draw(belief, n, rng, getattr(self, "clip", False),
+                                            self.table), subgoal)
         return {self.table.actions[j]: float(values[j]) for j in idx}
+
+    def expected_values(self, samples: np.ndarray, subgoal: str) -> np.ndarray:
+        """Every action's Monte-Carlo expected immediate reward at belief samples.
+
+        For a damage-aware planner (one given ``probe_damage``), a probe that may spoil
+        the subgoal is worth its reward where it leaves the object whole and
+        ``spoil_value`` where it spoils it, sample by sample.
+
+        Parameters
+        ----------
+        samples : numpy.ndarray, shape (M, d)
+        subgoal : str
+
+        Returns
+        -------
+        numpy.ndarray, shape (A,)
+            In table order.
+        """
+        damage = getattr(self, "_damage", {}).get(subgoal)
+        if damage is None:
+            return expected_rewards(self.table, samples)
+        r = np.asarray(self.table.rewards_all(samples), dtype=float)
+        p = spoil_probabilities(self.table, damage, samples)
+        return ((1.0 - p) * r + p * self.spoil_value).mean(axis=0)
 
     # -- scikit-learn-style introspection -------------------------------------------------
 

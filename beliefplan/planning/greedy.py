@@ -22,7 +22,8 @@ from beliefplan.planning.base import (
     _check_samples,
     _draw,
     check_generator,
-    expected_rewards,
+    check_probe_damage,
+    check_spoil_value,
     normalize_history,
 )
 from beliefplan.planning.mc import check_horizon
@@ -65,6 +66,16 @@ class GreedyPlanner(Planner):
         limit beyond ``max_info_uses``). ``1`` is the greedy of the registry id
         ``"greedy-1probe"``: it chooses its first probe as greedy does and then must act,
         so paired against ``"greedy"`` it measures what the later probes tell the belief.
+    probe_damage : mapping, optional
+        ``{subgoal: {info action: {category: p}}}``, the probability that a probe spoils
+        the subgoal (:func:`~beliefplan.planning.base.check_probe_damage`). With it, a
+        probe is worth its reward where it leaves the object whole and ``spoil_value``
+        where it spoils it (:meth:`expected_values`): the registry id ``"greedy-safe"``,
+        to which ``run_task`` gives the kitchen's measured damage under the task rule
+        ``probe_damage="spoils"``. None (default): the paper's planner, blind to damage.
+    spoil_value : float
+        The value of an object a probe spoiled, on the table's scale (default -1: a sure
+        failure).
 
     Raises
     ------
@@ -82,7 +93,8 @@ class GreedyPlanner(Planner):
     def __init__(self, table, n_samples: int = DEFAULT_SAMPLES,
                  max_info_uses: int | None = 1, clip: bool = False,
                  max_steps: int | None = None, no_act_value: float | None = None,
-                 max_probes: int | None = None):
+                 max_probes: int | None = None, probe_damage=None,
+                 spoil_value: float = -1.0):
         super().__init__(table)
         self.n_samples = _check_samples("n_samples", n_samples)
         if max_info_uses is not None and (
@@ -104,6 +116,9 @@ class GreedyPlanner(Planner):
             raise InvalidInputError(f"clip must be True or False; got {clip!r}")
         self.clip = bool(clip)
         self.max_steps, self.no_act_value = check_horizon(max_steps, no_act_value)
+        self._damage = check_probe_damage(table, probe_damage)
+        self.probe_damage = probe_damage
+        self.spoil_value = check_spoil_value(spoil_value)
 
     def candidates(self, subgoal: str, history: Sequence = ()) -> np.ndarray:
         """Rows of ``table.actions`` the planner may choose now, in table order.
@@ -161,8 +176,8 @@ class GreedyPlanner(Planner):
         """
         idx = self.candidates(subgoal, history)
         check_generator(rng)
-        values = expected_rewards(self.table, _draw(belief, self.n_samples, rng, self.clip,
-                                                    self.table))
+        values = self.expected_values(_draw(belief, self.n_samples, rng, self.clip,
+                                            self.table), subgoal)
         if not np.all(np.isfinite(values[idx])):  # argmax would silently take a NaN
             raise InvalidInputError(
                 "expected rewards are not finite; the belief's samples or the table are broken")

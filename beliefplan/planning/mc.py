@@ -27,7 +27,10 @@ from beliefplan.planning.base import (
     _table_dim,
     _table_space,
     check_generator,
+    check_probe_damage,
+    check_spoil_value,
     normalize_history,
+    spoil_probabilities,
 )
 from beliefplan.planning.lookahead import (
     BeliefProblem,
@@ -74,11 +77,19 @@ class FoodProblem(BeliefProblem):
         Uses on the object before this decision.
     no_act_value : float or None
         Value of ending the trial with no task action (None: the robot must act).
+    spoil : numpy.ndarray, shape (M, A), optional
+        Per particle and action, the probability that the probe spoils the subgoal
+        (:func:`~beliefplan.planning.base.spoil_probabilities` at the particles). A probe
+        then ends the trial at ``spoil_value`` with that probability: its immediate
+        reward carries the expected loss, its branches only the mass that stays whole,
+        and their posteriors are conditioned on the object staying whole (a particle that
+        would have spoiled it is less likely afterwards). None: no probe spoils.
+    spoil_value : float
     """
 
     def __init__(self, table, rows, particles, obs_covs, info_rewards="cost",
                  info_cost=0.02, discount=1.0, max_info_uses=None, used=None,
-                 no_act_value=None):
+                 no_act_value=None, spoil=None, spoil_value=-1.0):
         self.rows = np.asarray(rows, dtype=np.intp)
         self.actions = tuple(table.actions[j] for j in self.rows)
         kinds = [table.kinds[j] for j in self.rows]
@@ -91,6 +102,14 @@ class FoodProblem(BeliefProblem):
             r[:, info] = np.minimum(r[:, info], 0.0) - info_cost
         else:
             r[:, info] = r[:, info] - info_cost
+        self._keep = self._log_keep = None
+        if spoil is not None:
+            keep = 1.0 - np.clip(np.asarray(spoil, dtype=float), 0.0, 1.0)
+            keep[:, self.terminal] = 1.0
+            r[:, info] += (1.0 - keep[:, info]) * float(spoil_value)
+            self._keep = keep
+            with np.errstate(divide="ignore"):
+                self._log_keep = np.log(keep)
         self.r = r
         self.max_info_uses = max_info_uses
         self._chol, self._prec = {}, {}
@@ -133,11 +152,15 @@ class FoodProblem(BeliefProblem):
         maha = np.einsum("nmi,ij,nmj->nm", d, self._prec[action], d)
         with np.errstate(divide="ignore"):
             logw = np.log(w)[None, :] - 0.5 * maha
+        if self._keep is not None:  # the branch where the object stayed whole
+            logw = logw + self._log_keep[None, :, action]
         logw -= logw.max(axis=1, keepdims=True)
         post = np.exp(logw)
         post /= post.sum(axis=1, keepdims=True)
         new_uses = tuple(u + (k == action) for k, u in enumerate(uses))
-        return np.full(n, 1.0 / n), [(row, new_uses) for row in post]
+        probs = (np.full(n, 1.0 / n) if self._keep is None
+                 else self._keep[idx, action] / n)
+        return probs, [(row, new_uses) for row in post]
 
     def _posteriors(self, w, action, u, z):
         """Beliefs after ``n`` simulated estimates of one probe from each of ``E`` beliefs.
@@ -155,8 +178,10 @@ class FoodProblem(BeliefProblem):
 
         Returns
         -------
-        numpy.ndarray, shape (E, n, M)
+        post : numpy.ndarray, shape (E, n, M)
             Normalized posterior weights.
+        idx : numpy.ndarray of int, shape (E, n)
+            The true particle of each estimate.
         """
         cdf = np.cumsum(w, axis=1)
         cdf /= cdf[:, -1:]
@@ -171,10 +196,12 @@ class FoodProblem(BeliefProblem):
                 - 2.0 * (obs @ pp.T) + pq[None, :]).reshape(idx.shape + (-1,))
         with np.errstate(divide="ignore"):
             logw = np.log(w)[:, None, :] - 0.5 * maha
+        if self._keep is not None:  # the branch where the object stayed whole
+            logw = logw + self._log_keep[None, None, :, action]
         logw -= logw.max(axis=2, keepdims=True)
         post = np.exp(logw)
         post /= post.sum(axis=2, keepdims=True)
-        return post
+        return post, idx
 
     def root_q(self, belief, depth: int, n: int, rng: np.random.Generator) -> np.ndarray:
         """:func:`~beliefplan.planning.lookahead.q_values` at ``belief``, level by level.
@@ -213,6 +240,7 @@ class FoodProblem(BeliefProblem):
 
         visit(0, 0, uses0, depth)
         weights = [belief[0][None, :]]
+        kept = [{} for _ in range(depth)]  # per level and expansion: each branch's whole mass
         for level in range(depth):
             w_next = np.empty((counts[level + 1], len(self.particles)))
             by_action = {}
@@ -220,11 +248,13 @@ class FoodProblem(BeliefProblem):
                 by_action.setdefault(e[1], []).append(e)
             for a, group in by_action.items():
                 parents = np.array([e[0] for e in group])
-                post = self._posteriors(weights[level][parents], a,
-                                        np.stack([e[3] for e in group]),
-                                        np.stack([e[4] for e in group]))
-                for e, rows in zip(group, post, strict=True):
+                post, idx = self._posteriors(weights[level][parents], a,
+                                             np.stack([e[3] for e in group]),
+                                             np.stack([e[4] for e in group]))
+                for e, rows, i in zip(group, post, idx, strict=True):
                     w_next[e[2]:e[2] + n] = rows
+                    if self._keep is not None:
+                        kept[level][e[2]] = self._keep[i, a]
             weights.append(w_next)
         term, stop, p = self.terminal, self.no_act_value, 1.0 / n
         value = None
@@ -236,8 +266,13 @@ class FoodProblem(BeliefProblem):
                 nodes, acts, firsts = (np.array([e[i] for e in expansions[level]])
                                        for i in range(3))
                 v = 0
-                for j in range(n):  # the recursion's sum over the branches, in its order
-                    v = v + p * value[firsts + j]
+                if self._keep is None:
+                    for j in range(n):  # the recursion's sum over the branches, in its order
+                        v = v + p * value[firsts + j]
+                else:
+                    keep = np.stack([kept[level][f] for f in firsts])  # (E, n)
+                    for j in range(n):
+                        v = v + keep[:, j] * p * value[firsts + j]
                 q[nodes, acts] = r[nodes, acts] + self.discount * v
             if level == 0:
                 return q[0]
@@ -299,6 +334,16 @@ class MCPlanner(Planner):
         must act (as on ``salad``, where a trial without a task action has failed).
         ``0.0`` fits a task that counts such a trial apart as undecided (``food``): a
         task action the table rates below zero is expected to do worse than not acting.
+    probe_damage : mapping, optional
+        ``{subgoal: {info action: {category: p}}}``, the probability that a probe spoils
+        the subgoal (:func:`~beliefplan.planning.base.check_probe_damage`): the lookahead
+        weighs each probe's information against the chance that it ends the trial at
+        ``spoil_value`` (see :class:`FoodProblem`'s ``spoil``). The registry id
+        ``"mc-safe"``, to which ``run_task`` gives the kitchen's measured damage under the
+        task rule ``probe_damage="spoils"``. None (default): blind to damage.
+    spoil_value : float
+        The value of an object a probe spoiled, on the table's scale (default -1: a sure
+        failure).
 
     Raises
     ------
@@ -310,7 +355,8 @@ class MCPlanner(Planner):
                  obs_covs: Mapping | None = None, info_rewards: str = "cost",
                  info_cost: float = 0.02, discount: float = 1.0,
                  max_info_uses: int | None = 1, max_steps: int | None = None,
-                 no_act_value: float | None = None):
+                 no_act_value: float | None = None, probe_damage=None,
+                 spoil_value: float = -1.0):
         super().__init__(table)
         self.depth = _check_depth(depth)
         self.n_samples = _check_samples("n_samples", n_samples)
@@ -324,6 +370,9 @@ class MCPlanner(Planner):
         self.max_steps, self.no_act_value = check_horizon(max_steps, no_act_value)
         self.obs_covs = _check_covs(obs_covs, [table.actions[j] for j in self.info_indices()],
                                     table)
+        self._damage = check_probe_damage(table, probe_damage)
+        self.probe_damage = probe_damage
+        self.spoil_value = check_spoil_value(spoil_value)
 
     def problem(self, belief, subgoal: str, rng: np.random.Generator,
                 history: Sequence = ()) -> FoodProblem:
@@ -331,9 +380,12 @@ class MCPlanner(Planner):
         rows = self.allowed_indices(subgoal)
         used = Counter(action for action, _ in normalize_history(history))
         particles = _draw(belief, self.n_samples, rng, table=self.table)
+        damage = self._damage.get(subgoal)
+        spoil = (None if damage is None
+                 else spoil_probabilities(self.table, damage, particles)[:, rows])
         return FoodProblem(self.table, rows, particles, self.obs_covs, self.info_rewards,
                            self.info_cost, self.discount, self.max_info_uses, used,
-                           self.no_act_value)
+                           self.no_act_value, spoil, self.spoil_value)
 
     def plan_depth(self, history: Sequence = ()) -> int:
         """The lookahead depth of a decision after ``history`` (the step limit's share)."""

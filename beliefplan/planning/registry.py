@@ -371,3 +371,6 @@ register("mc", "beliefplan.planning.mc:MCPlanner")
 register("pouct", "beliefplan.planning.tree:TreePlanner")
 # greedy held to one probe per object: paired with greedy, what later probes add
 register("greedy-1probe", "beliefplan.planning.greedy:GreedyPlanner", max_probes=1)
+# damage-aware: run_task gives them the kitchen's probe damage under probe_damage="spoils"
+register("greedy-safe", "beliefplan.planning.greedy:GreedyPlanner")
+register("mc-safe", "beliefplan.planning.mc:MCPlanner")

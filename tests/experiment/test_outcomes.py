@@ -9,8 +9,9 @@ from beliefplan.cli import main
 from beliefplan.data.dataset import DatasetConfig
 from beliefplan.errors import InvalidInputError
 from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
-from beliefplan.experiment.outcomes import collect_outcomes, learn_rewards
+from beliefplan.experiment.outcomes import collect_outcomes, collect_probe_damage, learn_rewards
 from beliefplan.experiment.runner import run_task
+from beliefplan.experiment.trials import SPOILED_REASON
 from beliefplan.rewards import RewardTable
 from beliefplan.sim.food.catalog import category_names
 
@@ -98,3 +99,50 @@ def test_cli_learn_rewards_writes_a_table(outcomes, cache, tmp_path, capsys, mon
     info = json.loads(capsys.readouterr().out)
     assert info["unseen"] == ["bread"] and "bread" not in info["categories"]
     assert RewardTable.load(out).learned_from == tuple(info["categories"])
+
+
+@pytest.fixture(scope="module")
+def damage(cache):
+    return collect_probe_damage(SMALL, workers=2, cache_dir=cache, progress=False)
+
+
+def test_probe_damage_follows_the_kitchens_physics(damage, cache):
+    train = category_names(include_unseen=False)
+    assert set(damage.categories) == set(train)
+    assert damage.actions == ("pierce", "split", "bend", "cut")
+    assert damage.reached.shape == (len(damage.categories), 4, len(damage.subgoals))
+    rates = damage.rates()
+    # two forks tear a tomato and an apple apart, and bending snaps a cucumber: the object
+    # is in pieces, so its cut and split are already done; a fork's pierce tears nothing
+    for s in ("cut", "split"):
+        assert rates[s]["split"]["tomato"] == 1.0 and rates[s]["split"]["apple"] == 1.0
+        assert rates[s]["bend"]["cucumber"] == 1.0
+        assert all(v == 0.0 for v in rates[s]["pierce"].values())
+        assert rates[s]["split"]["bread"] == 0.0 and rates[s]["bend"]["bread"] == 0.0
+    # pieces do not flip or move themselves: no probe reaches those subgoals
+    assert not damage.reached[:, :, [damage.subgoals.index("flip"),
+                                     damage.subgoals.index("move")]].any()
+    table = RewardTable.load("expert")
+    p = damage.probabilities(table.prototypes, table.categories)
+    assert set(p) == {"cut", "split"} and set(p["cut"]) == set(damage.actions)
+    assert p["cut"]["split"]["tomato"] > 0.8 and p["cut"]["split"]["bread"] < 0.2
+    assert max(p["cut"]["pierce"].values()) < 0.05  # never seen: Laplace's 1 / (n + 2)
+    # cached, and the held-out categories can be left out
+    again = collect_probe_damage(SMALL, workers=1, cache_dir=cache, progress=False)
+    assert np.array_equal(again.reached, damage.reached)
+    assert "tomato" not in damage.without(["tomato"]).categories
+
+
+def test_damage_aware_planners_plan_as_the_blind_ones_where_probes_reach(damage, cache):
+    kw = dict(trials=8, strategies=["greedy", "greedy-safe"], dataset=SMALL, perception=FIT,
+              cache_dir=cache, workers=2, progress=False, oracle=False)
+    reaches = run_task("salad", **kw)
+    a, b = reaches.records["greedy"], reaches.records["greedy-safe"]
+    assert [r.actions for r in a] == [r.actions for r in b]
+    spoils = run_task("salad", probe_damage="spoils", **kw)
+    safe = spoils.records["greedy-safe"]
+    # where the blind planner tore the object with a probe, the safe one probed otherwise
+    torn = [i for i, r in enumerate(spoils.records["greedy"]) if r.reason == SPOILED_REASON]
+    assert torn, "the blind greedy spoils none of these trials: pick others"
+    assert all(safe[i].actions != spoils.records["greedy"][i].actions for i in torn)
+    assert sum(r.reason == SPOILED_REASON for r in safe) < len(torn)
