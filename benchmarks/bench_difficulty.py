@@ -19,7 +19,8 @@ measured): the axis levels ``d90``, ``d80``, ``d70``.
 
     python benchmarks/bench_difficulty.py planners [--robots panda,pr2]
         [--levels d1,d90,d80,d70] [--tasks salad,food] [--seeds 1-10]
-        [--strategies greedy,greedy-1probe,svr-nn,random] [--out DIR]
+        [--strategies greedy,greedy-1probe,greedy-safe,svr-nn,random,mc,mc-safe] [--out DIR]
+        [--append STORED.json]
 
 ``planners`` runs the tasks at each robot and level (``d1``: both multipliers at 1) on the
 evaluation seeds under the task rule ``probe_damage="spoils"`` (a cut or split a probe
@@ -253,8 +254,12 @@ def main() -> None:
     ap.add_argument("--levels", default="d1,d90,d80,d70")
     ap.add_argument("--tasks", default="salad,food")
     ap.add_argument("--seeds", default="1-10")
-    ap.add_argument("--strategies", default="greedy,greedy-1probe,svr-nn,random")
+    ap.add_argument("--strategies",
+                    default="greedy,greedy-1probe,greedy-safe,svr-nn,random,mc,mc-safe")
     ap.add_argument("--out", default=None, help="planners: keep (and resume) run directories")
+    ap.add_argument("--append", default=None,
+                    help="planners: a stored --json output whose runs come first (a run of "
+                         "the same robot, level and task is replaced)")
     ap.add_argument("--effort-errors", default="0.003,0.01,0.03")
     ap.add_argument("--kernels", default="linear")
     ap.add_argument("--cache-root", default=None,
@@ -296,6 +301,12 @@ def main() -> None:
     if args.mode == "planners":
         runs = [planners_at(r, lv, t, args) for r in robots for lv in args.levels.split(",")
                 for t in args.tasks.split(",")]
+        if args.append:  # an earlier sweep's runs first, each replaced by a rerun of its own
+            from pathlib import Path
+
+            new = {(r["robot"], r["level"], r["task"]) for r in runs}
+            old = json.loads(Path(args.append).read_text())["runs"]
+            runs = [r for r in old if (r["robot"], r["level"], r["task"]) not in new] + runs
         out = {"runs": runs, "probe_damage": "spoils", "seconds": time.perf_counter() - t0}
         if args.json:
             print(json.dumps(out))

@@ -56,8 +56,13 @@ RESULTS = {
                        "0.003,0.01,0.03 --json",
     "difficulty-levels": "python benchmarks/bench_difficulty.py find --robots panda --json",
     "difficulty-planners": "python benchmarks/bench_difficulty.py planners --robots panda "
-                           "--levels d80,d70 --tasks salad --seeds 1-10 --strategies "
-                           "greedy,greedy-1probe,svr-nn,random,mc --out sweep --json",
+                           "--levels d1,d80,d70 --tasks salad --seeds 1-10 --out sweep --json "
+                           "> salad.json && python benchmarks/bench_difficulty.py planners "
+                           "--robots panda --levels d80 --tasks food --seeds 1-3 --strategies "
+                           "greedy,greedy-safe,svr-nn,random,mc-safe --out sweep "
+                           "--append salad.json --json",
+    "pr2-salad": "beliefplan run salad --robot pr2 --seeds 1-10 --json",
+    "pr2-food": "beliefplan run food --robot pr2 --seeds 1-3 --json",
 }
 NAMES = {"greedy": "greedy", "svr-nn": "SVR-NN", "random": "Random", "mc": "mc",
          "pouct": "pouct"}
@@ -637,7 +642,7 @@ def difficulty_figure(d: dict, task: str = "salad", robot: str = "panda") -> str
                   key=lambda r: _LEVEL_ORDER.index(r["level"]))
     if not runs:
         return f"(no {robot} {task} runs stored)"
-    w, h, left, right, top, bottom = 560, 300, 50, 130, 15, 40
+    w, h, left, right, top, bottom = 660, 300, 50, 230, 15, 40
     lo = min(min(g["success_rate"] for g in r["strategies"].values()) for r in runs)
     lo = math.floor(lo * 10) / 10
     hi = 1.0
@@ -649,15 +654,15 @@ def difficulty_figure(d: dict, task: str = "salad", robot: str = "panda") -> str
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" '
            f'viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="11">']
     at = list(zip(xs, runs, strict=True))
-    band = [(x, y(r["oracle"]["any_action_rate"])) for x, r in at]
-    band += [(x, y(r["oracle"]["best_action_rate"])) for x, r in reversed(at)]
-    out.append('<polygon fill="#dddddd" points="'
-               + " ".join(f"{a:.1f},{b:.1f}" for a, b in band) + '"/>')
     for k in range(int(round((hi - lo) * 10)) + 1):
         v = lo + k / 10
         out.append(f'<line x1="{left}" x2="{w - right}" y1="{y(v):.1f}" y2="{y(v):.1f}" '
                    f'stroke="#eeeeee"/><text x="{left - 6}" y="{y(v) + 4:.1f}" '
                    f'text-anchor="end">{100 * v:.0f} %</text>')
+    band = [(x, y(r["oracle"]["any_action_rate"])) for x, r in at]
+    band += [(x, y(r["oracle"]["best_action_rate"])) for x, r in reversed(at)]
+    out.append('<polygon fill="#dddddd" fill-opacity="0.8" points="'
+               + " ".join(f"{a:.1f},{b:.1f}" for a, b in band) + '"/>')
     for x, r in at:
         label = "x1" if r["level"] == "d1" else r["level"]
         out.append(f'<text x="{x:.1f}" y="{h - bottom + 16}" text-anchor="middle">'
@@ -669,6 +674,7 @@ def difficulty_figure(d: dict, task: str = "salad", robot: str = "panda") -> str
                if s in r["strategies"]]
         out.append(f'<polyline fill="none" stroke="{colour}" stroke-width="2" points="'
                    + " ".join(f"{a:.1f},{b:.1f}" for a, b in pts) + '"/>')
+        out += [f'<circle cx="{a:.1f}" cy="{b:.1f}" r="3" fill="{colour}"/>' for a, b in pts]
         out.append(f'<text x="{w - right + 8}" y="{top + 14 * i + 8}" fill="{colour}">'
                    f'{NAMES.get(s, s)}</text>')
     n = len(names)
@@ -723,6 +729,10 @@ RENDER = {
     "difficulty/planners": lambda: difficulty_planners(load("difficulty-planners")),
     "difficulty/paired": lambda: difficulty_paired(load("difficulty-planners")),
     "difficulty/figure": lambda: difficulty_figure(load("difficulty-planners")),
+    "pr2-salad/strategies": lambda: strategies(load("pr2-salad")),
+    "pr2-salad/paired": lambda: paired(load("pr2-salad")),
+    "pr2-food/outcomes": lambda: outcomes(load("pr2-food")),
+    "pr2-food/paired": lambda: paired(load("pr2-food")),
     "latent/salad": lambda: by_perception([("svr (the default nu-SVR)", load("salad-expert")),
                                            ("group-vae", load("salad-group-vae")),
                                            ("latent-filter", load("salad-latent-filter"))]),

@@ -108,8 +108,9 @@ class FoodProblem(BeliefProblem):
             keep[:, self.terminal] = 1.0
             r[:, info] += (1.0 - keep[:, info]) * float(spoil_value)
             self._keep = keep
-            with np.errstate(divide="ignore"):
-                self._log_keep = np.log(keep)
+            # a probe sure to spoil every particle leaves branches of mass 0: their
+            # posteriors stay defined (the prior's), not 0 / 0
+            self._log_keep = np.log(np.maximum(keep, np.finfo(float).tiny))
         self.r = r
         self.max_info_uses = max_info_uses
         self._chol, self._prec = {}, {}

@@ -94,6 +94,22 @@ def test_mc_spoil_values_agree_level_by_level_and_by_recursion(expert):
     np.testing.assert_array_equal(qs[0][others], qs[1][others])
 
 
+def test_mc_never_takes_a_probe_sure_to_spoil(expert, belief_over):
+    belief = _flat(expert, belief_over)
+    blind = MCPlanner(expert, n_samples=100, n_obs=3).plan(
+        belief, "cut", np.random.default_rng(0))
+    probe = max(blind.value_of_information, key=blind.value_of_information.get)
+    aware = MCPlanner(expert, n_samples=100, n_obs=3,
+                      probe_damage=_damage(expert, probe, 1.0, expert.categories)).plan(
+        belief, "cut", np.random.default_rng(0))
+    assert all(np.isfinite(v) for v in aware.q.values())
+    # worth its cost (the expert's info rewards are positive) and a sure failure, and no
+    # branch follows it, whatever the probe would have told
+    assert expert.rewards[expert.action_index(probe)].min() > 0
+    assert aware.q[probe] == pytest.approx(-0.02 - 1.0, abs=1e-12)
+    assert aware.action != probe
+
+
 def test_spoil_probabilities_interpolate_as_the_rewards_do(expert):
     d = check_probe_damage(expert, _damage(expert, p=0.6))
     assert set(d) == {"cut", "split"} and d["cut"].shape == (len(expert.categories),
