@@ -612,8 +612,8 @@ _AXIS_PAIRS = {frozenset(p) for p in (
 
 
 def difficulty_paired(d: dict) -> str:
-    """The paired tests the axis's targets name, per run (all pairs where a run has fewer
-    than three of those strategies)."""
+    """The paired tests the axis's targets name, per run (all of a run's pairs where fewer
+    than three of them are the targets')."""
     rows = ["| robot | level | task | pair | discordant trials (a only / b only) | exact "
             "McNemar p |", "|---|---|---|---|---|---|"]
     for run in d["runs"]:

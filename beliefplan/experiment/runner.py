@@ -717,15 +717,22 @@ class _Run:
     interpolated: tuple = ()  # trained categories the planners' table has no column for
 
 
-def _probe_damage(dataset, perception, catalog, unseen, table, **kw) -> dict:
+def _probe_damage(dataset, perception, catalog, unseen, table, robot, **kw) -> dict:
     """The kitchen's probe damage on the run's training instances (less the held-out
-    categories), at the planners' table's columns."""
+    categories), at the planners' table's columns, for its subgoals and the info actions
+    it keeps; probed by the robot of the models (given models name no data set)."""
+    import dataclasses
+
     from beliefplan.experiment.outcomes import collect_probe_damage
 
     cfg = with_catalog(default_dataset(perception) if dataset is None else dataset, catalog)
+    if robot is not None:
+        cfg = dataclasses.replace(cfg, robot=robot, sensor_noise=None)
     damage = collect_probe_damage(cfg, **kw).without(unseen)
-    return damage.probabilities(table.prototypes, table.categories,
-                                properties=getattr(table, "properties", None))
+    probs = damage.probabilities(table.prototypes, table.categories,
+                                 properties=getattr(table, "properties", None))
+    return {s: {a: p for a, p in by_action.items() if a in table.info_actions}
+            for s, by_action in probs.items() if s in table.subgoals}
 
 
 def _rewards_label(rewards) -> str:
@@ -872,13 +879,21 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
                               models.perceiver.actions_)
     damage = None
     if spec.probe_damage == "spoils" and any(s in _DAMAGE_AWARE for s in names):
-        damage = _probe_damage(dataset, perception, catalog, unseen, table, workers=workers,
-                               cache_dir=cache_dir, progress=progress)
+        damage = _probe_damage(dataset, perception, catalog, unseen, table, models.robot,
+                               workers=workers, cache_dir=cache_dir, progress=progress)
     build = {s: planner_kwargs(s, opts.get(s, {}), models.perceiver, table, steps,
                                spec.no_task_action, damage) for s in names}
     # recorded, so that a resumed run made before these settings existed is refused
     derived = {s: {k: build[s][k] for k in ("max_steps", "no_act_value")}
                for s in names if s in _SIMULATING}
+    if damage is not None:  # a resumed run must price its probes as the run did
+        import hashlib
+        import json
+
+        digest = hashlib.sha256(json.dumps(damage, sort_keys=True).encode()).hexdigest()[:16]
+        for s in names:
+            if s in _DAMAGE_AWARE:
+                derived.setdefault(s, {})["probe_damage"] = digest
     planners = {s: make(s, table, **build[s]) for s in names}
     prior_belief = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
 

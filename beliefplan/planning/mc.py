@@ -109,7 +109,7 @@ class FoodProblem(BeliefProblem):
             r[:, info] += (1.0 - keep[:, info]) * float(spoil_value)
             self._keep = keep
             # a probe sure to spoil every particle leaves branches of mass 0: their
-            # posteriors stay defined (the prior's), not 0 / 0
+            # posteriors stay defined (the observation's alone), not 0 / 0
             self._log_keep = np.log(np.maximum(keep, np.finfo(float).tiny))
         self.r = r
         self.max_info_uses = max_info_uses

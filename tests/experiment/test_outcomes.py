@@ -10,8 +10,9 @@ from beliefplan.data.dataset import DatasetConfig
 from beliefplan.errors import InvalidInputError
 from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
 from beliefplan.experiment.outcomes import collect_outcomes, collect_probe_damage, learn_rewards
-from beliefplan.experiment.runner import run_task
+from beliefplan.experiment.runner import resume_run, run_task
 from beliefplan.experiment.trials import SPOILED_REASON
+from beliefplan.planning import make
 from beliefplan.rewards import RewardTable
 from beliefplan.sim.food.catalog import category_names
 
@@ -133,16 +134,39 @@ def test_probe_damage_follows_the_kitchens_physics(damage, cache):
     assert "tomato" not in damage.without(["tomato"]).categories
 
 
-def test_damage_aware_planners_plan_as_the_blind_ones_where_probes_reach(damage, cache):
+def test_damage_aware_planners_plan_as_the_blind_ones_where_probes_reach(damage, cache,
+                                                                         tmp_path):
     kw = dict(trials=8, strategies=["greedy", "greedy-safe"], dataset=SMALL, perception=FIT,
               cache_dir=cache, workers=2, progress=False, oracle=False)
     reaches = run_task("salad", **kw)
     a, b = reaches.records["greedy"], reaches.records["greedy-safe"]
     assert [r.actions for r in a] == [r.actions for r in b]
-    spoils = run_task("salad", probe_damage="spoils", **kw)
+    out = tmp_path / "spoils"
+    spoils = run_task("salad", probe_damage="spoils", out=out, **kw)
     safe = spoils.records["greedy-safe"]
+    # the run records the price of its probes, and a resumed run prices them the same
+    cfg = json.loads((out / "config.json").read_text())
+    assert len(cfg["options"]["derived_planner_options"]["greedy-safe"]["probe_damage"]) == 16
+    log = out / "trials.jsonl"
+    log.write_text("".join(log.read_text().splitlines(keepends=True)[:3]))
+    again = resume_run(out, workers=2, progress=False, cache_dir=cache)
+    assert again.records == spoils.records
     # where the blind planner tore the object with a probe, the safe one probed otherwise
     torn = [i for i, r in enumerate(spoils.records["greedy"]) if r.reason == SPOILED_REASON]
     assert torn, "the blind greedy spoils none of these trials: pick others"
     assert all(safe[i].actions != spoils.records["greedy"][i].actions for i in torn)
     assert sum(r.reason == SPOILED_REASON for r in safe) < len(torn)
+
+
+def test_probe_damage_covers_only_what_the_planners_table_keeps(damage, cache):
+    from beliefplan.experiment.runner import _probe_damage
+
+    data = RewardTable.load("expert").to_dict()
+    del data["actions"]["split"]  # as for a perceiver fitted without the split probe
+    for a in [a for a, v in data["actions"].items() if v["subgoal"] == "split"]:
+        del data["actions"][a]  # and a table without the split subgoal
+    table = RewardTable.from_dict(data)
+    probs = _probe_damage(SMALL, FIT, None, (), table, None, workers=2, cache_dir=cache,
+                          progress=False)
+    assert set(probs) == {"cut"} and set(probs["cut"]) == {"pierce", "bend", "cut"}
+    assert make("greedy-safe", table, probe_damage=probs)._damage["cut"].any()
