@@ -207,19 +207,12 @@ def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
     Outcomes
         Over every training category of the data set (no unseen one).
     """
-    from beliefplan.data.dataset import DatasetConfig, cache_dir_of
-    from beliefplan.experiment.models import with_catalog
     from beliefplan.sim.manipulation import TASK_ACTIONS
 
-    if isinstance(per_category, bool) or not isinstance(per_category, int) or per_category < 1:
-        raise InvalidInputError(f"per_category must be an integer >= 1; got {per_category!r}")
-    cfg = with_catalog(dataset or DatasetConfig(), catalog).resolved()
-    path = cache_dir_of(cache_dir) / f"outcomes-{_key(cfg, per_category)}.json"
-    if path.exists():
-        try:
-            return _load(path)
-        except CacheError as exc:
-            warnings.warn(f"{exc}; collecting again", stacklevel=2)
+    cfg, path = _cache_entry(dataset, per_category, catalog, cache_dir, "outcomes")
+    cached = _cached(path, Outcomes, "outcomes")
+    if cached is not None:
+        return cached
     actions = tuple(TASK_ACTIONS)
     jobs = [(*inst, actions) for inst in _training_instances(cfg, per_category)]
     rows = _map_instances(_execute_all, jobs, cfg, workers, progress, "task actions")
@@ -229,6 +222,30 @@ def collect_outcomes(dataset=None, *, per_category: int = DEFAULT_PER_CATEGORY,
                    np.array(ok, dtype=bool), tuple(tuple(w) for w in why))
     _write_cache(path, out.to_dict(), "outcomes")
     return out
+
+
+def _cache_entry(dataset, per_category, catalog, cache_dir, prefix: str) -> tuple:
+    """The resolved data set of a collection and its cache file; a typed error for a bad
+    ``per_category``."""
+    from beliefplan.data.dataset import DatasetConfig, cache_dir_of
+    from beliefplan.experiment.models import with_catalog
+
+    if isinstance(per_category, bool) or not isinstance(per_category, int) or per_category < 1:
+        raise InvalidInputError(f"per_category must be an integer >= 1; got {per_category!r}")
+    cfg = with_catalog(dataset or DatasetConfig(), catalog).resolved()
+    return cfg, cache_dir_of(cache_dir) / f"{prefix}-{_key(cfg, per_category)}.json"
+
+
+def _cached(path: Path, cls, what: str):
+    """A collection read back from its cache file; None where there is none or it cannot
+    be read (then with a warning: it is collected again)."""
+    if not path.exists():
+        return None
+    try:
+        return _load(path, cls, what)
+    except CacheError as exc:
+        warnings.warn(f"{exc}; collecting again", stacklevel=3)
+        return None
 
 
 def _training_instances(cfg, per_category: int) -> list[tuple]:
@@ -319,8 +336,8 @@ class ProbeDamage:
                     for j, a in enumerate(self.actions)}
                 for k, s in enumerate(self.subgoals)}
 
-    def probabilities(self, prototypes, categories, *, properties=None,
-                      random_state: int = 0) -> dict:
+    def probabilities(self, prototypes, categories, *, properties=None, actions=None,
+                      subgoals=None, random_state: int = 0) -> dict:
         """Probability that each probe spoils each subgoal, at a reward table's columns.
 
         One outcome model per information action and subgoal over property space (the
@@ -337,6 +354,9 @@ class ProbeDamage:
             The columns' names.
         properties : PropertySpace, optional
             The space of ``prototypes`` and of the instances (default: the six on [0, 1]).
+        actions, subgoals : sequence of str, optional
+            Only these information actions and subgoals (e.g. those a reward table keeps;
+            default: all that were probed).
         random_state : int
 
         Returns
@@ -353,10 +373,12 @@ class ProbeDamage:
         fitted: dict = {}  # columns that agree (cut and split both read "in pieces") fit once
         out = {}
         for k, s in enumerate(self.subgoals):
-            if not self.reached[:, :, k].any():
+            if not self.reached[:, :, k].any() or (subgoals is not None and s not in subgoals):
                 continue
             out[s] = {}
             for j, a in enumerate(self.actions):
+                if actions is not None and a not in actions:
+                    continue
                 col = self.reached[:, j, k]
                 key = col.tobytes()
                 if key not in fitted:
@@ -423,20 +445,13 @@ def collect_probe_damage(dataset=None, *, per_category: int = DEFAULT_PER_CATEGO
     -------
     ProbeDamage
     """
-    from beliefplan.data.dataset import DatasetConfig, cache_dir_of
-    from beliefplan.experiment.models import with_catalog
     from beliefplan.sim.actions import INFO_ACTIONS
     from beliefplan.sim.manipulation import TASK_ACTIONS
 
-    if isinstance(per_category, bool) or not isinstance(per_category, int) or per_category < 1:
-        raise InvalidInputError(f"per_category must be an integer >= 1; got {per_category!r}")
-    cfg = with_catalog(dataset or DatasetConfig(), catalog).resolved()
-    path = cache_dir_of(cache_dir) / f"probe-damage-{_key(cfg, per_category)}.json"
-    if path.exists():
-        try:
-            return _load(path, ProbeDamage, "probe damage")
-        except CacheError as exc:
-            warnings.warn(f"{exc}; collecting again", stacklevel=2)
+    cfg, path = _cache_entry(dataset, per_category, catalog, cache_dir, "probe-damage")
+    cached = _cached(path, ProbeDamage, "probe damage")
+    if cached is not None:
+        return cached
     # one task action per subgoal tells whether a probe reached it (the first in the kitchen)
     checks = {}
     for a, spec in TASK_ACTIONS.items():
@@ -452,8 +467,7 @@ def collect_probe_damage(dataset=None, *, per_category: int = DEFAULT_PER_CATEGO
     return out
 
 
-def _load(path: Path, cls=None, what: str = "outcomes"):
-    cls = Outcomes if cls is None else cls
+def _load(path: Path, cls=Outcomes, what: str = "outcomes"):
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
         if data.get("format") != FORMAT:

@@ -729,10 +729,9 @@ def _probe_damage(dataset, perception, catalog, unseen, table, robot, **kw) -> d
     if robot is not None:
         cfg = dataclasses.replace(cfg, robot=robot, sensor_noise=None)
     damage = collect_probe_damage(cfg, **kw).without(unseen)
-    probs = damage.probabilities(table.prototypes, table.categories,
-                                 properties=getattr(table, "properties", None))
-    return {s: {a: p for a, p in by_action.items() if a in table.info_actions}
-            for s, by_action in probs.items() if s in table.subgoals}
+    return damage.probabilities(table.prototypes, table.categories,
+                                properties=getattr(table, "properties", None),
+                                actions=table.info_actions, subgoals=table.subgoals)
 
 
 def _rewards_label(rewards) -> str:
@@ -888,9 +887,10 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
                for s in names if s in _SIMULATING}
     if damage is not None:  # a resumed run must price its probes as the run did
         import hashlib
-        import json
 
-        digest = hashlib.sha256(json.dumps(damage, sort_keys=True).encode()).hexdigest()[:16]
+        from beliefplan.experiment.rundir import canonical
+
+        digest = hashlib.sha256(canonical(damage).encode()).hexdigest()[:16]
         for s in names:
             if s in _DAMAGE_AWARE:
                 derived.setdefault(s, {})["probe_damage"] = digest
