@@ -13,11 +13,34 @@ from beliefplan.experiment.execution import EXECUTION_BACKENDS
 from beliefplan.experiment.models import PERCEPTION_BACKENDS
 
 
+def _lab_perception(args: argparse.Namespace) -> int:
+    """``perception --recordings FOLDER``: the perceiver on a lab's own recordings."""
+    from beliefplan.errors import InvalidInputError
+    from beliefplan.io import load_recordings
+    from beliefplan.perception.lab_report import format_lab_report, lab_report
+
+    if args.perception != "svr":
+        raise InvalidInputError("--recordings fits the svr backend only; drop --perception")
+    train = load_recordings(args.recordings)
+    test = None if args.test is None else load_recordings(args.test, train.properties)
+    kw = {"kernel": args.kernel, "feature_family": args.feature_family,
+          "n_jobs": args.workers or None}
+    rep = lab_report(train, test, outer_folds=args.outer_folds, **kw)
+    print(json.dumps(rep) if args.json else format_lab_report(rep))
+    return 0
+
+
 def _perception(args: argparse.Namespace) -> int:
     from beliefplan.data.dataset import DatasetConfig, load_or_generate
     from beliefplan.experiment.models import LATENT_PROBES_PER_INSTANCE
     from beliefplan.perception.evaluate import format_table, perception_table
 
+    if args.recordings is not None:
+        return _lab_perception(args)
+    if args.test is not None:
+        from beliefplan.errors import InvalidInputError
+
+        raise InvalidInputError("--test needs --recordings (the held-out recordings of a lab)")
     probes = args.probes
     if probes is None:  # the backend's default data set, for this many instances
         probes = (DatasetConfig().n_probes if args.perception == "svr"
@@ -315,6 +338,18 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _family(text: str) -> str:
+    from beliefplan.errors import BeliefplanError
+    from beliefplan.perception.families import parse_families
+
+    if text == "auto":
+        return text
+    try:
+        return "+".join(parse_families(text))
+    except BeliefplanError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _kernel_list(text: str) -> tuple[str, ...]:
     from beliefplan.perception.svr import KERNELS
 
@@ -362,6 +397,25 @@ def build_parser() -> argparse.ArgumentParser:
     perc.add_argument("--catalog", metavar="FILE", default=None,
                       help="a catalog file of your own foods (added to or replacing built-in "
                            "categories; format in docs/your-robot.md), probed with the rest")
+    perc.add_argument("--recordings", metavar="FOLDER", default=None,
+                      help="a lab's own recordings (labels.csv and probe files, layout in "
+                           "docs/your-robot.md): fit the nu-SVR to them and report each "
+                           "property's error in its units against the training mean, the "
+                           "features and kernel chosen and the ellipsoid coverage, instead "
+                           "of probing the kitchen")
+    perc.add_argument("--test", metavar="FOLDER", default=None,
+                      help="with --recordings: held-out recordings (other objects) to score "
+                           "on; default: nested grouped cross-validation")
+    perc.add_argument("--outer-folds", type=_positive_int, default=5, metavar="K",
+                      help="with --recordings and no --test: outer folds of the nested "
+                           "cross-validation (default 5)")
+    perc.add_argument("--kernel", choices=("auto", "rbf", "linear"), default="auto",
+                      help="with --recordings: the nu-SVR kernel (default auto: linear or "
+                           "RBF per property by grouped CV)")
+    perc.add_argument("--feature-family", type=_family, default="auto", metavar="NAME",
+                      help="with --recordings: spectra, time, cross, catch22 or a "
+                           "'+'-joined combination (default auto: chosen per property by "
+                           "grouped CV)")
     _add_conditions(perc)
     perc.set_defaults(func=_perception)
 

@@ -31,7 +31,7 @@ from beliefplan.jsonfile import read_text
 from beliefplan.properties import PROPERTIES, PropertySpace, as_space
 from beliefplan.recording import HapticRecording, _check_name
 
-__all__ = ["LABELS_FILE", "PROPERTIES_FILE", "ProbeSet", "load_recordings"]
+__all__ = ["LABELS_FILE", "PROPERTIES_FILE", "ProbeSet", "load_recordings", "save_recordings"]
 
 #: The labels table of a recordings folder.
 LABELS_FILE = "labels.csv"
@@ -110,6 +110,58 @@ def load_recordings(path, properties: PropertySpace | None = None) -> ProbeSet:
         files.append(row["file"])
     return ProbeSet(recordings, np.array(y, dtype=float).reshape(len(y), space.dim),
                     np.array(groups), space, tuple(files))
+
+
+def save_recordings(path, recordings, y, groups, properties: PropertySpace | None = None
+                    ) -> Path:
+    """Write recordings as a folder that :func:`load_recordings` reads back.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The folder; created if missing. An existing ``labels.csv`` is refused, so that no
+        lab's data are overwritten.
+    recordings : sequence of HapticRecording, length n
+    y : array_like, shape (n, d)
+        Labels in ``properties``' units.
+    groups : array_like, shape (n,)
+        Object ids.
+    properties : PropertySpace, optional
+        Written to ``properties.json`` unless it is the default space.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder. Every probe is ``probe_NNNN.npz`` (exact samples, uniform timestamps).
+    """
+    space = as_space(properties)
+    recs = list(recordings)
+    for i, r in enumerate(recs):
+        if not isinstance(r, HapticRecording):
+            raise RecordingError(f"recordings[{i}] is a {type(r).__name__}, not a "
+                                 "HapticRecording")
+    y = space.check(y, "y").reshape(-1, space.dim)
+    if len(y) != len(recs):
+        raise RecordingError(f"y has {len(y)} rows for {len(recs)} recordings")
+    groups = np.asarray(groups).reshape(-1)
+    if len(groups) != len(recs):
+        raise RecordingError(f"groups has {len(groups)} entries for {len(recs)} recordings")
+    root = Path(path)
+    if (root / LABELS_FILE).exists():
+        raise RecordingFileError(str(root / LABELS_FILE), None,
+                                 "exists already; give an empty folder")
+    root.mkdir(parents=True, exist_ok=True)
+    if not space.is_default:
+        (root / PROPERTIES_FILE).write_text(json.dumps(space.to_dict()))
+    with (root / LABELS_FILE).open("w", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow([*_FIXED, *space.names])
+        for i, (rec, row, group) in enumerate(zip(recs, y, groups, strict=True)):
+            name = f"probe_{i:04d}.npz"
+            np.savez(root / name, t=np.arange(rec.n_samples) / rec.rate, data=rec.data,
+                     channels=np.array(rec.channels))
+            out.writerow([name, rec.action, str(group), *(repr(float(v)) for v in row)])
+    return root
 
 
 def _space(root: Path, properties) -> PropertySpace:

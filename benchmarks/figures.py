@@ -61,6 +61,7 @@ RESULTS = {
                            "--robots panda --levels d80 --tasks food --seeds 1-3 --strategies "
                            "greedy,greedy-safe,svr-nn,random,mc-safe --out sweep "
                            "--append salad.json --json",
+    "transfer": "pip install aeon && python benchmarks/bench_transfer.py --real --json",
     "pr2-salad": "beliefplan run salad --robot pr2 --seeds 1-10 --json",
     "pr2-food": "beliefplan run food --robot pr2 --seeds 1-3 --json",
 }
@@ -729,6 +730,8 @@ RENDER = {
     "difficulty/planners": lambda: difficulty_planners(load("difficulty-planners")),
     "difficulty/paired": lambda: difficulty_paired(load("difficulty-planners")),
     "difficulty/figure": lambda: difficulty_figure(load("difficulty-planners")),
+    "transfer/labs": lambda: transfer_labs(load("transfer")),
+    "transfer/real": lambda: transfer_real(load("transfer")),
     "pr2-salad/strategies": lambda: strategies(load("pr2-salad")),
     "pr2-salad/paired": lambda: paired(load("pr2-salad")),
     "pr2-food/outcomes": lambda: outcomes(load("pr2-food")),
@@ -737,6 +740,43 @@ RENDER = {
                                            ("group-vae", load("salad-group-vae")),
                                            ("latent-filter", load("salad-latent-filter"))]),
 }
+
+
+def _sig(x: float) -> str:
+    return f"{x:.3g}"
+
+
+def transfer_labs(d: dict) -> str:
+    """The default against the training mean and the physical model, per synthetic lab."""
+    rows = ["| lab (unit) | default RMSE | training mean | physical model | Table I + RBF "
+            "| default / mean | default / physical | 50 / 90 % coverage | chosen (per seed) |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    for lab, m in d["summary"].items():
+        runs = [r for r in d["labs"] if r["lab"] == lab]
+        chosen = "; ".join(f"{r['choice']['feature_family']} {r['choice']['kernel']}"
+                           for r in runs)
+        ratios = ", ".join(f"{r['ratio_to_physical']:.2f}" for r in runs)
+        rows.append(f"| {lab} ({runs[0]['unit']}) | {_sig(m['default_rmse'])} | "
+                    f"{_sig(m['mean_rmse'])} | {_sig(m['physical_rmse'])} | "
+                    f"{_sig(m['kitchen_config_rmse'])} | {m['ratio_to_mean']:.2f} | "
+                    f"{m['ratio_to_physical']:.2f} ({ratios}) | {_pct(m['coverage']['0.5'])} / "
+                    f"{_pct(m['coverage']['0.9'])} | {chosen} |")
+    return "\n".join(rows)
+
+
+def transfer_real(d: dict) -> str:
+    """The default on aeon's bundled regression series against the mean and a ridge."""
+    rows = ["| data set (train / test series, channels x length) | default RMSE | training "
+            "mean | ridge on the same features | default / ridge (paired p) | 50 / 90 % "
+            "coverage | chosen |", "|---|---|---|---|---|---|---|"]
+    for r in d["real"]:
+        rows.append(f"| {r['data']} ({r['n_train']} / {r['n_test']}, {r['channels']} x "
+                    f"{r['length']}) | {_sig(r['default_rmse'])} | {_sig(r['mean_rmse'])} | "
+                    f"{_sig(r['ridge_rmse'])} | {r['ratio_to_ridge']:.3f} "
+                    f"({_p(r['paired_p']['ridge'])}) | {_pct(r['coverage']['0.5'])} / "
+                    f"{_pct(r['coverage']['0.9'])} | {r['choice']['feature_family']} "
+                    f"{r['choice']['kernel']} |")
+    return "\n".join(rows)
 
 
 def render_page(text: str, where: str) -> str:

@@ -35,7 +35,7 @@ def squeezes(tmp_path_factory):
     write_squeeze_folder(root / "test", n_objects=40, probes=1, seed=2)
     train, test = load_recordings(root / "train"), load_recordings(root / "test")
     perceiver = SVRPerceiver(
-        properties=train.properties, n_features_grid=(5, 10, 18), cv=3, cv_oof=5,
+        properties=train.properties, n_trees=20, cv=3, cv_oof=5,
         feature_sets={"force": ["gripper.force.*"], "aperture": ["gripper.pos.*"],
                       "both": ["gripper.*"]},
     ).fit(train.recordings, train.y, train.groups)
@@ -52,8 +52,10 @@ def test_a_gripper_squeeze_in_newtons_is_perceived_in_newtons(squeezes):
     est = perceiver.predict(test.recordings)
     assert est.shape == (40, 1) and est.min() >= 0.0 and est.max() <= 40.0
     rmse = float(np.sqrt(np.mean((est - test.y) ** 2)))
-    # measured 1.3 N (1.75 N out of fold) over break forces spread on [2, 38] N (std 9.4 N)
-    assert rmse < 2.0
+    # measured 0.26 N (0.075 N out of fold) over break forces spread on [2, 38] N (std
+    # 9.4 N): the time statistics of the force (its range and peak) read the break force;
+    # Table I's spectra alone (the kitchen's configuration) reached 1.3 N
+    assert rmse < 0.4
     # the errors are reported in newtons beside the normalized figure: those of the
     # out-of-fold estimates against the labels
     idx = perceiver.oof_index_["squeeze"]
@@ -62,7 +64,7 @@ def test_a_gripper_squeeze_in_newtons_is_perceived_in_newtons(squeezes):
     assert cv == pytest.approx(oof_rmse, rel=1e-9)
     assert perceiver.cv_nrmse_per_property_["squeeze"][0] == pytest.approx(oof_rmse / 40.0)
     assert perceiver.cv_nrmse_["squeeze"] == pytest.approx(oof_rmse / 40.0)
-    assert 1.0 < cv < 2.5
+    assert 0.05 < cv < 0.12
     obs = perceiver.observe(test.recordings[0])
     assert obs.mean.shape == (1,) and obs.cov.shape == (1, 1)
     assert abs(obs.mean[0] - test.y[0, 0]) < 3 * np.sqrt(obs.cov[0, 0])
@@ -86,9 +88,9 @@ def test_an_agent_decides_how_to_lift_from_one_squeeze(squeezes):
                     key=lambda a: float(table.reward(a, test.y[i])))
         right += action == truth
     assert probed == len(test)  # the flat prior is not decisive: the agent squeezes first
-    # measured 37/40; the misses (20.4, 20.6, 23.6 N) lie within 2.8 N of the table's
-    # crossover (20.9 N), where a 1.3 N error decides
-    assert right >= 36
+    # measured 40/40 (37/40 with Table I's spectra alone, whose 1.3 N error decided near
+    # the table's crossover at 20.9 N)
+    assert right >= 39
     assert "break_force" in agent.explain() and " N" in agent.explain()
 
 
@@ -108,7 +110,7 @@ def taps():
         return recs, np.array(y), np.array(groups), np.array(klass)
 
     train, test = make(15), make(5)
-    perceiver = SVRPerceiver(n_features_grid=(10, 25), cv=3, cv_oof=5).fit(*train[:3])
+    perceiver = SVRPerceiver(cv=3, cv_oof=5).fit(*train[:3])
     return train, test, perceiver
 
 
@@ -121,8 +123,9 @@ def test_an_imu_tap_is_perceived_on_its_own_channels(taps):
     protos = np.array([v for *_, v in IMU_CLASSES])
     nearest = np.argmin(((est[:, None] - protos[None]) ** 2).sum(-1), axis=1)
     assert (nearest == test[3]).mean() == 1.0  # measured: 20 of 20
-    # measured .068 on the test objects, .089 out of fold, per property .066-.134
-    assert float(np.sqrt(np.mean((est - test[1]) ** 2))) < 0.10
+    # measured .045 on the test objects, .068 out of fold, per property .039-.094 (Table
+    # I's spectra alone, the kitchen's configuration: .068, .089)
+    assert float(np.sqrt(np.mean((est - test[1]) ** 2))) < 0.06
     assert perceiver.cv_nrmse_per_property_["tap"].shape == (6,)
 
 

@@ -45,6 +45,15 @@ from beliefplan.perception.base import (
     check_fit_inputs,
     check_is_fitted,
 )
+from beliefplan.perception.families import (
+    FAMILIES,
+    MAX_CROSS_CHANNELS,
+    family_features,
+    family_name,
+    family_names,
+    features_of,
+    parse_families,
+)
 from beliefplan.perception.features import (
     FEATURE_NAMES,
     FEATURE_SETS,
@@ -60,6 +69,7 @@ from beliefplan.perception.rbf import (
     rbf_predict,
     rbf_terms,
 )
+from beliefplan.perception.search import SELECTION_RULE, Search, final_pipeline
 from beliefplan.perception.uncertainty import (
     UNCERTAINTIES,
     fit_distance_scale,
@@ -74,6 +84,8 @@ from beliefplan.recording import channel_set as channel_set_of
 COV_JITTER = 1e-4
 #: The kernels of :class:`SVRPerceiver`.
 KERNELS = ("rbf", "linear")
+#: What ``SVRPerceiver(kernel=)`` accepts: a kernel, or ``"auto"``.
+KERNEL_CHOICES = ("auto", *KERNELS)
 #: Grids used when ``nu_grid`` / ``C_grid`` are None, per kernel.
 _DEFAULT_GRIDS = {
     "linear": {"nu": (0.25, 0.5, 0.75), "C": (0.001, 0.01, 0.1)},
@@ -141,6 +153,13 @@ def _distance(X: np.ndarray, spread: dict) -> np.ndarray:
     return (_raw_distances(X, spread) / spread["scale"]).max(axis=1)
 
 
+def _check_any(scores: dict, action: str, channels: Sequence[str]) -> None:
+    if not scores:
+        raise InvalidInputError(
+            f"no feature set selects a channel of action {action!r} (its channels: "
+            f"{', '.join(channels[:4])}...); give feature_sets='all' or patterns")
+
+
 def _pipeline() -> Pipeline:
     return Pipeline([("scale", StandardScaler()), ("svr", NuSVR(kernel="linear"))])
 
@@ -160,10 +179,24 @@ class SVRPerceiver(Perceiver):
         chosen as for ``"best"``. ``"auto"`` (default): ``"C+E+D"`` for the RBF kernel, whose
         feature ranking chooses among all channels, and ``"best"`` for the linear one; for
         recordings whose channels are not all Table I inputs, ``"all"``.
-    kernel : {"rbf", "linear"}
-        ``"rbf"`` (default): the ``k`` features an extra-trees ranking puts first, then an
-        RBF nu-SVR per property with shared ``k``, ``C`` and ``nu``. ``"linear"``: the
-        paper's linear nu-SVR on every feature of the set, ``C`` and ``nu`` per property.
+    kernel : {"auto", "rbf", "linear"}
+        ``"rbf"``: the ``k`` features an extra-trees ranking puts first, then an RBF nu-SVR
+        per property with shared ``k``, ``C`` and ``nu``. ``"linear"``: the paper's linear
+        nu-SVR on every feature of the set, ``C`` and ``nu`` per property. ``"auto"``
+        (default): ``"rbf"`` for the kitchen's recordings (every channel a Table I input);
+        for other recordings, linear against RBF per property by grouped CV
+        (:mod:`beliefplan.perception.search`).
+    feature_family : "auto", str or sequence of str
+        Which features describe a recording (:mod:`beliefplan.perception.families`):
+        ``"spectra"`` (Table I's), ``"time"``, ``"cross"``, ``"catch22"``, or a
+        ``"+"``-joined combination (``"time+cross"``) for every action; a list or tuple of
+        families to choose among, alone or combined, per action and property by grouped
+        CV under the one-standard-error rule. ``"auto"`` (default): ``"spectra"`` for the
+        kitchen's recordings (Table II's features, whose figures stay as they were), all
+        four families for other recordings (``"cross"`` only when the set has at most
+        :data:`~beliefplan.perception.families.MAX_CROSS_CHANNELS` channels). Outside
+        ``"spectra"`` with one kernel, a property's model is the search's: standardize,
+        rank by extra trees, keep ``k`` (2 to 50), nu-SVR.
     nu_grid : sequence of float, optional
         Candidate ``nu`` in (0, 1]; default (0.25, 0.5, 0.75) linear, (0.5,) RBF.
     C_grid : sequence of float, optional
@@ -239,6 +272,19 @@ class SVRPerceiver(Perceiver):
         Which of the ``fit`` recordings each row of ``oof_`` belongs to.
     set_scores_ : dict of str to dict of str to float
         Per action, the search's cross-validated NRMSE of every set that was evaluated.
+    families_ : dict of str to tuple of str
+        Per action, the families its features are computed from (``("spectra",)`` for
+        Table II's models).
+    feature_family_ : dict of str to tuple of str, length d
+        Per action and property, the family combination its model reads.
+    kernel_ : dict of str to tuple of str, length d
+        Per action and property, the kernel.
+    search_ : dict of str to tuple of list of dict, length d
+        Per action and property, every candidate the family and kernel search scored
+        (``feature_family``, ``kernel``, ``cv_rmse`` and ``cv_se`` in normalized units,
+        ``n_features``, ``C``, ``nu``); empty lists where nothing was searched.
+    selection_rule_ : str
+        How the search chose: ``"one-standard-error"``.
     feature_spread_ : dict of str to dict
         Per action, what its training features look like: ``"mean"`` and ``"std"``
         (arrays over the features of its set), ``"axes"`` (their standardized principal
@@ -264,7 +310,7 @@ class SVRPerceiver(Perceiver):
     def __init__(
         self,
         feature_sets: str | Mapping[str, str] = "auto",
-        kernel: str = "rbf",
+        kernel: str = "auto",
         nu_grid: Sequence[float] | None = None,
         C_grid: Sequence[float] | None = None,
         n_features_grid: Sequence[int] = (25, 50, 100),
@@ -275,6 +321,7 @@ class SVRPerceiver(Perceiver):
         random_state: int = 0,
         n_jobs: int | None = None,
         properties: PropertySpace | None = None,
+        feature_family: str | Sequence[str] = "auto",
     ):
         self.feature_sets = feature_sets
         self.kernel = kernel
@@ -288,25 +335,49 @@ class SVRPerceiver(Perceiver):
         self.random_state = random_state
         self.n_jobs = n_jobs
         self.properties = properties
+        self.feature_family = feature_family
 
     #: Parameters added after the first release, with the values that reproduce what a
     #: perceiver pickled before them was fitted with (the linear model, residual covs).
     added_params: ClassVar[dict] = {"kernel": "linear", "n_features_grid": (25, 50, 100),
                                     "cv_oof": 3, "uncertainty": "residual", "n_trees": 100,
-                                    "random_state": 0, "properties": None}
+                                    "random_state": 0, "properties": None,
+                                    "feature_family": "spectra"}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update({**self.added_params, **state})
 
     # -- parameter checks ---------------------------------------------------------------
 
-    def _grid(self, name: str) -> tuple[float, ...]:
+    def _grid(self, name: str, kernel: str | None = None) -> tuple[float, ...]:
         given = getattr(self, f"{name}_grid")
-        return tuple(_DEFAULT_GRIDS[self.kernel][name] if given is None else given)
+        kernel = self.kernel if kernel is None else kernel
+        return tuple(_DEFAULT_GRIDS[kernel][name] if given is None else given)
+
+    def _search_plan(self, table_i: bool, n_channels: int) -> tuple[tuple, tuple, bool]:
+        """Kernels, families and whether the families are searched, for one action."""
+        kernels = ((("rbf",) if table_i else ("linear", "rbf")) if self.kernel == "auto"
+                   else (self.kernel,))
+        fam = self.feature_family
+        if isinstance(fam, str) and fam == "auto":
+            if table_i:
+                return kernels, ("spectra",), False
+            fams = tuple(f for f in FAMILIES
+                         if f != "cross" or n_channels <= MAX_CROSS_CHANNELS)
+            return kernels, fams, True
+        if isinstance(fam, str):
+            return kernels, parse_families(fam), False
+        return kernels, parse_families(fam), len(parse_families(fam)) > 1
 
     def _check_params(self) -> None:
-        if self.kernel not in KERNELS:
-            raise UnknownNameError("kernel", self.kernel, KERNELS)
+        if self.kernel not in KERNEL_CHOICES:
+            raise UnknownNameError("kernel", self.kernel, KERNEL_CHOICES)
+        if not (isinstance(self.feature_family, str) and self.feature_family == "auto"):
+            if not isinstance(self.feature_family, (str, Sequence)):
+                raise InvalidInputError(
+                    f"feature_family must be 'auto', a family such as 'time+cross', or a "
+                    f"list of families to choose among; got {type(self.feature_family).__name__}")
+            parse_families(self.feature_family)
         if self.uncertainty not in UNCERTAINTIES:
             raise UnknownNameError("uncertainty", self.uncertainty, UNCERTAINTIES)
         for name in ("cv", "cv_oof"):
@@ -318,9 +389,10 @@ class SVRPerceiver(Perceiver):
                     name == "n_trees" and v < 1):
                 raise InvalidInputError(f"{name} must be an integer >= "
                                         f"{1 if name == 'n_trees' else 0}; got {v!r}")
+        kernel = "rbf" if self.kernel == "auto" else self.kernel
         for name, grid, low, high in (
-            ("nu_grid", self._grid("nu"), 0.0, 1.0),
-            ("C_grid", self._grid("C"), 0.0, np.inf),
+            ("nu_grid", self._grid("nu", kernel), 0.0, 1.0),
+            ("C_grid", self._grid("C", kernel), 0.0, np.inf),
         ):
             values = list(grid)
             if not values:
@@ -338,16 +410,18 @@ class SVRPerceiver(Perceiver):
             raise InvalidInputError(f"n_features_grid must hold integers >= 1; got "
                                     f"{self.n_features_grid!r}")
 
-    def _candidates(self, action: str, table_i: bool = True) -> tuple[tuple, bool]:
+    def _candidates(self, action: str, table_i: bool = True,
+                    kernel: str = "rbf") -> tuple[tuple, bool]:
         """Feature sets to try for ``action`` and whether the user fixed the set.
 
         A candidate is a set name, or ``(name, patterns)`` for a set of channel patterns.
-        ``table_i``: whether every channel of the action's recordings is a Table I input.
+        ``table_i``: whether every channel of the action's recordings is a Table I input;
+        ``kernel``: the one the action's model uses (the linear one searches the sets).
         """
         fs = self.feature_sets
         if isinstance(fs, str):
             if fs == "auto":
-                fs = ("C+E+D" if self.kernel == "rbf" else "best") if table_i else "all"
+                fs = ("C+E+D" if kernel == "rbf" else "best") if table_i else "all"
             if fs == "best":
                 return FEATURE_SETS, False
             if fs != "all" and fs not in FEATURE_SETS:
@@ -375,8 +449,8 @@ class SVRPerceiver(Perceiver):
     def _search_linear(self, X: np.ndarray, y: np.ndarray, groups: np.ndarray):
         """Grouped grid search per property; returns (params per property, CV NRMSE)."""
         folds = grouped_folds(self.cv, y, groups)
-        grid = {"svr__nu": [float(v) for v in self._grid("nu")],
-                "svr__C": [float(v) for v in self._grid("C")]}
+        grid = {"svr__nu": [float(v) for v in self._grid("nu", "linear")],
+                "svr__C": [float(v) for v in self._grid("C", "linear")]}
         single = len(grid["svr__nu"]) * len(grid["svr__C"]) == 1
         params, oof = [], np.empty_like(y)
         for p in range(y.shape[1]):
@@ -403,8 +477,8 @@ class SVRPerceiver(Perceiver):
         """Grouped grid search over (k, C, nu), shared by the properties."""
         ks = sorted({min(int(k), X.shape[1]) for k in self.n_features_grid})
         grid = {"select__max_features": ks,
-                "svr__estimator__C": [float(v) for v in self._grid("C")],
-                "svr__estimator__nu": [float(v) for v in self._grid("nu")]}
+                "svr__estimator__C": [float(v) for v in self._grid("C", "rbf")],
+                "svr__estimator__nu": [float(v) for v in self._grid("nu", "rbf")]}
         # the pipeline's memory keeps each fold's ranking across the C and nu candidates
         with tempfile.TemporaryDirectory(prefix="beliefplan-svr-") as tmp:
             pipe = rbf_pipeline(self.n_trees, self.random_state, Memory(tmp, verbose=0))
@@ -459,11 +533,12 @@ class SVRPerceiver(Perceiver):
 
         feature_set, channels, models, params, cov, cv_nrmse, set_scores = ({} for _ in range(7))
         oof_est, oof_idx, selected, scale, terms, spread = {}, {}, {}, {}, {}, {}
-        nrmse_p, rmse_units = {}, {}
+        nrmse_p, rmse_units, families, fam_of, kernel_of, searched = ({} for _ in range(6))
         for action in actions:
             idx = np.flatnonzero(rec_actions == action)
-            candidates, fixed = self._candidates(
-                action, all(channel_set_of(c) is not None for c in recs[idx[0]].channels))
+            all_channels = recs[idx[0]].channels
+            table_i = all(channel_set_of(c) is not None for c in all_channels)
+            kernels, fams, search = self._search_plan(table_i, len(all_channels))
             ya, ga = y[idx], groups[idx]
             n_groups = len(np.unique(ga))
             if n_groups < self.cv:
@@ -471,49 +546,19 @@ class SVRPerceiver(Perceiver):
                     f"action {action!r} has {n_groups} object group(s) in {len(idx)} "
                     f"recording(s); cv={self.cv} needs at least {self.cv}"
                 )
-            all_channels = recs[idx[0]].channels
-            # Spectra once per recording; every feature set slices this cache.
-            feats = np.stack([recording_features(recs[i], all_channels) for i in idx])
-            scores, results = {}, {}
-            for cand in candidates:
-                name, mask = channel_mask(all_channels, cand)
-                if not mask.any():
-                    if fixed:
-                        raise InvalidInputError(
-                            f"feature set {name!r} selects none of the channels of "
-                            f"action {action!r}"
-                        )
-                    continue
-                X = feats[:, mask].reshape(len(idx), -1)
-                search = self._search_rbf if self.kernel == "rbf" else self._search_linear
-                prm, scores[name] = search(X, ya, ga)
-                results[name] = (mask, X, prm)
-            if not scores:
-                raise InvalidInputError(
-                    f"no feature set selects a channel of action {action!r} (its channels: "
-                    f"{', '.join(all_channels[:4])}...); give feature_sets='all' or patterns")
-            best = min(scores, key=scores.__getitem__)  # ties: first in FEATURE_SETS order
-            mask, X, prm = results[best]
-            set_channels = tuple(c for c, m in zip(all_channels, mask, strict=True) if m)
-            names = [(c, f) for c in set_channels for f in FEATURE_NAMES]
+            candidates, fixed = self._candidates(action, table_i, kernels[0])
             oof_folds = grouped_folds(min(int(self.cv_oof), n_groups), ya, ga)
-            spread[action] = _feature_spread(X, oof_folds)
-            if self.kernel == "rbf":
-                final = self._final_rbf(prm)
-                oof = cross_val_predict(final, X, ya, groups=ga, cv=oof_folds,
-                                        n_jobs=self.n_jobs)
-                models[action], keep = freeze_selection(final.fit(X, ya))
-                terms[action] = rbf_terms(models[action], X)
-                selected[action] = tuple(n for n, k in zip(names, keep, strict=True) if k)
-                params[action] = tuple(dict(prm) for _ in range(d))
+            if fams == ("spectra",) and len(kernels) == 1:
+                fit = self._fit_table_ii(action, [recs[i] for i in idx], ya, ga, all_channels,
+                                         candidates, fixed, kernels[0], oof_folds)
             else:
-                ests = [clone(_pipeline()).set_params(**prm[p]) for p in range(d)]
-                oof = np.column_stack([
-                    cross_val_predict(e, X, ya[:, p], groups=ga, cv=oof_folds,
-                                      n_jobs=self.n_jobs) for p, e in enumerate(ests)])
-                models[action] = tuple(e.fit(X, ya[:, p]) for p, e in enumerate(ests))
-                selected[action] = tuple(names)
-                params[action] = tuple(prm)
+                fit = self._fit_searched(action, [recs[i] for i in idx], ya, ga, all_channels,
+                                         candidates, fixed, kernels, fams, search, oof_folds)
+            (best, set_channels, fams_read, X, oof, models[action], params[action],
+             selected[action], set_scores[action], cand_lists) = fit
+            if isinstance(models[action], Pipeline):
+                terms[action] = rbf_terms(models[action], X)
+            spread[action] = _feature_spread(X, oof_folds)
             oof = np.clip(oof.reshape(len(idx), d), 0.0, 1.0)
             resid = ya - oof
             cov[action] = space.denormalize_cov(resid.T @ resid / len(idx)
@@ -521,11 +566,14 @@ class SVRPerceiver(Perceiver):
             scale[action] = fit_distance_scale(resid, nearest_distance(oof, prototypes))
             feature_set[action] = best
             channels[action] = set_channels
+            families[action] = fams_read
+            fam_of[action] = tuple(p.get("feature_family", "spectra") for p in params[action])
+            kernel_of[action] = tuple(p.get("kernel", kernels[0]) for p in params[action])
+            searched[action] = cand_lists
             cv_nrmse[action] = nrmse(ya, oof)
             nrmse_p[action] = np.sqrt(np.mean(resid**2, axis=0))
             rmse_units[action] = nrmse_p[action] * space.span
             oof_est[action], oof_idx[action] = space.denormalize(oof), idx
-            set_scores[action] = scores
 
         self.actions_ = actions
         self.feature_set_ = feature_set
@@ -545,8 +593,123 @@ class SVRPerceiver(Perceiver):
         self.oof_index_ = oof_idx
         self.set_scores_ = set_scores
         self.feature_spread_ = spread
+        self.families_ = families
+        self.feature_family_ = fam_of
+        self.kernel_ = kernel_of
+        self.search_ = searched
+        self.selection_rule_ = SELECTION_RULE
         self._rbf_terms = terms
         return self
+
+    def _fit_table_ii(self, action, recs, ya, ga, all_channels, candidates, fixed, kernel,
+                      oof_folds):
+        """Table II's models of one action: spectra, a set chosen by grouped CV."""
+        d = ya.shape[1]
+        # Spectra once per recording; every feature set slices this cache.
+        feats = np.stack([recording_features(r, all_channels) for r in recs])
+        scores, results = {}, {}
+        for cand in candidates:
+            name, mask = channel_mask(all_channels, cand)
+            if not mask.any():
+                if fixed:
+                    raise InvalidInputError(
+                        f"feature set {name!r} selects none of the channels of "
+                        f"action {action!r}"
+                    )
+                continue
+            X = feats[:, mask].reshape(len(recs), -1)
+            search = self._search_rbf if kernel == "rbf" else self._search_linear
+            prm, scores[name] = search(X, ya, ga)
+            results[name] = (mask, X, prm)
+        _check_any(scores, action, all_channels)
+        best = min(scores, key=scores.__getitem__)  # ties: first in FEATURE_SETS order
+        mask, X, prm = results[best]
+        set_channels = tuple(c for c, m in zip(all_channels, mask, strict=True) if m)
+        names = [(c, f) for c in set_channels for f in FEATURE_NAMES]
+        if kernel == "rbf":
+            final = self._final_rbf(prm)
+            oof = cross_val_predict(final, X, ya, groups=ga, cv=oof_folds, n_jobs=self.n_jobs)
+            model, keep = freeze_selection(final.fit(X, ya))
+            selected = tuple(n for n, k in zip(names, keep, strict=True) if k)
+            params = tuple(dict(prm) for _ in range(d))
+        else:
+            ests = [clone(_pipeline()).set_params(**prm[p]) for p in range(d)]
+            oof = np.column_stack([
+                cross_val_predict(e, X, ya[:, p], groups=ga, cv=oof_folds, n_jobs=self.n_jobs)
+                for p, e in enumerate(ests)])
+            model = tuple(e.fit(X, ya[:, p]) for p, e in enumerate(ests))
+            selected, params = tuple(names), tuple(prm)
+        return (best, set_channels, ("spectra",), X, oof, model, params, selected, scores,
+                tuple([] for _ in range(d)))
+
+    def _fit_searched(self, action, recs, ya, ga, all_channels, candidates, fixed, kernels,
+                      fams, search, oof_folds):
+        """One action's models chosen per property among families and kernels."""
+        d = ya.shape[1]
+        folds = grouped_folds(self.cv, ya, ga)
+        grid = {"C": self.C_grid, "nu": self.nu_grid}
+        scores, results = {}, {}
+        for cand in candidates:
+            name, mask = channel_mask(all_channels, cand)
+            set_channels = tuple(c for c, m in zip(all_channels, mask, strict=True) if m)
+            if not set_channels:
+                if fixed:
+                    raise InvalidInputError(
+                        f"feature set {name!r} selects none of the channels of "
+                        f"action {action!r}")
+                continue
+            # a fixed combination is computed as asked: its own errors name what is wrong
+            usable = tuple(f for f in fams if not search or f != "cross"
+                           or len(set_channels) <= MAX_CROSS_CHANNELS)
+            if not usable:
+                continue
+            blocks = {f: np.stack([family_features(r, set_channels, f) for r in recs])
+                      for f in usable}
+            # a pair family of one channel has no column
+            blocks = {f: b for f, b in blocks.items() if b.shape[1] > 0}
+            if not blocks:
+                if fixed:
+                    raise InvalidInputError(
+                        f"feature family {family_name(usable)!r} has no feature on the "
+                        f"{len(set_channels)} channel(s) of set {name!r} of action {action!r}")
+                continue
+            usable = tuple(blocks)
+            searcher = Search(blocks, ya, folds, grid, self.n_trees, self.random_state,
+                              self.n_jobs)
+            chosen, lists = [], []
+            for p in range(d):
+                c, scored = searcher.choose(p, kernels, usable, search)
+                chosen.append(c)
+                lists.append([k.to_dict() for k in scored])
+            scores[name] = float(np.sqrt(np.mean([c.cv_rmse**2 for c in chosen])))
+            results[name] = (set_channels, blocks, chosen, lists)
+        _check_any(scores, action, all_channels)
+        best = min(scores, key=scores.__getitem__)
+        set_channels, blocks, chosen, lists = results[best]
+        # the features are computed even where every property got the mean: the
+        # distribution check reads them
+        read = (tuple(f for f in FAMILIES if any(f in c.families for c in chosen))
+                or tuple(blocks)[:1])
+        X = np.hstack([blocks[f] for f in read])
+        names = [n for f in read for n in family_names(set_channels, f)]
+        offsets = np.cumsum([0, *(blocks[f].shape[1] for f in read)])
+        start = {f: int(offsets[i]) for i, f in enumerate(read)}
+        models, oof, params, selected = [], np.empty_like(ya), [], []
+        for p, c in enumerate(chosen):
+            cols = np.concatenate([np.arange(start[f], start[f] + blocks[f].shape[1])
+                                   for f in c.families] or [np.zeros(0, dtype=int)])
+            pipe = final_pipeline(c, cols, p, self.n_trees, self.random_state)
+            oof[:, p] = cross_val_predict(pipe, X, ya, groups=ga, cv=oof_folds,
+                                          n_jobs=self.n_jobs)
+            models.append(pipe.fit(X, ya))
+            if "rank" in pipe.named_steps:
+                order = pipe.named_steps["rank"].order_[: c.params["n_features"]]
+                selected += [names[i] for i in cols[order]]
+            params.append({"feature_family": family_name(c.families) or "none",
+                           "kernel": c.kernel, **c.params})
+        selected = tuple(dict.fromkeys(selected))
+        return (best, set_channels, read, X, oof, tuple(models), tuple(params), selected,
+                scores, tuple(lists))
 
     def feature_usage(self) -> dict:
         """Where the information sits: the shares of the read features per input and band.
@@ -581,7 +744,10 @@ class SVRPerceiver(Perceiver):
             raise InvalidInputError(f"expected a HapticRecording; got {type(rec).__name__}")
         if rec.action not in self.models_:
             raise UnknownNameError("action", rec.action, self.actions_)
-        return recording_features(rec, self.channels_[rec.action]).reshape(-1)
+        fams = getattr(self, "families_", {}).get(rec.action, ("spectra",))  # older pickles
+        if fams == ("spectra",):
+            return recording_features(rec, self.channels_[rec.action]).reshape(-1)
+        return features_of(rec, self.channels_[rec.action], fams)
 
     def predict(self, recordings: Sequence[HapticRecording]) -> np.ndarray:
         """Property estimates of several recordings (any mix of fitted actions).

@@ -119,7 +119,7 @@ def test_init_only_stores_parameters():
     m = SVRPerceiver(feature_sets="D", cv=4)
     assert m.get_params() == {
         "feature_sets": "D",
-        "kernel": "rbf",
+        "kernel": "auto",
         "nu_grid": None,
         "C_grid": None,
         "n_features_grid": (25, 50, 100),
@@ -130,6 +130,7 @@ def test_init_only_stores_parameters():
         "random_state": 0,
         "n_jobs": None,
         "properties": None,
+        "feature_family": "auto",
     }
     assert not [k for k in vars(m) if k.endswith("_")]
     assert repr(m) == "SVRPerceiver(cv=4, feature_sets='D')"  # scikit-learn's: the changed ones

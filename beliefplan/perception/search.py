@@ -1,0 +1,312 @@
+"""Choosing a property's feature families and kernel by grouped cross-validation.
+
+For recordings that are not the kitchen's, :class:`~beliefplan.perception.SVRPerceiver`
+does not know which features carry a lab's label, nor whether it is linear in them. Per
+action and property it scores candidates ``(families, kernel)`` with the same grouped
+folds: each candidate standardizes, ranks the features by extra trees (inside every fold),
+keeps the first ``k`` and fits a nu-SVR, with ``k``, ``C`` and ``nu`` chosen by the folds.
+
+With 20-60 probes a search over many candidates overfits its own folds: the lowest CV error
+among twenty is an optimistic draw. So the choice follows the one-standard-error rule
+(Hastie, Tibshirani & Friedman, *Elements of Statistical Learning*, 7.10): among the single
+families, the one with the fewest features whose CV RMSE lies within one standard error
+of the best; a further family is added (forward selection) only when it lowers the CV
+RMSE by more than one standard error. Between the kernels' choices and the training mean
+(no feature at all, the null model), the one that reads the fewest features (then the
+mean, then the linear kernel) among those within one standard error of the best. The
+standard error is the folds' spread over the square root of their number.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from joblib import Parallel, delayed
+from sklearn.base import BaseEstimator, RegressorMixin, TransformerMixin
+from sklearn.ensemble import ExtraTreesRegressor
+from sklearn.pipeline import Pipeline
+from sklearn.preprocessing import FunctionTransformer, StandardScaler
+from sklearn.svm import NuSVR
+
+from beliefplan.perception.families import FAMILIES, family_name
+
+#: Candidate numbers of kept features in the search (clipped to a candidate's size).
+SEARCH_N_FEATURES = (5, 10, 25, 50)
+#: Grids of the search per kernel when ``C_grid`` / ``nu_grid`` are not given. The linear
+#: kernel reads few features here (at most 50, not Table I's hundreds), so its C may be
+#: larger than the kitchen's linear grid.
+SEARCH_GRIDS = {"linear": {"C": (0.01, 0.1, 1.0), "nu": (0.5,)},
+                "rbf": {"C": (1.0, 3.0, 10.0), "nu": (0.5,)}}
+#: The rule that chooses among the candidates.
+SELECTION_RULE = "one-standard-error"
+#: The kernel name of the null candidate (the training mean, no feature).
+NULL_KERNEL = "mean"
+_TREE_MAX_FEATURES = 0.3
+
+
+class FeatureRanking(TransformerMixin, BaseEstimator):
+    """Reorder the columns by extra-trees importance (most important first), for all the
+    label columns at once.
+
+    Kept apart from the ``k`` that follows it, so that one fold's ranking serves every
+    ``k`` (``SelectFromModel(max_features=k)`` refits its trees per ``k``). Only the order
+    is kept after fitting.
+    """
+
+    def __init__(self, n_trees: int = 100, random_state: int = 0):
+        self.n_trees = n_trees
+        self.random_state = random_state
+
+    def fit(self, X, y):
+        y = np.asarray(y).reshape(len(X), -1)
+        y = y[:, 0] if y.shape[1] == 1 else y  # multi-output trees rank for every property
+        trees = ExtraTreesRegressor(n_estimators=self.n_trees, max_features=_TREE_MAX_FEATURES,
+                                    random_state=self.random_state)
+        self.order_ = np.argsort(-trees.fit(X, y).feature_importances_, kind="stable")
+        return self
+
+    def transform(self, X):
+        return np.asarray(X)[:, self.order_]
+
+
+class KeepFirst(TransformerMixin, BaseEstimator):
+    """Keep the first ``k`` columns (after :class:`FeatureRanking`)."""
+
+    def __init__(self, k: int = 10):
+        self.k = k
+
+    def fit(self, X, y=None):
+        return self
+
+    def transform(self, X):
+        return np.asarray(X)[:, : self.k]
+
+
+class PropertySVR(RegressorMixin, BaseEstimator):
+    """A nu-SVR on one column of a label matrix.
+
+    The steps before it (the ranking) see every property's labels, as in the search, where
+    one ranking per fold serves all properties; this step fits only property ``output``.
+    """
+
+    def __init__(self, output: int = 0, kernel: str = "rbf", C: float = 1.0, nu: float = 0.5):
+        self.output = output
+        self.kernel = kernel
+        self.C = C
+        self.nu = nu
+
+    def fit(self, X, y):
+        y = np.asarray(y).reshape(len(X), -1)[:, self.output]
+        self.svr_ = NuSVR(kernel=self.kernel, gamma="scale", C=self.C, nu=self.nu).fit(X, y)
+        return self
+
+    def predict(self, X):
+        return self.svr_.predict(X)
+
+
+class _Mean(RegressorMixin, BaseEstimator):
+    """The training mean of one column of a label matrix (the null candidate's model)."""
+
+    def __init__(self, output: int = 0):
+        self.output = output
+
+    def fit(self, X, y):
+        self.mean_ = float(np.asarray(y).reshape(len(X), -1)[:, self.output].mean())
+        return self
+
+    def predict(self, X):
+        return np.full(len(X), self.mean_)
+
+
+def ranked_pipeline(kernel: str, n_trees: int, random_state: int, output: int = 0) -> Pipeline:
+    """Standardize, rank by extra trees on every property, keep ``k``, nu-SVR on one."""
+    return Pipeline([
+        ("scale", StandardScaler()),
+        ("rank", FeatureRanking(n_trees, random_state)),
+        ("first", KeepFirst()),
+        ("svr", PropertySVR(output, kernel)),
+    ])
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One scored candidate of a property's search.
+
+    Attributes
+    ----------
+    families : tuple of str
+    kernel : str
+    cv_rmse : float
+        Mean over the folds of the RMSE (normalized label units) with the best ``params``.
+    cv_se : float
+        The folds' standard deviation over the square root of their number.
+    params : dict
+        ``{"n_features", "C", "nu"}``.
+    n_columns : int
+        The candidate's features before ranking.
+    """
+
+    families: tuple
+    kernel: str
+    cv_rmse: float
+    cv_se: float
+    params: dict = field(compare=False)
+    n_columns: int = 0
+
+    def to_dict(self) -> dict:
+        return {"feature_family": family_name(self.families) or "none", "kernel": self.kernel,
+                "cv_rmse": self.cv_rmse, "cv_se": self.cv_se, **self.params}
+
+
+def _grid(kernel: str, given: Mapping) -> dict:
+    return {k: tuple(given.get(k) or SEARCH_GRIDS[kernel][k]) for k in ("C", "nu")}
+
+
+class Search:
+    """One action's search: its folds, and each candidate's scaled, ranked fold data.
+
+    The ranking of a fold depends on the families only (the trees rank on every property
+    at once, as the kitchen's RBF model does), so every property and kernel reuses it.
+
+    Parameters
+    ----------
+    blocks : mapping of str to numpy.ndarray, shape (n, F_family)
+        Each available family's features.
+    Y : numpy.ndarray, shape (n, d)
+        Normalized labels.
+    folds : list of (train, test) index arrays
+    grid : mapping
+        ``{"C": ..., "nu": ...}`` given by the user (None: :data:`SEARCH_GRIDS`).
+    """
+
+    def __init__(self, blocks: Mapping, Y: np.ndarray, folds: list, grid: Mapping,
+                 n_trees: int, random_state: int, n_jobs=None):
+        self.blocks, self.Y, self.folds, self.grid = blocks, Y, folds, grid
+        self.n_trees, self.random_state, self.n_jobs = n_trees, random_state, n_jobs
+        self._folds: dict = {}
+
+    def _fold_data(self, families: tuple) -> list:
+        if families not in self._folds:
+            X = np.hstack([self.blocks[f] for f in families])
+
+            def one(train, test):
+                scaler = StandardScaler().fit(X[train])
+                Ztr, Zte = scaler.transform(X[train]), scaler.transform(X[test])
+                ranking = FeatureRanking(self.n_trees, self.random_state)
+                return Ztr, Zte, ranking.fit(Ztr, self.Y[train]).order_
+
+            self._folds[families] = Parallel(n_jobs=self.n_jobs)(
+                delayed(one)(tr, te) for tr, te in self.folds)
+        return self._folds[families]
+
+    def score(self, families: tuple, kernel: str, p: int) -> Candidate:
+        """Grouped CV of one candidate for property ``p``, ``k``, ``C``, ``nu`` by the folds.
+
+        Written out rather than a ``GridSearchCV`` over :func:`ranked_pipeline`: every
+        fold's scaling and ranking serve all ``(k, C, nu)``, properties and kernels, which
+        a grid search redoes per point (or, with a pipeline memory, hashes its input at
+        every point: most of its time at lab sizes). The scores are the same.
+        """
+        data = self._fold_data(families)
+        n_cols = data[0][0].shape[1]
+        ks = sorted({min(k, n_cols) for k in SEARCH_N_FEATURES})
+        g = _grid(kernel, self.grid)
+        points = [(k, float(c), float(v)) for k in ks for c in g["C"] for v in g["nu"]]
+        scores = np.empty((len(points), len(self.folds)))
+        for j, ((train, test), (Ztr, Zte, order)) in enumerate(zip(self.folds, data,
+                                                                   strict=True)):
+            ytr, yte = self.Y[train, p], self.Y[test, p]
+            for i, (k, c, v) in enumerate(points):
+                cols = order[:k]
+                svr = NuSVR(kernel=kernel, gamma="scale", C=c, nu=v).fit(Ztr[:, cols], ytr)
+                scores[i, j] = np.sqrt(np.mean((svr.predict(Zte[:, cols]) - yte) ** 2))
+        i = int(np.argmin(scores.mean(axis=1)))  # ties: the fewest features, smallest C, nu
+        k, c, v = points[i]
+        return Candidate(families, kernel, float(scores[i].mean()),
+                         float(scores[i].std() / np.sqrt(len(self.folds))),
+                         {"n_features": int(k), "C": c, "nu": v}, n_cols)
+
+    def null(self, p: int) -> Candidate:
+        """The simplest model, the training folds' mean: what a feature must beat.
+
+        Under the one-standard-error rule a property that no candidate predicts better
+        than its mean by more than a standard error gets the mean (data without signal).
+        """
+        y = self.Y[:, p]
+        scores = np.array([np.sqrt(np.mean((y[test] - y[train].mean()) ** 2))
+                           for train, test in self.folds])
+        return Candidate((), NULL_KERNEL, float(scores.mean()),
+                         float(scores.std() / np.sqrt(len(self.folds))),
+                         {"n_features": 0, "C": 0.0, "nu": 0.0}, 0)
+
+    def _forward(self, kernel: str, searched: tuple, p: int, scored: list) -> Candidate:
+        """Forward selection of families for one kernel under the one-standard-error rule."""
+        def score(fams):
+            cand = self.score(fams, kernel, p)
+            scored.append(cand)
+            return cand
+
+        singles = [score((f,)) for f in searched]
+        best = min(singles, key=lambda c: c.cv_rmse)
+        current = min((c for c in singles if c.cv_rmse <= best.cv_rmse + best.cv_se),
+                      key=lambda c: (c.n_columns, FAMILIES.index(c.families[0])))
+        while len(current.families) < len(searched):
+            rest = [f for f in searched if f not in current.families]
+            added = min((score(tuple(f for f in FAMILIES if f in (*current.families, g)))
+                         for g in rest), key=lambda c: c.cv_rmse)
+            if added.cv_rmse >= current.cv_rmse - current.cv_se:
+                break
+            current = added
+        return current
+
+    def choose(self, p: int, kernels: Sequence[str], families: Sequence[str],
+               search_families: bool) -> tuple[Candidate, list]:
+        """The chosen candidate of property ``p``, and every candidate scored.
+
+        Parameters
+        ----------
+        p : int
+        kernels : sequence of str
+            Candidate kernels, simplest first (``"linear"`` before ``"rbf"``).
+        families : sequence of str
+            The families to search among (``search_families``) or the fixed combination.
+        search_families : bool
+
+        Returns
+        -------
+        chosen : Candidate
+        scored : list of Candidate
+        """
+        scored: list[Candidate] = []
+        fams = tuple(f for f in FAMILIES if f in families and f in self.blocks)
+        per_kernel = []
+        for kernel in kernels:
+            if search_families:
+                per_kernel.append(self._forward(kernel, fams, p, scored))
+            else:
+                per_kernel.append(self.score(fams, kernel, p))
+                scored.append(per_kernel[-1])
+        null = self.null(p)
+        scored.append(null)
+        best = min(per_kernel, key=lambda c: c.cv_rmse)
+        order = (NULL_KERNEL, *kernels)
+        chosen = min((c for c in (null, *per_kernel) if c.cv_rmse <= best.cv_rmse + best.cv_se),
+                     key=lambda c: (c.params["n_features"], order.index(c.kernel)))
+        return chosen, scored
+
+
+def final_pipeline(cand: Candidate, cols: np.ndarray, output: int, n_trees: int,
+                   random_state: int) -> Pipeline:
+    """The chosen candidate's model of property ``output``, reading columns ``cols``.
+
+    It is fitted on the whole label matrix (the ranking reads every property).
+    """
+    if cand.kernel == NULL_KERNEL:
+        return Pipeline([("mean", _Mean(output))])
+    take = FunctionTransformer(np.take, kw_args={"indices": np.asarray(cols), "axis": 1})
+    model = ranked_pipeline(cand.kernel, n_trees, random_state, output).set_params(
+        first__k=cand.params["n_features"], svr__C=cand.params["C"],
+        svr__nu=cand.params["nu"])
+    return Pipeline([("take", take), *model.steps])

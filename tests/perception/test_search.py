@@ -1,0 +1,131 @@
+"""Feature families and kernel chosen by grouped CV for recordings that are not the kitchen's."""
+
+import pickle
+
+import numpy as np
+import pytest
+
+from beliefplan.data.labs import make_lab, physical_rmse
+from beliefplan.errors import InvalidInputError, UnknownNameError
+from beliefplan.perception.families import MAX_CROSS_CHANNELS
+from beliefplan.perception.rbf import grouped_folds
+from beliefplan.perception.search import NULL_KERNEL, SELECTION_RULE, Search
+from beliefplan.perception.svr import SVRPerceiver
+from beliefplan.properties import PropertySpace
+from beliefplan.recording import HapticRecording, arm_channels
+
+FAST = {"n_trees": 20, "cv_oof": 5}
+
+
+def _rmse(a, b):
+    return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
+
+
+@pytest.fixture(scope="module")
+def squeeze():
+    train, test = make_lab("squeeze", 32, seed=0), make_lab("squeeze", 30, seed=1)
+    model = SVRPerceiver(properties=train.properties, **FAST).fit(
+        train.recordings, train.y, train.groups)
+    return train, test, model
+
+
+def test_the_default_reads_a_stiffness_from_the_force_position_slope(squeeze):
+    train, test, model = squeeze
+    # measured: cross-channel slopes (with spectra), linear; .143 N/mm against the
+    # physical model's .203 and the training mean's .80
+    assert model.kernel_ == {"squeeze": ("linear",)}
+    assert "cross" in model.feature_family_["squeeze"][0]
+    assert any(name.startswith("slope_on[") for _, name in model.selected_features_["squeeze"])
+    rmse = _rmse(model.predict(test.recordings), test.y)
+    assert rmse < 0.2 * _rmse(train.y.mean(), test.y)
+    assert rmse < 0.85 * physical_rmse(train, test)
+    assert model.selection_rule_ == SELECTION_RULE
+    scored = model.search_["squeeze"][0]
+    assert {c["kernel"] for c in scored} == {"linear", "rbf", NULL_KERNEL}
+    assert {"feature_family", "cv_rmse", "cv_se", "n_features", "C", "nu"} <= set(scored[0])
+
+
+def test_a_searched_model_predicts_the_same_after_pickling(squeeze):
+    _, test, model = squeeze
+    again = pickle.loads(pickle.dumps(model))
+    np.testing.assert_array_equal(again.predict(test.recordings), model.predict(test.recordings))
+    obs = again.observe(test.recordings[0])
+    assert obs.mean.shape == (1,) and obs.meta["feature_distance"] < obs.meta[
+        "feature_distance_limit"]
+
+
+def test_a_resonance_is_read_by_its_frequency():
+    train, test = make_lab("tap", 32, seed=0), make_lab("tap", 30, seed=1)
+    model = SVRPerceiver(properties=train.properties, **FAST).fit(
+        train.recordings, train.y, train.groups)
+    # measured: the frequency family alone, 3.85 Hz against the physical model's 3.80; the
+    # kitchen's configuration (Table I bands end at 16 Hz) reads nothing
+    assert model.feature_family_["tap"] == ("frequency",)
+    assert _rmse(model.predict(test.recordings), test.y) < 1.1 * physical_rmse(train, test)
+    kitchen = SVRPerceiver(properties=train.properties, kernel="rbf", feature_family="spectra",
+                           **FAST).fit(train.recordings, train.y, train.groups)
+    assert kitchen.search_ == {"tap": ([],)}
+    assert _rmse(kitchen.predict(test.recordings), test.y) > 0.8 * _rmse(train.y.mean(), test.y)
+
+
+def test_labels_without_signal_get_the_training_mean():
+    rng = np.random.default_rng(0)
+    recs = [HapticRecording(rng.normal(size=(100, 2)), ("a.b.x", "a.b.y"), 50.0, "noise")
+            for _ in range(40)]
+    y = rng.uniform(0, 1, (40, 1))
+    model = SVRPerceiver(properties=PropertySpace(["p"]), **FAST).fit(recs, y)
+    assert model.kernel_ == {"noise": (NULL_KERNEL,)}
+    np.testing.assert_allclose(model.predict(recs[:3]).ravel(), y.mean())
+    assert model.selected_features_ == {"noise": ()}
+
+
+def test_forward_selection_does_not_add_a_family_of_noise():
+    rng = np.random.default_rng(3)
+    n = 48
+    signal = rng.normal(size=(n, 4))
+    y = (signal[:, 0] * 0.2 + 0.5)[:, None]
+    blocks = {"time": signal, "catch22": rng.normal(size=(n, 30))}
+    groups = np.arange(n)
+    search = Search(blocks, y, grouped_folds(3, y, groups), {"C": None, "nu": None}, 20, 0)
+    chosen, scored = search.choose(0, ("linear", "rbf"), ("time", "catch22"), True)
+    assert chosen.families == ("time",) and chosen.kernel == "linear"
+    assert chosen.cv_rmse < 0.2 * search.null(0).cv_rmse
+    assert any(c.families == ("time", "catch22") for c in scored)  # tried, not kept
+
+
+def test_the_kitchen_recordings_keep_table_ii_models():
+    rng = np.random.default_rng(1)
+    channels = arm_channels("right")
+    recs = [HapticRecording(rng.normal(size=(64, len(channels))), channels, 40.0, "bend")
+            for _ in range(12)]
+    y = rng.uniform(0, 1, (12, 6))
+    model = SVRPerceiver(feature_sets="D", n_trees=10, cv_oof=3, C_grid=(1.0,),
+                         n_features_grid=(10,)).fit(recs, y)
+    assert model.families_ == {"bend": ("spectra",)}
+    assert model.kernel_ == {"bend": ("rbf",) * 6}
+    assert model.search_ == {"bend": ([],) * 6}
+
+
+def test_cross_is_left_out_of_the_search_beyond_its_channels_and_refused_when_asked():
+    n = MAX_CROSS_CHANNELS + 1
+    rng = np.random.default_rng(2)
+    chans = tuple(f"arm.f{i}.x" for i in range(n))
+    recs = [HapticRecording(rng.normal(size=(40, n)), chans, 50.0, "push") for _ in range(12)]
+    y = rng.uniform(0, 1, (12, 1))
+    space = PropertySpace(["p"])
+    model = SVRPerceiver(properties=space, kernel="linear", feature_family=["time", "cross"],
+                         n_trees=10, cv_oof=3).fit(recs, y)
+    assert all(c["feature_family"] != "cross" for c in model.search_["push"][0])
+    with pytest.raises(InvalidInputError, match=f"at most {MAX_CROSS_CHANNELS} channels"):
+        SVRPerceiver(properties=space, feature_family="cross", n_trees=10, cv_oof=3).fit(recs, y)
+
+
+@pytest.mark.parametrize("kw, error, match", [
+    ({"feature_family": "wavelets"}, UnknownNameError, "wavelets"),
+    ({"feature_family": 3}, InvalidInputError, "feature_family"),
+    ({"kernel": "poly"}, UnknownNameError, "auto, rbf, linear"),
+])
+def test_bad_search_settings_are_named(kw, error, match):
+    lab = make_lab("squeeze", 4, seed=0)
+    with pytest.raises(error, match=match):
+        SVRPerceiver(properties=lab.properties, **kw).fit(lab.recordings, lab.y, lab.groups)
