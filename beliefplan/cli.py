@@ -23,9 +23,9 @@ def _lab_perception(args: argparse.Namespace) -> int:
         raise InvalidInputError("--recordings fits the svr backend only; drop --perception")
     train = load_recordings(args.recordings)
     test = None if args.test is None else load_recordings(args.test, train.properties)
-    kw = {"kernel": args.kernel, "feature_family": args.feature_family,
+    kw = {"kernel": args.kernel or "auto", "feature_family": args.feature_family or "auto",
           "n_jobs": args.workers or None}
-    rep = lab_report(train, test, outer_folds=args.outer_folds, **kw)
+    rep = lab_report(train, test, outer_folds=args.outer_folds or 5, **kw)
     print(json.dumps(rep) if args.json else format_lab_report(rep))
     return 0
 
@@ -37,10 +37,15 @@ def _perception(args: argparse.Namespace) -> int:
 
     if args.recordings is not None:
         return _lab_perception(args)
-    if args.test is not None:
+    lab_only = [flag for flag, value in (("--test", args.test), ("--kernel", args.kernel),
+                                         ("--feature-family", args.feature_family),
+                                         ("--outer-folds", args.outer_folds))
+                if value is not None]
+    if lab_only:
         from beliefplan.errors import InvalidInputError
 
-        raise InvalidInputError("--test needs --recordings (the held-out recordings of a lab)")
+        raise InvalidInputError(f"{lab_only[0]} needs --recordings (a lab's own recordings); "
+                                "for the kitchen's Table II rows use --kernels")
     probes = args.probes
     if probes is None:  # the backend's default data set, for this many instances
         probes = (DatasetConfig().n_probes if args.perception == "svr"
@@ -406,14 +411,14 @@ def build_parser() -> argparse.ArgumentParser:
     perc.add_argument("--test", metavar="FOLDER", default=None,
                       help="with --recordings: held-out recordings (other objects) to score "
                            "on; default: nested grouped cross-validation")
-    perc.add_argument("--outer-folds", type=_positive_int, default=5, metavar="K",
+    perc.add_argument("--outer-folds", type=_positive_int, default=None, metavar="K",
                       help="with --recordings and no --test: outer folds of the nested "
                            "cross-validation (default 5)")
-    perc.add_argument("--kernel", choices=("auto", "rbf", "linear"), default="auto",
+    perc.add_argument("--kernel", choices=("auto", "rbf", "linear"), default=None,
                       help="with --recordings: the nu-SVR kernel (default auto: linear or "
                            "RBF per property by grouped CV)")
-    perc.add_argument("--feature-family", type=_family, default="auto", metavar="NAME",
-                      help="with --recordings: spectra, time, cross, catch22 or a "
+    perc.add_argument("--feature-family", type=_family, default=None, metavar="NAME",
+                      help="with --recordings: spectra, time, frequency, cross, catch22 or a "
                            "'+'-joined combination (default auto: chosen per property by "
                            "grouped CV)")
     _add_conditions(perc)

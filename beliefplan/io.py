@@ -132,7 +132,9 @@ def save_recordings(path, recordings, y, groups, properties: PropertySpace | Non
     Returns
     -------
     pathlib.Path
-        The folder. Every probe is ``probe_NNNN.npz`` (exact samples, uniform timestamps).
+        The folder. Every probe is ``probe_NNNN.npz``: its samples at uniform timestamps
+        ``arange(T) / rate``, which :func:`load_recordings` resamples (to within rounding:
+        the rate it reads is the inverse of the median interval).
     """
     space = as_space(properties)
     recs = list(recordings)

@@ -90,10 +90,11 @@ def _real_sets() -> dict:
     for name, load in (("CardanoSentiment", load_cardano_sentiment),
                        ("Covid3Month", load_covid_3month)):
         parts = {split: load(split=split) for split in ("train", "test")}
-        every = np.concatenate([parts["train"][1], parts["test"][1]]).astype(float)
-        span = float(every.max() - every.min())
-        space = PropertySpace(["target"], low=float(every.min()) - 0.05 * span,
-                              high=float(every.max()) + 0.05 * span)
+        # the bounds (and so the clipping of estimates) from the training labels only
+        seen = parts["train"][1].astype(float)
+        span = float(seen.max() - seen.min())
+        space = PropertySpace(["target"], low=float(seen.min()) - 0.05 * span,
+                              high=float(seen.max()) + 0.05 * span)
         sets = {}
         for split, (X, y) in parts.items():
             channels = tuple(f"series.value.c{c}" for c in range(X.shape[1]))
@@ -202,6 +203,8 @@ def main(argv=None) -> int:
     ap.add_argument("--kitchen", metavar="FAMILIES", default=None,
                     help="also the kitchen's Table II (seed 0) with the default and with a "
                          "search among these comma-separated families")
+    ap.add_argument("--kitchen-seed", type=int, default=0,
+                    help="the kitchen data set's seed for --kitchen (default 0, development)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     rows = [run_lab(lab, int(s), args.train, args.test)
@@ -210,7 +213,7 @@ def main(argv=None) -> int:
     if args.real:
         result["real"] = run_real()
     if args.kitchen:
-        result["kitchen"] = run_kitchen(tuple(args.kitchen.split(",")))
+        result["kitchen"] = run_kitchen(tuple(args.kitchen.split(",")), args.kitchen_seed)
     if args.json:
         print(json.dumps(result))
         return 0

@@ -62,6 +62,8 @@ RESULTS = {
                            "greedy,greedy-safe,svr-nn,random,mc-safe --out sweep "
                            "--append salad.json --json",
     "transfer": "pip install aeon && python benchmarks/bench_transfer.py --real --json",
+    "transfer-kitchen": "python benchmarks/bench_transfer.py --labs squeeze --seeds 0 "
+                        "--kitchen spectra,time,frequency --json",
     "pr2-salad": "beliefplan run salad --robot pr2 --seeds 1-10 --json",
     "pr2-food": "beliefplan run food --robot pr2 --seeds 1-3 --json",
 }
@@ -732,6 +734,7 @@ RENDER = {
     "difficulty/figure": lambda: difficulty_figure(load("difficulty-planners")),
     "transfer/labs": lambda: transfer_labs(load("transfer")),
     "transfer/real": lambda: transfer_real(load("transfer")),
+    "transfer/kitchen": lambda: transfer_kitchen(load("transfer-kitchen")),
     "pr2-salad/strategies": lambda: strategies(load("pr2-salad")),
     "pr2-salad/paired": lambda: paired(load("pr2-salad")),
     "pr2-food/outcomes": lambda: outcomes(load("pr2-food")),
@@ -756,7 +759,8 @@ def transfer_labs(d: dict) -> str:
         chosen = "; ".join(f"{r['choice']['feature_family']} {r['choice']['kernel']}"
                            for r in runs)
         ratios = ", ".join(f"{r['ratio_to_physical']:.2f}" for r in runs)
-        rows.append(f"| {lab} ({runs[0]['unit']}) | {_sig(m['default_rmse'])} | "
+        unit = runs[0]["unit"]
+        rows.append(f"| {lab}{f' ({unit})' if unit else ''} | {_sig(m['default_rmse'])} | "
                     f"{_sig(m['mean_rmse'])} | {_sig(m['physical_rmse'])} | "
                     f"{_sig(m['kitchen_config_rmse'])} | {m['ratio_to_mean']:.2f} | "
                     f"{m['ratio_to_physical']:.2f} ({ratios}) | {_pct(m['coverage']['0.5'])} / "
@@ -771,12 +775,28 @@ def transfer_real(d: dict) -> str:
             "coverage | chosen |", "|---|---|---|---|---|---|---|"]
     for r in d["real"]:
         rows.append(f"| {r['data']} ({r['n_train']} / {r['n_test']}, {r['channels']} x "
-                    f"{r['length']}) | {_sig(r['default_rmse'])} | {_sig(r['mean_rmse'])} | "
-                    f"{_sig(r['ridge_rmse'])} | {r['ratio_to_ridge']:.3f} "
+                    f"{r['length']}) | {r['default_rmse']:.4g} | {r['mean_rmse']:.4g} | "
+                    f"{r['ridge_rmse']:.4g} | {r['ratio_to_ridge']:.3f} "
                     f"({_p(r['paired_p']['ridge'])}) | {_pct(r['coverage']['0.5'])} / "
                     f"{_pct(r['coverage']['0.9'])} | {r['choice']['feature_family']} "
                     f"{r['choice']['kernel']} |")
     return "\n".join(rows)
+
+
+def transfer_kitchen(d: dict) -> str:
+    """Table II's default row against the same perceiver searching feature families."""
+    k = d["kitchen"]
+    acts = list(k["actions"])
+    rows = ["| model | " + " | ".join(acts) + " | fit |", "|---" * (len(acts) + 2) + "|",
+            "| default (spectra, RBF) | " + " | ".join(_num(k["actions"][a]["default"])
+                                                     for a in acts)
+            + f" | {k['default_fit_s']:.0f} s |",
+            f"| searched ({', '.join(k['families'])}) | "
+            + " | ".join(_num(k["actions"][a]["searched"]) for a in acts)
+            + f" | {k['searched_fit_s']:.0f} s |"]
+    chosen = "; ".join(f"{a}: {', '.join(k['actions'][a]['chosen'])}" for a in acts)
+    return "\n".join(rows) + ("\n\nChosen per property (hardness, plasticity, elasticity, "
+                             f"tensile strength, brittleness, adhesiveness): {chosen}.")
 
 
 def render_page(text: str, where: str) -> str:

@@ -71,7 +71,7 @@ LINEAR_SVR_SETTINGS = {"kernel": "linear", "feature_sets": DEFAULT_FEATURE_SETS,
 MODEL_FORMAT = 1
 
 _PERCEPTION_KEYS = ("feature_sets", "kernel", "nu_grid", "C_grid", "n_features_grid", "cv",
-                    "cv_oof", "uncertainty", "n_trees", "random_state")
+                    "cv_oof", "uncertainty", "n_trees", "random_state", "feature_family")
 _CATEGORY_KEYS = ("concentration", "max_components", "reg_covar", "random_state")
 _DEFAULT_CATEGORIES = {"concentration": 1.0, "max_components": 10, "reg_covar": 1e-3,
                        "random_state": 0}
@@ -171,6 +171,7 @@ def _code_fingerprint(backend: str = "svr") -> str:
     digest = hashlib.sha256()
     here = resources.files("beliefplan")
     mods = ("perception/features.py", "perception/svr.py", "perception/rbf.py",
+            "perception/families.py", "perception/search.py",
             "perception/metrics.py", "perception/uncertainty.py", "perception/base.py",
             "belief/categories.py")
     if backend in _LATENT_BACKENDS:

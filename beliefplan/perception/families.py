@@ -66,6 +66,7 @@ FREQUENCY_NAMES: tuple[str, ...] = ("peak_hz", "centroid_hz", "spread_hz", "medi
                                     "rolloff90_hz", "log_power")
 _CROSS_NAMES = ("slope_on[{b}]", "intercept_on[{b}]", "slope_on[{b}]@first_half")
 _EDGE_SHARE = 0.05  # start / end: the mean of the first / last 5 % of the samples
+_MIN_STD = 1e-12  # a channel moving less than this share of its peak is constant
 
 
 def parse_families(value) -> tuple[str, ...]:
@@ -175,13 +176,20 @@ def _cross(x: np.ndarray) -> np.ndarray:
 
 
 def _catch22(x: np.ndarray) -> np.ndarray:
-    """(C, 22) catch22 features; a feature undefined for a series (constant) becomes 0."""
+    """(C, 22) catch22 features; a constant channel, or a feature undefined for a series,
+    gives 0."""
     try:
         import pycatch22
     except ImportError as exc:  # pragma: no cover - a declared dependency
         raise InvalidInputError("the 'catch22' feature family needs pycatch22 "
                                 "(pip install pycatch22)") from exc
-    rows = [pycatch22.catch22_all(x[:, c].tolist())["values"] for c in range(x.shape[1])]
+    # catch22 z-scores each series itself (so this changes no feature), but its C code
+    # crashes the interpreter on samples near 1e-170; a channel that does not move gets 0
+    peak = np.abs(x).max(axis=0)
+    x = x / np.where(peak > 0, peak, 1.0)  # so that the variance of tiny samples is no 0
+    std = x.std(axis=0)
+    rows = [pycatch22.catch22_all(((x[:, c] - x[:, c].mean()) / std[c]).tolist())["values"]
+            if std[c] > _MIN_STD else [0.0] * 22 for c in range(x.shape[1])]
     return np.nan_to_num(np.array(rows, dtype=float), nan=0.0, posinf=0.0, neginf=0.0)
 
 

@@ -75,6 +75,11 @@ def lab_report(train, test=None, outer_folds: int = OUTER_FOLDS, **svr_kwargs) -
         if test.properties != space:
             raise InvalidInputError(f"test labels are in {test.properties!r}, training labels "
                                     f"in {space!r}; give both folders the same properties")
+    n_groups = len(np.unique(train.groups))
+    if test is None and (not isinstance(outer_folds, (int, np.integer))
+                         or isinstance(outer_folds, bool) or not 2 <= outer_folds <= n_groups):
+        raise InvalidInputError(f"outer_folds must be an integer in [2, {n_groups}] (the "
+                                f"objects); got {outer_folds!r}")
     final = SVRPerceiver(**kw).fit(train.recordings, train.y, train.groups)
     train_actions = np.array([r.action for r in train.recordings])
     if test is not None:
@@ -83,11 +88,6 @@ def lab_report(train, test=None, outer_folds: int = OUTER_FOLDS, **svr_kwargs) -
         means = np.stack([train.y[train_actions == r.action].mean(axis=0) for r in recs])
         evaluation = "held-out"
     else:
-        n_groups = len(np.unique(train.groups))
-        if not isinstance(outer_folds, (int, np.integer)) or isinstance(outer_folds, bool) \
-                or not 2 <= outer_folds <= n_groups:
-            raise InvalidInputError(f"outer_folds must be an integer in [2, {n_groups}] (the "
-                                    f"objects); got {outer_folds!r}")
         recs, y_true = list(train.recordings), np.asarray(train.y, dtype=float)
         est, cov = np.empty_like(y_true), np.empty((len(recs), space.dim, space.dim))
         means = np.empty_like(y_true)

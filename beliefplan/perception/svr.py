@@ -1,12 +1,15 @@
-"""Per-action nu-SVR from spectral features to properties (Gemici & Saxena, VI-B).
+"""Per-action nu-SVR from a recording's features to properties (Gemici & Saxena, VI-B).
 
-Two configurations. ``kernel="linear"`` is the paper's: one linear nu-SVR per property on
-every feature of a feature set (hundreds of log band powers). ``kernel="rbf"`` (default)
+Two configurations of Table II, on its spectral features. ``kernel="linear"`` is the
+paper's: one linear nu-SVR per property on every feature of a feature set (hundreds of log
+band powers). ``kernel="rbf"`` (the kitchen's default)
 keeps the features an extra-trees ranking finds informative and fits RBF nu-SVRs on them:
 with a couple of hundred probes per action, most of the 900 features are noise to a linear
 model (on the default data set its best sets reach .11-.16 NRMSE, the RBF model .05-.08).
 Both choose everything (the set, the number of kept features, C and nu) by grouped
-cross-validation on the training data only.
+cross-validation on the training data only. For recordings that are not the kitchen's, the
+features and the kernel are chosen too, per action and property
+(:mod:`beliefplan.perception.search`).
 
 A recording unlike every training recording (a dead sensor, noise, another robot) still gets
 a confident estimate from a regressor, so :meth:`SVRPerceiver.observe` measures how far its
@@ -188,23 +191,26 @@ class SVRPerceiver(Perceiver):
         (:mod:`beliefplan.perception.search`).
     feature_family : "auto", str or sequence of str
         Which features describe a recording (:mod:`beliefplan.perception.families`):
-        ``"spectra"`` (Table I's), ``"time"``, ``"cross"``, ``"catch22"``, or a
+        ``"spectra"`` (Table I's), ``"time"``, ``"frequency"``, ``"cross"``, ``"catch22"``, or a
         ``"+"``-joined combination (``"time+cross"``) for every action; a list or tuple of
         families to choose among, alone or combined, per action and property by grouped
         CV under the one-standard-error rule. ``"auto"`` (default): ``"spectra"`` for the
         kitchen's recordings (Table II's features, whose figures stay as they were), all
-        four families for other recordings (``"cross"`` only when the set has at most
+        five families (:data:`~beliefplan.perception.families.FAMILIES`) for other
+        recordings (``"cross"`` only for a set of at most
         :data:`~beliefplan.perception.families.MAX_CROSS_CHANNELS` channels). Outside
         ``"spectra"`` with one kernel, a property's model is the search's: standardize,
-        rank by extra trees, keep ``k`` (2 to 50), nu-SVR.
+        rank by extra trees, keep ``k`` (5 to 50), nu-SVR.
     nu_grid : sequence of float, optional
-        Candidate ``nu`` in (0, 1]; default (0.25, 0.5, 0.75) linear, (0.5,) RBF.
+        Candidate ``nu`` in (0, 1]; default (0.25, 0.5, 0.75) linear, (0.5,) RBF (the
+        search's: :data:`~beliefplan.perception.search.SEARCH_GRIDS`).
     C_grid : sequence of float, optional
         Candidate ``C`` > 0; default (0.001, 0.01, 0.1) linear (with hundreds of
         standardized features, C of 0.01 and above is already a hard margin), (1, 3, 10)
-        RBF.
+        RBF (the search's: :data:`~beliefplan.perception.search.SEARCH_GRIDS`).
     n_features_grid : sequence of int
-        Candidate numbers of kept features (RBF only; clipped to the set's size).
+        Candidate numbers of kept features (Table II's RBF only; clipped to the set's
+        size; the search uses :data:`~beliefplan.perception.search.SEARCH_N_FEATURES`).
     cv : int
         Number of :class:`~sklearn.model_selection.GroupKFold` folds of the search (>= 2);
         every action needs at least this many object groups.
@@ -219,9 +225,9 @@ class SVRPerceiver(Perceiver):
         90 % of the out-of-fold labels (:mod:`beliefplan.perception.uncertainty`).
         ``"residual"``: the action's ``cov_``.
     n_trees : int
-        Trees of the feature ranking (RBF only).
+        Trees of the feature ranking (RBF and the search).
     random_state : int
-        Seed of the feature ranking (RBF only); the rest draws no random numbers.
+        Seed of the feature ranking (RBF and the search); the rest draws no random numbers.
     n_jobs : int, optional
         Parallel jobs of the grid search and the out-of-fold predictions (joblib convention).
     properties : PropertySpace, optional
@@ -240,10 +246,12 @@ class SVRPerceiver(Perceiver):
         Each action's set's channels, in feature order; a recording must hold them.
     models_ : dict of str to tuple of Pipeline, length d, or Pipeline
         Per action: linear, one fitted ``StandardScaler + NuSVR`` per property; RBF, one
-        fitted ``StandardScaler + SelectFromModel + MultiOutputRegressor(NuSVR)``.
+        fitted ``StandardScaler + SelectFromModel + MultiOutputRegressor(NuSVR)``; searched,
+        one pipeline per property (its columns, ``StandardScaler``, the ranking, ``k``,
+        nu-SVR; or the training mean).
     best_params_ : dict of str to tuple of dict, length d
         The chosen parameters per action and property (RBF: the same dict for every
-        property, with ``n_features``).
+        property, with ``n_features``; searched: with ``feature_family`` and ``kernel``).
     selected_features_ : dict of str to tuple of (str, str)
         Per action, the ``(channel, feature name)`` pairs the model reads (linear: every
         feature of the set).
@@ -354,7 +362,7 @@ class SVRPerceiver(Perceiver):
         kernel = self.kernel if kernel is None else kernel
         return tuple(_DEFAULT_GRIDS[kernel][name] if given is None else given)
 
-    def _search_plan(self, table_i: bool, n_channels: int) -> tuple[tuple, tuple, bool]:
+    def _search_plan(self, table_i: bool) -> tuple[tuple, tuple, bool]:
         """Kernels, families and whether the families are searched, for one action."""
         kernels = ((("rbf",) if table_i else ("linear", "rbf")) if self.kernel == "auto"
                    else (self.kernel,))
@@ -362,9 +370,7 @@ class SVRPerceiver(Perceiver):
         if isinstance(fam, str) and fam == "auto":
             if table_i:
                 return kernels, ("spectra",), False
-            fams = tuple(f for f in FAMILIES
-                         if f != "cross" or n_channels <= MAX_CROSS_CHANNELS)
-            return kernels, fams, True
+            return kernels, FAMILIES, True  # "cross" is dropped per set, by its channels
         if isinstance(fam, str):
             return kernels, parse_families(fam), False
         return kernels, parse_families(fam), len(parse_families(fam)) > 1
@@ -538,7 +544,7 @@ class SVRPerceiver(Perceiver):
             idx = np.flatnonzero(rec_actions == action)
             all_channels = recs[idx[0]].channels
             table_i = all(channel_set_of(c) is not None for c in all_channels)
-            kernels, fams, search = self._search_plan(table_i, len(all_channels))
+            kernels, fams, search = self._search_plan(table_i)
             ya, ga = y[idx], groups[idx]
             n_groups = len(np.unique(ga))
             if n_groups < self.cv:
@@ -668,10 +674,11 @@ class SVRPerceiver(Perceiver):
             # a pair family of one channel has no column
             blocks = {f: b for f, b in blocks.items() if b.shape[1] > 0}
             if not blocks:
-                if fixed:
+                if fixed or not search:
                     raise InvalidInputError(
                         f"feature family {family_name(usable)!r} has no feature on the "
-                        f"{len(set_channels)} channel(s) of set {name!r} of action {action!r}")
+                        f"{len(set_channels)} channel(s) of set {name!r} of action {action!r}"
+                        " (a pair family needs two channels)")
                 continue
             usable = tuple(blocks)
             searcher = Search(blocks, ya, folds, grid, self.n_trees, self.random_state,
@@ -718,8 +725,11 @@ class SVRPerceiver(Perceiver):
         -------
         dict
             ``{action: {"n_features": int, "inputs": {code: share}, "bands": {feature
-            name: share}}}``; ``code`` is a channel's Table I input (``"D1"``, ``"E2"``,
-            ...; both arms pooled), shares sum to 1, sorted by share.
+            name: share}, "features": {feature name: share}}}``; ``code`` is a channel's
+            sensor, its Table I input for the kitchen's (``"D1"``, ``"E2"``, ...; both arms
+            pooled). ``inputs`` and ``features`` sum to 1 (sorted by share); ``bands`` holds
+            the Table I bands among the features, in band order. An action whose models all
+            predict the training mean reads nothing (empty shares).
         """
         check_is_fitted(self, ["selected_features_"])
         out = {}
@@ -734,6 +744,7 @@ class SVRPerceiver(Perceiver):
                 "n_features": n,
                 "inputs": dict(sorted(inputs.items(), key=lambda kv: (-kv[1], kv[0]))),
                 "bands": {b: bands[b] for b in FEATURE_NAMES if b in bands},
+                "features": dict(sorted(bands.items(), key=lambda kv: (-kv[1], kv[0]))),
             }
         return out
 

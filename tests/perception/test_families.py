@@ -118,3 +118,12 @@ def test_cross_refuses_more_channels_than_it_can_pair():
     rec = _rec(np.zeros((32, n)), chans)
     with pytest.raises(InvalidInputError, match=f"at most {MAX_CROSS_CHANNELS} channels"):
         family_features(rec, chans, "cross")
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e-170, 1.0, 1e90])
+def test_catch22_is_the_same_at_any_scale(scale):
+    # catch22 z-scores each series; its C code once crashed the interpreter near 1e-170
+    x = np.random.default_rng(4).normal(size=(80, 1))
+    want = family_features(_rec(x, ["probe.force.z"]), ["probe.force.z"], "catch22")
+    got = family_features(_rec(x * scale, ["probe.force.z"]), ["probe.force.z"], "catch22")
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)

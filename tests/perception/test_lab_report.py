@@ -84,3 +84,5 @@ def test_the_cli_names_a_missing_folder_in_one_line(tmp_path, capsys):
     assert len(err) == 1 and "nope" in err[0] and "no such folder" in err[0]
     assert main(["perception", "--test", str(tmp_path)]) == 2
     assert "--test needs --recordings" in capsys.readouterr().err
+    assert main(["perception", "--kernel", "linear"]) == 2
+    assert "--kernel needs --recordings" in capsys.readouterr().err

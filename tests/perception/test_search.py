@@ -129,3 +129,28 @@ def test_bad_search_settings_are_named(kw, error, match):
     lab = make_lab("squeeze", 4, seed=0)
     with pytest.raises(error, match=match):
         SVRPerceiver(properties=lab.properties, **kw).fit(lab.recordings, lab.y, lab.groups)
+
+
+def test_cross_is_searched_on_a_small_set_of_a_wide_recording():
+    # 14 channels: too many to pair, but the pattern set "pair" holds two of them
+    rng = np.random.default_rng(6)
+    chans = tuple(f"s.c{i}.x" for i in range(MAX_CROSS_CHANNELS + 2))
+    recs, y = [], []
+    for _ in range(30):
+        k = rng.uniform(0.2, 0.8)
+        x = rng.normal(size=(60, len(chans)))
+        x[:, 1] = k * x[:, 0] + rng.normal(0, 0.01, 60)  # c1's slope on c0 is the label
+        recs.append(HapticRecording(x, chans, 50.0, "press"))
+        y.append([k])
+    model = SVRPerceiver(properties=PropertySpace(["k"]), n_trees=10, cv_oof=3,
+                         feature_sets={"pair": ["s.c0.*", "s.c1.*"]}).fit(recs, np.array(y))
+    assert any("cross" in c["feature_family"] for c in model.search_["press"][0])
+    assert "cross" in model.feature_family_["press"][0]
+
+
+def test_a_kitchen_run_may_search_families_and_default_keys_stay_as_they_were():
+    from beliefplan.experiment.models import perception_settings
+
+    assert "feature_family" not in perception_settings(None)
+    got = perception_settings({"feature_family": ["spectra", "time"]})
+    assert got["feature_family"] == ["spectra", "time"] and got["kernel"] == "rbf"
