@@ -64,6 +64,10 @@ RESULTS = {
     "transfer": "pip install aeon && python benchmarks/bench_transfer.py --real --json",
     "transfer-kitchen": "python benchmarks/bench_transfer.py --labs squeeze --seeds 0 "
                         "--kitchen spectra,time,frequency --json",
+    "transfer-kitchen-seed1": "python benchmarks/bench_transfer.py --labs squeeze --seeds 0 "
+                              "--kitchen spectra,time,frequency --kitchen-seed 1 --json",
+    "transfer-kitchen-seed2": "python benchmarks/bench_transfer.py --labs squeeze --seeds 0 "
+                              "--kitchen spectra,time,frequency --kitchen-seed 2 --json",
     "pr2-salad": "beliefplan run salad --robot pr2 --seeds 1-10 --json",
     "pr2-food": "beliefplan run food --robot pr2 --seeds 1-3 --json",
 }
@@ -734,7 +738,8 @@ RENDER = {
     "difficulty/figure": lambda: difficulty_figure(load("difficulty-planners")),
     "transfer/labs": lambda: transfer_labs(load("transfer")),
     "transfer/real": lambda: transfer_real(load("transfer")),
-    "transfer/kitchen": lambda: transfer_kitchen(load("transfer-kitchen")),
+    "transfer/kitchen": lambda: transfer_kitchen([load(f"transfer-kitchen{s}")
+                                                  for s in ("", "-seed1", "-seed2")]),
     "pr2-salad/strategies": lambda: strategies(load("pr2-salad")),
     "pr2-salad/paired": lambda: paired(load("pr2-salad")),
     "pr2-food/outcomes": lambda: outcomes(load("pr2-food")),
@@ -783,20 +788,24 @@ def transfer_real(d: dict) -> str:
     return "\n".join(rows)
 
 
-def transfer_kitchen(d: dict) -> str:
+def transfer_kitchen(runs: list[dict]) -> str:
     """Table II's default row against the same perceiver searching feature families."""
-    k = d["kitchen"]
-    acts = list(k["actions"])
-    rows = ["| model | " + " | ".join(acts) + " | fit |", "|---" * (len(acts) + 2) + "|",
-            "| default (spectra, RBF) | " + " | ".join(_num(k["actions"][a]["default"])
-                                                     for a in acts)
-            + f" | {k['default_fit_s']:.0f} s |",
-            f"| searched ({', '.join(k['families'])}) | "
-            + " | ".join(_num(k["actions"][a]["searched"]) for a in acts)
-            + f" | {k['searched_fit_s']:.0f} s |"]
-    chosen = "; ".join(f"{a}: {', '.join(k['actions'][a]['chosen'])}" for a in acts)
-    return "\n".join(rows) + ("\n\nChosen per property (hardness, plasticity, elasticity, "
-                             f"tensile strength, brittleness, adhesiveness): {chosen}.")
+    first = runs[0]["kitchen"]
+    acts = list(first["actions"])
+    rows = ["| data set | model | " + " | ".join(acts) + " | fit |",
+            "|---" * (len(acts) + 3) + "|"]
+    for run in runs:
+        k = run["kitchen"]
+        seed = f"seed {k['seed']}" + (" (development)" if k["seed"] == 0 else "")
+        for name, label in (("default", "default (spectra, RBF)"),
+                            ("searched", f"searched ({', '.join(k['families'])})")):
+            rows.append(f"| {seed} | {label} | "
+                        + " | ".join(_num(k["actions"][a][name]) for a in acts)
+                        + f" | {k[f'{name}_fit_s']:.0f} s |")
+    chosen = "; ".join(f"{a}: {', '.join(first['actions'][a]['chosen'])}" for a in acts)
+    return "\n".join(rows) + ("\n\nChosen on seed 0 per property (hardness, plasticity, "
+                             "elasticity, tensile strength, brittleness, adhesiveness): "
+                             f"{chosen}.")
 
 
 def render_page(text: str, where: str) -> str:
