@@ -29,10 +29,11 @@ resonance at tens of hertz. Five families, each a function of one recording:
     The 22 canonical time-series features of Lubba et al. (2019) per channel, computed by
     ``pycatch22``: autocorrelation, periodicity, distribution and fluctuation statistics
     (e.g. ``CO_FirstMin_ac``, the first minimum of the autocorrelation, is half a
-    resonance's period, in samples). Chosen over aeon's MiniRocket: catch22 is 22 named numbers per
-    channel, a fixed transform that needs no fitting (MiniRocket's ~10,000 random kernels
-    are fitted to the training data and, with 20-60 probes, swamp a regressor), and its
-    wheel has no dependency (aeon pins an older NumPy through numba).
+    resonance's period, in samples). Chosen over aeon's MiniRocket: aeon cannot be
+    imported beside NumPy 2.4 (numba refuses it; measured), and catch22 is 22 named
+    numbers per channel with no fit (1.7 ms per 1,000-sample series, measured), where
+    MiniRocket fits some 10,000 random-kernel features to the training series, thousands
+    per 20-60 probes (not measured on the labs).
 
 Every feature is named ``(channel, name)``; a pair feature is named by its response
 channel ``a``, its name holding ``b`` (``"slope_on[gripper.pos.x]"``).
