@@ -197,7 +197,8 @@ def test_beats_mean_predictor_on_held_out_objects(fitted, train, test_data):
         m = actions == a
         mean = train[1][train_actions == a].mean(axis=0)
         baseline = nrmse(y[m], np.broadcast_to(mean, y[m].shape))
-        assert nrmse(y[m], pred[m]) < 0.6 * baseline
+        # measured .111 (bend) and .099 (pierce) against the mean predictor's .266
+        assert nrmse(y[m], pred[m]) < 0.5 * baseline
         assert "D" in fitted.feature_set_[a]  # the informative channels are chosen
 
 
