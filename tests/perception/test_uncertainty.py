@@ -107,9 +107,11 @@ def test_sequence_coverage_of_an_honest_and_an_overconfident_perceiver():
     honest = sequence_coverage(_NoisyOracle(labels, 0.1, 0), list(range(800)), labels,
                                index, mask)
     assert [row["n"] for row in honest] == [200, 200, 200, 150]
-    for row in honest:  # 150-200 draws: a standard error of at most 0.04 at 0.5
-        assert row["0.5"] == pytest.approx(0.5, abs=0.1)
-        assert row["0.9"] == pytest.approx(0.9, abs=0.06)
+    # 150-200 draws: a standard error of at most 0.04 at 0.5 and 0.025 at 0.9; measured
+    # .475-.53 and .89-.933 on these seeded draws
+    for row in honest:
+        assert row["0.5"] == pytest.approx(0.5, abs=0.05)
+        assert row["0.9"] == pytest.approx(0.9, abs=0.04)
     liar = sequence_coverage(_NoisyOracle(labels, 0.1, 0, honest=False), list(range(800)),
                              labels, index, mask)
     # told a quarter of the variance, the 90 % ellipsoid holds P(chi2_6 <= 10.64 / 4)
