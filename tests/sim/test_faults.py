@@ -124,8 +124,10 @@ def test_burst_is_loud(faulty):
     assert e["stop"] - e["start"] == round(0.2 * rec.rate)
     extra = rec.channel("right.D1.fz") - base.channel("right.D1.fz")
     inside = extra[e["start"]:e["stop"]]
-    # 100 times the wrist sensor's 0.02 N noise, on top of the recording, nowhere else
-    assert inside.std() == pytest.approx(100 * 0.02, rel=0.3)
+    # 100 times the wrist sensor's 0.02 N noise, on top of the recording, nowhere else:
+    # measured 2.08 N over the burst's 24 samples (a gain of 80 would give about 1.66)
+    assert inside.std() == pytest.approx(100 * 0.02, rel=0.1)
+    assert not np.any(np.delete(extra, np.arange(e["start"], e["stop"])))
     assert np.all(np.delete(extra, np.arange(e["start"], e["stop"])) == 0.0)
 
 
