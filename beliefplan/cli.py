@@ -36,7 +36,17 @@ def _perception(args: argparse.Namespace) -> int:
     from beliefplan.perception.evaluate import format_table, perception_table
 
     if args.recordings is not None:
+        if args.labels is not None:
+            from beliefplan.errors import InvalidInputError
+
+            raise InvalidInputError("--labels applies to the kitchen's data set; a lab's "
+                                    "recordings carry their own labels (drop --labels)")
         return _lab_perception(args)
+    if args.labels is not None and args.perception != "svr":
+        from beliefplan.errors import InvalidInputError
+
+        raise InvalidInputError(f"--labels applies to the svr backend; got --perception "
+                                f"{args.perception}")
     lab_only = [flag for flag, value in (("--test", args.test), ("--kernel", args.kernel),
                                          ("--feature-family", args.feature_family),
                                          ("--outer-folds", args.outer_folds))
@@ -66,7 +76,10 @@ def _perception(args: argparse.Namespace) -> int:
     train, test = ds.subset(ds.train), ds.subset(~ds.train)
     import os
 
-    result = perception_table(train.recordings, train.y, train.groups, test.recordings, test.y,
+    instance = args.labels == "instance"  # each instance's own properties
+    result = perception_table(train.recordings, train.y_true if instance else train.y,
+                              train.groups, test.recordings,
+                              test.y_true if instance else test.y,
                               kernels=args.kernels, n_jobs=args.workers or os.cpu_count())
     if args.json:
         print(json.dumps(result))
@@ -103,6 +116,14 @@ def _run(args: argparse.Namespace) -> int:
             raise InvalidInputError("--perception cannot change a recorded run; drop it "
                                     "with --resume")
         common["perception"] = args.perception
+    if args.labels is not None:
+        if args.resume is not None:
+            raise InvalidInputError("--labels cannot change a recorded run; drop it with "
+                                    "--resume")
+        if common.get("perception", "svr") != "svr":
+            raise InvalidInputError(f"--labels applies to the svr backend; got --perception "
+                                    f"{common['perception']}")
+        common["perception"] = {"labels": args.labels}
     if args.resume is None and args.task is None:
         raise InvalidInputError("run needs a task (food, salad or a spec file) or --resume DIR")
     if args.resume is not None and (args.seeds is not None or args.unseen is not None
@@ -232,7 +253,7 @@ def _learn_rewards(args: argparse.Namespace) -> int:
     dataset, catalog = _conditions(args, None, catalog)
     table = learn_rewards(unseen=unseen, per_category=per, out=args.out, dataset=dataset,
                           workers=args.workers, cache_dir=args.cache_dir,
-                          progress=not args.json, catalog=catalog)
+                          progress=not args.json, catalog=catalog, instance=args.instance)
     info = {"out": str(Path(args.out)), "categories": list(table.categories),
             "unseen": unseen or [],
             **({"catalog": args.catalog} if catalog is not None else {})}
@@ -386,6 +407,9 @@ def build_parser() -> argparse.ArgumentParser:
                            "minutes); group-vae, latent-filter: the latent content's property "
                            "MSE, spread and ellipsoid coverage probe by probe (trains and "
                            "caches the model, minutes on the CPU)")
+    perc.add_argument("--labels", choices=("category", "instance"), default=None,
+                      help="score against each instance's category label (the paper's, "
+                           "default) or its own true properties (svr backend only)")
     perc.add_argument("--kernels", type=_kernel_list, default=("linear", "rbf"),
                       help="comma-separated nu-SVR kernels of the Table II rows (default: "
                            "linear,rbf; svr backend only)")
@@ -478,6 +502,10 @@ def build_parser() -> argparse.ArgumentParser:
                      default="local",
                      help="trials on local processes or on Ray (extra: beliefplan[ray]); "
                           "--backend: the older name")
+    run.add_argument("--labels", choices=("category", "instance"), default=None,
+                     help="what the nu-SVR learns to estimate: each instance's category "
+                          "label (the paper's, default) or the instance's own properties "
+                          "(its ripeness; pair with a table from 'learn-rewards --instance')")
     run.add_argument("--probe-damage", choices=("reaches", "spoils"), default=None,
                      help="a cut or split an earlier probe already did (the object torn "
                           "apart): reaches the subgoal (the built-in tasks' rule) or spoils "
@@ -524,6 +552,10 @@ def build_parser() -> argparse.ArgumentParser:
                             "columns at their labels")
     learn.add_argument("--per-category", type=_positive_int, default=None,
                        help="training instances per category (default: 8)")
+    learn.add_argument("--instance", action="store_true",
+                       help="keep the outcome models in the table: task rewards are read at "
+                            "each belief sample (an instance's own properties with "
+                            "--labels instance), not interpolated from the categories")
     learn.add_argument("--json", action="store_true", help="print what was written as JSON")
     learn.add_argument("--workers", type=_positive_int, default=None)
     learn.add_argument("--cache-dir", default=None)

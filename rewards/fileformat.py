@@ -37,7 +37,8 @@ PROTOTYPE_RANGE = (0.0, 1.0)
 # dividing by zero and makes r(P[i]) == R[:, i] bit for bit.
 _EXACT_ATOL = 1e-12
 
-_TOP_KEYS = ("name", "properties", "categories", "actions", "interpolation", "learned_from")
+_TOP_KEYS = ("name", "properties", "categories", "actions", "interpolation", "learned_from",
+             "instance_outcomes")
 _SPACE_KEYS = ("names", "low", "high", "units")
 _ACTION_KEYS = ("kind", "subgoal", "rewards")
 _INTERP_KEYS = ("k", "power")
@@ -197,8 +198,17 @@ def _parse(raw, source: str) -> dict:
     if learned is not None and (not isinstance(learned, list)
                                 or not all(isinstance(x, str) for x in learned)):
         c.fail("learned_from", f"expected a list of category names, got {json.dumps(learned)}")
+    outcomes = None
+    if "instance_outcomes" in raw:
+        from beliefplan.rewards.instance import InstanceOutcomes
+
+        try:
+            outcomes = InstanceOutcomes.from_dict(raw["instance_outcomes"], "instance_outcomes")
+        except InvalidInputError as e:  # name the file too
+            field, _, why = str(e).partition(": ")
+            c.fail(field, why)
     return dict(name=name, categories=categories, prototypes=protos, actions=actions,
-                properties=given,
+                properties=given, outcomes=outcomes,
                 kinds=kinds, subgoals=subgoals, rewards=rows, k=min(k, len(categories)),
                 power=power, notes=notes,
                 table_notes=raw["notes"] if isinstance(raw.get("notes"), str) else None,

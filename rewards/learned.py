@@ -71,7 +71,8 @@ def outcome_probabilities(X, success, at, *, random_state: int = 0) -> np.ndarra
 
 def learn_table(X, success, actions, subgoals, info_actions, prototypes, categories, *,
                 name: str = "learned", margin: float = 0.05, notes: str | None = None,
-                learned_from=None, random_state: int = 0, properties=None) -> RewardTable:
+                learned_from=None, random_state: int = 0, properties=None,
+                instance: bool = False) -> RewardTable:
     """A reward table from task outcomes.
 
     Parameters
@@ -99,6 +100,10 @@ def learn_table(X, success, actions, subgoals, info_actions, prototypes, categor
         The property space of ``X`` and ``prototypes`` (default: the six properties on
         [0, 1]). The outcome models are fitted in its normalized coordinates, where the
         kernel's length scales are meant, and the table records it.
+    instance : bool
+        Also keep the outcome models in the table (:mod:`beliefplan.rewards.instance`), so
+        that task rewards are read at each belief sample, not interpolated from the
+        prototypes (default False: the table of prototype rewards only).
 
     Returns
     -------
@@ -116,9 +121,17 @@ def learn_table(X, success, actions, subgoals, info_actions, prototypes, categor
     space = as_space(properties)
     # the kernel's length scales are in units of the span
     fit_x, fit_at = space.normalize(X), space.normalize(protos)
-    task = np.array([2.0 * outcome_probabilities(fit_x, success[:, j], fit_at,
-                                                 random_state=random_state) - 1.0
-                     for j in range(len(actions))])
+    models = None
+    if instance:
+        from beliefplan.rewards.instance import InstanceOutcomes
+
+        models = InstanceOutcomes(fit_x, {a: success[:, j] for j, a in enumerate(actions)},
+                                  random_state=random_state)
+        task = 2.0 * models.probabilities(fit_at).T - 1.0
+    else:
+        task = np.array([2.0 * outcome_probabilities(fit_x, success[:, j], fit_at,
+                                                     random_state=random_state) - 1.0
+                         for j in range(len(actions))])
     best = np.array([task[[j for j, s in enumerate(subgoals) if s == sg]].max(0)
                      for sg in dict.fromkeys(subgoals)])
     info = np.clip(np.median(best, axis=0) - margin, -1.0, 1.0)
@@ -136,4 +149,6 @@ def learn_table(X, success, actions, subgoals, info_actions, prototypes, categor
         data["actions"][a] = {"kind": "task", "subgoal": subgoals[j],
                               "rewards": {c: round(float(r), 4)
                                           for c, r in zip(categories, task[j], strict=True)}}
+    if models is not None:
+        data["instance_outcomes"] = models.to_dict()
     return RewardTable.from_dict(data, source=f"learned table {name!r}")

@@ -143,6 +143,11 @@ class RewardTable:
         The property space of the prototypes (names, bounds, units); its dimension must be
         the prototypes' d. Default: :data:`~beliefplan.properties.DEFAULT_SPACE` for d = 6,
         and for another d a unitless space on [0, 1] with names ``property_0``, ...
+    outcomes : InstanceOutcomes, optional
+        Outcome models of some task actions (:mod:`beliefplan.rewards.instance`): those
+        actions' rewards at a point ``y`` are ``2 p(y) - 1``, the model's success
+        probability read at ``y`` itself rather than interpolated from the prototypes.
+        None (default): every reward is interpolated.
 
     Raises
     ------
@@ -169,15 +174,17 @@ class RewardTable:
     k : int
     power : float
     source : str or None
+    outcomes : InstanceOutcomes or None
     """
 
-    __slots__ = ("_a_index", "_c_index", "_unit_protos", "action_subgoals", "actions",
-                 "categories", "k", "kinds", "learned_from", "name", "notes", "power",
-                 "properties", "prototypes", "rewards", "source", "table_notes")
+    __slots__ = ("_a_index", "_c_index", "_out_cols", "_unit_protos", "action_subgoals",
+                 "actions", "categories", "k", "kinds", "learned_from", "name", "notes",
+                 "outcomes", "power", "properties", "prototypes", "rewards", "source",
+                 "table_notes")
 
     def __init__(self, name, categories, prototypes, actions, kinds, subgoals, rewards, *,
                  k=DEFAULT_K, power=DEFAULT_POWER, notes=None, table_notes=None,
-                 learned_from=None, source=None, properties=None):
+                 learned_from=None, source=None, properties=None, outcomes=None):
         set_ = object.__setattr__
         cats = tuple(str(c) for c in categories)
         acts = tuple(str(a) for a in actions)
@@ -247,6 +254,8 @@ class RewardTable:
         set_(self, "source", None if source is None else str(source))
         set_(self, "_a_index", MappingProxyType({a: i for i, a in enumerate(acts)}))
         set_(self, "_c_index", MappingProxyType({c: i for i, c in enumerate(cats)}))
+        set_(self, "outcomes", outcomes)
+        set_(self, "_out_cols", () if outcomes is None else _outcome_columns(self, outcomes))
 
     def __setattr__(self, key, value):
         raise AttributeError(f"RewardTable is immutable; cannot set {key!r} "
@@ -363,6 +372,8 @@ class RewardTable:
         out["interpolation"] = {"k": self.k, "power": self.power}
         if self.learned_from is not None:
             out["learned_from"] = list(self.learned_from)
+        if self.outcomes is not None:
+            out["instance_outcomes"] = self.outcomes.to_dict()
         return out
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -527,9 +538,11 @@ class RewardTable:
             For y of the wrong shape (another dimension than the table's: naming both) or
             with non-finite values.
         """
-        row = self.rewards[self.action_index(action)]
+        i = self.action_index(action)
         w, single = self._weights(y)
-        out = w @ row
+        out = w @ self.rewards[i]
+        if i in self._out_cols:
+            out = self._instance_rewards(y)[:, self._out_cols.index(i)]
         return float(out[0]) if single else out
 
     def rewards_all(self, y) -> np.ndarray:
@@ -546,7 +559,14 @@ class RewardTable:
         """
         w, single = self._weights(y)
         out = w @ self.rewards.T
+        if self._out_cols:
+            out[:, list(self._out_cols)] = self._instance_rewards(y)
         return out[0] if single else out
+
+    def _instance_rewards(self, y) -> np.ndarray:
+        """``2 p - 1`` of the outcome models' actions at y (already checked), (n, m)."""
+        u = self.properties.normalize(np.asarray(y, dtype=float).reshape(-1, self.properties.dim))
+        return 2.0 * self.outcomes.probabilities(u) - 1.0
 
     # ---------------------------------------------------------------------------- editing
     def with_rewards(self, action: str, rewards) -> RewardTable:
@@ -583,7 +603,7 @@ class RewardTable:
                            self.kinds, self.action_subgoals, new, k=self.k, power=self.power,
                            notes=self.notes, table_notes=self.table_notes,
                            learned_from=self.learned_from, source=self.source,
-                           properties=self.properties)
+                           properties=self.properties, outcomes=self.outcomes)
 
     def without_categories(self, names) -> RewardTable:
         """A copy without some categories' prototypes and reward columns.
@@ -616,7 +636,7 @@ class RewardTable:
                            self.action_subgoals, self.rewards[:, keep], k=self.k,
                            power=self.power, notes=self.notes, table_notes=self.table_notes,
                            learned_from=self.learned_from, source=self.source,
-                           properties=self.properties)
+                           properties=self.properties, outcomes=self.outcomes)
 
 
 def _table_space(properties, protos: np.ndarray) -> PropertySpace:
@@ -627,6 +647,27 @@ def _table_space(properties, protos: np.ndarray) -> PropertySpace:
     if protos.ndim != 2 or protos.shape[1] in (0, DEFAULT_SPACE.dim):
         return DEFAULT_SPACE  # the shape check that follows reports a malformed array
     return PropertySpace([f"property_{j}" for j in range(protos.shape[1])])
+
+
+def _outcome_columns(table: RewardTable, outcomes) -> tuple[int, ...]:
+    """The rows of ``table.actions`` that ``outcomes`` models, checked."""
+    from beliefplan.rewards.instance import InstanceOutcomes
+
+    if not isinstance(outcomes, InstanceOutcomes):
+        raise InvalidInputError(f"outcomes must be InstanceOutcomes; got "
+                                f"{type(outcomes).__name__}")
+    if outcomes.dim != table.properties.dim:
+        raise InvalidInputError(f"reward table {table.label}: the outcome models are over "
+                                f"d = {outcomes.dim} properties, the table over "
+                                f"d = {table.properties.dim}")
+    cols = []
+    for a in outcomes.actions:
+        if a not in table._a_index or table.kinds[table._a_index[a]] != "task":
+            raise InvalidInputError(f"reward table {table.label}: outcome model of {a!r}, "
+                                    f"which is not one of its task actions "
+                                    f"({', '.join(table.task_actions)})")
+        cols.append(table._a_index[a])
+    return tuple(cols)
 
 
 def _rebuild(data: dict, source: str | None = None) -> RewardTable:

@@ -112,3 +112,30 @@ def test_a_catalog_cannot_change_a_recorded_run(tmp_path, capsys):
     assert main(["run", "--resume", str(tmp_path), "--catalog", "x.json"]) == 2
     err = capsys.readouterr().err
     assert "--catalog" in err and "cannot change a recorded run" in err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run", "food", "--labels", "instance", "--perception", "group-vae"],
+     "--labels applies to the svr backend; got --perception group-vae"),
+    (["run", "--resume", "somewhere", "--labels", "instance"],
+     "--labels cannot change a recorded run"),
+    (["perception", "--labels", "instance", "--perception", "group-vae"],
+     "--labels applies to the svr backend"),
+    (["perception", "--labels", "instance", "--recordings", "somewhere"],
+     "a lab's recordings carry their own labels"),
+])
+def test_labels_are_refused_where_they_mean_nothing(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+
+
+def test_labels_and_instance_tables_parse():
+    from beliefplan.cli import build_parser
+
+    parser = build_parser()
+    assert parser.parse_args(["run", "food", "--labels", "instance"]).labels == "instance"
+    assert parser.parse_args(["run", "food"]).labels is None
+    assert parser.parse_args(["learn-rewards", "--out", "t.json", "--instance"]).instance
+    with pytest.raises(SystemExit):
+        parser.parse_args(["run", "food", "--labels", "ripeness"])

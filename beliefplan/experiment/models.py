@@ -71,7 +71,12 @@ LINEAR_SVR_SETTINGS = {"kernel": "linear", "feature_sets": DEFAULT_FEATURE_SETS,
 MODEL_FORMAT = 1
 
 _PERCEPTION_KEYS = ("feature_sets", "kernel", "nu_grid", "C_grid", "n_features_grid", "cv",
-                    "cv_oof", "uncertainty", "n_trees", "random_state", "feature_family")
+                    "cv_oof", "uncertainty", "n_trees", "random_state", "feature_family",
+                    "labels")
+#: What the nu-SVR learns to estimate (the setting ``labels``): each instance's category
+#: label (the paper's, the default) or the instance's own true properties, which carry its
+#: ripeness, temperature and size.
+LABELS = ("category", "instance")
 _CATEGORY_KEYS = ("concentration", "max_components", "reg_covar", "random_state")
 _DEFAULT_CATEGORIES = {"concentration": 1.0, "max_components": 10, "reg_covar": 1e-3,
                        "random_state": 0}
@@ -297,7 +302,10 @@ def perception_settings(perception) -> dict:
     if backend not in PERCEPTION_BACKENDS:  # a plugin's (the built-in names win)
         return {"backend": backend, **_plugin_settings(backend, given)}
     if backend == "svr":
-        return _settings(given, DEFAULT_SVR_SETTINGS, _PERCEPTION_KEYS, "perception")
+        out = _settings(given, DEFAULT_SVR_SETTINGS, _PERCEPTION_KEYS, "perception")
+        if "labels" in out and out["labels"] not in LABELS:
+            raise UnknownNameError("perception labels", out["labels"], LABELS)
+        return out
     cls = _latent_class(backend)
     # where the models train and whether a bar shows are not settings of the models
     defaults = {k: v for k, v in cls().get_params().items() if k not in ("progress", "device")}
@@ -598,13 +606,15 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
         present = set(cfg.actions)
         fs = {a: s for a, s in fs.items() if a in present}
     kw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in perc.items()
-          if k != "feature_sets"}
+          if k not in ("feature_sets", "labels")}
+    # the instance's own properties, or (the paper's) its category's label
+    labels = train.y_true if perc.get("labels") == "instance" else train.y
     n_jobs = (os.cpu_count() or 1) if workers is None else int(workers)
     # two stages, seconds each: the per-action regressors (with their grouped
     # cross-validation), then the Dirichlet-process categories over their estimates
     bar = tqdm(total=2, desc="training", unit="stage", disable=not progress)
     perceiver = SVRPerceiver(feature_sets=fs, n_jobs=n_jobs, **kw).fit(
-        train.recordings, train.y, train.groups)
+        train.recordings, labels, train.groups)
     bar.update(1)
     cats = discover_categories(perceiver.oof_, **cats_kw,
                                properties=getattr(perceiver, "properties_", None))

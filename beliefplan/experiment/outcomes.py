@@ -481,7 +481,7 @@ def _load(path: Path, cls=Outcomes, what: str = "outcomes"):
 def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_CATEGORY,
                   out: str | os.PathLike | None = None, name: str = "learned",
                   workers: int | None = None, cache_dir: str | os.PathLike | None = None,
-                  progress: bool = True, catalog=None):
+                  progress: bool = True, catalog=None, instance: bool = False):
     """A reward table learned from the kitchen's outcomes on training instances.
 
     Parameters
@@ -498,6 +498,11 @@ def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_
     catalog : Catalog or path, optional
         A user's food catalog (:class:`~beliefplan.sim.food.catalogs.Catalog` or its file):
         its training categories are executed too and get columns at their labels.
+    instance : bool
+        Keep the outcome models in the table (``learn_table(instance=True)``), so that the
+        planners read each task action's success probability at the belief's samples: an
+        instance's own properties, where the perceiver learned them
+        (``perception={"labels": "instance"}``).
 
     Returns
     -------
@@ -524,7 +529,7 @@ def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_
     table = learn_table(outcomes.properties, outcomes.success, outcomes.actions,
                         outcomes.subgoals, INFO_ACTIONS,
                         catalog.label_matrix(cats), cats, name=name,
-                        learned_from=cats,
+                        learned_from=cats, instance=instance,
                         notes=(f"Learned from the kitchen's outcomes: every task action "
                                f"executed on {per_category} training instances per category "
                                f"({len(outcomes.categories)} in all)"
@@ -532,6 +537,8 @@ def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_
                                + (f", with the categories of catalog {catalog.name!r} "
                                   f"({', '.join(catalog.added + catalog.changed)})"
                                   if not catalog.is_builtin else "")
+                               + ("; task rewards read at each belief sample from the "
+                                  "outcome models" if instance else "")
                                + "; no expert judgement."))
     if out is not None:
         table.save(out)

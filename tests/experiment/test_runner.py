@@ -334,6 +334,26 @@ def test_model_cache_round_trip_damage_and_test_instances(tmp_path):
         fit_models(TINY, cache_dir=tmp_path, perception={"kernal": "rbf"})
 
 
+def test_instance_labels_train_on_each_instance_s_own_properties(tmp_path):
+    from beliefplan.experiment.models import perception_settings
+
+    assert "labels" not in perception_settings(None)  # the default's cache keys stay
+    inst = {"perception": {**TINY_FIT["perception"], "labels": "instance"}}
+    by_cat = fit_models(TINY, cache_dir=tmp_path, workers=1, progress=False, **TINY_FIT)
+    by_inst = fit_models(TINY, cache_dir=tmp_path, workers=1, progress=False, **inst)
+    assert by_inst.key != by_cat.key
+    ds = load_or_generate(TINY, cache_dir=tmp_path, workers=1, progress=False)
+    train = ds.subset(ds.train)
+    # the regressors' distinct training labels: one per category, or one per instance
+    assert len(by_cat.perceiver.prototypes_) == len(set(train.categories.tolist())) == 3
+    assert len(by_inst.perceiver.prototypes_) == len(set(train.groups.tolist()))
+    assert np.allclose(np.unique(by_inst.perceiver.prototypes_, axis=0),
+                       np.unique(train.y_true, axis=0))
+    with pytest.raises(UnknownNameError, match=r"perception labels 'ripeness'.*category, "
+                                               r"instance"):
+        perception_settings({"labels": "ripeness"})
+
+
 # --------------------------------------------------------------------------------- CLI
 def test_cli_errors_are_one_line(capsys):
     assert main(["run", "picnic"]) == 2

@@ -1,0 +1,203 @@
+"""Outcome models read at the instance: task rewards from an object's own properties.
+
+A learned table (:mod:`beliefplan.rewards.learned`) evaluates each task action's outcome
+model at the category prototypes and interpolates between them, so every bread gets the
+bread's reward, however stale this loaf is. :class:`InstanceOutcomes` keeps the models
+themselves (scikit-learn's ``GaussianProcessClassifier``, as the learned table fits them)
+and a table that carries them (``RewardTable(outcomes=...)``, ``learn-rewards
+--instance``) rewards a task action at a belief sample ``y`` with ``2 p(y) - 1``, its
+predicted success probability there. With a perceiver trained on each instance's own
+properties (``perception={"labels": "instance"}``) the belief's samples sit near the
+instance, not its category, so the planners see the ripeness that decides an outcome.
+
+The models travel as their training data and fitted kernel hyperparameters (the table's
+``instance_outcomes`` section): rebuilding one refits the Laplace approximation with the
+kernel fixed (no optimizer), which is deterministic and takes milliseconds.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from collections.abc import Mapping
+
+import numpy as np
+
+from beliefplan.errors import InvalidInputError
+
+__all__ = ["InstanceOutcomes"]
+
+#: The kernel's bounds and start, as :func:`beliefplan.rewards.learned.outcome_probabilities`.
+_CONSTANT_BOUNDS = (1e-2, 1e2)
+_SCALE_BOUNDS = (0.03, 10.0)
+_SCALE_START = 0.3
+
+
+def _kernel(d: int, constant: float = 1.0, scales=None, fixed: bool = False):
+    from sklearn.gaussian_process.kernels import RBF, ConstantKernel
+
+    scales = np.full(d, _SCALE_START) if scales is None else np.asarray(scales, float)
+    if fixed:
+        return ConstantKernel(constant, "fixed") * RBF(scales, "fixed")
+    return ConstantKernel(constant, _CONSTANT_BOUNDS) * RBF(scales, _SCALE_BOUNDS)
+
+
+class InstanceOutcomes:
+    """Each task action's success probability over (normalized) property space.
+
+    Parameters
+    ----------
+    X : array_like, shape (n, d)
+        Normalized true properties ``(y - low) / (high - low)`` of the instances the
+        actions were executed on.
+    success : mapping of str to array_like of bool, shape (n,)
+        Per task action, whether it succeeded on each instance.
+    kernels : mapping, optional
+        Per action ``{"constant": c, "length_scales": [d numbers]}``, the fitted kernel of
+        an earlier fit (:meth:`to_dict`): refitted with it fixed. Absent: fitted by maximum
+        marginal likelihood (two optimizer restarts, seeded by ``random_state``). An action
+        that always (or never) succeeded has no kernel: its probability is its
+        Laplace-smoothed rate everywhere.
+    random_state : int
+
+    Attributes
+    ----------
+    actions : tuple of str
+    kernels : dict
+        As the parameter, after the fit.
+    """
+
+    def __init__(self, X, success: Mapping, kernels: Mapping | None = None,
+                 random_state: int = 0):
+        from sklearn.exceptions import ConvergenceWarning
+        from sklearn.gaussian_process import GaussianProcessClassifier
+
+        X = np.asarray(X, dtype=float)
+        if X.ndim != 2 or X.shape[0] == 0 or not np.all(np.isfinite(X)):
+            raise InvalidInputError(f"instance outcomes: X must be a finite (n, d) array with "
+                                    f"n >= 1; got shape {X.shape}")
+        if not isinstance(success, Mapping) or not success:
+            raise InvalidInputError("instance outcomes: success must map task actions to "
+                                    "their outcomes")
+        self.X = X
+        self.actions = tuple(str(a) for a in success)
+        self.success = {}
+        self.kernels = {}
+        self._models = {}
+        self._rates = {}
+        given = {} if kernels is None else dict(kernels)
+        for a in self.actions:
+            y = np.asarray(success[a])
+            if y.shape != (len(X),) or y.dtype != bool:
+                raise InvalidInputError(f"instance outcomes: success[{a!r}] must be {len(X)} "
+                                        f"booleans, one per instance; got {y.dtype} {y.shape}")
+            self.success[a] = y
+            if y.all() or not y.any():  # one class: Laplace's rule of succession
+                self._rates[a] = (y.sum() + 1.0) / (len(y) + 2.0)
+                continue
+            spec = given.get(a)
+            if spec is None:
+                gpc = GaussianProcessClassifier(_kernel(X.shape[1]), n_restarts_optimizer=2,
+                                                random_state=random_state)
+            else:
+                gpc = GaussianProcessClassifier(
+                    _kernel(X.shape[1], spec["constant"], spec["length_scales"], fixed=True),
+                    optimizer=None)
+            with warnings.catch_warnings():
+                # a length scale at its bound means "this property does not matter here"
+                warnings.simplefilter("ignore", ConvergenceWarning)
+                gpc.fit(X, y)
+            self._models[a] = gpc
+            k = gpc.kernel_
+            self.kernels[a] = {"constant": float(k.k1.constant_value),
+                               "length_scales": [float(v) for v in
+                                                 np.atleast_1d(k.k2.length_scale)]}
+
+    @property
+    def dim(self) -> int:
+        return self.X.shape[1]
+
+    def probabilities(self, u) -> np.ndarray:
+        """Success probabilities of every action at normalized points.
+
+        Parameters
+        ----------
+        u : numpy.ndarray, shape (m, d)
+
+        Returns
+        -------
+        numpy.ndarray, shape (m, len(actions))
+        """
+        u = np.asarray(u, dtype=float)
+        out = np.empty((len(u), len(self.actions)))
+        for j, a in enumerate(self.actions):
+            gpc = self._models.get(a)
+            if gpc is None:
+                out[:, j] = self._rates[a]
+            else:
+                out[:, j] = gpc.predict_proba(u)[:, list(gpc.classes_).index(True)]
+        return out
+
+    def to_dict(self) -> dict:
+        """Plain JSON: ``{"X", "success", "kernels"}`` (round-trips through :meth:`from_dict`)."""
+        return {"X": self.X.tolist(),
+                "success": {a: self.success[a].tolist() for a in self.actions},
+                "kernels": {a: dict(self.kernels[a]) for a in self.actions
+                            if a in self.kernels}}
+
+    @classmethod
+    def from_dict(cls, data, where: str = "instance_outcomes") -> InstanceOutcomes:
+        """Rebuild from :meth:`to_dict`'s structure, naming ``where`` in errors.
+
+        Raises
+        ------
+        InvalidInputError
+            For a missing or malformed field, named by its dotted path.
+        """
+        def fail(field, why):
+            raise InvalidInputError(f"{where}.{field}: {why}")
+
+        if not isinstance(data, Mapping):
+            raise InvalidInputError(f"{where}: expected an object, got {json.dumps(data)[:60]}")
+        for key in data:
+            if key not in ("X", "success", "kernels") and not str(key).startswith("_"):
+                fail(key, "unknown key; expected X, success and kernels")
+        for key in ("X", "success"):
+            if key not in data:
+                fail(key, "missing")
+        try:
+            X = np.array(data["X"], dtype=float)
+        except (TypeError, ValueError):
+            fail("X", "expected a list of equal-length lists of numbers")
+        if X.ndim != 2 or not np.all(np.isfinite(X)):
+            fail("X", f"expected a list of equal-length lists of finite numbers; got an array "
+                      f"of shape {X.shape}")
+        succ = data["success"]
+        if not isinstance(succ, Mapping) or not succ:
+            fail("success", "expected an object mapping task actions to lists of booleans")
+        outcomes = {}
+        for a, v in succ.items():
+            if not isinstance(v, list) or len(v) != len(X) or not all(
+                    isinstance(b, bool) for b in v):
+                fail(f"success.{a}", f"expected {len(X)} booleans (one per row of X)")
+            outcomes[a] = np.array(v, dtype=bool)
+        kernels = data.get("kernels", {})
+        if not isinstance(kernels, Mapping):
+            fail("kernels", "expected an object")
+        for a, spec in kernels.items():
+            if a not in outcomes:
+                fail(f"kernels.{a}", "an action without outcomes")
+            if (not isinstance(spec, Mapping) or set(spec) != {"constant", "length_scales"}
+                    or not isinstance(spec["length_scales"], list)
+                    or len(spec["length_scales"]) != X.shape[1]):
+                fail(f"kernels.{a}", f"expected {{\"constant\": c, \"length_scales\": "
+                                     f"[{X.shape[1]} numbers]}}")
+            values = [spec["constant"], *spec["length_scales"]]
+            if not all(isinstance(v, int | float) and not isinstance(v, bool)
+                       and np.isfinite(v) and v > 0 for v in values):
+                fail(f"kernels.{a}", "expected positive finite numbers")
+        missing = [a for a, y in outcomes.items()
+                   if y.any() and not y.all() and a not in kernels]
+        if missing:
+            fail("kernels", f"missing the fitted kernel of {', '.join(missing)}")
+        return cls(X, outcomes, kernels)
