@@ -20,14 +20,19 @@ measured): the axis levels ``d90``, ``d80``, ``d70``.
     python benchmarks/bench_difficulty.py planners [--robots panda,pr2]
         [--levels d1,d90,d80,d70] [--tasks salad,food] [--seeds 1-10]
         [--strategies greedy,greedy-1probe,greedy-safe,svr-nn,random,mc,mc-safe] [--out DIR]
-        [--append STORED.json]
+        [--append STORED.json] [--outcomes category|instance] [--planner-options JSON]
 
 ``planners`` runs the tasks at each robot and level (``d1``: both multipliers at 1) on the
 evaluation seeds under the task rule ``probe_damage="spoils"`` (a cut or split a probe
 already did fails; see the protocol page), with the oracle, and prints every strategy's
 success and failure with Wilson intervals, the oracle's bounds and the paired tests. With
 ``--out DIR`` each run keeps a run directory (``DIR/<robot>-<level>-<task>``) and a run
-interrupted or cut short by a session resumes from it.
+interrupted or cut short by a session resumes from it. ``--outcomes instance`` plans over
+each instance rather than its category: the nu-SVR learns the instances' own properties
+(``labels="instance"``, with the feature families of :data:`INSTANCE_FAMILIES`) and the
+reward table is learned from the level's kitchen with its outcome models kept
+(``learn_rewards(per_category=INSTANCE_PER_CATEGORY, instance=True)``); its runs are stored
+beside the category runs, under ``"outcomes": "instance"``.
 
 ``pr2`` is the calibration of the PR2 profile's one unknown number, the error of its
 current-based effort estimates (:data:`beliefplan.sim.robots.PR2_EFFORT_ERROR`): for each
@@ -49,6 +54,14 @@ from beliefplan.data.dataset import DatasetConfig, load_or_generate
 from beliefplan.experiment.models import fit_models
 from beliefplan.perception.evaluate import category_naming, nrmse, observation_coverage
 from beliefplan.sim.food.catalogs import Catalog
+
+#: ``--outcomes instance``: the feature families the instance-labelled nu-SVR searches
+#: (chosen on seed 0 by perception alone: with them the held-out NRMSE against the
+#: instances' own properties at d80 falls from .117 to .088, and the outcome models read at
+#: one probe's estimate rank the instances' outcomes with AUC .90-.996 instead of .78-.98).
+INSTANCE_FAMILIES = ("spectra", "time", "frequency")
+#: Training instances per category the instance outcome models are fitted on.
+INSTANCE_PER_CATEGORY = 20
 
 
 def _saved(path) -> dict:
@@ -186,7 +199,9 @@ def planners_at(robot: str, level: str, task: str, args) -> dict:
     from beliefplan.experiment.runner import resume_run, run_task
 
     kw = {} if level == "d1" else {"difficulty": level}
-    out = None if args.out is None else Path(args.out) / f"{robot}-{level}-{task}"
+    instance = args.outcomes == "instance"
+    name = f"{robot}-{level}-{task}" + ("-instance" if instance else "")
+    out = None if args.out is None else Path(args.out) / name
     common = dict(workers=args.workers, progress=False)
     if out is not None and (out / "summary.json").exists():
         summary, records = _from_run_dirs(out)  # finished: read it back
@@ -194,10 +209,29 @@ def planners_at(robot: str, level: str, task: str, args) -> dict:
         if out is not None and read_seeds(out) is not None:
             result = resume_run(out, **common)
         else:
+            if instance:
+                kw.update(_instance_setting(robot, level, args))
             result = run_task(task, strategies=args.strategies.split(","), seeds=args.seeds,
-                              robot=robot, probe_damage="spoils", out=out, **kw, **common)
+                              robot=robot, probe_damage="spoils", out=out,
+                              planner_options=json.loads(args.planner_options or "null"),
+                              **kw, **common)
         summary, records = result.to_dict(), result.records
-    return {"robot": robot, "level": level, "task": task, **_summary(summary, records)}
+    return {"robot": robot, "level": level, "task": task,
+            **({"outcomes": "instance"} if instance else {}), **_summary(summary, records)}
+
+
+def _instance_setting(robot: str, level: str, args) -> dict:
+    """``run_task`` keywords of ``--outcomes instance``: the instance-labelled perceiver and
+    a table whose outcome models are read at each belief sample."""
+    from beliefplan.experiment.models import with_conditions
+    from beliefplan.experiment.outcomes import learn_rewards
+
+    ds, _ = with_conditions(None, robot=robot,
+                            difficulty=None if level == "d1" else level)
+    table = learn_rewards(dataset=ds, per_category=INSTANCE_PER_CATEGORY, instance=True,
+                          workers=args.workers, progress=False, name="learned-instance")
+    return {"rewards": table,
+            "perception": {"labels": "instance", "feature_family": list(INSTANCE_FAMILIES)}}
 
 
 def _settings(text: str) -> list[tuple[float, float]]:
@@ -260,6 +294,13 @@ def main() -> None:
     ap.add_argument("--append", default=None,
                     help="planners: a stored --json output whose runs come first (a run of "
                          "the same robot, level and task is replaced)")
+    ap.add_argument("--outcomes", choices=("category", "instance"), default="category",
+                    help="planners: plan over the category (the expert table, default) or "
+                         "the instance (instance labels, a learned table with its outcome "
+                         "models)")
+    ap.add_argument("--planner-options", default=None, metavar="JSON",
+                    help="planners: run_task's planner_options, e.g. '{\"mc-safe\": "
+                         "{\"no_act_value\": 0.3}}'")
     ap.add_argument("--effort-errors", default="0.003,0.01,0.03")
     ap.add_argument("--kernels", default="linear")
     ap.add_argument("--cache-root", default=None,
@@ -304,16 +345,20 @@ def main() -> None:
         if args.append:  # an earlier sweep's runs first, each replaced by a rerun of its own
             from pathlib import Path
 
-            new = {(r["robot"], r["level"], r["task"]) for r in runs}
+            def key(r):
+                return r["robot"], r["level"], r["task"], r.get("outcomes", "category")
+
+            new = {key(r) for r in runs}
             old = json.loads(Path(args.append).read_text())["runs"]
-            runs = [r for r in old if (r["robot"], r["level"], r["task"]) not in new] + runs
+            runs = [r for r in old if key(r) not in new] + runs
         out = {"runs": runs, "probe_damage": "spoils", "seconds": time.perf_counter() - t0}
         if args.json:
             print(json.dumps(out))
             return
         for run in runs:
             o = run["oracle"] or {}
-            print(f"{run['robot']} {run['level']} {run['task']} ({run['trials']} trials; "
+            print(f"{run['robot']} {run['level']} {run['task']} "
+                  f"{run.get('outcomes', 'category')} ({run['trials']} trials; "
                   f"oracle any {o.get('any_action_rate', float('nan')):.3f}, best "
                   f"{o.get('best_action_rate', float('nan')):.3f})")
             for s, g in run["strategies"].items():

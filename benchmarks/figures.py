@@ -598,7 +598,7 @@ def difficulty_planners(d: dict) -> str:
         head = "ci95_failure" if run["task"] == "food" else "ci95_success"
         first = True
         for s, g in run["strategies"].items():
-            where = (f"| {run['robot']} | {run['level']} | {run['task']} ({run['trials']}) "
+            where = (f"| {run['robot']} | {run['level']} | {_axis_task(run)} ({run['trials']}) "
                      if first else "| | | ")
             first = False
             rows.append(f"{where}| {NAMES.get(s, s)} | {_pct(g['success_rate'])} | "
@@ -611,11 +611,17 @@ def difficulty_planners(d: dict) -> str:
     return "\n".join(rows)
 
 
+def _axis_task(run: dict) -> str:
+    """A run's task, marked where it planned over instances (``--outcomes instance``)."""
+    return run["task"] + (", instance" if run.get("outcomes") == "instance" else "")
+
+
 #: The pairs the axis's targets are about (the stored results hold every pair).
 _AXIS_PAIRS = {frozenset(p) for p in (
     ("greedy", "svr-nn"), ("greedy", "greedy-1probe"), ("greedy", "mc"),
     ("greedy-safe", "greedy"), ("greedy-safe", "greedy-1probe"), ("greedy-safe", "svr-nn"),
-    ("mc-safe", "greedy"), ("mc-safe", "greedy-safe"), ("mc-safe", "mc"))}
+    ("mc-safe", "greedy"), ("mc-safe", "greedy-safe"), ("mc-safe", "mc"),
+    ("mc-safe", "svr-nn"))}
 
 
 def difficulty_paired(d: dict) -> str:
@@ -626,7 +632,7 @@ def difficulty_paired(d: dict) -> str:
     for run in d["runs"]:
         chosen = [p for p in run["paired"] if frozenset((p["a"], p["b"])) in _AXIS_PAIRS]
         for p in chosen if len(chosen) >= 3 else run["paired"]:
-            rows.append(f"| {run['robot']} | {run['level']} | {run['task']} | "
+            rows.append(f"| {run['robot']} | {run['level']} | {_axis_task(run)} | "
                         f"{NAMES.get(p['a'], p['a'])} vs {NAMES.get(p['b'], p['b'])} | "
                         f"{p['a_only']} / {p['b_only']} | {_p(p['p_value'])} |")
     return "\n".join(rows)

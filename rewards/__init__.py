@@ -49,6 +49,11 @@ A UTF-8 JSON object::
   inverse-distance exponent). Defaults: k = 3, power = 2.
 - ``learned_from`` (optional): the categories whose outcomes a learned table was fitted on
   (:mod:`beliefplan.rewards.learned`); a run that holds one of them out refuses the table.
+- ``instance_outcomes`` (optional): outcome models of task actions read at each point
+  rather than interpolated (:mod:`beliefplan.rewards.instance`): ``{"X": [[d numbers],
+  ...], "success": {action: [booleans, one per row of X]}, "kernels": {action:
+  {"constant": c, "length_scales": [d numbers]}}}``, X in normalized coordinates; written by
+  ``learn-rewards --instance``.
 - Comments: keys named ``"notes"`` or starting with ``"_"`` are ignored anywhere (a table's
   and an action's ``notes`` are kept and written back by :meth:`RewardTable.save`). Any other
   unknown key, a duplicate key, a non-finite number (``NaN``, ``Infinity``), a number out of

@@ -102,6 +102,28 @@ def test_cli_learn_rewards_writes_a_table(outcomes, cache, tmp_path, capsys, mon
     assert RewardTable.load(out).learned_from == tuple(info["categories"])
 
 
+def test_an_instance_table_runs_records_its_models_and_resumes(outcomes, cache, tmp_path):
+    # learn-rewards --instance, and a food run over instances (--labels instance)
+    table = learn_rewards(dataset=SMALL, per_category=2, cache_dir=cache, progress=False,
+                          instance=True)
+    plain = learn_rewards(dataset=SMALL, per_category=2, cache_dir=cache, progress=False)
+    assert np.allclose(table.rewards, plain.rewards, atol=1e-4)  # the same fits
+    assert set(table.outcomes.actions) == set(table.task_actions)
+    out = tmp_path / "run"
+    res = run_task("food", trials=4, strategies=["greedy", "mc"], rewards=table,
+                   dataset=SMALL, perception={**FIT, "labels": "instance"}, cache_dir=cache,
+                   workers=2, progress=False, out=out)
+    config = json.loads((out / "config.json").read_text())
+    assert config["options"]["perception"]["labels"] == "instance"
+    assert RewardTable.from_dict(config["reward_table"]).outcomes is not None
+    # the models travel as data: a resumed run rebuilds them and decides alike
+    again = resume_run(out, workers=1, cache_dir=cache, progress=False)
+    def decisions(result):
+        return {s: [(r.actions, r.result) for r in recs] for s, recs in result.records.items()}
+
+    assert decisions(again) == decisions(res) and len(decisions(res)["mc"]) == 4
+
+
 @pytest.fixture(scope="module")
 def damage(cache):
     return collect_probe_damage(SMALL, workers=2, cache_dir=cache, progress=False)
