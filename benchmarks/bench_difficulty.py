@@ -34,6 +34,13 @@ reward table is learned from the level's kitchen with its outcome models kept
 (``learn_rewards(per_category=INSTANCE_PER_CATEGORY, instance=True)``); its runs are stored
 beside the category runs, under ``"outcomes": "instance"``.
 
+``pair`` pairs two finished sweeps' run directories trial by trial (the same seeds and
+trials, e.g. the category and the instance runs of one level and task): for each strategy
+both ran, its successes and failures under each and the exact McNemar test of each.
+
+    python benchmarks/bench_difficulty.py pair --runs sweep/panda-d80-food,\
+        sweep/panda-d80-food-instance [--json]
+
 ``pr2`` is the calibration of the PR2 profile's one unknown number, the error of its
 current-based effort estimates (:data:`beliefplan.sim.robots.PR2_EFFORT_ERROR`): for each
 candidate, Table II (``beliefplan perception``'s rows, the linear nu-SVR by default) on the
@@ -234,6 +241,36 @@ def _instance_setting(robot: str, level: str, args) -> dict:
             "perception": {"labels": "instance", "feature_family": list(INSTANCE_FAMILIES)}}
 
 
+def pair_runs(a_dir, b_dir) -> list[dict]:
+    """Strategy by strategy, two run directories' outcomes paired on (seed, trial)."""
+    from pathlib import Path
+
+    from beliefplan.experiment.statistics import mcnemar_p
+
+    def outcomes(root) -> dict:
+        _, records = _from_run_dirs(Path(root))
+        seeds = json.loads((Path(root) / "summary.json").read_text())["seeds"]
+        out = {}
+        for s, recs in records.items():
+            # read_seeds' order: the records of each seed in turn, trials in order
+            per_seed = len(recs) // len(seeds)
+            out[s] = {(seeds[i // per_seed], r.index): r.result for i, r in enumerate(recs)}
+        return out
+
+    a, b = outcomes(a_dir), outcomes(b_dir)
+    rows = []
+    for s in [s for s in a if s in b]:
+        keys = sorted(set(a[s]) & set(b[s]))
+        for what in ("success", "failure"):
+            a_only = sum(a[s][k] == what != b[s][k] for k in keys)
+            b_only = sum(b[s][k] == what != a[s][k] for k in keys)
+            rows.append({"strategy": s, "outcome": what, "trials": len(keys),
+                         "a": sum(a[s][k] == what for k in keys),
+                         "b": sum(b[s][k] == what for k in keys), "a_only": a_only,
+                         "b_only": b_only, "p_value": mcnemar_p(a_only, b_only)})
+    return rows
+
+
 def _settings(text: str) -> list[tuple[float, float]]:
     out = []
     for item in text.split(","):
@@ -284,7 +321,8 @@ def _find(robot: str, targets: list[float], args, cache: dict) -> list[dict]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("mode", choices=("perception", "find", "pr2", "planners"))
+    ap.add_argument("mode", choices=("perception", "find", "pr2", "planners", "pair"))
+    ap.add_argument("--runs", default=None, help="pair: two run directories, A,B")
     ap.add_argument("--levels", default="d1,d90,d80,d70")
     ap.add_argument("--tasks", default="salad,food")
     ap.add_argument("--seeds", default="1-10")
@@ -338,6 +376,17 @@ def main() -> None:
             d = r["distance"]
             print(f"effort error {r['effort_error']:g}: RMS to the paper {d['rms']:.3f}; "
                   + ", ".join(f"{k} {v:+.3f}" for k, v in d["rows"].items()))
+        return
+    if args.mode == "pair":
+        a_dir, b_dir = args.runs.split(",")
+        rows = pair_runs(a_dir, b_dir)
+        if args.json:
+            print(json.dumps({"a": a_dir, "b": b_dir, "pairs": rows}))
+            return
+        for r in rows:
+            print(f"{r['strategy']:12s} {r['outcome']:8s} {r['a']} / {r['b']} of "
+                  f"{r['trials']}; discordant {r['a_only']} / {r['b_only']}, "
+                  f"p = {r['p_value']:.2g}")
         return
     if args.mode == "planners":
         runs = [planners_at(r, lv, t, args) for r in robots for lv in args.levels.split(",")

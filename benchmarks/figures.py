@@ -60,7 +60,15 @@ RESULTS = {
                            "> salad.json && python benchmarks/bench_difficulty.py planners "
                            "--robots panda --levels d80 --tasks food --seeds 1-3 --strategies "
                            "greedy,greedy-safe,svr-nn,random,mc-safe --out sweep "
-                           "--append salad.json --json",
+                           "--append salad.json --json > axis.json && python "
+                           "benchmarks/bench_difficulty.py planners --robots panda --levels "
+                           "d80 --tasks food --seeds 1-3 --outcomes instance --strategies "
+                           "mc-safe,greedy-safe,svr-nn,random,greedy --planner-options "
+                           "'{\"mc-safe\": {\"no_act_value\": 0.3}, \"greedy-safe\": "
+                           "{\"max_steps\": 3, \"no_act_value\": 0.3}}' --out sweep "
+                           "--append axis.json --json",
+    "difficulty-instance-pairs": "python benchmarks/bench_difficulty.py pair --runs "
+                                 "sweep/panda-d80-food,sweep/panda-d80-food-instance --json",
     "transfer": "pip install aeon && python benchmarks/bench_transfer.py --real --json",
     "transfer-kitchen": "python benchmarks/bench_transfer.py --labs squeeze --seeds 0 "
                         "--kitchen spectra,time,frequency --json",
@@ -638,6 +646,18 @@ def difficulty_paired(d: dict) -> str:
     return "\n".join(rows)
 
 
+def difficulty_instance_pairs(d: dict) -> str:
+    """Each strategy's food outcomes over the category (a) and over the instance (b), the
+    same trials paired."""
+    rows = ["| strategy | outcome | over the category | over the instance | discordant "
+            "(category only / instance only) | exact McNemar p |", "|---|---|---|---|---|---|"]
+    for r in d["pairs"]:
+        rows.append(f"| {NAMES.get(r['strategy'], r['strategy'])} | {r['outcome']} | "
+                    f"{r['a']} / {r['trials']} | {r['b']} / {r['trials']} | {r['a_only']} / "
+                    f"{r['b_only']} | {_p(r['p_value'])} |")
+    return "\n".join(rows)
+
+
 #: Line colours of the axis figure, by strategy (the order of first appearance otherwise).
 _COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
             "#7f7f7f", "#bcbd22", "#17becf")
@@ -742,6 +762,8 @@ RENDER = {
     "difficulty/planners": lambda: difficulty_planners(load("difficulty-planners")),
     "difficulty/paired": lambda: difficulty_paired(load("difficulty-planners")),
     "difficulty/figure": lambda: difficulty_figure(load("difficulty-planners")),
+    "difficulty/instance-pairs": lambda: difficulty_instance_pairs(
+        load("difficulty-instance-pairs")),
     "transfer/labs": lambda: transfer_labs(load("transfer")),
     "transfer/real": lambda: transfer_real(load("transfer")),
     "transfer/kitchen": lambda: transfer_kitchen([load(f"transfer-kitchen{s}")
