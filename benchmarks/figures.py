@@ -76,6 +76,7 @@ RESULTS = {
                               "--kitchen spectra,time,frequency --kitchen-seed 1 --json",
     "transfer-kitchen-seed2": "python benchmarks/bench_transfer.py --labs squeeze --seeds 0 "
                               "--kitchen spectra,time,frequency --kitchen-seed 2 --json",
+    "pr2-perception": "beliefplan perception --robot pr2 --json",
     "pr2-salad": "beliefplan run salad --robot pr2 --seeds 1-10 --json",
     "pr2-food": "beliefplan run food --robot pr2 --seeds 1-3 --json",
 }
@@ -768,6 +769,7 @@ RENDER = {
     "transfer/real": lambda: transfer_real(load("transfer")),
     "transfer/kitchen": lambda: transfer_kitchen([load(f"transfer-kitchen{s}")
                                                   for s in ("", "-seed1", "-seed2")]),
+    "pr2-perception/table-ii": lambda: table_ii(load("pr2-perception")),
     "pr2-salad/strategies": lambda: strategies(load("pr2-salad")),
     "pr2-salad/paired": lambda: paired(load("pr2-salad")),
     "pr2-food/outcomes": lambda: outcomes(load("pr2-food")),

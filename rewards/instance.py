@@ -138,6 +138,28 @@ class InstanceOutcomes:
                 out[:, j] = gpc.predict_proba(u)[:, list(gpc.classes_).index(True)]
         return out
 
+    def columns(self, table) -> tuple[int, ...]:
+        """The rows of ``table.actions`` these models replace, checked against ``table``.
+
+        Raises
+        ------
+        InvalidInputError
+            For models over another dimension, or of an action that is not one of the
+            table's task actions.
+        """
+        if self.dim != table.properties.dim:
+            raise InvalidInputError(f"reward table {table.label}: the outcome models are over "
+                                    f"d = {self.dim} properties, the table over "
+                                    f"d = {table.properties.dim}")
+        cols = []
+        for a in self.actions:
+            if a not in table.task_actions:
+                raise InvalidInputError(f"reward table {table.label}: outcome model of {a!r}, "
+                                        f"which is not one of its task actions "
+                                        f"({', '.join(table.task_actions)})")
+            cols.append(table.action_index(a))
+        return tuple(cols)
+
     def to_dict(self) -> dict:
         """Plain JSON: ``{"X", "success", "kernels"}`` (round-trips through :meth:`from_dict`)."""
         return {"X": self.X.tolist(),

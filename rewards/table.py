@@ -47,6 +47,7 @@ from beliefplan.rewards.fileformat import (
     _parse,
     _readonly,
 )
+from beliefplan.rewards.interpolation import inverse_distance_weights
 
 __all__ = ["BUILTIN_TABLES", "KINDS", "MAX_ABS_REWARD", "PROTOTYPE_RANGE", "RewardFileError",
            "RewardTable", "UnknownRewardTableError", "UnknownSubgoalError", "load_table"]
@@ -255,7 +256,10 @@ class RewardTable:
         set_(self, "_a_index", MappingProxyType({a: i for i, a in enumerate(acts)}))
         set_(self, "_c_index", MappingProxyType({c: i for i, c in enumerate(cats)}))
         set_(self, "outcomes", outcomes)
-        set_(self, "_out_cols", () if outcomes is None else _outcome_columns(self, outcomes))
+        if outcomes is not None and not hasattr(outcomes, "columns"):
+            raise InvalidInputError(f"outcomes must be InstanceOutcomes; got "
+                                    f"{type(outcomes).__name__}")
+        set_(self, "_out_cols", () if outcomes is None else outcomes.columns(self))
 
     def __setattr__(self, key, value):
         raise AttributeError(f"RewardTable is immutable; cannot set {key!r} "
@@ -474,39 +478,10 @@ class RewardTable:
         if not np.all(np.isfinite(arr)):
             raise InvalidInputError("y contains NaN or inf")
         # Points outside the space's bounds are allowed: Gaussian belief samples can fall
-        # there.
+        # there. Distances are measured in normalized coordinates, as the prototypes'.
         arr = arr.reshape(-1, d)
-        arr = space.normalize(arr)  # distances in normalized coordinates, as the prototypes'
-        protos = self._unit_protos
-        # Squared distances, one property at a time: faster than an (n, K, d) temporary, and
-        # exact (unlike |y|^2 - 2 y.P + |P|^2), which the exact-match test below relies on.
-        d2 = np.zeros((arr.shape[0], len(self.categories)))
-        with np.errstate(over="ignore"):
-            for j in range(d):
-                diff = arr[:, j, None] - protos[None, :, j]
-                d2 += diff * diff
-        far = ~np.isfinite(d2).all(axis=1)
-        if far.any():
-            # points so far out (|y| ~ 1e154) that squared distances overflow: only their
-            # ratios matter below, so measure them in units of the largest coordinate
-            scale = np.maximum(np.abs(arr[far]).max(axis=1), np.abs(protos).max())
-            rel = arr[far, None, :] / scale[:, None, None] - (
-                protos[None] / scale[:, None, None])
-            d2[far] = np.einsum("nkj,nkj->nk", rel, rel)
-        # weights relative to the nearest prototype, (d_min / d)^p in (0, 1]: the same
-        # normalized weights as d^-p, without overflow near a prototype or underflow far away
-        d2_min = d2.min(axis=1, keepdims=True)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            w = np.where(d2 > 0.0, (d2_min / d2) ** (0.5 * self.power), 1.0)
-        if self.k < d2.shape[1]:
-            kth = np.partition(d2, self.k - 1, axis=1)[:, self.k - 1, None]
-            w = np.where(d2 <= kth, w, 0.0)
-        exact = d2 <= _EXACT_ATOL**2
-        hit = exact.any(axis=1)
-        if hit.any():
-            w[hit] = exact[hit]
-        w /= w.sum(axis=1, keepdims=True)
-        return w, single
+        return inverse_distance_weights(space.normalize(arr), self._unit_protos, self.k,
+                                        self.power), single
 
     def interpolation_weights(self, y) -> np.ndarray:
         """The inverse-distance weights over the prototypes, shape (n, K), for y (n, d).
@@ -647,27 +622,6 @@ def _table_space(properties, protos: np.ndarray) -> PropertySpace:
     if protos.ndim != 2 or protos.shape[1] in (0, DEFAULT_SPACE.dim):
         return DEFAULT_SPACE  # the shape check that follows reports a malformed array
     return PropertySpace([f"property_{j}" for j in range(protos.shape[1])])
-
-
-def _outcome_columns(table: RewardTable, outcomes) -> tuple[int, ...]:
-    """The rows of ``table.actions`` that ``outcomes`` models, checked."""
-    from beliefplan.rewards.instance import InstanceOutcomes
-
-    if not isinstance(outcomes, InstanceOutcomes):
-        raise InvalidInputError(f"outcomes must be InstanceOutcomes; got "
-                                f"{type(outcomes).__name__}")
-    if outcomes.dim != table.properties.dim:
-        raise InvalidInputError(f"reward table {table.label}: the outcome models are over "
-                                f"d = {outcomes.dim} properties, the table over "
-                                f"d = {table.properties.dim}")
-    cols = []
-    for a in outcomes.actions:
-        if a not in table._a_index or table.kinds[table._a_index[a]] != "task":
-            raise InvalidInputError(f"reward table {table.label}: outcome model of {a!r}, "
-                                    f"which is not one of its task actions "
-                                    f"({', '.join(table.task_actions)})")
-        cols.append(table._a_index[a])
-    return tuple(cols)
 
 
 def _rebuild(data: dict, source: str | None = None) -> RewardTable:

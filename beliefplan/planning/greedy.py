@@ -58,7 +58,7 @@ class GreedyPlanner(Planner):
         action (nothing could follow the probe); ``None`` (default, the paper's planner):
         the planner does not know the horizon and may probe at the last step.
     no_act_value : float or None
-        With ``max_steps``: where the action the planner would take is a task action whose
+        Needs ``max_steps``: where the action the planner would take is a task action whose
         expected reward is below this value (at the last step, or with every probe used
         up), :meth:`choose` returns None (stop). ``None`` (default): act.
     max_probes : int or None
@@ -116,6 +116,12 @@ class GreedyPlanner(Planner):
             raise InvalidInputError(f"clip must be True or False; got {clip!r}")
         self.clip = bool(clip)
         self.max_steps, self.no_act_value = check_horizon(max_steps, no_act_value)
+        if self.no_act_value is not None and self.max_steps is None:
+            # without the horizon the planner never reaches the step where it may stop, so
+            # the setting would silently do nothing
+            raise InvalidInputError("no_act_value needs max_steps (the step limit at which "
+                                    "the planner may stop instead of acting); got "
+                                    f"no_act_value={no_act_value!r} and max_steps=None")
         self._damage = check_probe_damage(table, probe_damage)
         self.probe_damage = probe_damage
         self.spoil_value = check_spoil_value(spoil_value)

@@ -187,6 +187,9 @@ def test_greedy_rejects_bad_parameters(table):
         GreedyPlanner(table, max_steps=0)
     with pytest.raises(InvalidInputError, match="no_act_value"):
         GreedyPlanner(table, no_act_value="zero")
+    # without the horizon it could never stop: refused rather than silently ignored
+    with pytest.raises(InvalidInputError, match="no_act_value needs max_steps"):
+        GreedyPlanner(table, no_act_value=0.0)
     with pytest.raises(InvalidInputError, match="table"):
         GreedyPlanner(object())
     planner = GreedyPlanner(table)
