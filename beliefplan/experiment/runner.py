@@ -124,10 +124,10 @@ DEFAULT_PLANNER_OPTIONS = {"greedy": {"max_info_uses": 1}}
 
 
 #: The planners that simulate probes: they get the perceiver's errors and the horizon.
-_SIMULATING = ("mc", "pouct", "mc-safe")
+_SIMULATING = ("mc", "pouct", "mc-safe", "pouct-safe")
 #: The damage-aware planners: under the task rule ``probe_damage="spoils"`` they get the
 #: kitchen's measured probe damage (:func:`~beliefplan.experiment.outcomes.collect_probe_damage`).
-_DAMAGE_AWARE = ("greedy-safe", "mc-safe")
+_DAMAGE_AWARE = ("greedy-safe", "mc-safe", "pouct-safe")
 
 
 def planner_kwargs(strategy: str, options: Mapping, perceiver, table, max_steps: int,

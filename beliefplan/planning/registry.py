@@ -374,3 +374,4 @@ register("greedy-1probe", "beliefplan.planning.greedy:GreedyPlanner", max_probes
 # damage-aware: run_task gives them the kitchen's probe damage under probe_damage="spoils"
 register("greedy-safe", "beliefplan.planning.greedy:GreedyPlanner")
 register("mc-safe", "beliefplan.planning.mc:MCPlanner")
+register("pouct-safe", "beliefplan.planning.tree:TreePlanner")

@@ -34,7 +34,10 @@ from beliefplan.planning.base import (
     _check_samples,
     _draw,
     check_generator,
+    check_probe_damage,
+    check_spoil_value,
     normalize_history,
+    spoil_probabilities,
 )
 from beliefplan.planning.mc import (
     FoodProblem,
@@ -72,10 +75,17 @@ class FoodModel(GenerativeModel):
     out_of_steps : float
         Value of running out of steps without a task action.
     discount : float
+    spoil : numpy.ndarray, shape (M, A), optional
+        The chance that each action spoils the subgoal at each particle (probes only): such
+        a step ends the episode with ``spoil_value`` on top of its cost. None: no probe
+        spoils anything. Where a chance is 0 no random number is drawn, so a damage of zero
+        searches exactly as the blind model does.
+    spoil_value : float
     """
 
     def __init__(self, rewards: np.ndarray, terminal: np.ndarray, observations: Mapping,
-                 horizon: int, out_of_steps: float, discount: float = 1.0):
+                 horizon: int, out_of_steps: float, discount: float = 1.0, spoil=None,
+                 spoil_value: float = -1.0):
         self.n_actions = int(rewards.shape[1])
         self.discount = float(discount)
         self.horizon = int(horizon)
@@ -85,6 +95,8 @@ class FoodModel(GenerativeModel):
         self._obs = {a: o.tolist() for a, o in observations.items()}
         self._n_obs = next((o.shape[1] for o in observations.values()), 1)
         self._out = float(out_of_steps)
+        self._spoil = None if spoil is None else np.asarray(spoil, dtype=float).tolist()
+        self._spoil_value = float(spoil_value)
 
     def roots(self, n_particles: int) -> np.ndarray:
         """The states before any step, one per particle."""
@@ -95,6 +107,10 @@ class FoodModel(GenerativeModel):
         reward = self._r[m][action]
         if self._terminal[action]:
             return state, 0, reward, True
+        # no draw where nothing can spoil: a damage of zero searches as the blind one does
+        p = 0.0 if self._spoil is None else self._spoil[m][action]
+        if p > 0.0 and rng.random() < p:
+            return state, 0, reward + self._spoil_value, True  # the probe spoiled it
         if t + 2 > self.horizon:  # this probe takes the last step: no task action follows
             return state, 0, reward + self._out, True
         return state + 1, self._obs[action][m][rng.integers(self._n_obs)], reward, False
@@ -129,6 +145,15 @@ class TreePlanner(Planner):
     no_act_value : float or None
         Value of ending the trial with no task action: offered as a stop action when set
         (``choose`` then returns None for it), as for ``mc``.
+    probe_damage : mapping, optional
+        ``{subgoal: {info action: {category: p}}}``, the chance that a probe spoils the
+        subgoal (:func:`~beliefplan.planning.base.check_probe_damage`), interpolated at each
+        particle as the rewards are. A simulated probe then spoils the object with that
+        chance, ending the episode at ``spoil_value``, so only the branches where it stays
+        whole go on. The registry id ``"pouct-safe"``, to which ``run_task`` gives the
+        kitchen's measured damage under ``probe_damage="spoils"``. None (default): blind.
+    spoil_value : float
+        The value of an object a probe spoiled (default -1: a sure failure).
 
     Raises
     ------
@@ -140,7 +165,8 @@ class TreePlanner(Planner):
                  exploration: float = 2.0, obs_covs: Mapping | None = None,
                  info_cost: float = 0.02, discount: float = 1.0,
                  max_info_uses: int | None = 1, max_steps: int | None = None,
-                 no_act_value: float | None = None):
+                 no_act_value: float | None = None, probe_damage=None,
+                 spoil_value: float = -1.0):
         super().__init__(table)
         self.simulations = _check_samples("simulations", simulations)
         self.n_samples = _check_samples("n_samples", n_samples)
@@ -153,6 +179,9 @@ class TreePlanner(Planner):
         info = [table.actions[j] for j in self.info_indices()]
         self.obs_covs = _check_covs(obs_covs, info, table)
         self._protos = np.asarray(table.prototypes, dtype=float)
+        self._damage = check_probe_damage(table, probe_damage)
+        self.probe_damage = probe_damage
+        self.spoil_value = check_spoil_value(spoil_value)
 
     def _observe(self, problem: FoodProblem, a: int, rng) -> np.ndarray:
         """Discrete observations (M, n_obs) of probe ``a`` of ``problem``: the prototype
@@ -201,7 +230,14 @@ class TreePlanner(Planner):
         # table's worst outcome)
         out = (self.no_act_value if self.no_act_value is not None
                else float(self.table.rewards.min()))
-        model = FoodModel(r, terminal, obs, horizon, out, self.discount)
+        spoil = None
+        if subgoal in self._damage:
+            spoil = spoil_probabilities(self.table, self._damage[subgoal],
+                                        particles)[:, problem.rows]
+            if self.no_act_value is not None:  # stopping spoils nothing
+                spoil = np.column_stack([spoil, np.zeros(len(particles))])
+        model = FoodModel(r, terminal, obs, horizon, out, self.discount, spoil,
+                          self.spoil_value)
         # below the tree: act at once with the action best in expectation under the root
         # belief (the greedy planner's choice, ignoring what the probes above revealed)
         mean = r.mean(axis=0)

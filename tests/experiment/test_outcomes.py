@@ -180,6 +180,21 @@ def test_damage_aware_planners_plan_as_the_blind_ones_where_probes_reach(damage,
     assert sum(r.reason == SPOILED_REASON for r in safe) < len(torn)
 
 
+def test_the_tree_search_gets_the_damage_only_under_spoils(damage, cache, tmp_path):
+    small = {"simulations": 200, "n_samples": 60, "n_obs": 3}
+    kw = dict(trials=4, strategies=["pouct", "pouct-safe"], dataset=SMALL, perception=FIT,
+              cache_dir=cache, workers=2, progress=False, oracle=False,
+              planner_options={"pouct": small, "pouct-safe": small})
+    reaches = run_task("salad", **kw)
+    assert ([r.actions for r in reaches.records["pouct"]]
+            == [r.actions for r in reaches.records["pouct-safe"]])
+    out = tmp_path / "spoils"
+    run_task("salad", probe_damage="spoils", out=out, **kw)
+    derived = json.loads((out / "config.json").read_text())["options"][
+        "derived_planner_options"]
+    assert "probe_damage" in derived["pouct-safe"] and "probe_damage" not in derived["pouct"]
+
+
 def test_probe_damage_covers_only_what_the_planners_table_keeps(damage, cache):
     from beliefplan.experiment.runner import _probe_damage
 

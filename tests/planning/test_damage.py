@@ -145,3 +145,32 @@ def test_a_probability_out_of_range_names_the_cell(expert, bad):
 def test_a_bad_spoil_value_is_named(expert, bad):
     with pytest.raises(InvalidInputError, match="spoil_value"):
         GreedyPlanner(expert, spoil_value=bad)
+
+
+def test_pouct_without_damage_is_the_blind_search_to_the_bit(expert, belief_over):
+    from beliefplan.planning.tree import TreePlanner
+
+    belief = _flat(expert, belief_over)
+    kw = dict(simulations=300, n_samples=80, n_obs=3, max_steps=3)
+    blind = TreePlanner(expert, **kw)
+    aware = TreePlanner(expert, probe_damage=_damage(expert, p=0.0, subgoals=("flip",)), **kw)
+    for subgoal in ("cut", "flip"):
+        a, _ = blind.search(belief, subgoal, np.random.default_rng(5))
+        b, _ = aware.search(belief, subgoal, np.random.default_rng(5))
+        np.testing.assert_array_equal(a.q, b.q)
+
+
+def test_pouct_safe_never_takes_a_probe_sure_to_spoil(expert, belief_over):
+    belief = _flat(expert, belief_over)
+    kw = dict(simulations=600, n_samples=80, n_obs=3, max_steps=3)
+    blind = make("pouct", expert, **kw)
+    result, names = blind.search(belief, "cut", np.random.default_rng(0))
+    probe = names[result.action]
+    assert expert.kinds[expert.action_index(probe)] == "info"  # the blind search probes
+    aware = make("pouct-safe", expert,
+                 probe_damage=_damage(expert, probe, 1.0, expert.categories), **kw)
+    result, names = aware.search(belief, "cut", np.random.default_rng(0))
+    # every simulation through the probe ends spoiled: its cost and a sure failure
+    j = names.index(probe)
+    assert result.q[j] == pytest.approx(-0.02 - 1.0, abs=1e-12)
+    assert names[result.action] != probe
