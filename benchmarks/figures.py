@@ -67,6 +67,9 @@ RESULTS = {
                            "'{\"mc-safe\": {\"no_act_value\": 0.3}, \"greedy-safe\": "
                            "{\"max_steps\": 3, \"no_act_value\": 0.3}}' --out sweep "
                            "--append axis.json --json",
+    "difficulty-pouct": "python benchmarks/bench_difficulty.py planners --robots panda "
+                        "--levels d80 --tasks salad --seeds 1-10 --strategies "
+                        "pouct-safe,greedy-safe,mc-safe --out sweep-pouct --json",
     "difficulty-instance-pairs": "python benchmarks/bench_difficulty.py pair --runs "
                                  "sweep/panda-d80-food,sweep/panda-d80-food-instance --json",
     "transfer": "pip install aeon && python benchmarks/bench_transfer.py --real --json",
@@ -630,7 +633,7 @@ _AXIS_PAIRS = {frozenset(p) for p in (
     ("greedy", "svr-nn"), ("greedy", "greedy-1probe"), ("greedy", "mc"),
     ("greedy-safe", "greedy"), ("greedy-safe", "greedy-1probe"), ("greedy-safe", "svr-nn"),
     ("mc-safe", "greedy"), ("mc-safe", "greedy-safe"), ("mc-safe", "mc"),
-    ("mc-safe", "svr-nn"))}
+    ("mc-safe", "svr-nn"), ("pouct-safe", "greedy-safe"), ("pouct-safe", "mc-safe"))}
 
 
 def difficulty_paired(d: dict) -> str:
@@ -763,6 +766,8 @@ RENDER = {
     "difficulty/planners": lambda: difficulty_planners(load("difficulty-planners")),
     "difficulty/paired": lambda: difficulty_paired(load("difficulty-planners")),
     "difficulty/figure": lambda: difficulty_figure(load("difficulty-planners")),
+    "difficulty-pouct/planners": lambda: difficulty_planners(load("difficulty-pouct")),
+    "difficulty-pouct/paired": lambda: difficulty_paired(load("difficulty-pouct")),
     "difficulty/instance-pairs": lambda: difficulty_instance_pairs(
         load("difficulty-instance-pairs")),
     "transfer/labs": lambda: transfer_labs(load("transfer")),

@@ -9,7 +9,9 @@ callable; either way it must return a :class:`~beliefplan.planning.base.Planner`
 Built in: ``"greedy"`` (:class:`GreedyPlanner`), ``"greedy-1probe"`` (the same, held to
 one probe per object: ``max_probes=1``), ``"random"`` (:class:`RandomPlanner`),
 ``"svr-nn"`` (:class:`SVRNNPlanner`), ``"mc"`` (:class:`~beliefplan.planning.mc.MCPlanner`),
-``"pouct"`` (:class:`~beliefplan.planning.tree.TreePlanner`).
+``"pouct"`` (:class:`~beliefplan.planning.tree.TreePlanner`); the damage-aware
+``"greedy-safe"``, ``"mc-safe"`` and ``"pouct-safe"`` (the same classes, to which
+``run_task`` gives the kitchen's probe damage under ``probe_damage="spoils"``).
 
 Planners from other packages: an installed distribution's entry point in the group
 :data:`PLANNER_GROUP` (``"beliefplan.planners"``) is a planner too, named by the entry
