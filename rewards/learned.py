@@ -17,12 +17,11 @@ decisive probe leads to.
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
 from beliefplan.errors import InvalidInputError
 from beliefplan.properties import as_space
+from beliefplan.rewards.instance import InstanceOutcomes
 from beliefplan.rewards.table import RewardTable
 
 __all__ = ["learn_table", "outcome_probabilities"]
@@ -45,28 +44,14 @@ def outcome_probabilities(X, success, at, *, random_state: int = 0) -> np.ndarra
     -------
     numpy.ndarray, shape (m,)
     """
-    from sklearn.exceptions import ConvergenceWarning
-    from sklearn.gaussian_process import GaussianProcessClassifier
-    from sklearn.gaussian_process.kernels import RBF, ConstantKernel
-
     X = np.asarray(X, dtype=float)
     y = np.asarray(success, dtype=bool)
     at = np.asarray(at, dtype=float)
     if X.ndim != 2 or y.shape != (X.shape[0],) or at.ndim != 2 or at.shape[1] != X.shape[1]:
         raise InvalidInputError(f"need X (n, d), success (n,), at (m, d); got {X.shape}, "
                                 f"{y.shape}, {at.shape}")
-    if y.all() or not y.any():  # one class: Laplace's rule of succession
-        return np.full(len(at), (y.sum() + 1.0) / (len(y) + 2.0))
-    d = X.shape[1]
-    kernel = ConstantKernel(1.0, (1e-2, 1e2)) * RBF(np.full(d, 0.3), (0.03, 10.0))
-    gpc = GaussianProcessClassifier(kernel, n_restarts_optimizer=2,
-                                    random_state=random_state)
-    with warnings.catch_warnings():
-        # a length scale at its upper bound is the answer "this property does not matter
-        # to this action", not a failed fit
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        gpc.fit(X, y)
-    return gpc.predict_proba(at)[:, list(gpc.classes_).index(True)]
+    # the same model the instance tables keep (one class: Laplace's rule of succession)
+    return InstanceOutcomes(X, {"action": y}, random_state=random_state).probabilities(at)[:, 0]
 
 
 def learn_table(X, success, actions, subgoals, info_actions, prototypes, categories, *,
@@ -121,17 +106,11 @@ def learn_table(X, success, actions, subgoals, info_actions, prototypes, categor
     space = as_space(properties)
     # the kernel's length scales are in units of the span
     fit_x, fit_at = space.normalize(X), space.normalize(protos)
-    models = None
-    if instance:
-        from beliefplan.rewards.instance import InstanceOutcomes
-
-        models = InstanceOutcomes(fit_x, {a: success[:, j] for j, a in enumerate(actions)},
-                                  random_state=random_state)
-        task = 2.0 * models.probabilities(fit_at).T - 1.0
-    else:
-        task = np.array([2.0 * outcome_probabilities(fit_x, success[:, j], fit_at,
-                                                     random_state=random_state) - 1.0
-                         for j in range(len(actions))])
+    # one classifier per task action (:mod:`beliefplan.rewards.instance`), read at the
+    # prototypes; an instance table keeps them
+    models = InstanceOutcomes(fit_x, {a: success[:, j] for j, a in enumerate(actions)},
+                              random_state=random_state)
+    task = 2.0 * models.probabilities(fit_at).T - 1.0
     best = np.array([task[[j for j, s in enumerate(subgoals) if s == sg]].max(0)
                      for sg in dict.fromkeys(subgoals)])
     info = np.clip(np.median(best, axis=0) - margin, -1.0, 1.0)
@@ -149,6 +128,6 @@ def learn_table(X, success, actions, subgoals, info_actions, prototypes, categor
         data["actions"][a] = {"kind": "task", "subgoal": subgoals[j],
                               "rewards": {c: round(float(r), 4)
                                           for c, r in zip(categories, task[j], strict=True)}}
-    if models is not None:
+    if instance:
         data["instance_outcomes"] = models.to_dict()
     return RewardTable.from_dict(data, source=f"learned table {name!r}")
