@@ -65,6 +65,13 @@ class Agent:
     unseen : sequence of str
         Categories the planners must not read in the table: ``run_task`` hides those its
         catalog marks unseen (tofu) and those of ``--unseen``.
+    out_of_distribution : {"skip", "use"}
+        What to do with a probe whose recording the perceiver flags as lying far outside
+        its training data (``Observation.meta["out_of_distribution"]``, e.g. a flat
+        all-zero recording): ``"skip"`` (default) keeps it in ``history`` but out of the
+        belief and out of what the planner is told of the history, so that the planner
+        probes again or, when the steps run out, does not act;
+        ``"use"`` folds it in like any other (``run_task``'s trials do, in the kitchen).
 
     Attributes
     ----------
@@ -75,7 +82,10 @@ class Agent:
     prior : MixtureBelief
         The belief before any probe.
     history : list of (str, Observation)
-        The probes observed so far.
+        The probes observed so far (skipped ones included).
+    skipped : list of int
+        Indices into ``history`` of the probes kept out of the belief (see
+        ``out_of_distribution``).
     actions : list of str
         Every action returned so far (probes and the task action).
     decision : str or None
@@ -92,7 +102,7 @@ class Agent:
     def __init__(self, models, table, planner="greedy", subgoal: str | None = None, *,
                  max_steps: int = 3, rng=None, prior: str = "uniform", rule: str = "bayes",
                  planner_options: Mapping | None = None, no_task_action: str = "undecided",
-                 unseen=()):
+                 unseen=(), out_of_distribution: str = "skip"):
         from beliefplan.experiment.runner import (
             DEFAULT_PLANNER_OPTIONS,
             observable_table,
@@ -121,6 +131,9 @@ class Agent:
         self.max_steps = check_int("max_steps", max_steps, 1)
         if no_task_action not in ("undecided", "failure"):
             raise UnknownNameError("no_task_action", no_task_action, ("undecided", "failure"))
+        if out_of_distribution not in ("skip", "use"):
+            raise UnknownNameError("out_of_distribution", out_of_distribution, ("skip", "use"))
+        self.out_of_distribution = out_of_distribution
         if isinstance(planner, Planner):
             if planner_options:
                 raise InvalidInputError("planner_options apply to a planner given by name; "
@@ -144,6 +157,7 @@ class Agent:
         self.prior = MixtureBelief.from_categories(categories, weights=prior, rule=rule)
         self.belief = self.prior
         self.history: list[tuple[str, Observation]] = []
+        self.skipped: list[int] = []
         self.actions: list[str] = []
         self.decision: str | None = None
         self._pending: str | None = None  # a probe asked for and not yet observed
@@ -181,7 +195,10 @@ class Agent:
             return self._pending
         if self.done:
             return None
-        action = self.planner.choose(self.belief, self.subgoal, self.rng, self.history)
+        # a skipped probe told the belief nothing, so it does not use up the planner's
+        # probes of that action (it still counts as a step)
+        told = [h for i, h in enumerate(self.history) if i not in self.skipped]
+        action = self.planner.choose(self.belief, self.subgoal, self.rng, told)
         if action is None:
             self._stopped = True
             return None
@@ -205,7 +222,9 @@ class Agent:
         Returns
         -------
         Observation
-            The perceiver's observation.
+            The perceiver's observation. One flagged ``meta["out_of_distribution"]`` is left
+            out of the belief under ``out_of_distribution="skip"`` (its index goes to
+            ``skipped``).
 
         Raises
         ------
@@ -226,9 +245,14 @@ class Agent:
         if self._pending is None:
             self.actions.append(recording.action)  # a probe the agent did not ask for
         self._pending = None
-        obs, self.belief = integrate(self.perceiver, recording, self.belief, self.prior,
-                                     self._last)
-        self._last = obs
+        obs, belief = integrate(self.perceiver, recording, self.belief, self.prior,
+                                self._last)
+        if self.out_of_distribution == "skip" and _far(obs):
+            # an extrapolated estimate is as tight as any other, so folding it in would
+            # make the belief confident about an object the perceiver never saw the like of
+            self.skipped.append(len(self.history))
+        else:
+            self.belief, self._last = belief, obs
         self.history.append((recording.action, obs))
         return obs
 
@@ -264,13 +288,22 @@ class Agent:
             est = ", ".join(f"{n} {v:.3g}{u}" for n, v, u in
                             zip(space.names, obs.mean, units, strict=True))
             lines.append(f"  probe {i}: {action} -> {est}")
+            if _far(obs):
+                what = ("not folded into the belief" if i - 1 in self.skipped
+                        else "folded in all the same (out_of_distribution='use')")
+                lines.append(f"    far outside the training data (feature distance "
+                             f"{obs.meta['feature_distance']:.3g} > "
+                             f"{obs.meta['feature_distance_limit']:.3g}): {what}")
         mean, std = self.belief.mean(), np.sqrt(np.diag(self.belief.cov()))
         lines.append("belief: " + ", ".join(
             f"{n} {m:.3g} ± {s:.2g}{u}" for n, m, s, u in
             zip(space.names, mean, std, units, strict=True)))
         top = np.argsort(-self.belief.weights, kind="stable")[:3]
-        lines.append("  categories: " + ", ".join(
-            f"#{int(k)} {self.belief.weights[k]:.2f}" for k in top))
+        names, dists = nearest_categories(self.table, self.belief.means[top])
+        lines.append("  categories (discovered; the table's nearest prototype and its "
+                     "normalized distance): " + ", ".join(
+                         f"#{int(k)} ~{c} {d:.2f} weight {self.belief.weights[k]:.2f}"
+                         for k, c, d in zip(top, names, dists, strict=True)))
         lines.append("expected rewards: " + ", ".join(
             f"{a} {v:+.2f}" for a, v in self.expected_rewards().items()))
         if self.decision is not None:
@@ -282,6 +315,35 @@ class Agent:
         elif self.done:
             lines.append(f"undecided after {self.max_steps} steps")
         return "\n".join(lines)
+
+
+def _far(obs: Observation) -> bool:
+    """Whether the perceiver flagged the observation as far outside its training data."""
+    return bool((obs.meta or {}).get("out_of_distribution", False))
+
+
+def nearest_categories(table, points) -> tuple[list[str], np.ndarray]:
+    """The table's category nearest each point, and how near.
+
+    Parameters
+    ----------
+    table : RewardTable
+    points : array_like, shape (n, d)
+        In the table's property space (e.g. a belief's component means).
+
+    Returns
+    -------
+    names : list of str, length n
+        The category of the nearest prototype.
+    distances : numpy.ndarray, shape (n,)
+        Euclidean distances in normalized coordinates (each property scaled to [0, 1] by
+        its bounds, as the table interpolates), so 0.1 is a tenth of a property's range.
+    """
+    space = table.properties
+    y = space.normalize(np.asarray(points, dtype=float).reshape(-1, space.dim))
+    d = np.linalg.norm(y[:, None, :] - space.normalize(table.prototypes)[None], axis=2)
+    k = np.argmin(d, axis=1)
+    return [table.categories[i] for i in k], d[np.arange(len(k)), k]
 
 
 def _unpack(models):

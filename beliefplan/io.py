@@ -87,8 +87,9 @@ def load_recordings(path, properties: PropertySpace | None = None) -> ProbeSet:
     RecordingFileError
         Naming the file, line and column: a missing folder, labels table or probe file, a
         missing or unknown column, a cell that is not a number, a label outside its
-        property's bounds, non-increasing timestamps, a channel named against
-        ``<source>.<sensor>.<component>``, an NPZ file without its arrays.
+        property's bounds, a file listed twice, one object labelled two ways, non-increasing
+        timestamps, a channel named against ``<source>.<sensor>.<component>``, probes of
+        one action that record different channels, an NPZ file without its arrays.
     """
     root = Path(path)
     labels = root / LABELS_FILE
@@ -101,9 +102,20 @@ def load_recordings(path, properties: PropertySpace | None = None) -> ProbeSet:
     space = _space(root, properties)
     rows = _read_labels(labels, space)
     recordings, y, groups, files = [], [], [], []
+    first = {}  # action -> (file, channels) of its first probe
     for line, row in rows:
         file = root / row["file"]
         rec = _read_probe(file, row["action"], labels, line)
+        seen, channels = first.setdefault(rec.action, (row["file"], rec.channels))
+        if rec.channels != channels:
+            # a perceiver reads one action's probes column by column: name the file now
+            # rather than fail in fit without it
+            diff = sorted(set(rec.channels) ^ set(channels))
+            what = (f"differ in {', '.join(diff)}" if diff else "come in another order")
+            raise RecordingFileError(str(file), None, f"its channels {list(rec.channels)} "
+                                     f"{what} from those of {seen!r}, the first "
+                                     f"{rec.action!r} probe ({list(channels)}): every probe "
+                                     "of an action must record the same channels")
         recordings.append(rec)
         y.append([row[n] for n in space.names])
         groups.append(row["object"])
@@ -200,6 +212,7 @@ def _read_labels(labels: Path, space: PropertySpace) -> list[tuple[int, dict]]:
                                      f"{', '.join(_FIXED)} nor a property of the space "
                                      f"{list(space.names)}", line=1)
         out = []
+        where = {}  # file -> line, object -> (line, labels): duplicates and contradictions
         for line, cells in enumerate(reader, start=2):
             if not any(c.strip() for c in cells):
                 continue  # a blank line
@@ -217,6 +230,19 @@ def _read_labels(labels: Path, space: PropertySpace) -> list[tuple[int, dict]]:
                     raise RecordingFileError(src, name, f"is {value:g}, outside the property's "
                                              f"bounds [{lo:g}, {hi:g}]", line=line)
                 row[name] = value
+            if row["file"] in where:
+                raise RecordingFileError(src, "file", f"lists {row['file']!r} again (line "
+                                         f"{where[row['file']]} lists it already): one row "
+                                         "per probe", line=line)
+            where[row["file"]] = line
+            labels_ = tuple(row[n] for n in space.names)
+            before = where.setdefault(("object", row["object"]), (line, labels_))
+            if before[1] != labels_:
+                raise RecordingFileError(
+                    src, "object", f"labels object {row['object']!r} "
+                    f"{dict(zip(space.names, labels_, strict=True))}, but line {before[0]} "
+                    f"labels it {dict(zip(space.names, before[1], strict=True))}: the probes "
+                    "of one object share its labels", line=line)
             out.append((line, row))
     if not out:
         raise RecordingFileError(src, None, "lists no probe")

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from small_kitchen import small_config, small_fit
 
 from beliefplan.sim import Kitchen
 
@@ -16,6 +17,21 @@ def kitchen():
 @pytest.fixture
 def rng():
     return np.random.default_rng(1234)
+
+
+@pytest.fixture(scope="session")
+def small_cache(tmp_path_factory):
+    """The cache that :func:`small_models` and the modules fitting :data:`SMALL` share."""
+    return tmp_path_factory.mktemp("small-cache")
+
+
+@pytest.fixture(scope="session")
+def small_models(small_cache):
+    """``fit_models`` on :data:`SMALL` with :data:`SMALL_FIT`, once per session."""
+    from beliefplan.experiment.runner import fit_models
+
+    return fit_models(small_config(), cache_dir=small_cache, workers=2, progress=False,
+                      perception=small_fit())
 
 
 @pytest.fixture(scope="session")

@@ -82,6 +82,16 @@ def test_a_space_given_in_python_overrides_the_folder(tmp_path):
      r"p.csv, line 1, field 'gripper.force': line 1: channel 0 is named 'gripper.force'; "
      r"expected '<source>.<sensor>.<component>'"),
     ([ROW + ["extra"]], {"p.csv": PROBE}, None, r"line 2: has 10 cells; the header has 9"),
+    ([ROW, ROW], {"p.csv": PROBE}, None,
+     r"labels.csv, line 3, field 'file': lists 'p.csv' again \(line 2 lists it already\)"),
+    ([ROW, ["q.csv", "squeeze", "obj1", "0.25", *["0.5"] * 5]],
+     {"p.csv": PROBE, "q.csv": PROBE}, None,
+     r"labels.csv, line 3, field 'object': labels object 'obj1' \{'hardness': 0.25, .*\}, "
+     r"but line 2 labels it \{'hardness': 0.5, .*\}"),
+    ([ROW, ["q.csv", "squeeze", "obj2", *["0.5"] * 6]],
+     {"p.csv": PROBE, "q.csv": "t,gripper.force.z,gripper.pos.x\n0.0,1,0\n0.01,2,0\n"}, None,
+     r"q.csv: its channels \['gripper.force.z', 'gripper.pos.x'\] differ in gripper.pos.x "
+     r"from those of 'p.csv', the first 'squeeze' probe"),
 ])
 def test_bad_folders_name_the_file_line_and_column(tmp_path, labels, probes, header, match):
     kw = {} if header is None else {"header": header}

@@ -165,3 +165,69 @@ def test_an_agent_hides_unseen_columns_and_refuses_a_table_in_other_units(squeez
     with pytest.raises(InvalidInputError, match=r"reward table 'grams' is over .* but the "
                                                 r"perceiver estimates"):
         Agent((perceiver, cats), other, subgoal="lift")
+
+
+def _lift_table():
+    return RewardTable(
+        "lab-grasps", ["weak", "strong"], [[8.0], [32.0]],
+        ["squeeze", "lift_firm", "lift_gentle"], ["info", "task", "task"],
+        [None, "lift", "lift"], [[0.3, 0.3], [-1.0, 1.0], [1.0, -0.5]], properties=FORCE)
+
+
+def test_a_flat_recording_stays_out_of_the_belief_and_the_agent_probes_again(squeezes):
+    from beliefplan.errors import OutOfDistributionWarning
+
+    _, test, perceiver = squeezes
+    cats = discover_categories(perceiver.oof_, properties=perceiver.properties_)
+    rec = test.recordings[0]
+    # a stuck sensor: each channel flat at its mean (feature distance measured 6.0 against
+    # the limit 1.5; all zeros reads as a weak object's squeeze, 0.84, and is not flagged)
+    flat = HapticRecording(np.broadcast_to(rec.data.mean(axis=0), rec.data.shape),
+                           rec.channels, rec.rate, rec.action)
+    agent = Agent((perceiver, cats), _lift_table(), "greedy", subgoal="lift", max_steps=3)
+    assert agent.next_action() == "squeeze"
+    with pytest.warns(OutOfDistributionWarning):
+        obs = agent.observe(flat)
+    assert obs.meta["out_of_distribution"] and agent.skipped == [0]
+    assert agent.belief is agent.prior  # nothing folded in: as wide as before the probe
+    assert agent.next_action() == "squeeze"  # so the planner asks again, not to act
+    text = agent.explain()
+    assert "far outside the training data" in text and "not folded into the belief" in text
+    # a real squeeze next is folded in and the agent acts on it
+    agent.observe(rec)
+    assert agent.skipped == [0] and agent.belief.n_observations == 1
+    assert agent.next_action() in ("lift_firm", "lift_gentle")
+    # only flat squeezes: the steps run out without a task action
+    agent = Agent((perceiver, cats), _lift_table(), "greedy", subgoal="lift", max_steps=3)
+    with pytest.warns(OutOfDistributionWarning):
+        assert _drive(agent, lambda a: flat) is None
+    assert agent.skipped == [0, 1, 2] and agent.decision is None
+    assert "undecided after 3 steps" in agent.explain()
+    # "use" folds it in as run_task's kitchen trials do
+    used = Agent((perceiver, cats), _lift_table(), "greedy", subgoal="lift",
+                 out_of_distribution="use")
+    with pytest.warns(OutOfDistributionWarning):
+        used.observe(flat)
+    assert used.skipped == [] and used.belief.n_observations == 1
+    assert "folded in all the same" in used.explain()
+    from beliefplan.errors import UnknownNameError
+
+    with pytest.raises(UnknownNameError, match="out_of_distribution"):
+        Agent((perceiver, cats), _lift_table(), subgoal="lift", out_of_distribution="drop")
+
+
+def test_explain_names_each_discovered_category_by_the_nearest_prototype(squeezes):
+    from beliefplan.agent import nearest_categories
+
+    _, test, perceiver = squeezes
+    cats = discover_categories(perceiver.oof_, properties=perceiver.properties_)
+    table = _lift_table()
+    names, dist = nearest_categories(table, [[9.0], [30.0], [19.0]])
+    assert names == ["weak", "strong", "weak"]
+    assert dist == pytest.approx([1 / 40, 2 / 40, 11 / 40])  # a fortieth of the range per N
+    agent = Agent((perceiver, cats), table, "greedy", subgoal="lift")
+    agent.observe(test.recordings[0])
+    text = agent.explain()
+    top = int(np.argmax(agent.belief.weights))
+    name, d = nearest_categories(table, agent.belief.means[top:top + 1])
+    assert f"#{top} ~{name[0]} {d[0]:.2f} weight" in text and "#0 0." not in text

@@ -9,16 +9,16 @@ import json
 
 import numpy as np
 import pytest
+from small_kitchen import small_config, small_fit
 
-from beliefplan.data.dataset import DatasetConfig
 from beliefplan.experiment.ceiling import task_ceiling
-from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
-from beliefplan.experiment.runner import fit_models, run_task
+from beliefplan.experiment.runner import run_task
 from beliefplan.reporting.report import load_run
 from beliefplan.rewards import RewardTable
 
-SMALL = DatasetConfig(n_probes=120, n_instances=60, seed=2)
-FIT = {"perception": {**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1]}}
+# the configuration conftest fits once per session (small_models)
+SMALL = small_config()
+FIT = {"perception": small_fit()}
 TRIALS = 12
 
 #: Each trial's actions and result (+ success, - failure) on this run, recorded before the
@@ -70,13 +70,13 @@ PINNED = {
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("cache")
+def cache(small_cache):
+    return small_cache  # shared with the other modules that fit SMALL (conftest)
 
 
 @pytest.fixture(scope="module")
-def models(cache):
-    return fit_models(SMALL, cache_dir=cache, workers=2, progress=False, **FIT)
+def models(small_models):
+    return small_models
 
 
 @pytest.fixture(scope="module")
@@ -155,8 +155,11 @@ def test_a_user_reward_table_changes_the_decisions(models, tmp_path):
 
 
 def test_small_food_run_counts_undecided_apart(models):
-    res = run_task("food", strategies=["greedy", "random"], trials=8, seed=0, models=models,
-                   workers=2, progress=False)
+    with pytest.warns(UserWarning, match=r"task 'food' meets each object on its 4 subgoals "
+                                         r"in turn, so 8 of its \d+ trials cover only the "
+                                         r"first 2 of \d+ objects"):
+        res = run_task("food", strategies=["greedy", "random"], trials=8, seed=0,
+                       models=models, workers=2, progress=False)
     for name in res.strategies:
         recs = res.records[name]
         assert len(recs) == 8 and all(len(r.actions) <= 3 for r in recs)

@@ -332,7 +332,8 @@ def check_new_run_dir(path: str | os.PathLike, writable: bool = False) -> Path:
     path : path
     writable : bool
         Also make the directory (with its parents) and write and remove a file there, so
-        that an unwritable place fails before a long training, not after it.
+        that an unwritable place fails before a long training, not after it; the folders
+        made for the check are removed again.
 
     Returns
     -------
@@ -361,6 +362,9 @@ def check_new_run_dir(path: str | os.PathLike, writable: bool = False) -> Path:
             raise RunDirError(str(root), None, f"is not empty and holds no run ({len(others)} "
                               f"entries, e.g. {others[0]!r}); choose a new or empty directory")
     if writable:
+        # the folders this check makes are removed again: a command refused later (a bad
+        # table, an interrupted training) leaves nothing behind; TrialLog.create makes them
+        made = [p for p in (root, *root.parents) if not p.exists()]
         try:
             root.mkdir(parents=True, exist_ok=True)
             probe = root / ".write-check"
@@ -369,6 +373,12 @@ def check_new_run_dir(path: str | os.PathLike, writable: bool = False) -> Path:
         except OSError as exc:
             raise RunDirError(str(root), None, f"cannot be written ({exc.strerror or exc})"
                               ) from None
+        finally:
+            for p in made:  # deepest first
+                try:
+                    p.rmdir()
+                except OSError:
+                    break  # not made here after all, or no longer empty: leave it
     return root
 
 

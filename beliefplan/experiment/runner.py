@@ -900,6 +900,13 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
     default_n = len(spec.base_trials(models.test_instances))
     n = default_n if trials is None else check_int("trials", trials, 1, MAX_TRIALS)
     trial_list = make_trials(spec, n, seed, models.test_instances)
+    if n < default_n and spec.trials is None and len(spec.subgoals) > 1:
+        k = len(spec.subgoals)
+        warnings.warn(
+            f"task {spec.name!r} meets each object on its {k} subgoals in turn, so "
+            f"{n} of its {default_n} trials cover only the first {-(-n // k)} of "
+            f"{default_n // k} objects; leave trials out for one pass over all of them",
+            UserWarning, stacklevel=3)
     # the trained foods the trials meet whose table column is missing or elsewhere
     met = [c for c in dict.fromkeys(t.category for t in trial_list)
            if c in trained and c not in unseen]

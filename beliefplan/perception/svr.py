@@ -27,6 +27,7 @@ from typing import ClassVar
 
 import numpy as np
 from joblib import Memory
+from sklearn import config_context
 from sklearn.base import clone
 from sklearn.model_selection import (
     GridSearchCV,
@@ -85,6 +86,9 @@ from beliefplan.recording import channel_set as channel_set_of
 #: Added to each residual covariance's diagonal so it is never singular
 #: (variance units of the [0, 1] labels: a standard deviation of 0.01).
 COV_JITTER = 1e-4
+#: Training rows of one action from which its fits run in ``n_jobs`` processes (fewer run
+#: in this one: the pool's overhead per call outweighs the fits, see ``fit``).
+PARALLEL_MIN_ROWS = 100
 #: The kernels of :class:`SVRPerceiver`.
 KERNELS = ("rbf", "linear")
 #: What ``SVRPerceiver(kernel=)`` accepts: a kernel, or ``"auto"``.
@@ -229,7 +233,9 @@ class SVRPerceiver(Perceiver):
     random_state : int
         Seed of the feature ranking (RBF and the search); the rest draws no random numbers.
     n_jobs : int, optional
-        Parallel jobs of the grid search and the out-of-fold predictions (joblib convention).
+        Parallel jobs of the grid search and the out-of-fold predictions (joblib convention),
+        for actions with at least :data:`PARALLEL_MIN_ROWS` training rows; smaller ones fit
+        in this process. The result does not depend on it.
     properties : PropertySpace, optional
         What ``y`` holds; default the paper's six properties on [0, 1]. The regressors are
         fitted on the labels normalized to [0, 1] per property, so the search, ``nu`` and the
@@ -468,13 +474,13 @@ class SVRPerceiver(Perceiver):
                     grid,
                     scoring="neg_root_mean_squared_error",
                     cv=folds,
-                    n_jobs=self.n_jobs,
+                    n_jobs=self._fit_jobs,
                     refit=False,
                 )
                 best = search.fit(X, y[:, p], groups=groups).best_params_
             est = clone(_pipeline()).set_params(**best)
             oof[:, p] = cross_val_predict(
-                est, X, y[:, p], groups=groups, cv=folds, n_jobs=self.n_jobs
+                est, X, y[:, p], groups=groups, cv=folds, n_jobs=self._fit_jobs
             )
             params.append(dict(best))
         return params, nrmse(y, np.clip(oof, 0.0, 1.0))
@@ -489,7 +495,7 @@ class SVRPerceiver(Perceiver):
         with tempfile.TemporaryDirectory(prefix="beliefplan-svr-") as tmp:
             pipe = rbf_pipeline(self.n_trees, self.random_state, Memory(tmp, verbose=0))
             search = GridSearchCV(pipe, grid, scoring="neg_root_mean_squared_error",
-                                  cv=grouped_folds(self.cv, y, groups), n_jobs=self.n_jobs,
+                                  cv=grouped_folds(self.cv, y, groups), n_jobs=self._fit_jobs,
                                   refit=False).fit(X, y, groups=groups)
         best = search.best_params_
         params = {"n_features": int(best["select__max_features"]),
@@ -552,14 +558,25 @@ class SVRPerceiver(Perceiver):
                     f"action {action!r} has {n_groups} object group(s) in {len(idx)} "
                     f"recording(s); cv={self.cv} needs at least {self.cv}"
                 )
+            # joblib's process pool costs tens of ms per parallel call, which the fits of
+            # a small action do not repay (measured on Table II's linear rows: 2 jobs 26 %
+            # slower than 1 at 11 training rows per action, 20 % faster at 175)
+            self._fit_jobs = self.n_jobs if len(idx) >= PARALLEL_MIN_ROWS else None
             candidates, fixed = self._candidates(action, table_i, kernels[0])
             oof_folds = grouped_folds(min(int(self.cv_oof), n_groups), ya, ga)
-            if fams == ("spectra",) and len(kernels) == 1:
-                fit = self._fit_table_ii(action, [recs[i] for i in idx], ya, ga, all_channels,
-                                         candidates, fixed, kernels[0], oof_folds)
-            else:
-                fit = self._fit_searched(action, [recs[i] for i in idx], ya, ga, all_channels,
-                                         candidates, fixed, kernels, fams, search, oof_folds)
+            # A search makes thousands of small fits, and scikit-learn's per-call checks
+            # of them (finiteness, parameters) cost a sixth of the fit at a lab's 60 probes
+            # (measured) and change no number: the features are checked finite where they
+            # are made, and the parameters by _check_params.
+            with config_context(assume_finite=True, skip_parameter_validation=True):
+                if fams == ("spectra",) and len(kernels) == 1:
+                    fit = self._fit_table_ii(action, [recs[i] for i in idx], ya, ga,
+                                             all_channels, candidates, fixed, kernels[0],
+                                             oof_folds)
+                else:
+                    fit = self._fit_searched(action, [recs[i] for i in idx], ya, ga,
+                                             all_channels, candidates, fixed, kernels, fams,
+                                             search, oof_folds)
             (best, set_channels, fams_read, X, oof, models[action], params[action],
              selected[action], set_scores[action], cand_lists) = fit
             if isinstance(models[action], Pipeline):
@@ -581,6 +598,7 @@ class SVRPerceiver(Perceiver):
             rmse_units[action] = nrmse_p[action] * space.span
             oof_est[action], oof_idx[action] = space.denormalize(oof), idx
 
+        del self._fit_jobs
         self.actions_ = actions
         self.feature_set_ = feature_set
         self.channels_ = channels
@@ -634,14 +652,14 @@ class SVRPerceiver(Perceiver):
         names = [(c, f) for c in set_channels for f in FEATURE_NAMES]
         if kernel == "rbf":
             final = self._final_rbf(prm)
-            oof = cross_val_predict(final, X, ya, groups=ga, cv=oof_folds, n_jobs=self.n_jobs)
+            oof = cross_val_predict(final, X, ya, groups=ga, cv=oof_folds, n_jobs=self._fit_jobs)
             model, keep = freeze_selection(final.fit(X, ya))
             selected = tuple(n for n, k in zip(names, keep, strict=True) if k)
             params = tuple(dict(prm) for _ in range(d))
         else:
             ests = [clone(_pipeline()).set_params(**prm[p]) for p in range(d)]
             oof = np.column_stack([
-                cross_val_predict(e, X, ya[:, p], groups=ga, cv=oof_folds, n_jobs=self.n_jobs)
+                cross_val_predict(e, X, ya[:, p], groups=ga, cv=oof_folds, n_jobs=self._fit_jobs)
                 for p, e in enumerate(ests)])
             model = tuple(e.fit(X, ya[:, p]) for p, e in enumerate(ests))
             selected, params = tuple(names), tuple(prm)
@@ -682,7 +700,7 @@ class SVRPerceiver(Perceiver):
                 continue
             usable = tuple(blocks)
             searcher = Search(blocks, ya, folds, grid, self.n_trees, self.random_state,
-                              self.n_jobs)
+                              self._fit_jobs)
             chosen, lists = [], []
             for p in range(d):
                 c, scored = searcher.choose(p, kernels, usable, search)
@@ -707,7 +725,7 @@ class SVRPerceiver(Perceiver):
                                    for f in c.families] or [np.zeros(0, dtype=int)])
             pipe = final_pipeline(c, cols, p, self.n_trees, self.random_state)
             oof[:, p] = cross_val_predict(pipe, X, ya, groups=ga, cv=oof_folds,
-                                          n_jobs=self.n_jobs)
+                                          n_jobs=self._fit_jobs)
             models.append(pipe.fit(X, ya))
             if "rank" in pipe.named_steps:
                 order = pipe.named_steps["rank"].order_[: c.params["n_features"]]

@@ -4,11 +4,10 @@ import json
 
 import numpy as np
 import pytest
+from small_kitchen import small_config, small_fit
 
 from beliefplan.cli import main
-from beliefplan.data.dataset import DatasetConfig
 from beliefplan.errors import InvalidInputError
-from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
 from beliefplan.experiment.outcomes import collect_outcomes, collect_probe_damage, learn_rewards
 from beliefplan.experiment.runner import resume_run, run_task
 from beliefplan.experiment.trials import SPOILED_REASON
@@ -16,13 +15,14 @@ from beliefplan.planning import make
 from beliefplan.rewards import RewardTable
 from beliefplan.sim.food.catalog import category_names
 
-SMALL = DatasetConfig(n_probes=120, n_instances=60, seed=2)
-FIT = {**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1]}
+# the configuration conftest fits once per session (small_models)
+SMALL = small_config()
+FIT = small_fit()
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("cache")
+def cache(small_cache):
+    return small_cache  # shared with the other modules that fit SMALL (conftest)
 
 
 @pytest.fixture(scope="module")

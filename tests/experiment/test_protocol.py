@@ -4,18 +4,19 @@ import json
 
 import numpy as np
 import pytest
+from small_kitchen import small_config, small_fit
 
 from beliefplan.cli import main
-from beliefplan.data.dataset import DatasetConfig, instances, load_or_generate
+from beliefplan.data.dataset import instances, load_or_generate
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
 from beliefplan.experiment.models import check_unseen
 from beliefplan.experiment.results import TaskResult, TrialRecord, mcnemar_p
 from beliefplan.experiment.runner import fit_models, parse_seeds, resume_run, run_task
 from beliefplan.rewards import RewardTable
 
-SMALL = DatasetConfig(n_probes=120, n_instances=60, seed=2)
-FIT = {**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1]}
+# the configuration conftest fits once per session (small_models)
+SMALL = small_config()
+FIT = small_fit()
 
 
 # ------------------------------------------------------------------------------ seeds
@@ -128,21 +129,21 @@ def test_table_drops_categories():
         expert.without_categories(expert.categories)
 
 
-def test_instances_give_the_data_sets_own_split():
-    ds = load_or_generate(SMALL, workers=2, progress=False)
+def test_instances_give_the_data_sets_own_split(small_models, small_cache):
+    ds = load_or_generate(SMALL, cache_dir=small_cache, progress=False)  # small_models made it
     split = {i.instance_id: i.train for i in instances(SMALL)}
     assert all(split[g] == t for g, t in zip(ds.groups.tolist(), ds.train.tolist(),
                                              strict=True))
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("cache")
+def cache(small_cache):
+    return small_cache  # shared with the other modules that fit SMALL (conftest)
 
 
 @pytest.fixture(scope="module")
-def models(cache):
-    return fit_models(SMALL, cache_dir=cache, workers=2, progress=False, perception=FIT)
+def models(small_models):
+    return small_models
 
 
 def test_held_out_category_leaves_training_and_the_planners_table(cache, models, tmp_path):

@@ -286,6 +286,26 @@ def test_bad_arguments_fail_before_any_work(tmp_path, monkeypatch, capsys):
         assert len(err) == 1 and says in err[0]
 
 
+def test_a_refused_run_leaves_no_run_directory(models, tmp_path, capsys):
+    # the write check makes the folders and removes them again; the run's own are made
+    # only once everything is validated
+    bad = tmp_path / "bad.json"
+    bad.write_text("{}")
+    out = tmp_path / "new" / "deeper" / "run"
+    with pytest.raises(InvalidInputError, match=r"bad\.json"):
+        run_task("salad", trials=1, models=models, rewards=bad, out=out, progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.json"]
+    kept = tmp_path / "kept"
+    kept.mkdir()  # an empty folder the user made stays
+    with pytest.raises(InvalidInputError, match=r"bad\.json"):
+        run_task("salad", trials=1, models=models, rewards=bad, out=kept / "run",
+                 progress=False)
+    assert kept.is_dir() and not any(kept.iterdir())
+    run_task("salad", trials=1, models=models, strategies="random", out=out, workers=1,
+             progress=False)
+    assert (out / "config.json").is_file() and (out / "trials.jsonl").is_file()
+
+
 def test_lazy_exports():
     assert beliefplan.run_task is run_task and beliefplan.TaskResult is TaskResult
     with pytest.raises(AttributeError):

@@ -155,10 +155,16 @@ def test_a_scikit_learn_estimator(train, test_data):
         SVRPerceiver(**SMALL_GRID, feature_sets="D"), {"nu_grid": [(0.25,), (0.75,)]},
         scoring=lambda est, X, Y: -nrmse(Y, est.predict(X)), cv=GroupKFold(2))
     search.fit(recs, y, groups=groups)
-    assert search.best_params_["nu_grid"] in [(0.25,), (0.75,)]
+    # the two nus tie here (CV NRMSE .1525 both, measured): the search must score each at
+    # the perceiver's precision and keep the better
+    scores = search.cv_results_["mean_test_score"]
+    assert scores == pytest.approx([-0.152, -0.152], abs=0.015)
+    assert search.best_score_ == scores.max()
     test_recs, test_y, _ = test_data
     mean = nrmse(test_y, np.broadcast_to(y.mean(axis=0), test_y.shape))
-    assert nrmse(test_y, search.best_estimator_.predict(test_recs)) < 0.6 * mean  # .11 vs .27
+    assert mean == pytest.approx(0.266, abs=0.01)
+    # measured .105: the regressor recovers y from the band energies to 40 % of the mean's error
+    assert nrmse(test_y, search.best_estimator_.predict(test_recs)) < 0.13
 
 
 def test_not_fitted(train):
@@ -304,7 +310,8 @@ def test_perception_table(train, test_data):
         row = result["actions"][a]
         assert set(row) == {"C", "D", "rbf C", "rbf D"}
         assert row["D"] < row["C"] and row["rbf D"] < row["rbf C"]  # dynamics carry y here
-        assert row["D"] < 0.6 * result["mean_predictor"][a]
+        # measured .111 (bend) and .099 (pierce) against the mean predictor's .266
+        assert row["D"] < 0.13 and result["mean_predictor"][a] == pytest.approx(0.266, abs=0.01)
         assert result["best_set"][a] in ("D", "rbf D")
     assert set(result["coverage"]) == {"C", "D", "rbf C", "rbf D"}
     assert result["coverage"]["D"]["pooled"]["n"] == len(test_data[0])

@@ -8,12 +8,10 @@ import math
 
 import numpy as np
 import pytest
+from small_kitchen import small_config, small_fit
 
 from beliefplan.belief import MixtureBelief
-from beliefplan.data.dataset import DatasetConfig
 from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
-from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
-from beliefplan.experiment.runner import fit_models
 from beliefplan.planning.active import (
     ProbeChoice,
     choose_probe_parameters,
@@ -23,15 +21,15 @@ from beliefplan.planning.active import (
 from beliefplan.sim import Kitchen
 from beliefplan.sim.actions import ACTIONS
 
-SMALL = DatasetConfig(n_probes=120, n_instances=60, seed=2)
-FIT = {"perception": {**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1]}}
+# the configuration conftest fits once per session (small_models)
+SMALL = small_config()
+FIT = {"perception": small_fit()}
 BUDGET = {"n_objects": 1, "population": 4, "elite": 2, "iterations": 2, "n_entropy": 256}
 
 
 @pytest.fixture(scope="module")
-def models(tmp_path_factory):
-    cache = tmp_path_factory.mktemp("cache")
-    return fit_models(SMALL, cache_dir=cache, workers=2, progress=False, **FIT)
+def models(small_models):
+    return small_models
 
 
 @pytest.fixture(scope="module")

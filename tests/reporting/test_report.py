@@ -14,7 +14,6 @@ import pytest
 
 from beliefplan.cli import main
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
 from beliefplan.experiment.rundir import RunDirError
 from beliefplan.perception.features import BIN_EDGES, EPS, spectral_features
 from beliefplan.properties import PROPERTIES
@@ -303,13 +302,10 @@ def test_render_snapshot_is_deterministic_and_checked(kitchen):
 
 # --------------------------------------------------------------------------- a real run
 @pytest.mark.slow
-def test_report_of_a_real_small_salad_run(tmp_path):
-    from beliefplan.data.dataset import DatasetConfig
-    from beliefplan.experiment.runner import fit_models, run_task
+def test_report_of_a_real_small_salad_run(small_models, tmp_path):
+    from beliefplan.experiment.runner import run_task
 
-    models = fit_models(DatasetConfig(n_probes=120, n_instances=60, seed=2),
-                        cache_dir=tmp_path / "cache", workers=2, progress=False,
-                        perception={**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1]})
+    models = small_models
     out = tmp_path / "run"
     res = run_task("salad", strategies=["greedy", "random"], trials=4, seed=0, models=models,
                    workers=2, progress=False, out=out)
