@@ -20,6 +20,7 @@ from beliefplan.perception.base import Observation, integrate
 from beliefplan.planning.base import Planner, expected_rewards
 from beliefplan.properties import DEFAULT_SPACE
 from beliefplan.recording import HapticRecording
+from beliefplan.validation import check_scalar
 
 __all__ = ["Agent"]
 
@@ -108,7 +109,6 @@ class Agent:
             observable_table,
             planner_kwargs,
         )
-        from beliefplan.experiment.trials import check_int
         from beliefplan.planning import make
         from beliefplan.rewards import RewardTable
 
@@ -128,7 +128,7 @@ class Agent:
         if not isinstance(subgoal, str) or subgoal not in self.table.subgoals:
             raise UnknownNameError("subgoal", subgoal, self.table.subgoals)
         self.subgoal = subgoal
-        self.max_steps = check_int("max_steps", max_steps, 1)
+        self.max_steps = check_scalar(max_steps, "max_steps", low=1)
         if no_task_action not in ("undecided", "failure"):
             raise UnknownNameError("no_task_action", no_task_action, ("undecided", "failure"))
         if out_of_distribution not in ("skip", "use"):

@@ -110,7 +110,7 @@ def _run(args: argparse.Namespace) -> int:
     from beliefplan.experiment.runner import resume_run, run_task
 
     common = dict(workers=args.workers, progress=not args.json, cache_dir=args.cache_dir,
-                  backend=args.executor)
+                  executor=args.executor)
     if args.perception is not None:
         if args.resume is not None:
             raise InvalidInputError("--perception cannot change a recorded run; drop it "
@@ -354,6 +354,18 @@ def _seed(text: str) -> int:
     return value
 
 
+class _Renamed(argparse.Action):
+    """An option whose later aliases are old names: using one warns (a FutureWarning,
+    which the CLI prints as one line) and names the option that replaces it."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        if option_string is not None and option_string != self.option_strings[0]:
+            warnings.warn(f"{option_string} is deprecated: use {self.option_strings[0]} "
+                          "(--backend names the perceiver in one command and the executor "
+                          "in another)", FutureWarning, stacklevel=2)
+        setattr(namespace, self.dest, values)
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -400,10 +412,10 @@ def build_parser() -> argparse.ArgumentParser:
              "ellipsoid coverage and the features the default model reads")
     perc.add_argument("--json", action="store_true", help="print the table as JSON only")
     perc.add_argument("--perception", "--backend", dest="perception",
-                      choices=PERCEPTION_BACKENDS, default="svr",
+                      choices=PERCEPTION_BACKENDS, default="svr", action=_Renamed,
                       help="the perception backend, as under 'beliefplan run' (--backend: "
-                           "the older name). svr: Table II of the nu-SVR (linear and RBF "
-                           "rows, several "
+                           "the older name, deprecated). svr: Table II of the nu-SVR (linear "
+                           "and RBF rows, several "
                            "minutes); group-vae, latent-filter: the latent content's property "
                            "MSE, spread and ellipsoid coverage probe by probe (trains and "
                            "caches the model, minutes on the CPU)")
@@ -499,9 +511,9 @@ def build_parser() -> argparse.ArgumentParser:
                           f"{', '.join(PERCEPTION_BACKENDS)}, or a 'beliefplan.perceivers' "
                           "entry point of an installed package")
     run.add_argument("--executor", "--backend", dest="executor", choices=EXECUTION_BACKENDS,
-                     default="local",
+                     default="local", action=_Renamed,
                      help="trials on local processes or on Ray (extra: beliefplan[ray]); "
-                          "--backend: the older name")
+                          "--backend: the older name, deprecated")
     run.add_argument("--labels", choices=("category", "instance"), default=None,
                      help="what the nu-SVR learns to estimate: each instance's category "
                           "label (the paper's, default) or the instance's own properties "
@@ -575,12 +587,13 @@ def _warning_line(message, category, filename, lineno, file=None, line=None) -> 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
-    args = build_parser().parse_args(argv)
     try:
         with warnings.catch_warnings():
             # one line each, always on stderr (with --json too: stdout holds only the JSON),
-            # so a cache that cannot be written or a dropped record is never hidden
+            # so a cache that cannot be written or a dropped record is never hidden; the
+            # parser's own (a deprecated option) too
             warnings.showwarning = _warning_line
+            args = build_parser().parse_args(argv)
             return args.func(args)
     except BeliefplanError as exc:
         print(f"beliefplan: error: {exc}", file=sys.stderr)

@@ -30,7 +30,7 @@ from beliefplan.experiment.runner import DEFAULT_STRATEGIES, fit_models, run_tas
 def timed_run(models, trials: int, workers: int, backend: str, out: Path | None):
     t0 = time.perf_counter()
     res = run_task("salad", trials=trials, seed=0, models=models, workers=workers,
-                   backend=backend, progress=False, out=out)
+                   executor=backend, progress=False, out=out)
     return time.perf_counter() - t0, res
 
 

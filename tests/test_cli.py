@@ -77,10 +77,15 @@ def test_resume_on_a_file_says_it_is_a_file(tmp_path, capsys):
 ])
 def test_perception_means_the_same_under_every_command(argv, dest, value):
     # --perception names the perception backend under both commands, --executor where the
-    # trials run; --backend stays the older name of each
+    # trials run; --backend stays the older name of each, and says so
+    import contextlib
+
     from beliefplan.cli import build_parser
 
-    assert getattr(build_parser().parse_args(argv), dest) == value
+    old = "--backend" in argv
+    with (pytest.warns(FutureWarning, match=f"--backend is deprecated: use --{dest}") if old
+          else contextlib.nullcontext()):
+        assert getattr(build_parser().parse_args(argv), dest) == value
 
 
 def test_executor_names_are_checked(capsys):

@@ -17,14 +17,14 @@ SOURCES = {"beliefplan": "beliefplan", "sim": "beliefplan.sim", "tasks": "belief
 #: The layers, lowest first; a folder may import its own layer's base modules and any
 #: folder of a lower layer (docs/design.md draws the same picture).
 LAYERS = {
-    "base": 0,        # errors, properties, recording, io, jsonfile, the package's __version__
+    "base": 0,        # errors, properties, recording, io, jsonfile, validation, __version__
     "sim": 1, "rewards": 1, "perception": 1, "belief": 1,
     "tasks": 2, "data": 2, "planning": 2,
     "experiment": 3,
     "reporting": 4, "envs": 4, "agent": 4,
     "cli": 5, "init": 5,
 }
-BASE = ("errors", "properties", "recording", "io", "jsonfile")
+BASE = ("errors", "properties", "recording", "io", "jsonfile", "validation")
 
 
 def _layer(module: str) -> str:

@@ -1,6 +1,6 @@
 """Scenario: the latent backends end to end on a small kitchen data set: trained and cached
 through ``fit_models``, used by a seeded salad run (the belief takes each accumulated
-observation once), and reported by ``beliefplan perception --backend``."""
+observation once), and reported by ``beliefplan perception --perception``."""
 
 import json
 
@@ -88,7 +88,7 @@ def test_the_latent_report(cache):
 
 
 def test_cli_rejects_no_cache_for_a_latent_backend(capsys):
-    code = main(["perception", "--backend", "group-vae", "--no-cache", "--json"])
+    code = main(["perception", "--perception", "group-vae", "--no-cache", "--json"])
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--no-cache" in err[0]

@@ -44,11 +44,6 @@ def _as_generator(rng, name: str = "rng") -> np.random.Generator:
     )
 
 
-def _check_count(name: str, n, low: int) -> int:
-    if not isinstance(n, numbers.Integral) or isinstance(n, bool) or n < low:
-        raise InvalidInputError(f"{name} must be an integer >= {low}; got {n!r}")
-    return int(n)
-
 
 def _check_observation(obs, dim: int) -> tuple[np.ndarray, np.ndarray]:
     """Validate an Observation-like object of a belief over ``dim`` properties.

@@ -40,8 +40,9 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import BayesianGaussianMixture
 
 from beliefplan.belief._checks import _check_spd, _readonly
-from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
+from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.properties import as_space
+from beliefplan.validation import check_scalar
 
 __all__ = ["HapticCategories", "discover_categories", "regularize_covariances"]
 
@@ -188,15 +189,6 @@ class HapticCategories:
         return f"HapticCategories(K={self.n_components}; {acts})"
 
 
-def _check_positive(name: str, value, high: float = np.inf) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"{name} must be a number; got {value!r}") from None
-    if not (np.isfinite(v) and 0.0 < v <= high):
-        raise ParameterRangeError(name, value, 0.0, high, "discover_categories")
-    return v
-
 
 def _seed(random_state) -> int:
     # sklearn would fall back to numpy's global RandomState for None; we never do
@@ -330,16 +322,12 @@ def discover_categories(
         On a non-positive ``concentration`` or ``reg_covar``, or ``max_components < 1``.
     """
     data = _check_estimates(estimates)
-    concentration = _check_positive("concentration", concentration)
-    reg_covar = _check_positive("reg_covar", reg_covar)
-    if (
-        not isinstance(max_components, numbers.Integral)
-        or isinstance(max_components, bool)
-        or max_components < 1
-    ):
-        raise ParameterRangeError(
-            "max_components", max_components, 1, np.inf, "discover_categories"
-        )
+    concentration = check_scalar(concentration, "concentration", "real", low=0.0, low_open=True,
+                                 context="discover_categories")
+    reg_covar = check_scalar(reg_covar, "reg_covar", "real", low=0.0, low_open=True,
+                             context="discover_categories")
+    max_components = check_scalar(max_components, "max_components", low=1,
+                                  context="discover_categories")
     seed = _seed(random_state)
     space = None if properties is None else as_space(properties)
     if space is not None:

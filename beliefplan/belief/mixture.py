@@ -39,7 +39,6 @@ from scipy.special import logsumexp
 
 from beliefplan.belief._checks import (
     _as_generator,
-    _check_count,
     _check_observation,
     _check_spd,
     _readonly,
@@ -47,6 +46,7 @@ from beliefplan.belief._checks import (
 from beliefplan.belief.categories import HapticCategories
 from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
 from beliefplan.properties import PropertySpace
+from beliefplan.validation import check_scalar
 
 __all__ = ["RULES", "MixtureBelief"]
 
@@ -433,7 +433,7 @@ class MixtureBelief:
         InvalidInputError
             For a bad ``n``, ``rng`` or ``clip`` (a space of another dimension).
         """
-        n = _check_count("n", n, 0)
+        n = check_scalar(n, "n", low=0)
         gen = _as_generator(rng)
         if isinstance(clip, PropertySpace) and clip.dim != self.dim:
             raise InvalidInputError(
@@ -476,7 +476,7 @@ class MixtureBelief:
             return h_w + float(self.weights @ h_k)
         if method != "mc":
             raise UnknownNameError("entropy method", method, ("mc", "upper"))
-        n_samples = _check_count("n_samples", n_samples, 1)
+        n_samples = check_scalar(n_samples, "n_samples", low=1)
         y = self.sample(n_samples, rng)
         ll = self._component_loglik(y, self.means, self._chol_inv, self._logdet)
         with np.errstate(divide="ignore"):

@@ -53,6 +53,7 @@ from scipy.signal import lfilter
 from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.properties import PropertySpace
 from beliefplan.recording import HapticRecording
+from beliefplan.validation import check_scalar
 
 __all__ = ["IMU_SCALE", "LABS", "SyntheticLab", "make_lab", "physical_feature",
            "physical_rmse"]
@@ -167,12 +168,6 @@ def _check_lab(name) -> str:
     return name
 
 
-def _check_count(value, what: str, least: int) -> int:
-    # a bool is an int to Python, and 2.0 would silently become range(2)
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < least:
-        raise InvalidInputError(f"{what} must be an integer >= {least}; got {value!r}")
-    return int(value)
-
 
 def make_lab(name: str, n_objects: int, seed: int, probes_per_object: int = 1) -> SyntheticLab:
     """Generate one synthetic lab.
@@ -204,9 +199,9 @@ def make_lab(name: str, n_objects: int, seed: int, probes_per_object: int = 1) -
         not an integer).
     """
     _check_lab(name)
-    n_objects = _check_count(n_objects, "n_objects", 2)
-    probes_per_object = _check_count(probes_per_object, "probes_per_object", 1)
-    seed = _check_count(seed, "seed", 0)  # None would draw fresh entropy: not repeatable
+    n_objects = check_scalar(n_objects, "n_objects", low=2)
+    probes_per_object = check_scalar(probes_per_object, "probes_per_object", low=1)
+    seed = check_scalar(seed, "seed", low=0)  # None would draw fresh entropy: not repeatable
     rng = np.random.default_rng(seed)
     draw_object, probe = _GENERATORS[name]
     space = _SPACES[name]

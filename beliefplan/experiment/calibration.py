@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from beliefplan.errors import InvalidInputError
+from beliefplan.validation import check_scalar
 
 __all__ = ["calibrate_rewards", "calibration_samples"]
 
@@ -18,8 +18,7 @@ __all__ = ["calibrate_rewards", "calibration_samples"]
 def _check_counts(max_probes, n_samples, seed) -> None:
     for name, value, low in (("max_probes", max_probes, 0), ("n_samples", n_samples, 1),
                              ("seed", seed, 0)):
-        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
-            raise InvalidInputError(f"{name} must be an integer >= {low}; got {value!r}")
+        check_scalar(value, name, low=low)
 
 
 def calibration_samples(models, dataset_config=None, *, max_probes: int = 2,

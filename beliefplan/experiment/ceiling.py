@@ -83,21 +83,22 @@ def task_ceiling(name, *, trials: int | None = None, seed: int = 0, rewards=None
     Ceiling
     """
     from beliefplan.experiment.models import check_models_catalog, fit_models, run_catalog
-    from beliefplan.experiment.trials import check_int, make_trials
+    from beliefplan.experiment.trials import make_trials
     from beliefplan.rewards import RewardTable
     from beliefplan.sim import Kitchen
     from beliefplan.tasks import load_task
+    from beliefplan.validation import check_scalar
 
     catalog = run_catalog(dataset, catalog)
     spec = load_task(name, catalog=catalog)
-    seed = check_int("seed", seed, 0)
+    seed = check_scalar(seed, "seed", low=0)
     table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(
         rewards or "expert")
     if models is None:
         models = fit_models(dataset, cache_dir=cache_dir, progress=progress, catalog=catalog)
     check_models_catalog(models, catalog)
     n = (len(spec.base_trials(models.test_instances)) if trials is None
-         else check_int("trials", trials, 1))
+         else check_scalar(trials, "trials", low=1))
     kitchen = Kitchen(seed=models.kitchen_seed, catalog=catalog,
                       robot=getattr(models, "robot", None))
     rows = []

@@ -20,7 +20,7 @@ names are importable from here too.
 With ``out``, the run is written to a run directory as it goes (:mod:`beliefplan.experiment.rundir`:
 the configuration, one checksummed record per completed trial, the summary), and
 :func:`resume_run` continues an interrupted one with only the trials it lacks. Trials run in
-local worker processes or, with ``backend="ray"``, on Ray actors.
+local worker processes or, with ``executor="ray"``, on Ray actors.
 
 With ``seeds``, the task runs once per seed and the trials are pooled (the evaluation
 protocol: :data:`EVALUATION_SEEDS`); with ``oracle`` (default) every trial also executes
@@ -80,11 +80,11 @@ from beliefplan.experiment.results import (
 from beliefplan.experiment.trials import (
     ORACLE,
     best_task_actions,
-    check_int,
     make_trials,
     run_job,
     run_job_line,
 )
+from beliefplan.validation import check_scalar
 
 __all__ = [
     "DEFAULT_FEATURE_SETS",
@@ -259,9 +259,10 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
              rule: str = "bayes", prior: str = "uniform",
              planner_options: Mapping | None = None, max_steps: int | None = None,
              models: FittedModels | None = None, out: str | os.PathLike | None = None,
-             backend: str = "local", faults=None, seeds=None, unseen=None,
+             backend: str | None = None, faults=None, seeds=None, unseen=None,
              oracle: bool = True, catalog=None, robot=None, sensor_noise=None,
-             variability=None, difficulty=None, probe_damage=None) -> TaskResult:
+             variability=None, difficulty=None, probe_damage=None,
+             executor: str | None = None) -> TaskResult:
     """Run a task with several strategies on the same objects.
 
     Parameters
@@ -285,7 +286,7 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
         task action.
     workers : int, optional
         Processes for the data set, the fit and the trials (default: all cores; with
-        ``backend="ray"``: the Ray cluster's CPUs); the result does not depend on it.
+        ``executor="ray"``: the Ray cluster's CPUs); the result does not depend on it.
     progress : bool
         Show progress bars.
     cache_dir : path, optional
@@ -322,10 +323,13 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
         ``trials.jsonl`` record per trial as it completes, ``summary.json`` at the end), so
         that :func:`resume_run` can continue the run if it is interrupted. A new or empty
         directory; one that already holds a run is refused. Default: none.
+    executor : {"local", "ray"}
+        Where the trials run: local processes (default), or Ray actors (the ``ray`` extra;
+        an existing ``ray.init`` connection is used, else a local instance is started and
+        shut down again). The result does not depend on it.
     backend : {"local", "ray"}
-        Where the trials run: local processes, or Ray actors (the ``ray`` extra; an
-        existing ``ray.init`` connection is used, else a local instance is started and shut
-        down again). The result does not depend on it.
+        The older name of ``executor`` (a ``DeprecationWarning``; "backend" names the
+        perceiver elsewhere).
     faults : Faults or mapping, optional
         Fault injection in the trials' kitchen (:class:`beliefplan.sim.faults.Faults`:
         sensor channel dropout, noise bursts, tool slip; recorded in the run directory's
@@ -394,7 +398,7 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
     the planners' table. Trials run in a kitchen with the data set's seed (the same sensor
     gains as in training).
     """
-    check_backend(backend)
+    backend = _executor(executor, backend)
     if seeds is not None and seed is not None:
         raise InvalidInputError("give seed or seeds, not both")
     seed_list = [0 if seed is None else seed] if seeds is None else parse_seeds(seeds)
@@ -403,7 +407,7 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
 
     _strategies(strategies)
     if trials is not None:
-        check_int("trials", trials, 1, MAX_TRIALS)
+        check_scalar(trials, "trials", low=1, high=MAX_TRIALS)
     cache_dir_of(cache_dir)  # a file there would make every cache write fail
     # the robot and the difficulty: checked (and a catalog file read) before anything is made
     asked = asked_robot(dataset, robot, sensor_noise, difficulty)
@@ -490,7 +494,7 @@ def parse_seeds(seeds) -> list[int]:
             raise InvalidInputError(f"seeds must be a list of integers or a string such as "
                                     f"'1-10'; got {type(seeds).__name__}") from None
         for s in out:
-            check_int("seeds[...]", s, 0)
+            check_scalar(s, "seeds[...]", low=0)
         out = [int(s) for s in out]
     if not out:
         raise InvalidInputError("seeds is empty; give at least one seed")
@@ -526,10 +530,24 @@ def _execute_seeds(runs, out, *, workers, backend, progress, resume=False) -> Ta
     return pooled
 
 
+def _executor(executor, backend) -> str:
+    """``executor``, or the deprecated ``backend`` it replaces; checked."""
+    if backend is not None:
+        if executor is not None:
+            raise InvalidInputError("give executor or its older name backend, not both")
+        warnings.warn("backend= is now executor= (where the trials run); the old name will "
+                      "go", DeprecationWarning, stacklevel=3)
+        executor = backend
+    executor = "local" if executor is None else executor
+    check_backend(executor)
+    return executor
+
+
 def resume_run(path: str | os.PathLike, *, workers: int | None = None, progress: bool = True,
                cache_dir: str | os.PathLike | None = None, models: FittedModels | None = None,
-               backend: str = "local", task=None, seed: int | None = None,
-               trials: int | None = None, strategies=None, rewards=None) -> TaskResult:
+               backend: str | None = None, task=None, seed: int | None = None,
+               trials: int | None = None, strategies=None, rewards=None,
+               executor: str | None = None) -> TaskResult:
     """Continue an interrupted run from its run directory.
 
     The run's configuration comes from ``config.json``. Every record in ``trials.jsonl`` is
@@ -542,7 +560,7 @@ def resume_run(path: str | os.PathLike, *, workers: int | None = None, progress:
     ----------
     path : path
         The run directory (written by :func:`run_task` with ``out``).
-    workers, progress, cache_dir, backend
+    workers, progress, cache_dir, executor, backend
         As for :func:`run_task`; they do not change the result.
     models : FittedModels, optional
         The models the run used, when they were given to :func:`run_task` rather than
@@ -567,7 +585,7 @@ def resume_run(path: str | os.PathLike, *, workers: int | None = None, progress:
     """
     from beliefplan.experiment.rundir import read_seeds
 
-    check_backend(backend)
+    backend = _executor(executor, backend)
     seed_list = read_seeds(path)
     if seed_list is not None:  # a multi-seed run: continue every seed's run, then pool
         if seed is not None:
@@ -812,10 +830,10 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
     unseen = check_unseen(unseen, catalog)
     if not isinstance(oracle, bool):
         raise InvalidInputError(f"oracle must be True or False; got {oracle!r}")
-    seed = check_int("seed", seed, 0)
-    steps = spec.max_steps if max_steps is None else check_int("max_steps", max_steps, 1)
+    seed = check_scalar(seed, "seed", low=0)
+    steps = spec.max_steps if max_steps is None else check_scalar(max_steps, "max_steps", low=1)
     if workers is not None:
-        workers = check_int("workers", workers, 1)
+        workers = check_scalar(workers, "workers", low=1)
     if rewards is None:
         rewards = "expert"
     given_table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
@@ -898,7 +916,7 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
     prior_belief = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
 
     default_n = len(spec.base_trials(models.test_instances))
-    n = default_n if trials is None else check_int("trials", trials, 1, MAX_TRIALS)
+    n = default_n if trials is None else check_scalar(trials, "trials", low=1, high=MAX_TRIALS)
     trial_list = make_trials(spec, n, seed, models.test_instances)
     if n < default_n and spec.trials is None and len(spec.subgoals) > 1:
         k = len(spec.subgoals)

@@ -11,7 +11,6 @@ Common random numbers: trial ``i`` meets the same object instance, and a probe a
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +25,7 @@ from beliefplan.experiment.results import (
 )
 from beliefplan.perception.base import integrate
 
-__all__ = ["ORACLE", "Trial", "best_task_actions", "check_int", "close_context",
+__all__ = ["ORACLE", "Trial", "best_task_actions", "close_context",
            "init_context", "init_worker", "make_trials", "oracle_row", "run_job", "run_job_line",
            "trial_streams"]
 
@@ -213,14 +212,6 @@ def make_trials(spec, n: int, seed: int, test_instances) -> list[Trial]:
             out.append(Trial(i, obj, subgoal, fresh, None))
     return out
 
-
-def check_int(name: str, value, low: int, high: int | None = None) -> int:
-    """``value`` as an int in ``[low, high]``; a typed error naming ``name`` otherwise."""
-    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < low:
-        raise InvalidInputError(f"{name} must be an integer >= {low}; got {value!r}")
-    if high is not None and value > high:
-        raise InvalidInputError(f"{name} must be at most {high:,}; got {value:,}")
-    return int(value)
 
 
 def oracle_row(kitchen, table, trial, seed: int | None = None) -> dict:

@@ -168,6 +168,40 @@ def check_fit_inputs(recordings, y, groups, properties=None):
     return recs, y, groups
 
 
+#: What every fitted perceiver holds, whatever its backend: the runner, the belief and the
+#: planners read ``actions_`` (the info actions it observes), ``oof_`` (per action, the
+#: out-of-fold property estimates the haptic categories are discovered from) and ``cov_``
+#: (per action, the error covariance: the lookahead's observation model).
+FITTED_ATTRIBUTES = ("actions_", "oof_", "cov_")
+
+
+def check_fitted_contract(fitted, perceiver, what: str) -> None:
+    """Refuse a fit that breaks the contract of :class:`Perceiver`.
+
+    Parameters
+    ----------
+    fitted : object
+        What ``perceiver.fit`` returned.
+    perceiver : Perceiver
+    what : str
+        How the message names the backend.
+
+    Raises
+    ------
+    InvalidInputError
+        When ``fit`` did not return ``self`` or the perceiver lacks one of
+        :data:`FITTED_ATTRIBUTES` (naming the missing ones).
+    """
+    missing = [a for a in FITTED_ATTRIBUTES if not hasattr(fitted, a)]
+    if fitted is not perceiver or missing:
+        why = (f"it lacks {', '.join(missing)}" if fitted is perceiver
+               else f"fit returned a {type(fitted).__name__}, not self")
+        raise InvalidInputError(
+            f"{what}: a fitted perceiver needs actions_ (the info actions it observes), "
+            "oof_ (per action, out-of-fold property estimates: the haptic categories) and "
+            f"cov_ (per action, its error covariance), and fit returns self; {why}")
+
+
 class Perceiver(BaseEstimator, ABC):
     """Abstract perception model: a scikit-learn estimator.
 
@@ -175,6 +209,9 @@ class Perceiver(BaseEstimator, ABC):
     :func:`sklearn.base.clone` work (a user can grid-search a perceiver); :meth:`fit`
     learns attributes whose names end in ``_`` and returns ``self``; :meth:`observe`
     before :meth:`fit` raises :class:`~beliefplan.errors.NotFittedError`.
+
+    After :meth:`fit` it holds :data:`FITTED_ATTRIBUTES` (checked for every backend the
+    runner fits: :func:`check_fitted_contract`).
 
     A perceiver whose ``sequential`` is true accumulates evidence itself:
     ``observe(recording, context=previous_observation)`` returns an estimate from all the

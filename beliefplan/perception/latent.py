@@ -37,7 +37,7 @@ import numpy as np
 import torch
 
 from beliefplan import __version__
-from beliefplan.errors import CheckpointError, InvalidInputError, ParameterRangeError
+from beliefplan.errors import CheckpointError, InvalidInputError
 from beliefplan.perception.base import (
     Observation,
     Perceiver,
@@ -59,6 +59,7 @@ from beliefplan.perception.uncertainty import (
 )
 from beliefplan.properties import PropertySpace, as_space
 from beliefplan.recording import HapticRecording
+from beliefplan.validation import check_scalar
 
 CHECKPOINT_FORMAT = 2  # 2: spread_mean_ (the covariance widening)
 
@@ -95,14 +96,6 @@ class LatentState:
     steps: int
     arrays: tuple
     token: str = ""
-
-
-def _check_range(name, value, low, high=None, integer=True):
-    ok_type = isinstance(value, int | np.integer) and not isinstance(value, bool) if integer \
-        else isinstance(value, int | float | np.number) and not isinstance(value, bool)
-    if not ok_type or not np.isfinite(value) or value < low or (high is not None
-                                                                  and value > high):
-        raise ParameterRangeError(name, value, low, high if high is not None else float("inf"))
 
 
 class LatentPerceiver(Perceiver):
@@ -186,12 +179,14 @@ class LatentPerceiver(Perceiver):
 
     # ------------------------------------------------------------------ fitting
     def _check_params(self):
-        _check_range("length", self.length, MIN_LENGTH)
+        ctx = type(self).__name__
+        check_scalar(self.length, "length", low=MIN_LENGTH, context=ctx)
         for name in ("epochs", "batch_size", "n_samples"):
-            _check_range(name, getattr(self, name), 1 if name != "batch_size" else 2)
-        _check_range("max_len", self.max_len, 1)
-        _check_range("cv", self.cv, 2)
-        _check_range("lr", self.lr, 1e-8, 1.0, integer=False)
+            check_scalar(getattr(self, name), name, low=2 if name == "batch_size" else 1,
+                         context=ctx)
+        check_scalar(self.max_len, "max_len", low=1, context=ctx)
+        check_scalar(self.cv, "cv", low=2, context=ctx)
+        check_scalar(self.lr, "lr", "real", low=1e-8, high=1.0, context=ctx)
         if self.uncertainty not in UNCERTAINTIES:
             raise InvalidInputError(f"uncertainty must be one of {', '.join(UNCERTAINTIES)}; "
                                     f"got {self.uncertainty!r}")
@@ -623,11 +618,12 @@ class GroupVAEPerceiver(LatentPerceiver):
 
     def _check_params(self):
         super()._check_params()
-        _check_range("content_dim", self.content_dim, 1)
-        _check_range("style_dim", self.style_dim, 0)
+        ctx = type(self).__name__
+        check_scalar(self.content_dim, "content_dim", low=1, context=ctx)
+        check_scalar(self.style_dim, "style_dim", low=0, context=ctx)
         for name in ("beta_c", "beta_s"):
-            _check_range(name, getattr(self, name), 0.0, 1e3, integer=False)
-        _check_range("beta_nll", self.beta_nll, 0.0, 1.0, integer=False)
+            check_scalar(getattr(self, name), name, "real", low=0.0, high=1e3, context=ctx)
+        check_scalar(self.beta_nll, "beta_nll", "real", low=0.0, high=1.0, context=ctx)
         if self.accumulate not in ("context", "kalman"):
             raise InvalidInputError(f"accumulate must be 'context' or 'kalman'; got "
                                     f"{self.accumulate!r}")
@@ -720,11 +716,12 @@ class LatentFilterPerceiver(LatentPerceiver):
 
     def _check_params(self):
         super()._check_params()
-        _check_range("y_dim", self.y_dim, 1)
-        _check_range("z_dim", self.z_dim, 1)
+        ctx = type(self).__name__
+        check_scalar(self.y_dim, "y_dim", low=1, context=ctx)
+        check_scalar(self.z_dim, "z_dim", low=1, context=ctx)
         for name in ("beta_start", "beta_end"):
-            _check_range(name, getattr(self, name), 0.0, 1e3, integer=False)
-        _check_range("beta_nll", self.beta_nll, 0.0, 1.0, integer=False)
+            check_scalar(getattr(self, name), name, "real", low=0.0, high=1e3, context=ctx)
+        check_scalar(self.beta_nll, "beta_nll", "real", low=0.0, high=1.0, context=ctx)
         if not isinstance(self.hierarchical_prior, bool | np.bool_):
             raise InvalidInputError(f"hierarchical_prior must be True or False; got "
                                     f"{self.hierarchical_prior!r}")

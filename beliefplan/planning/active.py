@@ -35,16 +35,16 @@ at the package's top level rather than in the planning layer.
 from __future__ import annotations
 
 import copy
-import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from beliefplan.errors import InvalidInputError, ParameterRangeError, SimulationError
+from beliefplan.errors import InvalidInputError, SimulationError
 from beliefplan.planning.base import check_generator
 from beliefplan.sim.actions import get_action, resolve_params
 from beliefplan.sim.food.catalogs import Catalog
+from beliefplan.validation import check_scalar
 
 __all__ = [
     "CEMIteration",
@@ -139,21 +139,6 @@ class ProbeChoice:
         }
 
 
-def _check_int(name: str, value, low: int) -> int:
-    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < low:
-        raise InvalidInputError(f"{name} must be an integer >= {low}; got {value!r}")
-    return int(value)
-
-
-def _check_fraction(name: str, value, low: float, high: float) -> float:
-    """A float in (low, high]; the range is in units of the safe range's width."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"{name} must be a number; got {value!r}") from None
-    if not (low < v <= high):
-        raise ParameterRangeError(name, v, low, high, "choose_probe_parameters (open below)")
-    return v
 
 
 def _check_belief(belief) -> None:
@@ -294,8 +279,8 @@ def _validate(action, belief, params, kitchen, perceiver, rng, n_objects, n_entr
     _check_belief(belief)
     _check_tools(kitchen, perceiver)
     rng = check_generator(rng)
-    n_objects = _check_int("n_objects", n_objects, 1)
-    n_entropy = _check_int("n_entropy", n_entropy, 1)
+    n_objects = check_scalar(n_objects, "n_objects", low=1)
+    n_entropy = check_scalar(n_entropy, "n_entropy", low=1)
     catalog = _catalog(kitchen)
     if categories is None:
         categories = catalog.names(include_unseen=False)  # unseen ones stay unseen
@@ -375,14 +360,16 @@ def choose_probe_parameters(action: str, belief, *, kitchen, perceiver,
     """
     action, prm0, n_objects, n_entropy, categories, rng = _validate(
         action, belief, params, kitchen, perceiver, rng, n_objects, n_entropy, categories)
-    population = _check_int("population", population, 1)
-    elite = _check_int("elite", elite, 1)
-    iterations = _check_int("iterations", iterations, 1)
+    population = check_scalar(population, "population", low=1)
+    elite = check_scalar(elite, "elite", low=1)
+    iterations = check_scalar(iterations, "iterations", low=1)
     if population < elite:
         raise InvalidInputError(
             f"population ({population}) must be at least elite ({elite})")
-    init_std = _check_fraction("init_std", init_std, 0.0, 1.0)
-    min_std = _check_fraction("min_std", min_std, 0.0, init_std)
+    init_std = check_scalar(init_std, "init_std", "real", low=0.0, high=1.0, low_open=True,
+                            context="choose_probe_parameters (open below)")
+    min_std = check_scalar(min_std, "min_std", "real", low=0.0, high=init_std, low_open=True,
+                           context="choose_probe_parameters (open below)")
 
     spec = get_action(action)
     names = tuple(spec.params)

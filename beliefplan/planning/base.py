@@ -43,6 +43,7 @@ import numpy as np
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.properties import PropertySpace
+from beliefplan.validation import check_scalar
 
 if TYPE_CHECKING:  # the planning layer never imports beliefplan.rewards at run time
     from beliefplan.rewards import RewardTable
@@ -170,11 +171,6 @@ def normalize_history(history: Iterable) -> tuple[HistoryEntry, ...]:
         out.append((action, obs))
     return tuple(out)
 
-
-def _check_samples(name: str, n) -> int:
-    if not isinstance(n, numbers.Integral) or isinstance(n, bool) or n < 1:
-        raise InvalidInputError(f"{name} must be an integer >= 1; got {n!r}")
-    return int(n)
 
 
 def _table_space(table) -> PropertySpace | None:
@@ -306,9 +302,7 @@ def check_probe_damage(table, probe_damage) -> dict[str, np.ndarray]:
 
 def check_spoil_value(value) -> float:
     """A damage-aware planner's ``spoil_value``: a finite number, else a typed error."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value):
-        raise InvalidInputError(f"spoil_value must be a finite number; got {value!r}")
-    return float(value)
+    return check_scalar(value, "spoil_value", "real")
 
 
 def spoil_probabilities(table, damage: np.ndarray, samples: np.ndarray) -> np.ndarray:
@@ -472,7 +466,7 @@ class Planner(ABC):
         check_generator(rng)
         if n_samples is None:
             n_samples = getattr(self, "n_samples", DEFAULT_SAMPLES)
-        n = _check_samples("n_samples", n_samples)
+        n = check_scalar(n_samples, "n_samples", low=1)
         values = self.expected_values(_draw(belief, n, rng, getattr(self, "clip", False),
                                             self.table), subgoal)
         return {self.table.actions[j]: float(values[j]) for j in idx}

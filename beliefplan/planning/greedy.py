@@ -9,7 +9,6 @@ win while the belief still puts weight on categories where every task action is 
 
 from __future__ import annotations
 
-import numbers
 from collections import Counter
 from collections.abc import Sequence
 
@@ -19,7 +18,6 @@ from beliefplan.errors import InvalidInputError
 from beliefplan.planning.base import (
     DEFAULT_SAMPLES,
     Planner,
-    _check_samples,
     _draw,
     check_generator,
     check_probe_damage,
@@ -27,6 +25,7 @@ from beliefplan.planning.base import (
     normalize_history,
 )
 from beliefplan.planning.mc import check_horizon
+from beliefplan.validation import check_scalar
 
 __all__ = ["GreedyPlanner"]
 
@@ -96,22 +95,10 @@ class GreedyPlanner(Planner):
                  max_probes: int | None = None, probe_damage=None,
                  spoil_value: float = -1.0):
         super().__init__(table)
-        self.n_samples = _check_samples("n_samples", n_samples)
-        if max_info_uses is not None and (
-            not isinstance(max_info_uses, numbers.Integral) or isinstance(max_info_uses, bool)
-            or max_info_uses < 0
-        ):
-            raise InvalidInputError(
-                f"max_info_uses must be None (no limit) or an integer >= 0; got {max_info_uses!r}"
-            )
-        self.max_info_uses = None if max_info_uses is None else int(max_info_uses)
-        if max_probes is not None and (
-            not isinstance(max_probes, numbers.Integral) or isinstance(max_probes, bool)
-            or max_probes < 0
-        ):
-            raise InvalidInputError(
-                f"max_probes must be None (no limit) or an integer >= 0; got {max_probes!r}")
-        self.max_probes = None if max_probes is None else int(max_probes)
+        self.n_samples = check_scalar(n_samples, "n_samples", low=1)
+        # None: no limit
+        self.max_info_uses = check_scalar(max_info_uses, "max_info_uses", low=0, optional=True)
+        self.max_probes = check_scalar(max_probes, "max_probes", low=0, optional=True)
         if not isinstance(clip, bool | np.bool_):
             raise InvalidInputError(f"clip must be True or False; got {clip!r}")
         self.clip = bool(clip)

@@ -26,7 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from beliefplan.errors import InvalidInputError, ParameterRangeError
+from beliefplan.errors import InvalidInputError
+from beliefplan.validation import check_scalar
 
 __all__ = ["BeliefProblem", "Lookahead", "q_values"]
 
@@ -85,12 +86,9 @@ class BeliefProblem(ABC):
         return q_values(self, belief, depth, n, rng)
 
 
-def _check_depth(depth) -> int:
-    if not isinstance(depth, int | np.integer) or isinstance(depth, bool):
-        raise InvalidInputError(f"depth must be an integer in [0, {MAX_DEPTH}]; got {depth!r}")
-    if not 0 <= depth <= MAX_DEPTH:
-        raise ParameterRangeError("depth", depth, 0, MAX_DEPTH, "lookahead")
-    return int(depth)
+def check_depth(depth) -> int:
+    """A lookahead depth in [0, :data:`MAX_DEPTH`]."""
+    return check_scalar(depth, "depth", low=0, high=MAX_DEPTH, context="lookahead")
 
 
 def _value(problem: BeliefProblem, belief, depth: int, used: int, n: int, rng) -> float:
@@ -164,7 +162,7 @@ def decide(problem: BeliefProblem, belief, depth: int, n: int,
            rng: np.random.Generator) -> Lookahead:
     """The best action and its lookahead values (ties go to the earlier action, and an
     action to stopping)."""
-    depth = _check_depth(depth)
+    depth = check_depth(depth)
     q = np.asarray(problem.root_q(belief, depth, n, rng), dtype=float)
     stop = float(problem.stop_value(belief))
     finite = np.isfinite(q)
@@ -213,7 +211,7 @@ def stationary_continuation(make_problem, reset_belief, depth: int, n: int = 0,
     InvalidInputError
         When the iteration does not settle (the lookahead's values diverge).
     """
-    depth = _check_depth(depth)
+    depth = check_depth(depth)
     c = 0.0
     for _ in range(max_iter):
         gen = np.random.default_rng(0) if rng is None else rng

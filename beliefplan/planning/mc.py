@@ -12,17 +12,15 @@ to change in the decision, not a reward the table grants it.
 
 from __future__ import annotations
 
-import numbers
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from functools import lru_cache
 
 import numpy as np
 
-from beliefplan.errors import InvalidInputError, ParameterRangeError
+from beliefplan.errors import InvalidInputError
 from beliefplan.planning.base import (
     Planner,
-    _check_samples,
     _draw,
     _table_dim,
     _table_space,
@@ -35,10 +33,11 @@ from beliefplan.planning.base import (
 from beliefplan.planning.lookahead import (
     BeliefProblem,
     Lookahead,
-    _check_depth,
+    check_depth,
     decide,
     q_values,
 )
+from beliefplan.validation import check_scalar
 
 __all__ = ["FoodProblem", "MCPlanner"]
 
@@ -359,15 +358,16 @@ class MCPlanner(Planner):
                  no_act_value: float | None = None, probe_damage=None,
                  spoil_value: float = -1.0):
         super().__init__(table)
-        self.depth = _check_depth(depth)
-        self.n_samples = _check_samples("n_samples", n_samples)
-        self.n_obs = _check_samples("n_obs", n_obs)
+        self.depth = check_depth(depth)
+        self.n_samples = check_scalar(n_samples, "n_samples", low=1)
+        self.n_obs = check_scalar(n_obs, "n_obs", low=1)
         if info_rewards not in ("cost", "table"):
             raise InvalidInputError(f"info_rewards must be 'cost' or 'table'; got {info_rewards!r}")
         self.info_rewards = info_rewards
-        self.info_cost = _check_real("info_cost", info_cost, 0.0, np.inf)
-        self.discount = _check_real("discount", discount, 0.0, 1.0, low_open=True)
-        self.max_info_uses = _check_optional_int("max_info_uses", max_info_uses, 0)
+        self.info_cost = check_scalar(info_cost, "info_cost", "real", low=0.0, context="MCPlanner")
+        self.discount = check_scalar(discount, "discount", "real", low=0.0, high=1.0,
+                                     low_open=True, context="MCPlanner")
+        self.max_info_uses = check_scalar(max_info_uses, "max_info_uses", low=0, optional=True)
         self.max_steps, self.no_act_value = check_horizon(max_steps, no_act_value)
         self.obs_covs = _check_covs(obs_covs, [table.actions[j] for j in self.info_indices()],
                                     table)
@@ -428,30 +428,10 @@ def _blas_controller():
 def check_horizon(max_steps, no_act_value) -> tuple[int | None, float | None]:
     """A planner's step limit (None or an int >= 1) and value of not acting (None or a
     number), checked; a typed error naming the parameter otherwise."""
-    return (_check_optional_int("max_steps", max_steps, 1),
-            None if no_act_value is None else
-            _check_real("no_act_value", no_act_value, -np.inf, np.inf))
+    return (check_scalar(max_steps, "max_steps", low=1, optional=True),
+            check_scalar(no_act_value, "no_act_value", "real", optional=True))
 
 
-def _check_optional_int(name: str, value, low: int) -> int | None:
-    """None, or ``value`` as an int >= ``low``; a typed error naming ``name`` otherwise."""
-    if value is None:
-        return None
-    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < low:
-        raise InvalidInputError(f"{name} must be None or an integer >= {low}; got {value!r}")
-    return int(value)
-
-
-def _check_real(name, value, low, high, low_open=False) -> float:
-    if isinstance(value, bool | str | bytes):
-        raise InvalidInputError(f"{name} must be a number; got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"{name} must be a number; got {value!r}") from None
-    if not np.isfinite(v) or v > high or v < low or (low_open and v == low):
-        raise ParameterRangeError(name, value, low, high, "MCPlanner")
-    return v
 
 
 def _check_covs(obs_covs, info_actions, table) -> dict:

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from beliefplan.errors import InvalidInputError, ParameterRangeError
+from beliefplan.errors import InvalidInputError
+from beliefplan.validation import check_scalar
 
 __all__ = ["POUCT", "GenerativeModel", "ParticleBelief", "SearchResult", "UniformStream"]
 
@@ -156,23 +157,6 @@ class SearchResult:
     nodes: int
 
 
-def _check_int(name: str, value, low: int, high: int) -> int:
-    if not isinstance(value, int | np.integer) or isinstance(value, bool):
-        raise InvalidInputError(f"{name} must be an integer in [{low}, {high}]; got {value!r}")
-    if not low <= value <= high:
-        raise ParameterRangeError(name, value, low, high, "POUCT")
-    return int(value)
-
-
-def _check_float(name: str, value, low: float, high: float, open_low: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidInputError(
-            f"{name} must be a number in [{low}, {high}]; got {value!r}") from None
-    if not math.isfinite(v) or v < low or v > high or (open_low and v == low):
-        raise ParameterRangeError(name, value, low, high, "POUCT")
-    return v
 
 
 class POUCT:
@@ -207,11 +191,14 @@ class POUCT:
         if not isinstance(model, GenerativeModel):
             raise InvalidInputError(f"model must be a GenerativeModel; got {type(model).__name__}")
         self.model = model
-        self.simulations = _check_int("simulations", simulations, 1, MAX_SIMULATIONS)
-        self.depth = _check_int("depth", depth, 1, MAX_DEPTH)
-        self.exploration = _check_float("exploration", exploration, 0.0, math.inf)
-        self.discount = _check_float("discount", model.discount if discount is None else discount,
-                                     0.0, 1.0, open_low=True)
+        self.simulations = check_scalar(simulations, "simulations", low=1, high=MAX_SIMULATIONS,
+                                        context="POUCT")
+        self.depth = check_scalar(depth, "depth", low=1, high=MAX_DEPTH, context="POUCT")
+        self.exploration = check_scalar(exploration, "exploration", "real", low=0.0,
+                                        context="POUCT")
+        self.discount = check_scalar(model.discount if discount is None else discount,
+                                     "discount", "real", low=0.0, high=1.0, low_open=True,
+                                     context="POUCT")
         if rollout_policy is not None and not callable(rollout_policy):
             raise InvalidInputError("rollout_policy must be callable(state, rng) -> action")
         self.rollout_policy = rollout_policy

@@ -15,7 +15,8 @@ from __future__ import annotations
 import numpy as np
 
 from beliefplan.planning.lookahead import BeliefProblem
-from beliefplan.planning.pomcp import GenerativeModel, ParticleBelief, _check_float
+from beliefplan.planning.pomcp import GenerativeModel, ParticleBelief
+from beliefplan.validation import check_scalar
 
 #: Actions; states (0: tiger behind the left door) and observations (0: heard left).
 LISTEN, OPEN_LEFT, OPEN_RIGHT = 0, 1, 2
@@ -87,9 +88,11 @@ class TigerModel(GenerativeModel):
     def __init__(self, accuracy: float = 0.85, listen_cost: float = 1.0,
                  penalty: float = 100.0, prize: float = 10.0, discount: float = 0.95,
                  episodic: bool = True):
-        self.accuracy = _check_float("accuracy", accuracy, 0.0, 1.0)
+        self.accuracy = check_scalar(accuracy, "accuracy", "real", low=0.0, high=1.0,
+                                     context="POUCT")
         self.listen_cost, self.penalty, self.prize = listen_cost, penalty, prize
-        self.discount = _check_float("discount", discount, 0.0, 1.0, open_low=True)
+        self.discount = check_scalar(discount, "discount", "real", low=0.0, high=1.0,
+                                     low_open=True, context="POUCT")
         self.episodic = bool(episodic)
 
     def step(self, state, action, rng):
@@ -104,5 +107,6 @@ class TigerModel(GenerativeModel):
 
     def particles(self, p_left: float, n: int) -> ParticleBelief:
         """``n`` particles with a fraction ``p_left`` of them tiger-left (deterministic)."""
-        k = int(round(_check_float("p_left", p_left, 0.0, 1.0) * n))
+        p = check_scalar(p_left, "p_left", "real", low=0.0, high=1.0, context="POUCT")
+        k = int(round(p * n))
         return ParticleBelief(np.r_[np.zeros(k, dtype=np.int64), np.ones(n - k, dtype=np.int64)])

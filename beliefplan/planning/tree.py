@@ -31,7 +31,6 @@ import numpy as np
 from beliefplan.errors import InvalidInputError
 from beliefplan.planning.base import (
     Planner,
-    _check_samples,
     _draw,
     check_generator,
     check_probe_damage,
@@ -42,11 +41,10 @@ from beliefplan.planning.base import (
 from beliefplan.planning.mc import (
     FoodProblem,
     _check_covs,
-    _check_optional_int,
-    _check_real,
     check_horizon,
 )
 from beliefplan.planning.pomcp import POUCT, GenerativeModel, ParticleBelief, SearchResult
+from beliefplan.validation import check_scalar
 
 __all__ = ["DEFAULT_HORIZON", "FoodModel", "TreePlanner"]
 
@@ -168,13 +166,16 @@ class TreePlanner(Planner):
                  no_act_value: float | None = None, probe_damage=None,
                  spoil_value: float = -1.0):
         super().__init__(table)
-        self.simulations = _check_samples("simulations", simulations)
-        self.n_samples = _check_samples("n_samples", n_samples)
-        self.n_obs = _check_samples("n_obs", n_obs)
-        self.exploration = _check_real("exploration", exploration, 0.0, np.inf)
-        self.info_cost = _check_real("info_cost", info_cost, 0.0, np.inf)
-        self.discount = _check_real("discount", discount, 0.0, 1.0, low_open=True)
-        self.max_info_uses = _check_optional_int("max_info_uses", max_info_uses, 0)
+        self.simulations = check_scalar(simulations, "simulations", low=1)
+        self.n_samples = check_scalar(n_samples, "n_samples", low=1)
+        self.n_obs = check_scalar(n_obs, "n_obs", low=1)
+        self.exploration = check_scalar(exploration, "exploration", "real", low=0.0,
+                                        context="TreePlanner")
+        self.info_cost = check_scalar(info_cost, "info_cost", "real", low=0.0,
+                                      context="TreePlanner")
+        self.discount = check_scalar(discount, "discount", "real", low=0.0, high=1.0,
+                                     low_open=True, context="TreePlanner")
+        self.max_info_uses = check_scalar(max_info_uses, "max_info_uses", low=0, optional=True)
         self.max_steps, self.no_act_value = check_horizon(max_steps, no_act_value)
         info = [table.actions[j] for j in self.info_indices()]
         self.obs_covs = _check_covs(obs_covs, info, table)

@@ -134,7 +134,7 @@ def test_invalid_estimates(estimates, match):
         ({"concentration": np.nan}, ParameterRangeError),
         ({"reg_covar": -1.0}, ParameterRangeError),
         ({"max_components": 0}, ParameterRangeError),
-        ({"max_components": 2.5}, ParameterRangeError),
+        ({"max_components": 2.5}, InvalidInputError),  # not an integer: the wrong kind
         ({"random_state": None}, InvalidInputError),
         ({"concentration": "x"}, InvalidInputError),
     ],

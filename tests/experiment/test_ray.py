@@ -1,4 +1,4 @@
-"""``backend="ray"``: trials on Ray actors give the local result; Ray is imported only then.
+"""``executor="ray"``: trials on Ray actors give the local result; Ray is imported only then.
 
 The Ray test starts a local Ray instance with two CPUs and is skipped when ray is absent
 (``pip install 'beliefplan[ray]'``).
@@ -48,9 +48,23 @@ def test_a_local_run_never_imports_ray(cache, tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
 
 
-def test_unknown_backend_lists_the_known_ones(cache):
+def test_unknown_executor_lists_the_known_ones_and_the_old_name_warns(cache, capsys):
+    from beliefplan.errors import InvalidInputError
+
     with pytest.raises(UnknownNameError, match=r"backend 'spark'.*local.*ray"):
+        run_task("salad", executor="spark", dataset=TINY, cache_dir=cache, **FIT)
+    with pytest.warns(DeprecationWarning, match=r"backend= is now executor="), \
+            pytest.raises(UnknownNameError, match="spark"):
         run_task("salad", backend="spark", dataset=TINY, cache_dir=cache, **FIT)
+    with pytest.raises(InvalidInputError, match="give executor or its older name backend"):
+        run_task("salad", backend="local", executor="ray", dataset=TINY, cache_dir=cache)
+    # the command line's old name: one warning line, then the command as before
+    assert main(["run", "nothing", "--backend", "local"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[0] == ("beliefplan: warning (FutureWarning): --backend is deprecated: use "
+                      "--executor (--backend names the perceiver in one command and the "
+                      "executor in another)")
+    assert len(err) == 2 and "unknown task 'nothing'" in err[1]
 
 
 @pytest.mark.slow
@@ -61,7 +75,7 @@ def test_ray_gives_the_local_result(cache, tmp_path):
     local = run_task("salad", workers=1, out=tmp_path / "local", **kw)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
-        remote = run_task("salad", backend="ray", out=tmp_path / "ray", **kw)
+        remote = run_task("salad", executor="ray", out=tmp_path / "ray", **kw)
         assert remote.to_dict() == local.to_dict()
         assert remote.records == local.records
         # the command line reaches the same backend (and uses the running instance): resume
@@ -71,7 +85,7 @@ def test_ray_gives_the_local_result(cache, tmp_path):
         shutil.copy(tmp_path / "local" / CONFIG_FILE, part)
         lines = (tmp_path / "local" / TRIALS_FILE).read_bytes().splitlines(keepends=True)
         (part / TRIALS_FILE).write_bytes(b"".join(lines[:3]))
-        assert main(["run", "--resume", str(part), "--backend", "ray", "--cache-dir",
+        assert main(["run", "--resume", str(part), "--executor", "ray", "--cache-dir",
                      str(cache), "--json"]) == 0
     finally:
         ray.shutdown()

@@ -286,11 +286,11 @@ def test_cli_writes_a_default_run_directory(monkeypatch, tmp_path, capsys):
 
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr("beliefplan.experiment.runner.run_task", fake)
-    assert main(["run", "salad", "--seed", "3", "--backend", "local"]) == 130
+    assert main(["run", "salad", "--seed", "3", "--executor", "local"]) == 130
     out = seen["out"]
     assert out.parent == tmp_path.joinpath("beliefplan-runs").relative_to(tmp_path)
     assert out.name.startswith("salad-seed3-") and out.name.endswith("Z")
-    assert seen["backend"] == "local" and seen["seed"] == 3
+    assert seen["executor"] == "local" and seen["seed"] == 3
     main(["run", "salad", "--out", "mine"])
     assert str(seen["out"]) == "mine"
     assert main(["run"]) == 2
