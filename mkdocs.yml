@@ -14,6 +14,7 @@ theme:
     - content.code.copy
 nav:
   - Home: index.md
+  - Tutorial: tutorial.md
   - User guide: guide.md
   - Your robot, properties, foods: your-robot.md
   - Robots and difficulty: robots.md

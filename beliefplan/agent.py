@@ -4,8 +4,9 @@
 the prior over haptic categories, a planner reading a reward table, a subgoal) and lets the
 caller do the acting: ask :meth:`Agent.next_action`, probe the object with a robot of one's
 own, hand the recording to :meth:`Agent.observe`, repeat until a task action comes back.
-With the same inputs (models, table, planner settings, decision generator and recordings)
-it makes the same decisions as ``run_task``'s trial loop.
+It is the runner's own loop (:class:`~beliefplan.planning.loop.DecisionLoop`), built from
+names and checked: with the same inputs (models, table, planner settings, decision
+generator and recordings) it makes the same decisions as ``run_task``'s trials.
 """
 
 from __future__ import annotations
@@ -16,20 +17,14 @@ import numpy as np
 
 from beliefplan.belief import MixtureBelief
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.perception.base import Observation, integrate
-from beliefplan.planning.base import Planner, expected_rewards
+from beliefplan.planning.base import Planner
+from beliefplan.planning.loop import OUT_OF_DISTRIBUTION, DecisionLoop, is_out_of_distribution
 from beliefplan.properties import DEFAULT_SPACE
-from beliefplan.recording import HapticRecording
 from beliefplan.validation import check_scalar
 
-__all__ = ["Agent"]
+__all__ = ["Agent", "nearest_categories"]
 
-#: Belief samples behind :meth:`Agent.explain`'s expected rewards (its own generator: an
-#: explanation never moves the decisions' random stream).
-_EXPLAIN_SAMPLES = 2000
-
-
-class Agent:
+class Agent(DecisionLoop):
     """Decide, probe by probe, whether to keep probing an object or to act on it.
 
     Parameters
@@ -131,9 +126,9 @@ class Agent:
         self.max_steps = check_scalar(max_steps, "max_steps", low=1)
         if no_task_action not in ("undecided", "failure"):
             raise UnknownNameError("no_task_action", no_task_action, ("undecided", "failure"))
-        if out_of_distribution not in ("skip", "use"):
-            raise UnknownNameError("out_of_distribution", out_of_distribution, ("skip", "use"))
-        self.out_of_distribution = out_of_distribution
+        if out_of_distribution not in OUT_OF_DISTRIBUTION:  # before a planner is built
+            raise UnknownNameError("out_of_distribution", out_of_distribution,
+                                   OUT_OF_DISTRIBUTION)
         if isinstance(planner, Planner):
             if planner_options:
                 raise InvalidInputError("planner_options apply to a planner given by name; "
@@ -147,131 +142,14 @@ class Agent:
         else:
             raise InvalidInputError(f"planner must be a registry id or a Planner; got "
                                     f"{type(planner).__name__}")
-        self.planner.reset()
         if rng is None or (isinstance(rng, int | np.integer) and not isinstance(rng, bool)):
             rng = np.random.default_rng(0 if rng is None else int(rng))
         if not isinstance(rng, np.random.Generator):
             raise InvalidInputError(f"rng must be a numpy Generator or an int seed; got "
                                     f"{type(rng).__name__}")
-        self.rng = rng
-        self.prior = MixtureBelief.from_categories(categories, weights=prior, rule=rule)
-        self.belief = self.prior
-        self.history: list[tuple[str, Observation]] = []
-        self.skipped: list[int] = []
-        self.actions: list[str] = []
-        self.decision: str | None = None
-        self._pending: str | None = None  # a probe asked for and not yet observed
-        self._stopped = False
-        self._last: Observation | None = None
-
-    # -- the loop -----------------------------------------------------------------------
-
-    @property
-    def info_actions(self) -> tuple[str, ...]:
-        """The probes this agent may ask for."""
-        return tuple(self.table.info_actions)
-
-    @property
-    def done(self) -> bool:
-        """Whether no further action will come (a task action chosen, the planner stopped,
-        or the steps used up)."""
-        return (self.decision is not None or self._stopped
-                or (self._pending is None and len(self.actions) >= self.max_steps))
-
-    def next_action(self) -> str | None:
-        """The next action: a probe to perform and :meth:`observe`, or the task action.
-
-        Returns
-        -------
-        str or None
-            An info action (probe the object with it, then call :meth:`observe`), a task
-            action (the decision: execute it; every later call returns it again), or None:
-            the planner stops (no task action beats not acting) or the steps are used up.
-            Asked again before the probe is observed, the same probe comes back.
-        """
-        if self.decision is not None:
-            return self.decision
-        if self._pending is not None:
-            return self._pending
-        if self.done:
-            return None
-        # a skipped probe told the belief nothing, so it does not use up the planner's
-        # probes of that action (it still counts as a step)
-        told = [h for i, h in enumerate(self.history) if i not in self.skipped]
-        action = self.planner.choose(self.belief, self.subgoal, self.rng, told)
-        if action is None:
-            self._stopped = True
-            return None
-        self.actions.append(action)
-        if self.table.kinds[self.table.action_index(action)] == "info":
-            self._pending = action
-        else:
-            self.decision = action
-        return action
-
-    def observe(self, recording: HapticRecording) -> Observation:
-        """Fold one probe's recording into the belief.
-
-        Parameters
-        ----------
-        recording : HapticRecording
-            From any source; its ``action`` must be one the perceiver was fitted on. It is
-            normally the probe :meth:`next_action` asked for; another probe is taken as it
-            comes (and counts as a step).
-
-        Returns
-        -------
-        Observation
-            The perceiver's observation. One flagged ``meta["out_of_distribution"]`` is left
-            out of the belief under ``out_of_distribution="skip"`` (its index goes to
-            ``skipped``).
-
-        Raises
-        ------
-        InvalidInputError
-            After the decision, or for something that is not a recording.
-        UnknownNameError
-            For an action the perceiver was not fitted on.
-        """
-        if self.decision is not None:
-            raise InvalidInputError(f"the agent has decided ({self.decision!r}); start a new "
-                                    "Agent for the next object")
-        if not isinstance(recording, HapticRecording):
-            raise InvalidInputError(f"observe takes a HapticRecording; got "
-                                    f"{type(recording).__name__}")
-        if recording.action not in self.perceiver.actions_:
-            raise UnknownNameError("probe action of the perceiver", recording.action,
-                                   self.perceiver.actions_)
-        if self._pending is None:
-            self.actions.append(recording.action)  # a probe the agent did not ask for
-        self._pending = None
-        obs, belief = integrate(self.perceiver, recording, self.belief, self.prior,
-                                self._last)
-        if self.out_of_distribution == "skip" and _far(obs):
-            # an extrapolated estimate is as tight as any other, so folding it in would
-            # make the belief confident about an object the perceiver never saw the like of
-            self.skipped.append(len(self.history))
-        else:
-            self.belief, self._last = belief, obs
-        self.history.append((recording.action, obs))
-        return obs
-
-    # -- what it knows ------------------------------------------------------------------
-
-    def expected_rewards(self, n_samples: int = _EXPLAIN_SAMPLES, seed: int = 0) -> dict:
-        """Each allowed action's expected reward under the current belief.
-
-        Drawn from a generator of its own (``seed``), so asking never changes a decision.
-
-        Returns
-        -------
-        dict of str to float
-            In the table's action order.
-        """
-        samples = self.belief.sample(n_samples, np.random.default_rng(seed))
-        values = expected_rewards(self.table, samples)
-        return {self.table.actions[j]: float(values[j])
-                for j in self.planner.allowed_indices(self.subgoal)}
+        super().__init__(self.perceiver, self.table, self.planner,
+                         MixtureBelief.from_categories(categories, weights=prior, rule=rule),
+                         subgoal, self.max_steps, rng, out_of_distribution)
 
     def explain(self) -> str:
         """What the agent believes and why it acts: a few lines of text.
@@ -288,7 +166,7 @@ class Agent:
             est = ", ".join(f"{n} {v:.3g}{u}" for n, v, u in
                             zip(space.names, obs.mean, units, strict=True))
             lines.append(f"  probe {i}: {action} -> {est}")
-            if _far(obs):
+            if is_out_of_distribution(obs):
                 what = ("not folded into the belief" if i - 1 in self.skipped
                         else "folded in all the same (out_of_distribution='use')")
                 lines.append(f"    far outside the training data (feature distance "
@@ -315,11 +193,6 @@ class Agent:
         elif self.done:
             lines.append(f"undecided after {self.max_steps} steps")
         return "\n".join(lines)
-
-
-def _far(obs: Observation) -> bool:
-    """Whether the perceiver flagged the observation as far outside its training data."""
-    return bool((obs.meta or {}).get("out_of_distribution", False))
 
 
 def nearest_categories(table, points) -> tuple[list[str], np.ndarray]:

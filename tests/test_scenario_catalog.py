@@ -236,5 +236,7 @@ def test_the_gym_environment_serves_the_soft_cheese_of_its_catalog(models, catal
     finally:
         env.close()
     # the models were fitted in the soft-cheese catalog: the built-in one is refused
-    with pytest.raises(InvalidInputError, match="models were fitted in catalog key"):
+    with pytest.raises(InvalidInputError, match=r"the models were fitted on a data set probed "
+                                                r"in another catalog .* this run uses the "
+                                                r"built-in catalog"):
         FoodProbeEnv(models=models, categories=("tomato",))

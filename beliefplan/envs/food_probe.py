@@ -195,7 +195,12 @@ class FoodProbeEnv(gym.Env):
         table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
         self.subgoals = _names(table.subgoals if subgoal is None else subgoal, "subgoal",
                                table.subgoals)
-        from beliefplan.experiment.models import asked_robot, check_models_robot, with_conditions
+        from beliefplan.experiment.models import (
+            asked_robot,
+            check_models_catalog,
+            check_models_robot,
+            with_conditions,
+        )
 
         asked = asked_robot(dataset, robot, sensor_noise, difficulty)
         dataset, catalog = with_conditions(dataset, perception, catalog=catalog, robot=robot,
@@ -214,11 +219,8 @@ class FoodProbeEnv(gym.Env):
                                 catalog=None if catalog.is_builtin else catalog)
         elif not isinstance(models, FittedModels):
             raise InvalidInputError(f"models must be FittedModels; got {type(models).__name__}")
-        if getattr(models, "catalog_key", None) != catalog.key:
-            # the kitchen's foods must be the ones the perceiver and categories learned
-            raise InvalidInputError(
-                f"models were fitted in catalog key {models.catalog_key} but the environment "
-                f"uses {catalog.source} (key {catalog.key}); fit them with catalog=...")
+        # the kitchen's foods must be the ones the perceiver and categories learned
+        check_models_catalog(models, catalog)
         if asked:  # the perceiver must have learned this robot's sensors
             check_models_robot(models, dataset.robot or "panda")
         self.models = models

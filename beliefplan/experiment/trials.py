@@ -23,7 +23,7 @@ from beliefplan.experiment.results import (
     ObservationSummary,
     TrialRecord,
 )
-from beliefplan.perception.base import integrate
+from beliefplan.planning.loop import DecisionLoop
 
 __all__ = ["ORACLE", "Trial", "best_task_actions", "close_context",
            "init_context", "init_worker", "make_trials", "oracle_row", "run_job", "run_job_line",
@@ -132,40 +132,35 @@ def run_job(job) -> TrialRecord | dict:
      probe_damage) = _CTX
     if strategy == ORACLE:
         return oracle_row(clean, best_table, trial, seed)
-    planner = planners[strategy]
-    planner.reset()
     obj = kitchen.sample_object(trial.category, rng=np.random.default_rng(trial.object_seed))
     if trial.instance_id is not None:
         obj.instance_id = trial.instance_id
     best = best_task_actions(best_table, trial.subgoal, obj.category, obj.properties)
     probe_rngs, rng = trial_streams(seed, trial.index, max_steps)
-    belief, history, actions, kinds = prior, [], [], []
-    observations, beliefs = [], [BeliefSummary.of(prior)]
-    outcome, last_obs = None, None
+    # the Agent's loop; the kitchen's probes are folded in as they come (out of the
+    # training data or not: the published figures were made so)
+    loop = DecisionLoop(perceiver, table, planners[strategy], prior, trial.subgoal,
+                        max_steps, rng, out_of_distribution="use")
+    kinds, observations, beliefs = [], [], [BeliefSummary.of(prior)]
+    outcome = None
     try:
-        for step in range(max_steps):
-            action = planner.choose(belief, trial.subgoal, rng, history)
-            if action is None:  # the planner stops: no task action beats not acting
-                break
-            actions.append(action)
-            if table.kinds[table.action_index(action)] == "info":
-                rec = kitchen.probe(obj, action, rng=probe_rngs[step])
-                obs, belief = integrate(perceiver, rec, belief, prior, last_obs)
-                last_obs = obs
-                history.append((action, obs))
-                kinds.append("info")
-                observations.append(ObservationSummary.of(obs))
-                beliefs.append(BeliefSummary.of(belief))
-                continue
+        # None: the planner stops (no task action beats not acting) or the steps ran out
+        while (action := loop.next_action()) is not None and loop.decision is None:
+            step = len(loop.actions) - 1
+            obs = loop.observe(kitchen.probe(obj, action, rng=probe_rngs[step]))
+            kinds.append("info")
+            observations.append(ObservationSummary.of(obs))
+            beliefs.append(BeliefSummary.of(loop.belief))
+        if loop.decision is not None:
             kinds.append("best" if action in best else "other")
             observations.append(None)
             beliefs.append(beliefs[-1])  # a task action does not change the belief
             outcome = kitchen.execute(obj, action)
-            break
     except SimulationError as exc:
         raise SimulationError(
             f"trial {trial.index} ({strategy}, {trial.category}, {trial.subgoal}): "
             f"{exc.message}", exc.action, exc.step) from exc
+    actions = loop.actions
     if outcome is None:
         result = "failure" if no_act == "failure" else "undecided"
         probes = f"{len(actions)} probe" + ("" if len(actions) == 1 else "s")
