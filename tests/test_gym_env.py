@@ -58,6 +58,7 @@ def test_registered_on_import_without_importing_gymnasium():
     assert gym.spec(ENV_ID).entry_point == "beliefplan.envs.food_probe:FoodProbeEnv"
 
 
+@pytest.mark.slow
 def test_gymnasium_check_env_passes(models):
     from gymnasium.utils.env_checker import check_env
 
@@ -77,6 +78,7 @@ def test_gymnasium_check_env_passes(models):
         plain.close()
 
 
+@pytest.mark.slow
 def test_same_seed_same_episode_in_two_environments(models):
     kw = dict(models=models, faults=Faults.at_level(0.3))
     a, b = FoodProbeEnv(**kw), FoodProbeEnv(**kw)
@@ -99,6 +101,7 @@ def test_same_seed_same_episode_in_two_environments(models):
         b.close()
 
 
+@pytest.mark.slow
 def test_observations_stay_in_the_box_and_the_layout_is_documented(env):
     lay = env.observation_layout
     assert list(lay) == ["features", "last_probe", "weights", "mean", "std", "subgoal",
@@ -119,6 +122,7 @@ def test_observations_stay_in_the_box_and_the_layout_is_documented(env):
                 break
 
 
+@pytest.mark.slow
 def test_probing_updates_the_belief_and_rewards_follow_the_table(env):
     obs0, info = env.reset(seed=1, options={"subgoal": "cut", "category": "bread"})
     assert info["subgoal"] == "cut" and info["category"] == "bread"
@@ -138,6 +142,7 @@ def test_probing_updates_the_belief_and_rewards_follow_the_table(env):
         env.step(0)
 
 
+@pytest.mark.slow
 def test_wrong_subgoal_and_truncation(models):
     env = FoodProbeEnv(models=models, subgoal=["cut", "flip"], max_steps=3, info_reward=-0.05,
                        failure_penalty=-2.0)
@@ -159,6 +164,7 @@ def test_wrong_subgoal_and_truncation(models):
         env.close()
 
 
+@pytest.mark.slow
 def test_fixed_subgoal_limits_the_actions(models):
     env = FoodProbeEnv(models=models, subgoal="move")
     try:
@@ -168,6 +174,7 @@ def test_fixed_subgoal_limits_the_actions(models):
         env.close()
 
 
+@pytest.mark.slow
 def test_bad_options_are_typed_errors(models, env):
     with pytest.raises(UnknownNameError, match="cut"):
         FoodProbeEnv(models=models, subgoal="slice")

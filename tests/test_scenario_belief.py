@@ -8,6 +8,9 @@ from beliefplan.perception import SVRPerceiver
 from beliefplan.sim import Kitchen
 from beliefplan.sim.food.catalog import get_category
 
+#: Whole scenarios in the kitchen: the development loop (``-m "not slow"``) leaves them to CI.
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def fitted(small_dataset):

@@ -23,6 +23,9 @@ from beliefplan.experiment.outcomes import learn_rewards
 from beliefplan.experiment.runner import fit_models, run_task
 from beliefplan.sim.food.catalogs import Catalog
 
+#: Whole scenarios in the kitchen: the development loop (``-m "not slow"``) leaves them to CI.
+pytestmark = pytest.mark.slow
+
 EXAMPLES = Path(__file__).resolve().parent.parent / "docs" / "examples"
 CATALOG_FILE = EXAMPLES / "soft_cheese.json"
 TASK_FILE = EXAMPLES / "soft_cheese_task.json"

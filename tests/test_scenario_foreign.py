@@ -18,6 +18,9 @@ from beliefplan.io import load_recordings
 from beliefplan.perception.svr import SVRPerceiver
 from beliefplan.rewards import RewardTable
 
+#: Whole scenarios in the kitchen: the development loop (``-m "not slow"``) leaves them to CI.
+pytestmark = pytest.mark.slow
+
 FORCE = PropertySpace(["break_force"], low=0.0, high=40.0, units="N")
 
 

@@ -14,6 +14,9 @@ from beliefplan.experiment.models import default_dataset, perception_settings
 from beliefplan.experiment.runner import fit_models, run_task
 from beliefplan.reporting.latent import latent_report
 
+#: Whole scenarios in the kitchen: the development loop (``-m "not slow"``) leaves them to CI.
+pytestmark = pytest.mark.slow
+
 # 40 instances probed by all four actions; tiny training
 SMALL = DatasetConfig(n_probes=160, n_instances=40, seed=3)
 TINY = {"length": 186, "epochs": 1, "n_samples": 8, "cv": 3}

@@ -6,6 +6,9 @@ import pytest
 from beliefplan.perception import SVRPerceiver
 from beliefplan.perception.evaluate import nrmse, perception_table
 
+#: Whole scenarios in the kitchen: the development loop (``-m "not slow"``) leaves them to CI.
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def data(small_dataset):

@@ -21,6 +21,9 @@ from beliefplan.experiment.runner import fit_models, resume_run, run_task
 from beliefplan.sim.food.catalogs import Catalog
 from beliefplan.sim.robots import Robot, difficulty_level
 
+#: Whole scenarios in the kitchen: the development loop (``-m "not slow"``) leaves them to CI.
+pytestmark = pytest.mark.slow
+
 CATS = ("tomato", "cucumber", "bread", "cream_cheese")
 FIT = {**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1], "cv": 2}
 

@@ -16,6 +16,9 @@ from beliefplan.experiment.runner import run_task
 from beliefplan.reporting.report import load_run
 from beliefplan.rewards import RewardTable
 
+#: Whole scenarios in the kitchen: the development loop (``-m "not slow"``) leaves them to CI.
+pytestmark = pytest.mark.slow
+
 # the configuration conftest fits once per session (small_models)
 SMALL = small_config()
 FIT = {"perception": small_fit()}

@@ -15,6 +15,9 @@ from beliefplan.planning import make
 from beliefplan.rewards import RewardTable
 from beliefplan.sim.food.catalog import category_names
 
+#: Whole scenarios in the kitchen: the development loop (``-m "not slow"``) leaves them to CI.
+pytestmark = pytest.mark.slow
+
 # the configuration conftest fits once per session (small_models)
 SMALL = small_config()
 FIT = small_fit()

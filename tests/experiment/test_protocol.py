@@ -14,6 +14,9 @@ from beliefplan.experiment.results import TaskResult, TrialRecord, mcnemar_p
 from beliefplan.experiment.runner import fit_models, parse_seeds, resume_run, run_task
 from beliefplan.rewards import RewardTable
 
+#: Whole scenarios in the kitchen: the development loop (``-m "not slow"``) leaves them to CI.
+pytestmark = pytest.mark.slow
+
 # the configuration conftest fits once per session (small_models)
 SMALL = small_config()
 FIT = small_fit()

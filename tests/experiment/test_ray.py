@@ -31,6 +31,7 @@ def cache(tmp_path_factory):
     return path
 
 
+@pytest.mark.slow
 def test_a_local_run_never_imports_ray(cache, tmp_path):
     code = (
         "import sys\n"
@@ -48,6 +49,7 @@ def test_a_local_run_never_imports_ray(cache, tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
 
 
+@pytest.mark.slow
 def test_unknown_executor_lists_the_known_ones_and_the_old_name_warns(cache, capsys):
     from beliefplan.errors import InvalidInputError
 

@@ -69,6 +69,7 @@ def _canonical(records):
 
 
 # ------------------------------------------------------------------- what is written
+@pytest.mark.slow
 def test_the_run_directory_holds_config_records_and_summary(full):
     out, res = full
     cfg = read_config(out)
@@ -100,6 +101,7 @@ def test_the_run_directory_holds_config_records_and_summary(full):
     assert json.loads(summary) == res.to_dict()
 
 
+@pytest.mark.slow
 def test_an_existing_run_is_never_overwritten(full, cache):
     before = (full[0] / TRIALS_FILE).read_bytes()
     with pytest.raises(RunDirError, match="already holds a run"):
@@ -128,6 +130,7 @@ def _lines(path):
         return 0
 
 
+@pytest.mark.slow
 def test_resume_after_sigkill_gives_the_uninterrupted_summary(full, cache, tmp_path, capsys):
     out = tmp_path / "killed"
     child = subprocess.Popen([sys.executable, "-c", _CHILD, str(cache), str(out)],
@@ -155,6 +158,7 @@ def test_resume_after_sigkill_gives_the_uninterrupted_summary(full, cache, tmp_p
     assert _canonical(read_trials(out)) == _canonical(read_trials(full[0]))
 
 
+@pytest.mark.slow
 def test_a_truncated_last_record_is_redone(full, cache, tmp_path):
     out = _copy(full, tmp_path)
     blob = (out / TRIALS_FILE).read_bytes()
@@ -166,6 +170,7 @@ def test_a_truncated_last_record_is_redone(full, cache, tmp_path):
     assert len(read_trials(out)) == N_JOBS
 
 
+@pytest.mark.slow
 def test_json_output_keeps_warnings_on_stderr(full, cache, tmp_path, capsys):
     # --json used to silence every warning: a dropped record must still be said
     out = _copy(full, tmp_path)
@@ -180,6 +185,7 @@ def test_json_output_keeps_warnings_on_stderr(full, cache, tmp_path, capsys):
     assert f"line {N_JOBS}: damaged or truncated last record" in warned[0]
 
 
+@pytest.mark.slow
 def test_a_damaged_last_record_is_redone_not_used(full, cache, tmp_path):
     out = _copy(full, tmp_path)
     lines = (out / TRIALS_FILE).read_bytes().splitlines(keepends=True)
@@ -194,6 +200,7 @@ def test_a_damaged_last_record_is_redone_not_used(full, cache, tmp_path):
     assert (out / SUMMARY_FILE).read_bytes() == (full[0] / SUMMARY_FILE).read_bytes()
 
 
+@pytest.mark.slow
 def test_a_damaged_record_in_the_middle_is_refused(full, cache, tmp_path):
     out = _copy(full, tmp_path)
     lines = (out / TRIALS_FILE).read_bytes().splitlines(keepends=True)
@@ -205,6 +212,7 @@ def test_a_damaged_record_in_the_middle_is_refused(full, cache, tmp_path):
     assert not (out / SUMMARY_FILE).exists()
 
 
+@pytest.mark.slow
 def test_completion_order_never_matters(full, cache, tmp_path):
     out = _copy(full, tmp_path)
     lines = (out / TRIALS_FILE).read_bytes().splitlines(keepends=True)
@@ -215,6 +223,7 @@ def test_completion_order_never_matters(full, cache, tmp_path):
     assert res.records == full[1].records
 
 
+@pytest.mark.slow
 def test_resume_refuses_what_disagrees_with_the_run(full, cache, tmp_path, capsys):
     out = _copy(full, tmp_path)
     with pytest.raises(RunDirError, match=r"config.json field .*seed = 0; got 5"):
@@ -242,6 +251,7 @@ def _set(cfg, path, value):
     cfg[last] = value(cfg[last]) if callable(value) else value
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("field, value", [
     ("seed", 1), ("max_steps", 3), ("trials", 4), ("strategies", ["greedy"]),
     ("options.planner_options", {"greedy": {"max_info_uses": None}, "random": {}}),
@@ -267,6 +277,7 @@ def test_an_edited_config_is_refused_by_name(full, cache, tmp_path, capsys, fiel
     assert len((out / TRIALS_FILE).read_bytes().splitlines()) == N_JOBS  # nothing lost
 
 
+@pytest.mark.slow
 def test_a_run_with_given_models_needs_them_again(cache, tmp_path):
     models = fit_models(TINY, cache_dir=cache, workers=2, progress=False, **FIT)
     out = tmp_path / "given"
@@ -312,6 +323,7 @@ def _last_planner_trials_are_its_decisions(res, table):
         assert r.kinds[0] == "info" and r.kinds[1] in ("best", "other")  # a task action
 
 
+@pytest.mark.slow
 def test_a_plugin_planner_runs_and_a_resume_without_it_says_what_to_install(
         cache, tmp_path, plugin_site, capsys):
     from beliefplan.rewards import RewardTable
@@ -377,6 +389,7 @@ def _install_marked(site, version):
                  {"bp_marked": _PERCEIVER})
 
 
+@pytest.mark.slow
 def test_a_plugin_perceiver_is_fitted_cached_recorded_and_required(cache, tmp_path,
                                                                    plugin_site, capsys):
     import sys

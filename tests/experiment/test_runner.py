@@ -162,6 +162,7 @@ def test_str_prints_the_tables():
 
 
 # ------------------------------------------------------------------------------- runs
+@pytest.mark.slow
 def test_workers_do_not_change_the_result(models, stand_in):
     kw = dict(trials=4, seed=1, models=models, progress=False)
     one = run_task("salad", workers=1, **kw)
@@ -180,6 +181,7 @@ def test_workers_do_not_change_the_result(models, stand_in):
     assert cats[0] == cats[1] == cats[2]
 
 
+@pytest.mark.slow
 def test_trials_above_the_list_repeat_it(models, stand_in, tmp_path):
     spec = tmp_path / "two.json"
     spec.write_text(json.dumps({
@@ -200,6 +202,7 @@ def test_trials_above_the_list_repeat_it(models, stand_in, tmp_path):
     assert again.records == res.records
 
 
+@pytest.mark.slow
 def test_unknown_names_list_the_known_ones(models, tmp_path):
     with pytest.raises(UnknownNameError, match="salad"):
         run_task("picnic", models=models)
@@ -229,6 +232,7 @@ def test_unknown_names_list_the_known_ones(models, tmp_path):
             run_task("salad", models=models, **bad)
 
 
+@pytest.mark.slow
 def test_a_user_catalog_must_be_the_one_the_models_were_fitted_in(models, stand_in,
                                                                   tmp_path):
     from pathlib import Path
@@ -286,6 +290,7 @@ def test_bad_arguments_fail_before_any_work(tmp_path, monkeypatch, capsys):
         assert len(err) == 1 and says in err[0]
 
 
+@pytest.mark.slow
 def test_a_refused_run_leaves_no_run_directory(models, tmp_path, capsys):
     # the write check makes the folders and removes them again; the run's own are made
     # only once everything is validated
@@ -318,6 +323,7 @@ TINY = DatasetConfig(n_probes=24, n_instances=12, categories=("apple", "bread", 
 TINY_FIT = {"perception": {**LINEAR, "nu_grid": [0.5], "C_grid": [0.1], "cv": 2}}
 
 
+@pytest.mark.slow
 def test_model_cache_round_trip_damage_and_test_instances(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a first fit warns about nothing
@@ -354,6 +360,7 @@ def test_model_cache_round_trip_damage_and_test_instances(tmp_path):
         fit_models(TINY, cache_dir=tmp_path, perception={"kernal": "rbf"})
 
 
+@pytest.mark.slow
 def test_instance_labels_train_on_each_instance_s_own_properties(tmp_path):
     from beliefplan.experiment.models import perception_settings
 
@@ -399,6 +406,7 @@ def test_cli_json_prints_only_the_json(monkeypatch, capsys):
     assert seen["progress"] is False and seen["seed"] == 3 and seen["workers"] == 1
 
 
+@pytest.mark.slow
 def test_the_cli_runs_a_planner_of_another_package(models, stand_in, plugin_site, monkeypatch,
                                                   tmp_path, capsys):
     from beliefplan.experiment.rundir import read_config, read_trials
@@ -442,6 +450,7 @@ class _SplitThenAct(Planner):
         return "split" if not history else self.table.actions_for(subgoal)[0]
 
 
+@pytest.mark.slow
 def test_the_probe_damage_rule_decides_a_cut_that_a_probe_already_did(models, tmp_path):
     from beliefplan.experiment.trials import SPOILED_REASON
     from beliefplan.planning.registry import register, unregister

@@ -40,6 +40,7 @@ def test_a_saved_folder_reads_back_as_it_was(folders):
         save_recordings(train, lab.recordings, lab.y, lab.groups, lab.properties)
 
 
+@pytest.mark.slow
 def test_held_out_report_in_the_labels_units(folders):
     train, test, _ = folders
     rep = lab_report(load_recordings(train), load_recordings(test), **FAST)
@@ -56,6 +57,7 @@ def test_held_out_report_in_the_labels_units(folders):
     assert "break_force (N)" in text and "held-out" in text and "one-standard-error" in text
 
 
+@pytest.mark.slow
 def test_nested_cv_never_scores_a_probe_its_model_saw(folders):
     train, _, _ = folders
     probes = load_recordings(train)
@@ -68,6 +70,7 @@ def test_nested_cv_never_scores_a_probe_its_model_saw(folders):
         lab_report(probes, outer_folds=31)
 
 
+@pytest.mark.slow
 def test_the_cli_prints_the_report_and_json(folders, capsys):
     train, test, _ = folders
     assert main(["perception", "--recordings", str(train), "--test", str(test), "--json"]) == 0

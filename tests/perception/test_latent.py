@@ -237,6 +237,7 @@ def test_kalman_accumulation_is_the_product_of_gaussians():
 
 
 # ---------------------------------------------------------------------- perceivers
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["group-vae", "kalman", "latent-filter"])
 def test_observe_accumulates_and_matches_sequence_encoding(fitted, synthetic, kind):
     model = fitted[kind]
@@ -256,6 +257,7 @@ def test_observe_accumulates_and_matches_sequence_encoding(fitted, synthetic, ki
     assert model.oof_["press"].shape == (30, 6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["group-vae", "latent-filter"])
 def test_covariance_is_the_residual_widened_by_excess_latent_spread(fitted, synthetic, kind):
     import copy
@@ -278,6 +280,7 @@ def test_covariance_is_the_residual_widened_by_excess_latent_spread(fitted, synt
                                r[0] * (1 + max(0.0, wide - mean[0]) / np.trace(r[0])))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["group-vae", "latent-filter"])
 def test_calibrated_covariance_grows_with_the_distance_to_a_label(fitted, synthetic, kind):
     import copy
@@ -296,12 +299,14 @@ def test_calibrated_covariance_grows_with_the_distance_to_a_label(fitted, synthe
         type(model)(uncertainty="guess", **TINY).fit(*synthetic)
 
 
+@pytest.mark.slow
 def test_kalman_variance_falls_with_probes(fitted, synthetic):
     model = fitted["kalman"]
     obs = model.observe_sequence(synthetic[0][:2])
     assert np.all(obs[1].latent[1] < obs[0].latent[1])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cls", [GroupVAEPerceiver, LatentFilterPerceiver])
 def test_the_same_seed_gives_bit_identical_models(synthetic, cls):
     recs, y, groups = synthetic
@@ -313,6 +318,7 @@ def test_the_same_seed_gives_bit_identical_models(synthetic, cls):
     np.testing.assert_array_equal(oa.cov, ob.cov)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cls", [GroupVAEPerceiver, LatentFilterPerceiver])
 def test_auto_device_trains_where_torch_says_and_the_cpu_model_is_the_same(synthetic, cls):
     import torch
@@ -341,6 +347,7 @@ def test_a_device_torch_cannot_use_is_refused_by_name(synthetic):
             GroupVAEPerceiver(device="cuda:0", **TINY).fit(recs[:24], y[:24], groups[:24])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cls", [GroupVAEPerceiver, LatentFilterPerceiver])
 def test_latent_perceivers_are_scikit_learn_estimators(fitted, cls):
     from sklearn.base import clone
@@ -358,6 +365,7 @@ def test_latent_perceivers_are_scikit_learn_estimators(fitted, cls):
     assert fresh.get_params() == fitted[kind].get_params() and not hasattr(fresh, "head_")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["group-vae", "latent-filter"])
 def test_checkpoint_and_pickle_round_trips(fitted, synthetic, kind, tmp_path):
     model = fitted[kind]
@@ -371,6 +379,7 @@ def test_checkpoint_and_pickle_round_trips(fitted, synthetic, kind, tmp_path):
             np.testing.assert_array_equal(other.observe(r).cov, model.observe(r).cov)
 
 
+@pytest.mark.slow
 def test_checkpoint_mismatches_raise_clear_errors(fitted, synthetic, tmp_path):
     import copy
 
@@ -409,6 +418,7 @@ def test_checkpoint_mismatches_raise_clear_errors(fitted, synthetic, tmp_path):
         load_perceiver(tmp_path / "missing.pt")
 
 
+@pytest.mark.slow
 def test_errors_name_the_parameter_or_the_context(fitted, synthetic):
     recs, y, groups = synthetic
     with pytest.raises(NotFittedError):
@@ -427,6 +437,7 @@ def test_errors_name_the_parameter_or_the_context(fitted, synthetic):
         GroupVAEPerceiver(**TINY).fit(recs[:4], y[:4], groups[:4])
 
 
+@pytest.mark.slow
 def test_steps_no_sequence_reaches_keep_the_last_residual_covariance(fitted):
     # two actions: no sequence has a third or fourth probe
     model = fitted["group-vae"]
@@ -435,12 +446,14 @@ def test_steps_no_sequence_reaches_keep_the_last_residual_covariance(fitted):
     np.testing.assert_array_equal(model.resid_cov_[3], model.resid_cov_[1])
 
 
+@pytest.mark.slow
 def test_a_context_from_another_model_or_accumulation_is_refused(fitted, synthetic):
     rec = synthetic[0][0]
     with pytest.raises(InvalidInputError, match="same fitted model"):
         fitted["group-vae"].observe(rec, context=fitted["kalman"].observe(rec))
 
 
+@pytest.mark.slow
 def test_damaged_checkpoints_and_numpy_parameters(fitted, synthetic, tmp_path):
     recs, y, groups = synthetic
     model = GroupVAEPerceiver(seed=np.int64(3), **TINY).fit(recs, y, groups)
@@ -466,6 +479,7 @@ def test_non_finite_weights_are_refused(synthetic):
         LatentFilterPerceiver(beta_end=float("nan"), **TINY).fit(recs, y, groups)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cls", [GroupVAEPerceiver, LatentFilterPerceiver])
 def test_a_property_space_of_its_own_in_its_units(fitted, synthetic, cls, tmp_path):
     from beliefplan.properties import PropertySpace

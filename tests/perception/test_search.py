@@ -54,6 +54,7 @@ def test_a_searched_model_predicts_the_same_after_pickling(squeeze):
         "feature_distance_limit"]
 
 
+@pytest.mark.slow
 def test_a_resonance_is_read_by_its_frequency():
     train, test = make_lab("tap", 32, seed=0), make_lab("tap", 30, seed=1)
     model = SVRPerceiver(properties=train.properties, **FAST).fit(

@@ -137,6 +137,7 @@ def test_init_only_stores_parameters():
     assert isinstance(m, Perceiver)
 
 
+@pytest.mark.slow
 def test_a_scikit_learn_estimator(train, test_data):
     from sklearn.base import BaseEstimator, clone
     from sklearn.model_selection import GridSearchCV, GroupKFold
@@ -177,6 +178,7 @@ def test_not_fitted(train):
         m.predict(train[0][:2])
 
 
+@pytest.mark.slow
 def test_fit_returns_self_and_learned_attributes(fitted):
     assert fitted.actions_ == ACTIONS
     check_is_fitted(fitted)
@@ -193,6 +195,7 @@ def test_fit_returns_self_and_learned_attributes(fitted):
 # -- quality ----------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_beats_mean_predictor_on_held_out_objects(fitted, train, test_data):
     recs, y, _ = test_data
     pred = fitted.predict(recs)
@@ -208,6 +211,7 @@ def test_beats_mean_predictor_on_held_out_objects(fitted, train, test_data):
         assert "D" in fitted.feature_set_[a]  # the informative channels are chosen
 
 
+@pytest.mark.slow
 def test_observation_from_observe(fitted, test_data):
     for rec in test_data[0][:4]:
         obs = fitted.observe(rec)
@@ -219,18 +223,21 @@ def test_observation_from_observe(fitted, test_data):
         np.testing.assert_array_equal(obs.mean, fitted.predict([rec])[0])
 
 
+@pytest.mark.slow
 def test_cov_reflects_cv_error(fitted):
     for a in ACTIONS:
         # trace / 6 is the mean squared out-of-fold error (+ jitter)
         assert np.trace(fitted.cov_[a]) / 6 == pytest.approx(fitted.cv_nrmse_[a] ** 2 + 1e-4)
 
 
+@pytest.mark.slow
 def test_unknown_action(fitted):
     rec = HapticRecording(np.zeros((T, len(CHANNELS))), CHANNELS, RATE, "juggle")
     with pytest.raises(UnknownNameError, match="unknown action 'juggle'; known: bend, pierce"):
         fitted.observe(rec)
 
 
+@pytest.mark.slow
 def test_missing_channel_at_observe(fitted):
     keep = [i for i, c in enumerate(CHANNELS) if c != "right.D1.fz"]
     rec = HapticRecording(np.zeros((T, len(keep))), [CHANNELS[i] for i in keep], RATE, "bend")
@@ -290,6 +297,7 @@ def test_nrmse():
         nrmse(np.zeros((0, 6)), np.zeros((0, 6)))
 
 
+@pytest.mark.slow
 def test_perception_table(train, test_data):
     result = perception_table(
         *train,
@@ -336,6 +344,7 @@ def test_perception_table(train, test_data):
 # -- the RBF configuration --------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_rbf_reads_the_informative_channels(fitted_rbf, train, test_data):
     recs, y, _ = test_data
     pred = fitted_rbf.predict(recs)
@@ -358,6 +367,7 @@ def test_rbf_reads_the_informative_channels(fitted_rbf, train, test_data):
         assert sum(usage[a]["bands"].values()) == pytest.approx(1.0)
 
 
+@pytest.mark.slow
 def test_rbf_fast_path_equals_the_pipeline(fitted_rbf, test_data):
     from beliefplan.perception.features import recording_features
 
@@ -370,6 +380,7 @@ def test_rbf_fast_path_equals_the_pipeline(fitted_rbf, test_data):
                                    rtol=0, atol=1e-10)
 
 
+@pytest.mark.slow
 def test_calibrated_cov_grows_with_the_distance_to_a_label(fitted_rbf, test_data):
     for rec in test_data[0][:6]:
         obs = fitted_rbf.observe(rec)
@@ -384,6 +395,7 @@ def test_calibrated_cov_grows_with_the_distance_to_a_label(fitted_rbf, test_data
         SVRPerceiver(n_features_grid=(0,)).fit(*make_data(4))
 
 
+@pytest.mark.slow
 def test_calibrated_coverage_on_held_out_objects(fitted_rbf, test_data):
     from beliefplan.perception.evaluate import observation_coverage
 
@@ -410,6 +422,7 @@ def test_folds_are_stratified_by_category():
     assert len(grouped_folds(4, y_cont, groups)) == 4
 
 
+@pytest.mark.slow
 def test_a_perceiver_pickled_before_the_rbf_kernel_still_observes(fitted, test_data):
     import pickle
 
@@ -435,6 +448,7 @@ def _unlike_training(action):
             "white noise": HapticRecording(noise, CHANNELS, RATE, action)}
 
 
+@pytest.mark.slow
 def test_recordings_unlike_the_training_data_warn(fitted_rbf, fitted):
     import warnings
 
@@ -465,6 +479,7 @@ def test_recordings_unlike_the_training_data_warn(fitted_rbf, fitted):
     assert all(w.category is OutOfDistributionWarning for w in caught)
 
 
+@pytest.mark.slow
 def test_held_out_probes_do_not_warn(fitted_rbf, fitted, test_data):
     import warnings
 
@@ -480,6 +495,7 @@ def test_held_out_probes_do_not_warn(fitted_rbf, fitted, test_data):
         assert model.feature_distance(test_data[0] + more).max() < 1.3
 
 
+@pytest.mark.slow
 def test_feature_spread_is_learned_out_of_fold(fitted_rbf, train):
     from beliefplan.perception.features import FEATURES_PER_INPUT
     from beliefplan.perception.svr import OOD_MARGIN
@@ -498,6 +514,7 @@ def test_feature_spread_is_learned_out_of_fold(fitted_rbf, train):
         assert fitted_rbf.feature_distance(own).max() < 1.0  # measured 0.92 for both
 
 
+@pytest.mark.slow
 def test_a_perceiver_pickled_before_the_distribution_check_still_observes(fitted_rbf, test_data):
     import pickle
     import warnings
@@ -528,6 +545,7 @@ def test_observation_meta():
 # -- property spaces and channel patterns ---------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_perceiver_pickled_before_property_spaces_observes_as_before(fitted_rbf, test_data):
     import pickle
 
@@ -544,6 +562,7 @@ def test_a_perceiver_pickled_before_property_spaces_observes_as_before(fitted_rb
         np.testing.assert_array_equal(a.cov, b.cov)
 
 
+@pytest.mark.slow
 def test_a_scaled_space_gives_the_unit_models_estimates_in_its_units(train, test_data,
                                                                       fitted_rbf):
     from beliefplan.properties import PROPERTIES, PropertySpace

@@ -21,6 +21,9 @@ from beliefplan.planning.active import (
 from beliefplan.sim import Kitchen
 from beliefplan.sim.actions import ACTIONS
 
+#: Whole scenarios in the kitchen: the development loop (``-m "not slow"``) leaves them to CI.
+pytestmark = pytest.mark.slow
+
 # the configuration conftest fits once per session (small_models)
 SMALL = small_config()
 FIT = {"perception": small_fit()}

@@ -81,6 +81,7 @@ def test_greedy_flat_belief_gathers_information(table):
         assert planner.choose(belief, subgoal, rng) in table.info_actions
 
 
+@pytest.mark.slow
 def test_greedy_matches_brute_force_on_the_same_samples(table):
     rng_w = np.random.default_rng(5)
     belief = _belief(table, rng_w.dirichlet(np.ones(len(table.categories))), var=0.02)

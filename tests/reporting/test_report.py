@@ -128,6 +128,7 @@ def report(run_dir):
 
 
 # --------------------------------------------------------------------------- the report
+@pytest.mark.slow
 def test_report_writes_every_figure_and_links_them(report, run_dir):
     assert report.path == run_dir / "report" / "report.md"
     assert set(report.figures) == set(FIGURES)
@@ -143,6 +144,7 @@ def test_report_writes_every_figure_and_links_them(report, run_dir):
     assert report.notes == ()
 
 
+@pytest.mark.slow
 def test_the_kitchen_image_shows_a_scene(report):
     from matplotlib.image import imread
 
@@ -152,6 +154,7 @@ def test_the_kitchen_image_shows_a_scene(report):
     assert len(np.unique(img.reshape(-1, img.shape[-1]), axis=0)) > 100
 
 
+@pytest.mark.slow
 def test_the_report_is_deterministic(run_dir, report, tmp_path):
     again = write_report(run_dir, tmp_path / "again")
     for name in FIGURES:
@@ -159,6 +162,7 @@ def test_the_report_is_deterministic(run_dir, report, tmp_path):
     assert again.path.read_text() == report.path.read_text()
 
 
+@pytest.mark.slow
 def test_an_interrupted_run_recomputes_its_summary_and_drops_a_cut_record(tmp_path):
     d = make_run_dir(tmp_path / "run", summary=False)
     with (d / "trials.jsonl").open("a") as f:
@@ -175,6 +179,7 @@ def test_an_interrupted_run_recomputes_its_summary_and_drops_a_cut_record(tmp_pa
     assert all(p.exists() for p in rep.figures.values())
 
 
+@pytest.mark.slow
 def test_a_run_without_records_still_reports_the_prior(tmp_path):
     d = make_run_dir(tmp_path / "run", summary=False)
     (d / "trials.jsonl").unlink()
@@ -253,11 +258,13 @@ def test_record_errors_name_the_line_and_field(tmp_path):
         load_run(d)
 
 
+@pytest.mark.slow
 def test_unknown_subspace_property(run_dir, tmp_path):
     with pytest.raises(UnknownNameError, match="unknown property 'softness'"):
         write_report(run_dir, tmp_path, subspaces=[("hardness", "softness")])
 
 
+@pytest.mark.slow
 def test_cli_report(run_dir, tmp_path, capsys):
     assert main(["report", str(run_dir), "--out", str(tmp_path / "r")]) == 0
     out = capsys.readouterr().out

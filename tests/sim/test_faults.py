@@ -185,6 +185,7 @@ def models(small_dataset):
                         kitchen_seed=2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["zero", "hold"])
 def test_planners_keep_finite_beliefs_under_heavy_faults(models, mode):
     from beliefplan.belief import MixtureBelief
@@ -216,6 +217,7 @@ def test_planners_keep_finite_beliefs_under_heavy_faults(models, mode):
                 assert belief.weights.sum() == pytest.approx(1.0)
 
 
+@pytest.mark.slow
 def test_run_task_with_faults_is_independent_of_workers(models):
     kw = dict(trials=4, seed=1, models=models, progress=False,
               faults={"channel_dropout": 0.5, "noise_burst": 0.5, "tool_slip": 0.5})

@@ -39,6 +39,7 @@ def test_best_action_succeeds_and_worst_fails_on_prototypes(kitchen, expert, cat
             assert not out.success, f"{category}/{subgoal}: worst {worst} succeeded"
 
 
+@pytest.mark.slow
 def test_every_training_subgoal_has_a_feasible_action_on_most_categories(kitchen, expert):
     feasible = 0
     cats = category_names(include_unseen=False)
