@@ -49,6 +49,7 @@ import numbers
 import os
 import re
 import warnings
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -63,7 +64,9 @@ __all__ = [
     "SEEDS_FILE",
     "SUMMARY_FILE",
     "TRIALS_FILE",
+    "DroppedLine",
     "RunDirError",
+    "TrialLines",
     "TrialLog",
     "canonical",
     "check_new_run_dir",
@@ -71,6 +74,7 @@ __all__ = [
     "default_run_dir",
     "encode_record",
     "read_config",
+    "read_trial_lines",
     "read_trials",
     "record_from_dict",
     "record_to_dict",
@@ -575,7 +579,10 @@ class TrialLog:
         """
         self._f.seek(0)
         data = self._f.read()
-        records, cut = _parse_trials(data, self.path, self.line_of)
+        records, cut, dropped = _parse_trials(data, self.path, self.line_of)
+        if dropped is not None:
+            warnings.warn(f"{dropped}; dropping it and running that trial again",
+                          stacklevel=2)
         if repair:
             if cut is not None:
                 self._f.truncate(cut)
@@ -610,12 +617,43 @@ class TrialLog:
         self.close()
 
 
-def _parse_trials(data: bytes, path: Path, line_of: dict) -> tuple[list, int | None]:
-    """Records of a ``trials.jsonl`` content, and the byte offset to cut a bad last line at."""
+@dataclass(frozen=True)
+class DroppedLine:
+    """A damaged or truncated last line of ``trials.jsonl``, left out by the readers.
+
+    Attributes
+    ----------
+    file : str
+    line : int
+        Its line number (1-based).
+    reason : str
+        Why it cannot be decoded.
+    """
+
+    file: str
+    line: int
+    reason: str
+
+    def __str__(self) -> str:
+        return f"{self.file} line {self.line}: damaged or truncated last record ({self.reason})"
+
+
+@dataclass(frozen=True)
+class TrialLines:
+    """What :func:`read_trial_lines` read: the intact records and the line it left out."""
+
+    records: list
+    dropped: DroppedLine | None
+
+
+def _parse_trials(data: bytes, path: Path, line_of: dict
+                  ) -> tuple[list, int | None, DroppedLine | None]:
+    """Records of a ``trials.jsonl`` content, the byte offset to cut a bad last line at and
+    that line (as data: each caller says what it does with it)."""
     lines = data.split(b"\n")
     if lines and lines[-1] == b"":
         lines.pop()  # the newline that ends the last record
-    records, offset, cut = [], 0, None
+    records, offset, cut, dropped = [], 0, None, None
     line_of.clear()
     for i, raw in enumerate(lines):
         number = i + 1
@@ -626,9 +664,7 @@ def _parse_trials(data: bytes, path: Path, line_of: dict) -> tuple[list, int | N
                 raise RunDirError(str(path), number, f"damaged record in the middle of the "
                                   f"file ({_reason(exc)}); it cannot be redone safely: "
                                   "restore the line or start a new run") from None
-            warnings.warn(f"{path} line {number}: damaged or truncated last record "
-                          f"({_reason(exc)}); dropping it and running that trial again",
-                          stacklevel=4)
+            dropped = DroppedLine(str(path), number, _reason(exc))
             cut = offset
             break
         key = (rec.strategy, rec.index)
@@ -638,7 +674,7 @@ def _parse_trials(data: bytes, path: Path, line_of: dict) -> tuple[list, int | N
         line_of[key] = number
         records.append(rec)
         offset += len(raw) + 1
-    return records, cut
+    return records, cut, dropped
 
 
 def _reason(exc: InvalidInputError) -> str:
@@ -666,13 +702,28 @@ def read_trials(path: str | os.PathLike) -> list:
         For a missing ``trials.jsonl``, a damaged record that is not the last line, or a
         (strategy, trial) recorded twice.
     """
+    got = read_trial_lines(path)
+    if got.dropped is not None:
+        warnings.warn(f"{got.dropped}; dropping it and running that trial again", stacklevel=2)
+    return got.records
+
+
+def read_trial_lines(path: str | os.PathLike) -> TrialLines:
+    """:func:`read_trials` without the warning: the records, and the dropped last line as
+    data (for a reader that reports it in its own words, as ``beliefplan report`` does).
+
+    Raises
+    ------
+    RunDirError
+        As :func:`read_trials`.
+    """
     file = Path(path) / TRIALS_FILE
     try:
         data = file.read_bytes()
     except OSError as exc:
         raise RunDirError(str(file), None, f"cannot be read ({exc.strerror or exc})") from None
-    records, _ = _parse_trials(data, file, {})
-    return records
+    records, _, dropped = _parse_trials(data, file, {})
+    return TrialLines(records, dropped)
 
 
 # ----------------------------------------------------------------------- multi-seed runs

@@ -39,7 +39,6 @@ import json
 import math
 import numbers
 import time
-import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,7 +53,7 @@ from beliefplan.experiment.rundir import (
     RunDirError,
     read_config,
     read_seeds,
-    read_trials,
+    read_trial_lines,
     seed_dir,
 )
 from beliefplan.properties import PROPERTIES
@@ -240,13 +239,12 @@ def _read_records(root: Path, cfg: dict, k: int) -> tuple[list, list[str]]:
     file = root / TRIALS_FILE
     if not file.exists():
         return [], [f"{TRIALS_FILE} is missing: no trial has completed"]
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        records = read_trials(root)
-    # a damaged last line (a write cut short) is dropped by the reader with a warning
-    notes = [str(w.message).split("; dropping")[0] + "; left out (a write cut short, e.g. by "
-             "an interruption; a resumed run redoes that trial)"
-             for w in caught if issubclass(w.category, UserWarning)]
+    got = read_trial_lines(root)
+    records = got.records
+    # a damaged last line (a write cut short) is left out by the reader, as data
+    notes = [] if got.dropped is None else [
+        f"{got.dropped}; left out (a write cut short, e.g. by an interruption; a resumed run "
+        "redoes that trial)"]
     for n, rec in enumerate(records, 1):  # a dropped line can only be the last
         _check_record(rec, cfg, k, file, n)
     return records, notes
