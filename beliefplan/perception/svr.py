@@ -86,8 +86,8 @@ from beliefplan.recording import channel_set as channel_set_of
 #: Added to each residual covariance's diagonal so it is never singular
 #: (variance units of the [0, 1] labels: a standard deviation of 0.01).
 COV_JITTER = 1e-4
-#: Training rows of one action from which its fits run in ``n_jobs`` processes (fewer run
-#: in this one: the pool's overhead per call outweighs the fits, see ``fit``).
+#: Training rows of one action from which its linear fits run in ``n_jobs`` processes
+#: (fewer run in this one: the pool's overhead per call outweighs them, see ``fit``).
 PARALLEL_MIN_ROWS = 100
 #: The kernels of :class:`SVRPerceiver`.
 KERNELS = ("rbf", "linear")
@@ -233,8 +233,8 @@ class SVRPerceiver(Perceiver):
     random_state : int
         Seed of the feature ranking (RBF and the search); the rest draws no random numbers.
     n_jobs : int, optional
-        Parallel jobs of the grid search and the out-of-fold predictions (joblib convention),
-        for actions with at least :data:`PARALLEL_MIN_ROWS` training rows; smaller ones fit
+        Parallel jobs of the grid search and the out-of-fold predictions (joblib convention);
+        a linear-kernel action with fewer than :data:`PARALLEL_MIN_ROWS` training rows fits
         in this process. The result does not depend on it.
     properties : PropertySpace, optional
         What ``y`` holds; default the paper's six properties on [0, 1]. The regressors are
@@ -558,10 +558,13 @@ class SVRPerceiver(Perceiver):
                     f"action {action!r} has {n_groups} object group(s) in {len(idx)} "
                     f"recording(s); cv={self.cv} needs at least {self.cv}"
                 )
-            # joblib's process pool costs tens of ms per parallel call, which the fits of
-            # a small action do not repay (measured on Table II's linear rows: 2 jobs 26 %
-            # slower than 1 at 11 training rows per action, 20 % faster at 175)
-            self._fit_jobs = self.n_jobs if len(idx) >= PARALLEL_MIN_ROWS else None
+            # joblib's process pool costs tens of ms per parallel call, which a small
+            # action's linear fits (microseconds each) do not repay. Measured on Table II's
+            # linear rows: 2 jobs 26 % slower than 1 at 11 training rows per action, 20 %
+            # faster at 175. The RBF's tree rankings do repay it: 2 jobs fit the default
+            # 22 % faster at 29 rows per action (14.7 s against 18.9 s).
+            small_linear = kernels == ("linear",) and len(idx) < PARALLEL_MIN_ROWS
+            self._fit_jobs = None if small_linear else self.n_jobs
             candidates, fixed = self._candidates(action, table_i, kernels[0])
             oof_folds = grouped_folds(min(int(self.cv_oof), n_groups), ya, ga)
             # A search makes thousands of small fits, and scikit-learn's per-call checks
