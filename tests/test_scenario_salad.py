@@ -9,7 +9,7 @@ import json
 
 import numpy as np
 import pytest
-from small_kitchen import small_config, small_fit
+from small_kitchen import small_config
 
 from beliefplan.experiment.ceiling import task_ceiling
 from beliefplan.experiment.runner import run_task
@@ -21,7 +21,6 @@ pytestmark = pytest.mark.slow
 
 # the configuration conftest fits once per session (small_models)
 SMALL = small_config()
-FIT = {"perception": small_fit()}
 TRIALS = 12
 
 #: Each trial's actions and result (+ success, - failure) on this run, recorded before the

@@ -8,7 +8,6 @@ import math
 
 import numpy as np
 import pytest
-from small_kitchen import small_config, small_fit
 
 from beliefplan.belief import MixtureBelief
 from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
@@ -24,9 +23,6 @@ from beliefplan.sim.actions import ACTIONS
 #: Whole scenarios in the kitchen: the development loop (``-m "not slow"``) leaves them to CI.
 pytestmark = pytest.mark.slow
 
-# the configuration conftest fits once per session (small_models)
-SMALL = small_config()
-FIT = {"perception": small_fit()}
 BUDGET = {"n_objects": 1, "population": 4, "elite": 2, "iterations": 2, "n_entropy": 256}
 
 
