@@ -29,6 +29,7 @@ if not (Path(__file__).resolve().parent / "sim").is_dir() and all(
 # The runner pulls in the simulator, scikit-learn and the planners; ``import beliefplan``
 # stays light by importing it on first use.
 _LAZY = {"run_task": "beliefplan.experiment.runner", "TaskResult": "beliefplan.experiment.runner",
+         "run_config": "beliefplan.experiment.runner", "RunConfig": "beliefplan.experiment.config",
          "Agent": "beliefplan.agent", "PropertySpace": "beliefplan.properties"}
 
 
@@ -46,5 +47,5 @@ def __dir__():
     return sorted([*globals(), *_LAZY])
 
 
-__all__ = ["PROPERTIES", "Agent", "HapticRecording", "PropertySpace", "TaskResult", "__version__",
-           "run_task"]
+__all__ = ["PROPERTIES", "Agent", "HapticRecording", "PropertySpace", "RunConfig", "TaskResult",
+           "__version__", "run_config", "run_task"]

@@ -15,7 +15,6 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from beliefplan.belief import MixtureBelief
 from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.planning.base import Planner
 from beliefplan.planning.loop import OUT_OF_DISTRIBUTION, DecisionLoop, is_out_of_distribution
@@ -99,12 +98,7 @@ class Agent(DecisionLoop):
                  max_steps: int = 3, rng=None, prior: str = "uniform", rule: str = "bayes",
                  planner_options: Mapping | None = None, no_task_action: str = "undecided",
                  unseen=(), out_of_distribution: str = "skip"):
-        from beliefplan.experiment.runner import (
-            DEFAULT_PLANNER_OPTIONS,
-            observable_table,
-            planner_kwargs,
-        )
-        from beliefplan.planning import make
+        from beliefplan.planning.setup import DecisionSetup
         from beliefplan.rewards import RewardTable
 
         self.perceiver, categories = _unpack(models)
@@ -118,8 +112,9 @@ class Agent(DecisionLoop):
         if isinstance(unseen, str) or not all(isinstance(c, str) for c in unseen):
             raise InvalidInputError(f"unseen must be a sequence of category names; got "
                                     f"{unseen!r}")
-        self.table = observable_table(given.without_categories(set(unseen)),
-                                      self.perceiver.actions_)
+        setup = DecisionSetup.build(given, self.perceiver, categories, hidden=unseen,
+                                    prior=prior, rule=rule)
+        self.table = setup.table
         if not isinstance(subgoal, str) or subgoal not in self.table.subgoals:
             raise UnknownNameError("subgoal", subgoal, self.table.subgoals)
         self.subgoal = subgoal
@@ -135,10 +130,8 @@ class Agent(DecisionLoop):
                                         "this one is already built")
             self.planner = planner
         elif isinstance(planner, str):
-            opts = {**DEFAULT_PLANNER_OPTIONS.get(planner, {}), **(planner_options or {})}
-            self.planner = make(planner, self.table,
-                                **planner_kwargs(planner, opts, self.perceiver, self.table,
-                                                 self.max_steps, no_task_action))
+            self.planner = setup.planner(planner, planner_options, max_steps=self.max_steps,
+                                         no_task_action=no_task_action)
         else:
             raise InvalidInputError(f"planner must be a registry id or a Planner; got "
                                     f"{type(planner).__name__}")
@@ -147,9 +140,8 @@ class Agent(DecisionLoop):
         if not isinstance(rng, np.random.Generator):
             raise InvalidInputError(f"rng must be a numpy Generator or an int seed; got "
                                     f"{type(rng).__name__}")
-        super().__init__(self.perceiver, self.table, self.planner,
-                         MixtureBelief.from_categories(categories, weights=prior, rule=rule),
-                         subgoal, self.max_steps, rng, out_of_distribution)
+        super().__init__(self.perceiver, self.table, self.planner, setup.prior, subgoal,
+                         self.max_steps, rng, out_of_distribution)
 
     def explain(self) -> str:
         """What the agent believes and why it acts: a few lines of text.

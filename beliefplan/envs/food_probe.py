@@ -70,7 +70,6 @@ except ModuleNotFoundError as exc:  # pragma: no cover - exercised without the e
         "beliefplan.envs needs gymnasium: pip install 'beliefplan[gym]'") from exc
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.perception.base import integrate
 from beliefplan.perception.features import EPS, FEATURES_PER_INPUT, recording_features
 from beliefplan.properties import N_PROPERTIES
 from beliefplan.recording import INPUTS
@@ -167,8 +166,8 @@ class FoodProbeEnv(gym.Env):
                  failure_penalty: float = -1.0, feature_inputs: Sequence[str] = DEFAULT_INPUTS,
                  faults=None, workers: int | None = None, catalog=None, robot=None,
                  sensor_noise=None, variability=None, difficulty=None):
-        from beliefplan.belief import MixtureBelief
-        from beliefplan.experiment.runner import FittedModels, fit_models, observable_table
+        from beliefplan.experiment.models import FittedModels, fit_models
+        from beliefplan.planning.setup import DecisionSetup
         from beliefplan.rewards import RewardTable
         from beliefplan.sim import Kitchen
         from beliefplan.sim.faults import Faults
@@ -224,8 +223,15 @@ class FoodProbeEnv(gym.Env):
         if asked:  # the perceiver must have learned this robot's sensors
             check_models_robot(models, dataset.robot or "panda")
         self.models = models
-        self.table = observable_table(table, models.perceiver.actions_)
-        self._prior = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
+        # the loop's parts, as the runner and the Agent build them: no column of a category
+        # the models never learned, only the info actions the perceiver observes
+        self._setup = DecisionSetup.build(
+            table, models.perceiver, models.categories, prior=prior, rule=rule,
+            hidden=[c for c in catalog.names() if c not in catalog.names(include_unseen=False)])
+        self.table = self._setup.table
+        # the world's rewards are the given table's, every category's own column included
+        self._rewards = table
+        self._prior = self._setup.prior
         info = self.table.info_actions
         task = tuple(a for a in self.table.task_actions
                      if self.table.action_subgoals[self.table.action_index(a)] in self.subgoals)
@@ -296,7 +302,10 @@ class FoodProbeEnv(gym.Env):
         mask = np.array([i < self._n_info or a in served for i, a in enumerate(self.actions)],
                         dtype=np.int8)
         self._episode = {
-            "object": obj, "subgoal": sub, "belief": self._prior, "steps": 0, "done": False,
+            "object": obj, "subgoal": sub, "steps": 0, "done": False,
+            # the caller chooses the actions; the loop folds the probes into the belief
+            # (every one, as the runner's trials do)
+            "loop": self._setup.loop(None, sub, self.max_steps, None, out_of_distribution="use"),
             "probe_rngs": [np.random.default_rng(s) for s in probe_seq.spawn(self.max_steps)],
             "features": np.full(len(self._channels) * FEATURES_PER_INPUT, FEATURE_LOW),
             "last": None, "mask": mask,
@@ -331,11 +340,10 @@ class FoodProbeEnv(gym.Env):
                 "action_mask": ep["mask"].copy()}
         if int(action) < self._n_info:
             rec = self._kitchen.probe(obj, name, rng=ep["probe_rngs"][step])
-            ep["obs"], ep["belief"] = integrate(self.models.perceiver, rec, ep["belief"],
-                                                self._prior, ep.get("obs"))
+            ep["loop"].observe(rec)
             ep["features"] = recording_features(rec, self._channels).reshape(-1)
             ep["last"] = int(action)
-            reward = (float(self.table.reward(name, obj.properties))
+            reward = (float(self._rewards.reward(name, obj.properties))
                       if self.info_reward == "table" else self.info_reward)
             terminated = False
             info["kind"] = "info"
@@ -349,7 +357,7 @@ class FoodProbeEnv(gym.Env):
             else:
                 outcome = self._kitchen.execute(obj, name)
                 success, reason = bool(outcome.success), str(outcome.reason)
-                reward = (float(self.table.reward(name, obj.properties)) if success
+                reward = (float(self._rewards.reward(name, obj.properties)) if success
                           else self.failure_penalty)
             info["success"], info["reason"] = success, reason
         truncated = not terminated and ep["steps"] >= self.max_steps
@@ -369,7 +377,7 @@ class FoodProbeEnv(gym.Env):
         out[lay["features"]] = np.clip(ep["features"], FEATURE_LOW, FEATURE_HIGH)
         if ep["last"] is not None:
             out[lay["last_probe"].start + ep["last"]] = 1.0
-        belief = ep["belief"]
+        belief = ep["loop"].belief
         out[lay["weights"]] = belief.weights
         out[lay["mean"]] = belief.mean()
         out[lay["std"]] = np.sqrt(np.clip(np.diag(belief.cov()), 0.0, None))

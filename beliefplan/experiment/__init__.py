@@ -2,8 +2,9 @@
 
 - :mod:`~beliefplan.experiment.models`: the perceiver and haptic categories fitted on the
   data set (cached); the unseen categories held out of them.
-- :mod:`~beliefplan.experiment.runner`: :func:`run_task` and :func:`resume_run`, the
-  evaluation seeds.
+- :mod:`~beliefplan.experiment.config`: a run's settings, checked once (:class:`RunConfig`),
+  the evaluation seeds; :mod:`~beliefplan.experiment.runner`: :func:`run_task` (a thin
+  wrapper over :func:`run_config`) and :func:`resume_run`.
 - :mod:`~beliefplan.experiment.trials`: one trial (object, random streams, decision loop);
   :mod:`~beliefplan.experiment.execution`: local worker processes or Ray actors.
 - :mod:`~beliefplan.experiment.results`: trial records and the paper-like

@@ -36,11 +36,10 @@ and resume.
 from __future__ import annotations
 
 import dataclasses
-import numbers
 import os
 import sys
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -51,6 +50,20 @@ from beliefplan.errors import (
     InvalidInputError,
     UnknownNameError,
 )
+from beliefplan.experiment.config import (
+    DEFAULT_STRATEGIES,
+    EVALUATION_SEEDS,
+    MAX_TRIALS,
+    RESUME_KEYS,
+    RunConfig,
+    check_strategies,
+    decisive,
+    parse_seeds,
+    read_record,
+    rewards_label,
+    spec_dict,
+    task_source,
+)
 from beliefplan.experiment.execution import EXECUTION_BACKENDS, check_backend, map_jobs
 from beliefplan.experiment.models import (
     _CATEGORY_KEYS,
@@ -59,7 +72,6 @@ from beliefplan.experiment.models import (
     FittedModels,
     _jsonable,
     _settings,
-    asked_robot,
     check_models_catalog,
     check_models_robot,
     default_dataset,
@@ -67,7 +79,6 @@ from beliefplan.experiment.models import (
     perception_settings,
     run_catalog,
     with_catalog,
-    with_conditions,
 )
 from beliefplan.experiment.plugins import check_plugins, plugin_record
 from beliefplan.experiment.results import (
@@ -84,6 +95,7 @@ from beliefplan.experiment.trials import (
     run_job,
     run_job_line,
 )
+from beliefplan.planning.setup import DEFAULT_PLANNER_OPTIONS, observable_table, planner_kwargs
 from beliefplan.validation import check_scalar
 
 __all__ = [
@@ -92,107 +104,23 @@ __all__ = [
     "DEFAULT_STRATEGIES",
     "EVALUATION_SEEDS",
     "EXECUTION_BACKENDS",
+    "MAX_TRIALS",
     "BeliefSummary",
     "FittedModels",
     "ObservationSummary",
+    "RunConfig",
     "TaskResult",
     "TrialRecord",
     "best_task_actions",
     "fit_models",
     "observable_table",
     "parse_seeds",
+    "planner_kwargs",
     "resume_run",
+    "run_config",
     "run_task",
     "wilson_interval",
 ]
-
-#: Strategies compared when none are given: the paper's planner and its two baselines.
-DEFAULT_STRATEGIES = ("greedy", "svr-nn", "random")
-
-#: Planner settings the runner uses unless ``planner_options`` says otherwise. Greedy performs
-#: each info action at most once per object (then only task actions remain), as the paper's
-#: robot gathers information with different actions and SVR-NN draws a new one: a repeated
-#: probe of the same kind mostly repeats its regressor's bias for that food (the errors are
-#: far from independent), so it adds little. Without the limit greedy keeps probing wherever
-#: the perceived properties fall between prototypes whose best task actions differ (the
-#: expected reward of acting stays below the info actions' reward): on the default salad
-#: run (seed 0) 51/60 successes, 9 of them trials that never act in 6 steps, against 56/60
-#: with it. ``planner_options={"greedy": {"max_info_uses": None}}`` lifts the limit. The
-#: planners' own defaults are these (``make("greedy", table)`` behaves as the runner's);
-#: they stay spelled out here so that a run directory's configuration names them.
-DEFAULT_PLANNER_OPTIONS = {"greedy": {"max_info_uses": 1}}
-
-
-#: The planners that simulate probes: they get the perceiver's errors and the horizon.
-_SIMULATING = ("mc", "pouct", "mc-safe", "pouct-safe")
-#: The damage-aware planners: under the task rule ``probe_damage="spoils"`` they get the
-#: kitchen's measured probe damage (:func:`~beliefplan.experiment.outcomes.collect_probe_damage`).
-_DAMAGE_AWARE = ("greedy-safe", "mc-safe", "pouct-safe")
-
-
-def planner_kwargs(strategy: str, options: Mapping, perceiver, table, max_steps: int,
-                   no_task_action: str = "undecided", probe_damage=None) -> dict:
-    """The keyword arguments a run builds a planner with (``make(strategy, table, **kw)``).
-
-    Parameters
-    ----------
-    strategy : str
-        The registry id.
-    options : mapping
-        The user's options for it (over :data:`DEFAULT_PLANNER_OPTIONS`, already merged).
-    perceiver : Perceiver
-        Fitted; ``cov_`` gives the planners that simulate probes their observation errors.
-    table : RewardTable
-        The table the planner reads.
-    max_steps : int
-        The task's horizon.
-    no_task_action : {"undecided", "failure"}
-        What a trial that never acts counts as.
-    probe_damage : mapping, optional
-        The probability that each probe spoils each subgoal at the table's columns
-        (:meth:`~beliefplan.experiment.outcomes.ProbeDamage.probabilities`), for the
-        damage-aware planners (``greedy-safe``, ``mc-safe``); None: they plan as their
-        blind counterparts.
-
-    Returns
-    -------
-    dict
-    """
-    kw = dict(options)
-    if strategy in _SIMULATING:
-        # they simulate the perceiver's own out-of-fold errors (derived from the models,
-        # so the run directory's options need not hold them)
-        kw.setdefault("obs_covs", {a: perceiver.cov_[a] for a in table.info_actions})
-        # they plan to the task's own horizon and know what not acting is worth there
-        # (undecided: nothing gained or lost; failure: the robot must act)
-        kw.setdefault("max_steps", max_steps)
-        kw.setdefault("no_act_value", 0.0 if no_task_action == "undecided" else None)
-    if strategy in _DAMAGE_AWARE and probe_damage is not None:
-        kw.setdefault("probe_damage", probe_damage)
-    return kw
-
-
-def _strategies(strategies) -> tuple[str, ...]:
-    from beliefplan.planning import planner_names
-
-    if strategies is None:
-        return DEFAULT_STRATEGIES
-    if isinstance(strategies, str):
-        strategies = [s.strip() for s in strategies.split(",")]
-    if not isinstance(strategies, Sequence) or not all(isinstance(s, str) for s in strategies):
-        raise InvalidInputError("strategies must be planner names: a comma-separated string "
-                                f"or a sequence of str; got {strategies!r}")
-    names = tuple(strategies)
-    if not names:
-        raise InvalidInputError("strategies is empty; give at least one")
-    known = planner_names()
-    for s in names:
-        if s not in known:
-            raise UnknownNameError("strategy", s, known)
-    if len(set(names)) != len(names):
-        raise InvalidInputError(f"strategies names one twice: {', '.join(names)}")
-    return names
-
 
 def _table_coverage(table, catalog, met) -> tuple[list, list]:
     """Of ``met`` (trained categories the trials meet), with a user catalog: those the
@@ -206,50 +134,6 @@ def _table_coverage(table, catalog, met) -> tuple[list, list]:
     moved = [c for c in met if c in table.categories and not np.allclose(
         table.prototypes[table.category_index(c)], catalog.get(c).label, atol=1e-9)]
     return missing, moved
-
-
-def observable_table(table, observable: Sequence[str]):
-    """The table without the info actions the perceiver cannot observe (not fitted).
-
-    Parameters
-    ----------
-    table : RewardTable
-    observable : sequence of str
-        The info actions the perceiver was fitted on.
-
-    Returns
-    -------
-    RewardTable
-        ``table`` itself when the perceiver observes all its info actions.
-
-    Warns
-    -----
-    UserWarning
-        Naming the table and the info actions dropped, when some are.
-
-    Raises
-    ------
-    InvalidInputError
-        When the perceiver observes none of the table's info actions.
-    """
-    from beliefplan.rewards import RewardTable
-
-    missing = [a for a in table.info_actions if a not in observable]
-    if not missing:
-        return table
-    if len(missing) == len(table.info_actions):
-        raise InvalidInputError(
-            f"the perceiver observes none of the table's info actions "
-            f"({', '.join(table.info_actions)}); it was fitted on {', '.join(observable)}")
-    # a planner that never probes with them is a different experiment: say so
-    warnings.warn(f"reward table {table.label}: dropping the info action(s) "
-                  f"{', '.join(missing)}, which the perceiver cannot observe (it was fitted "
-                  f"on {', '.join(observable)})", UserWarning, stacklevel=2)
-    data = table.to_dict()
-    for a in missing:
-        del data["actions"][a]
-    # keep the source, so that later errors still point at the file the user can edit
-    return RewardTable.from_dict(data, source=table.source or "<dict>")
 
 
 def run_task(name, *, strategies=None, trials: int | None = None, seed: int | None = None,
@@ -398,110 +282,63 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
     the planners' table. Trials run in a kitchen with the data set's seed (the same sensor
     gains as in training).
     """
-    backend = _executor(executor, backend)
-    if seeds is not None and seed is not None:
-        raise InvalidInputError("give seed or seeds, not both")
-    seed_list = [0 if seed is None else seed] if seeds is None else parse_seeds(seeds)
-    # the arguments that fail cheaply, before the run directory is made and the models fitted
+    executor = _executor(executor, backend)
+    config = RunConfig(name, strategies=strategies, trials=trials, seed=seed, seeds=seeds,
+                       rewards=rewards, dataset=dataset, perception=perception,
+                       categories=categories, rule=rule, prior=prior,
+                       planner_options=planner_options, max_steps=max_steps, faults=faults,
+                       unseen=unseen, oracle=oracle, catalog=catalog, robot=robot,
+                       sensor_noise=sensor_noise, variability=variability,
+                       difficulty=difficulty, probe_damage=probe_damage)
+    return run_config(config, workers=workers, progress=progress, cache_dir=cache_dir,
+                      models=models, out=out, executor=executor)
+
+
+def run_config(config: RunConfig, *, workers: int | None = None, progress: bool = True,
+               cache_dir: str | os.PathLike | None = None, models: FittedModels | None = None,
+               out: str | os.PathLike | None = None, executor: str | None = None
+               ) -> TaskResult:
+    """Run the task of a :class:`~beliefplan.experiment.config.RunConfig`.
+
+    :func:`run_task` builds the configuration from its keywords and calls this.
+
+    Parameters
+    ----------
+    config : RunConfig
+        What decides the trials.
+    workers, progress, cache_dir, models, out, executor
+        As for :func:`run_task`: where and how the trials run (none of them but ``models``
+        changes the result).
+
+    Returns
+    -------
+    TaskResult
+    """
+    if not isinstance(config, RunConfig):
+        raise InvalidInputError(f"config must be a RunConfig; got {type(config).__name__}")
+    executor = _executor(executor, None)
+    # what fails cheaply, before the run directory is made and the models fitted
     from beliefplan.data.dataset import cache_dir_of
 
-    _strategies(strategies)
-    if trials is not None:
-        check_scalar(trials, "trials", low=1, high=MAX_TRIALS)
     cache_dir_of(cache_dir)  # a file there would make every cache write fail
+    if workers is not None:
+        workers = check_scalar(workers, "workers", low=1)
     # the robot and the difficulty: checked (and a catalog file read) before anything is made
-    asked = asked_robot(dataset, robot, sensor_noise, difficulty)
-    dataset, catalog = with_conditions(dataset, perception, catalog=catalog, robot=robot,
-                                       sensor_noise=sensor_noise, variability=variability,
-                                       difficulty=difficulty)
-    if probe_damage is not None:
-        from beliefplan.tasks.registry import PROBE_DAMAGE
-
-        if probe_damage not in PROBE_DAMAGE:
-            raise UnknownNameError("probe_damage rule", probe_damage, PROBE_DAMAGE)
+    config = config.resolved()
     if out is not None:
         from beliefplan.experiment.rundir import check_new_run_dir
 
         check_new_run_dir(out, writable=True)
-    kw = dict(strategies=strategies, trials=trials, rewards=rewards, workers=workers,
-              progress=progress, cache_dir=cache_dir, dataset=dataset, perception=perception,
-              categories=categories, rule=rule, prior=prior, planner_options=planner_options,
-              max_steps=max_steps, models=models, faults=faults, unseen=unseen, oracle=oracle,
-              catalog=catalog, robot=(dataset.robot or "panda") if asked else None,
-              probe_damage=probe_damage)
+    kw = dict(workers=workers, progress=progress, cache_dir=cache_dir, models=models)
+    seed_list = config.seed_list
     if len(seed_list) == 1:
-        run = _prepare(name, seed=seed_list[0], **kw)
-        return _execute(run, workers=workers, backend=backend, progress=progress, out=out)
+        run = _prepare(config, seed_list[0], **kw)
+        return _execute(run, workers=workers, backend=executor, progress=progress, out=out)
     # every seed's run is prepared (and its directory written) first, so that a resume can
     # continue any of them; the models are fitted once
-    first = _prepare(name, seed=seed_list[0], **kw)
-    kw["fitted"] = first.models
-    runs = [first, *(_prepare(name, seed=s, **kw) for s in seed_list[1:])]
-    return _execute_seeds(runs, out, workers=workers, backend=backend, progress=progress)
-
-
-#: The most trials one seed's run takes: a salad trial costs about 0.2 s on a core, so this
-#: is days of kitchen time, and a typo (``--trials 1000000000``) is refused at once.
-MAX_TRIALS = 100_000
-
-#: The evaluation protocol's run seeds: published figures pool these (seed 0 is the
-#: development seed, on which defaults may be chosen).
-EVALUATION_SEEDS = tuple(range(1, 11))
-
-
-def parse_seeds(seeds) -> list[int]:
-    """Run seeds from a list or a command-line string.
-
-    Parameters
-    ----------
-    seeds : str or sequence of int
-        ``"A-B"`` (inclusive, ``A <= B``), ``"A,B,C"``, or a mix (``"1-3,7"``); or integers.
-
-    Returns
-    -------
-    list of int
-        Distinct seeds >= 0, in the given order.
-
-    Raises
-    ------
-    InvalidInputError
-        For an empty list, a range written backwards, a seed given twice or one that is not
-        a non-negative integer; the message names ``seeds``.
-    """
-    if isinstance(seeds, str):
-        out = []
-        items = [t.strip() for t in seeds.split(",")]
-        if not seeds.strip() or not all(items):
-            raise InvalidInputError(f"seeds: expected A-B or a comma list of seeds; got "
-                                    f"{seeds!r}")
-        for item in items:
-            lo, dash, hi = item.partition("-")
-            try:
-                a, b = (int(lo), int(hi)) if dash else (int(item), int(item))
-            except ValueError:
-                raise InvalidInputError(f"seeds: {item!r} is not a seed or a range A-B of "
-                                        "non-negative integers") from None
-            if b < a:
-                raise InvalidInputError(f"seeds: the range {item!r} is written backwards "
-                                        f"(write {b}-{a})")
-            out.extend(range(a, b + 1))
-    else:
-        if isinstance(seeds, numbers.Integral):
-            seeds = [seeds]
-        try:
-            out = list(seeds)
-        except TypeError:
-            raise InvalidInputError(f"seeds must be a list of integers or a string such as "
-                                    f"'1-10'; got {type(seeds).__name__}") from None
-        for s in out:
-            check_scalar(s, "seeds[...]", low=0)
-        out = [int(s) for s in out]
-    if not out:
-        raise InvalidInputError("seeds is empty; give at least one seed")
-    if len(set(out)) != len(out):
-        dup = next(s for s in out if out.count(s) > 1)
-        raise InvalidInputError(f"seeds names seed {dup} twice")
-    return out
+    first = _prepare(config, seed_list[0], **kw)
+    runs = [first, *(_prepare(config, s, fitted=first.models, **kw) for s in seed_list[1:])]
+    return _execute_seeds(runs, out, workers=workers, backend=executor, progress=progress)
 
 
 def _execute_seeds(runs, out, *, workers, backend, progress, resume=False) -> TaskResult:
@@ -611,78 +448,37 @@ def resume_run(path: str | os.PathLike, *, workers: int | None = None, progress:
 def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, trials,
                     strategies, rewards) -> tuple[_Run, Path]:
     """A run rebuilt from its run directory's configuration, checked against it."""
-    from beliefplan.data.dataset import DatasetConfig
-    from beliefplan.experiment.rundir import CONFIG_FILE, RunDirError, read_config
-    from beliefplan.rewards import RewardTable
-    from beliefplan.tasks import TaskSpec
+    from beliefplan.experiment.rundir import CONFIG_FILE, RunDirError
 
     root = Path(path)
-    cfg = read_config(root)
+    cfg = read_record(root)
     where = str(root / CONFIG_FILE)
     opts = cfg["options"]
     given = {"task": task, "seed": seed, "trials": trials, "rewards": rewards,
-             "strategies": None if strategies is None else list(_strategies(strategies))}
+             "strategies": None if strategies is None else list(check_strategies(strategies))}
     for key, value in given.items():
         if value is None:
             continue
         stored = cfg[key]
         same = (value == stored
                 or (key == "task" and isinstance(value, str | os.PathLike)
-                    and _task_source(value, None) == opts.get("task_source"))
-                or (key == "rewards" and _rewards_label(value) == stored))
+                    and task_source(value, None) == opts.get("task_source"))
+                or (key == "rewards" and rewards_label(value) == stored))
         if not same:
             raise RunDirError(where, key, f"the run has {key} = {stored!r}; got {value!r} "
                               "(leave it out to resume the recorded run)")
-    try:
-        # the run's own catalog, from its recorded content (the user's file may have moved)
-        catalog = None
-        if opts.get("catalog") is not None:
-            from beliefplan.sim.food.catalogs import Catalog
-
-            catalog = Catalog.from_dict(opts["catalog"], source=f"{where} options.catalog")
-        spec = TaskSpec.from_dict(opts["task_spec"], source=f"{where} options.task_spec",
-                                  catalog=catalog)
-        table = RewardTable.from_dict(cfg["reward_table"], source=f"{where} reward_table")
-    except InvalidInputError as exc:
-        raise RunDirError(where, None, f"cannot rebuild the run's catalog, task or reward "
-                          f"table: {exc}") from exc
-    dataset = None
-    if models is None:
-        if opts.get("dataset") is None:
-            raise RunDirError(where, "options.dataset",
-                              "the run used models given to run_task(models=...), which the "
-                              "run directory cannot rebuild; pass them: "
-                              "resume_run(path, models=...)")
-        if not isinstance(opts["dataset"], dict):
-            raise RunDirError(where, "options.dataset", "must be an object of data-set "
-                              f"settings; got {opts['dataset']!r}")
-        ds = {k: (tuple(v) if isinstance(v, list) else v) for k, v in opts["dataset"].items()}
-        try:
-            dataset = DatasetConfig(**ds)
-        except TypeError as exc:
-            raise RunDirError(where, "options.dataset", str(exc)) from exc
-        if opts.get("robot") is not None:
-            from beliefplan.sim.robots import Robot
-
-            try:
-                robot = Robot.from_dict(opts["robot"])
-            except (InvalidInputError, UnknownNameError) as exc:
-                raise RunDirError(where, "options.robot", str(exc)) from exc
-            dataset = dataclasses.replace(dataset, robot=robot)
-    if not isinstance(cfg["strategies"], list) or not all(
-            isinstance(x, str) for x in cfg["strategies"]):
-        raise RunDirError(where, "strategies", f"must be a list of planner names; got "
-                          f"{cfg['strategies']!r}")
+    if models is None and opts.get("dataset") is None:
+        raise RunDirError(where, "options.dataset",
+                          "the run used models given to run_task(models=...), which the "
+                          "run directory cannot rebuild; pass them: "
+                          "resume_run(path, models=...)")
     check_plugins(cfg, where, perceiver=models is None)
+    config = RunConfig.from_record(cfg, where)
+    if models is not None:  # given models: the recorded data set is not refitted
+        config = dataclasses.replace(config, dataset=None)
     try:
-        run = _prepare(spec, strategies=cfg["strategies"], trials=cfg["trials"],
-                       seed=cfg["seed"], rewards=table, workers=workers, progress=progress,
-                       cache_dir=cache_dir, dataset=dataset, perception=opts.get("perception"),
-                       categories=opts.get("categories"), rule=opts["rule"],
-                       prior=opts["prior"], planner_options=opts["planner_options"],
-                       max_steps=cfg["max_steps"], models=models, rewards_label=cfg["rewards"],
-                       faults=opts.get("faults"), unseen=opts.get("unseen"),
-                       oracle=opts.get("oracle", True), catalog=catalog)
+        run = _prepare(config, config.seed, workers=workers, progress=progress,
+                       cache_dir=cache_dir, models=models, label=cfg["rewards"])
     except InvalidInputError as exc:  # a setting of the recorded run is wrong
         if isinstance(exc, RunDirError):
             raise
@@ -692,14 +488,9 @@ def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, t
         raise RunDirError(where, None, f"the recorded run's settings are malformed ({exc})"
                           ) from exc
     # what decides the trials must be what the run recorded
-    fresh = run.config
-    checks = [(k, fresh[k], cfg[k]) for k in ("task", "seed", "trials", "strategies",
-                                              "max_steps", "reward_table", "components")]
-    checks += [(f"options.{k}", fresh["options"].get(k), opts.get(k))
-               for k in ("task_spec", "rule", "prior", "planner_options", "kitchen_seed",
-                         "models_key", "derived_planner_options", "catalog", "robot")]
-    for key, now, then in checks:
-        if now != then:
+    now, then = decisive(run.config), decisive(cfg)
+    for key in RESUME_KEYS:
+        if now[key] != then[key]:
             hint = (" (the models differ from the run's: another cache, data set or "
                     "package version)" if key in ("components", "options.models_key") else "")
             raise RunDirError(where, key, f"the resumed run would use a different {key}{hint}")
@@ -752,44 +543,6 @@ def _probe_damage(dataset, perception, catalog, unseen, table, robot, **kw) -> d
                                 actions=table.info_actions, subgoals=table.subgoals)
 
 
-def _rewards_label(rewards) -> str:
-    """The ``rewards`` entry of config.json: a built-in name, a file's absolute path."""
-    from beliefplan.rewards import RewardTable
-
-    if isinstance(rewards, RewardTable):
-        return rewards.name
-    from beliefplan.rewards.table import BUILTIN_TABLES
-
-    text = os.fspath(rewards)
-    return text if text in BUILTIN_TABLES else str(Path(text).resolve())
-
-
-def _task_source(name, spec) -> str:
-    """The ``options.task_source`` of config.json: a built-in name, a file's absolute path."""
-    from beliefplan.tasks import task_names
-
-    if isinstance(name, str) and name in task_names():
-        return name
-    if isinstance(name, str | os.PathLike):
-        return str(Path(name).resolve())
-    return spec.source
-
-
-def _spec_dict(spec) -> dict:
-    """A task spec in the file format of :mod:`beliefplan.tasks.registry`."""
-    out = {"name": spec.name, "description": spec.description, "max_steps": spec.max_steps,
-           "headline": spec.headline, "no_task_action": spec.no_task_action}
-    if spec.probe_damage != "reaches":  # recorded where it is not the default (older runs)
-        out["probe_damage"] = spec.probe_damage
-    if spec.trials is not None:
-        out["trials"] = [{"category": c, "subgoal": s} for c, s in spec.trials]
-    else:
-        out["objects"] = (spec.objects if isinstance(spec.objects, str)
-                          else list(spec.objects))
-        out["subgoals"] = list(spec.subgoals)
-    return out
-
-
 def _versions() -> dict:
     import platform
     from importlib.metadata import PackageNotFoundError, version
@@ -803,42 +556,32 @@ def _versions() -> dict:
     return out
 
 
-def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cache_dir,
-             dataset, perception, categories, rule, prior, planner_options, max_steps,
-             models, rewards_label=None, faults=None, unseen=None, oracle=True,
-             fitted=None, catalog=None, robot=None, probe_damage=None) -> _Run:
+def _prepare(config: RunConfig, seed: int, *, workers, progress, cache_dir, models,
+             label=None, fitted=None) -> _Run:
+    """One seed's run of a resolved configuration: the models fitted (or ``fitted``: the
+    same settings' models of an earlier seed), the planners built, the trials listed and
+    the ``config.json`` it records."""
     from datetime import datetime, timezone
 
-    from beliefplan.belief import MixtureBelief
     from beliefplan.experiment.models import check_unseen
     from beliefplan.planning import make
+    from beliefplan.planning.setup import DAMAGE_AWARE, SIMULATING, DecisionSetup
     from beliefplan.properties import PROPERTIES
     from beliefplan.rewards import RewardTable
-    from beliefplan.sim.faults import Faults
     from beliefplan.tasks import load_task
 
-    catalog = run_catalog(dataset, catalog)
-    spec = load_task(name, catalog=catalog)
-    if probe_damage is not None:
-        from beliefplan.tasks.registry import PROBE_DAMAGE
-
-        if probe_damage not in PROBE_DAMAGE:
-            raise UnknownNameError("probe_damage rule", probe_damage, PROBE_DAMAGE)
-        spec = dataclasses.replace(spec, probe_damage=probe_damage)
-    fault_cfg = Faults.coerce(faults)
-    names = _strategies(strategies)
-    unseen = check_unseen(unseen, catalog)
-    if not isinstance(oracle, bool):
-        raise InvalidInputError(f"oracle must be True or False; got {oracle!r}")
-    seed = check_scalar(seed, "seed", low=0)
-    steps = spec.max_steps if max_steps is None else check_scalar(max_steps, "max_steps", low=1)
-    if workers is not None:
-        workers = check_scalar(workers, "workers", low=1)
-    if rewards is None:
-        rewards = "expert"
+    dataset, perception, categories = config.dataset, config.perception, config.categories
+    catalog = run_catalog(dataset, config.catalog)
+    spec = load_task(config.task, catalog=catalog)
+    if config.probe_damage is not None:
+        spec = dataclasses.replace(spec, probe_damage=config.probe_damage)
+    names = config.strategies
+    unseen = check_unseen(config.unseen, catalog)
+    steps = spec.max_steps if config.max_steps is None else config.max_steps
+    rewards = config.rewards
     given_table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
-    if rewards_label is None:
-        rewards_label = _rewards_label(rewards)
+    if label is None:  # a resumed run keeps the label it recorded
+        label = rewards_label(rewards)
     from beliefplan.sim.manipulation import TASK_ACTIONS
 
     for s in spec.all_subgoals:
@@ -846,24 +589,13 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
         for a in given_table.actions_for(s):
             if a not in TASK_ACTIONS:
                 raise UnknownNameError("kitchen task action", a, TASK_ACTIONS)
-    opts = {} if planner_options is None else planner_options
-    if not isinstance(opts, Mapping):
-        raise InvalidInputError("planner_options must map strategy names to keyword "
-                                f"arguments; got {type(opts).__name__}")
-    for s, kw in opts.items():
-        if s not in names:
-            raise UnknownNameError("strategy", s, names)
-        if not isinstance(kw, Mapping):
-            raise InvalidInputError(f"planner_options[{s!r}] must be a mapping of keyword "
-                                    f"arguments; got {type(kw).__name__}")
-    opts = {s: {**DEFAULT_PLANNER_OPTIONS.get(s, {}), **opts.get(s, {})} for s in names}
+    opts = config.planner_settings()
     # build once here, so that a bad option fails before the (long) training
     for s in names:
-        make(s, given_table, **opts.get(s, {}))
+        make(s, given_table, **opts[s])
 
     fit_settings = {"dataset": None, "perception": None, "categories": None}
     if models is None:
-        # ``fitted``: the same settings' models, fitted for an earlier seed of this run
         models = fitted if fitted is not None else fit_models(
             dataset, perception=perception, categories=categories, cache_dir=cache_dir,
             workers=workers, progress=progress, unseen=unseen, catalog=catalog)
@@ -878,8 +610,8 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
     elif not isinstance(models, FittedModels):
         raise InvalidInputError(f"models must be FittedModels; got {type(models).__name__}")
     check_models_catalog(models, catalog)  # they must have seen the foods the trials meet
-    if robot is not None:  # a robot asked for: the models must have learned its sensors
-        check_models_robot(models, robot)
+    if config.robot is not None:  # a robot asked for: the models must have learned its sensors
+        check_models_robot(models, config.robot)
     from beliefplan.sim.robots import Robot
 
     run_robot = Robot.coerce(models.robot)
@@ -891,18 +623,19 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
             f"(beliefplan learn-rewards --unseen {','.join(unseen)})")
     # what the planners read: no column of a category held out or never seen in training
     trained = catalog.names(include_unseen=False)
-    hidden = set(unseen) | (set(catalog.names()) - set(trained))
-    table = observable_table(given_table.without_categories(hidden),
-                              models.perceiver.actions_)
+    hidden = sorted(set(unseen) | (set(catalog.names()) - set(trained)))
+    setup = DecisionSetup.build(given_table, models.perceiver, models.categories,
+                                hidden=hidden, prior=config.prior, rule=config.rule)
+    table = setup.table
     damage = None
-    if spec.probe_damage == "spoils" and any(s in _DAMAGE_AWARE for s in names):
+    if spec.probe_damage == "spoils" and any(s in DAMAGE_AWARE for s in names):
         damage = _probe_damage(dataset, perception, catalog, unseen, table, models.robot,
                                workers=workers, cache_dir=cache_dir, progress=progress)
-    build = {s: planner_kwargs(s, opts.get(s, {}), models.perceiver, table, steps,
-                               spec.no_task_action, damage) for s in names}
+    build = {s: setup.planner_kwargs(s, opts[s], steps, spec.no_task_action, damage)
+             for s in names}
     # recorded, so that a resumed run made before these settings existed is refused
     derived = {s: {k: build[s][k] for k in ("max_steps", "no_act_value")}
-               for s in names if s in _SIMULATING}
+               for s in names if s in SIMULATING}
     if damage is not None:  # a resumed run must price its probes as the run did
         import hashlib
 
@@ -910,13 +643,12 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
 
         digest = hashlib.sha256(canonical(damage).encode()).hexdigest()[:16]
         for s in names:
-            if s in _DAMAGE_AWARE:
+            if s in DAMAGE_AWARE:
                 derived.setdefault(s, {})["probe_damage"] = digest
     planners = {s: make(s, table, **build[s]) for s in names}
-    prior_belief = MixtureBelief.from_categories(models.categories, weights=prior, rule=rule)
 
     default_n = len(spec.base_trials(models.test_instances))
-    n = default_n if trials is None else check_scalar(trials, "trials", low=1, high=MAX_TRIALS)
+    n = default_n if config.trials is None else config.trials
     trial_list = make_trials(spec, n, seed, models.test_instances)
     if n < default_n and spec.trials is None and len(spec.subgoals) > 1:
         k = len(spec.subgoals)
@@ -924,7 +656,7 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
             f"task {spec.name!r} meets each object on its {k} subgoals in turn, so "
             f"{n} of its {default_n} trials cover only the first {-(-n // k)} of "
             f"{default_n // k} objects; leave trials out for one pass over all of them",
-            UserWarning, stacklevel=3)
+            UserWarning, stacklevel=4)
     # the trained foods the trials meet whose table column is missing or elsewhere
     met = [c for c in dict.fromkeys(t.category for t in trial_list)
            if c in trained and c not in unseen]
@@ -935,42 +667,42 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
             f"{', '.join(interpolated)} (catalog {catalog.source}): the planners interpolate "
             "its rewards from the table's nearest prototypes, as for an unseen category; "
             "'beliefplan learn-rewards --catalog FILE' learns a table that covers it",
-            UserWarning, stacklevel=3)
+            UserWarning, stacklevel=4)
     if moved:
         warnings.warn(
             f"reward table {given_table.label} places {', '.join(moved)} elsewhere than "
             f"catalog {catalog.source} labels it: the planners use the table's prototype",
-            UserWarning, stacklevel=3)
+            UserWarning, stacklevel=4)
     cats = models.categories
     try:
         plain_opts = {s: _jsonable(opts[s], f"planner_options.{s}") for s in names}
         config_error = None
     except InvalidInputError as exc:  # only a run directory needs them as JSON
         plain_opts, config_error = None, exc
-    config = {
+    record = {
         "format": 1,
         "task": spec.name,
         "seed": seed,
         "trials": n,
         "strategies": list(names),
-        "rewards": rewards_label,
+        "rewards": label,
         "max_steps": steps,
         "options": {
-            "task_source": _task_source(name, spec),
-            "task_spec": _spec_dict(spec),
-            "rule": rule,
-            "prior": prior,
+            "task_source": task_source(config.task, spec),
+            "task_spec": spec_dict(spec),
+            "rule": config.rule,
+            "prior": config.prior,
             "planner_options": plain_opts,
             **({"derived_planner_options": _jsonable(derived, "planner_options")}
                if derived else {}),
             **fit_settings,
             "models_key": models.key,
             "kitchen_seed": int(models.kitchen_seed),
-            "faults": fault_cfg.to_dict(),
+            "faults": config.faults.to_dict(),
             "unseen": list(unseen),
             # the categories the planners' table keeps (no held-out or unseen one)
             "planner_categories": list(table.categories),
-            "oracle": oracle,
+            "oracle": config.oracle,
             # a user catalog as its canonical content (none: the built-in one, no key)
             **({"catalog": catalog.to_dict(), "interpolated_categories": interpolated}
                if not catalog.is_builtin else {}),
@@ -984,13 +716,15 @@ def _prepare(name, *, strategies, trials, seed, rewards, workers, progress, cach
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "properties": list(PROPERTIES),
         "components": {"means": cats.means.tolist(), "covs": cats.covs.tolist(),
-                       "weights": prior_belief.weights.tolist(),
+                       "weights": setup.prior.weights.tolist(),
                        "actions": [str(a) for a in cats.actions]},
         "reward_table": given_table.to_dict(),
     }
-    return _Run(spec, names, seed, steps, n, table, planners, prior_belief, models,
-                trial_list, config, fault_cfg, config_error, given_table, unseen, oracle,
-                catalog, tuple(interpolated))
+    return _Run(spec=spec, names=names, seed=seed, steps=steps, n=n, table=table,
+                planners=planners, prior_belief=setup.prior, models=models,
+                trial_list=trial_list, config=record, faults=config.faults,
+                config_error=config_error, best_table=given_table, unseen=unseen,
+                oracle=config.oracle, catalog=catalog, interpolated=tuple(interpolated))
 
 
 def _execute(run: _Run, *, workers, backend, progress, out=None, resume=None,

@@ -25,7 +25,7 @@ from beliefplan.experiment.results import (
 )
 from beliefplan.planning.loop import DecisionLoop
 
-__all__ = ["ORACLE", "Trial", "best_task_actions", "close_context",
+__all__ = ["ORACLE", "Trial", "TrialContext", "best_task_actions", "close_context",
            "init_context", "init_worker", "make_trials", "oracle_row", "run_job", "run_job_line",
            "trial_streams"]
 
@@ -72,9 +72,23 @@ def best_task_actions(table, subgoal: str, category: str, properties) -> tuple[s
     return tuple(a for a, v in zip(acts, values, strict=True) if v >= top - 1e-12)
 
 
-_CTX = None  # per process: (kitchen, perceiver, prior, table, planners, max_steps, undecided,
-#              the table that names the best actions, the oracle's fault-free kitchen,
-#              the task's probe_damage rule)
+@dataclass(frozen=True)
+class TrialContext:
+    """What every trial of a run shares, set up once per process (:func:`init_context`)."""
+
+    kitchen: object  # the trials' kitchen (with the run's faults)
+    perceiver: object
+    prior: object  # MixtureBelief before any probe
+    table: object  # the planners' table
+    planners: dict  # strategy -> Planner
+    max_steps: int
+    no_act: str  # what a trial that never acts counts as ("undecided" or "failure")
+    best_table: object  # the table that names each object's best actions
+    clean: object  # the oracle's kitchen, without injected faults
+    probe_damage: str  # the task's rule for a cut or split a probe already did
+
+
+_CTX: TrialContext | None = None  # this process's context
 #: The reason of a cut or split subgoal an earlier probe spoiled (``probe_damage="spoils"``).
 SPOILED_REASON = "spoiled: an earlier probe left it in pieces"
 #: The job "strategy" of an oracle row (not a planner name: those cannot start with "<").
@@ -106,16 +120,16 @@ def init_context(kitchen_seed, perceiver, prior, table, planners, max_steps, no_
     # the oracle executes on undamaged copies in a kitchen without injected faults
     clean = (kitchen if faults is None or not faults.active
              else Kitchen(seed=kitchen_seed, catalog=catalog, robot=robot))
-    _CTX = (kitchen, perceiver, prior, table, planners, max_steps, no_act,
-            table if best_table is None else best_table, clean, probe_damage)
+    _CTX = TrialContext(kitchen, perceiver, prior, table, planners, max_steps, no_act,
+                        table if best_table is None else best_table, clean, probe_damage)
 
 
 def close_context():
     global _CTX
     if _CTX is not None:
-        _CTX[0].close()
-        if _CTX[8] is not _CTX[0]:
-            _CTX[8].close()
+        _CTX.kitchen.close()
+        if _CTX.clean is not _CTX.kitchen:
+            _CTX.clean.close()
     _CTX = None
 
 
@@ -128,10 +142,10 @@ def trial_streams(seed: int, index: int, max_steps: int):
 
 def run_job(job) -> TrialRecord | dict:
     strategy, trial, seed = job
-    (kitchen, perceiver, prior, table, planners, max_steps, no_act, best_table, clean,
-     probe_damage) = _CTX
+    ctx = _CTX
+    kitchen, prior, max_steps, best_table = ctx.kitchen, ctx.prior, ctx.max_steps, ctx.best_table
     if strategy == ORACLE:
-        return oracle_row(clean, best_table, trial, seed)
+        return oracle_row(ctx.clean, best_table, trial, seed)
     obj = kitchen.sample_object(trial.category, rng=np.random.default_rng(trial.object_seed))
     if trial.instance_id is not None:
         obj.instance_id = trial.instance_id
@@ -139,8 +153,8 @@ def run_job(job) -> TrialRecord | dict:
     probe_rngs, rng = trial_streams(seed, trial.index, max_steps)
     # the Agent's loop; the kitchen's probes are folded in as they come (out of the
     # training data or not: the published figures were made so)
-    loop = DecisionLoop(perceiver, table, planners[strategy], prior, trial.subgoal,
-                        max_steps, rng, out_of_distribution="use")
+    loop = DecisionLoop(ctx.perceiver, ctx.table, ctx.planners[strategy], prior,
+                        trial.subgoal, max_steps, rng, out_of_distribution="use")
     kinds, observations, beliefs = [], [], [BeliefSummary.of(prior)]
     outcome = None
     try:
@@ -162,13 +176,13 @@ def run_job(job) -> TrialRecord | dict:
             f"{exc.message}", exc.action, exc.step) from exc
     actions = loop.actions
     if outcome is None:
-        result = "failure" if no_act == "failure" else "undecided"
+        result = "failure" if ctx.no_act == "failure" else "undecided"
         probes = f"{len(actions)} probe" + ("" if len(actions) == 1 else "s")
         # fewer actions than steps and none of them a task action: the planner stopped
         reason = (f"stopped after {probes}: no task action expected to beat not acting"
                   if len(actions) < max_steps else f"no task action in {max_steps} steps")
         details = {}
-    elif probe_damage == "spoils" and outcome.reason == BY_PROBE_REASON:
+    elif ctx.probe_damage == "spoils" and outcome.reason == BY_PROBE_REASON:
         # the task's rule: a probe that tore the object apart did not cut or split it
         result, reason, details = "failure", SPOILED_REASON, {}
     else:

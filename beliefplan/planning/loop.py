@@ -35,8 +35,9 @@ class DecisionLoop:
         Fitted.
     table : RewardTable
         The planner's table (its info actions the perceiver observes).
-    planner : Planner
-        Built on ``table``; reset here.
+    planner : Planner or None
+        Built on ``table``; reset here. None: the caller chooses every action (a learning
+        agent in :mod:`beliefplan.envs`) and only :meth:`observe` is used.
     prior : MixtureBelief
         The belief before any probe.
     subgoal : str
@@ -70,7 +71,8 @@ class DecisionLoop:
         self.perceiver, self.table, self.planner = perceiver, table, planner
         self.prior, self.subgoal, self.max_steps, self.rng = prior, subgoal, max_steps, rng
         self.out_of_distribution = out_of_distribution
-        self.planner.reset()
+        if planner is not None:
+            planner.reset()
         self.belief = prior
         self.history: list[tuple[str, Observation]] = []
         self.skipped: list[int] = []
@@ -105,6 +107,8 @@ class DecisionLoop:
             the planner stops (no task action beats not acting) or the steps are used up.
             Asked again before the probe is observed, the same probe comes back.
         """
+        if self.planner is None:
+            raise InvalidInputError("this loop has no planner: its caller chooses the actions")
         if self.decision is not None:
             return self.decision
         if self._pending is not None:

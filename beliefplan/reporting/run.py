@@ -16,22 +16,20 @@ from pathlib import Path
 
 import numpy as np
 
+from beliefplan.experiment.config import read_record
 from beliefplan.experiment.rundir import (
     CONFIG_FILE,
     SUMMARY_FILE,
     TRIALS_FILE,
     RunDirError,
-    read_config,
     read_seeds,
     read_trial_lines,
     seed_dir,
 )
-from beliefplan.properties import PROPERTIES
 
 __all__ = ["RunDirectory", "load_run"]
 
 
-_COMPONENT_KEYS = ("means", "covs", "weights", "actions")
 _RESULTS = ("success", "failure", "undecided")
 _KINDS = ("info", "best", "other")
 
@@ -101,61 +99,6 @@ class RunDirectory:
 
 def _is_int(v) -> bool:
     return isinstance(v, numbers.Integral) and not isinstance(v, bool)
-
-
-def _array(value, shape: tuple, file: Path, field_: str) -> np.ndarray:
-    """A finite float array of the given shape (None in ``shape`` matches any length)."""
-    want = "(" + ", ".join("K" if s is None else str(s) for s in shape) + ")"
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise RunDirError(str(file), field_, f"must be an array of numbers of shape {want}"
-                          ) from None
-    if arr.ndim != len(shape) or any(s is not None and s != a
-                                     for s, a in zip(shape, arr.shape, strict=True)):
-        raise RunDirError(str(file), field_, f"must have shape {want}; got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise RunDirError(str(file), field_, "holds NaN or inf")
-    return arr
-
-
-def _check_config(cfg: dict, file: Path) -> int:
-    """What the figures need of config.json beyond its keys; returns K, the components."""
-    for key, low in (("seed", 0), ("trials", 1), ("max_steps", 1)):
-        if not _is_int(cfg[key]) or cfg[key] < low:
-            raise RunDirError(str(file), key, f"must be an integer >= {low}; got {cfg[key]!r}")
-    if not isinstance(cfg["task"], str):
-        raise RunDirError(str(file), "task", f"must be a string; got {cfg['task']!r}")
-    strategies = cfg["strategies"]
-    if (not isinstance(strategies, list) or not strategies
-            or not all(isinstance(s, str) and s for s in strategies)
-            or len(set(strategies)) != len(strategies)):
-        raise RunDirError(str(file), "strategies", f"must be a non-empty list of distinct "
-                          f"names; got {strategies!r}")
-    props = cfg["properties"]
-    if not isinstance(props, list) or len(props) != len(PROPERTIES) or not all(
-            isinstance(s, str) for s in props):
-        raise RunDirError(str(file), "properties", f"must list the {len(PROPERTIES)} "
-                          f"property names; got {props!r}")
-    comp = cfg["components"]
-    if not isinstance(comp, dict):
-        raise RunDirError(str(file), "components", "must be an object with "
-                          f"{', '.join(_COMPONENT_KEYS)}")
-    for key in _COMPONENT_KEYS:
-        if key not in comp:
-            raise RunDirError(str(file), f"components.{key}", "missing")
-    means = _array(comp["means"], (None, 6), file, "components.means")
-    k = means.shape[0]
-    if k == 0:
-        raise RunDirError(str(file), "components.means", "is empty")
-    _array(comp["covs"], (k, 6, 6), file, "components.covs")
-    _array(comp["weights"], (k,), file, "components.weights")
-    acts = comp["actions"]
-    if not isinstance(acts, list) or len(acts) != k or not all(isinstance(a, str)
-                                                              for a in acts):
-        raise RunDirError(str(file), "components.actions", f"must list {k} action names (one "
-                          f"per component); got {acts!r}")
-    return k
 
 
 def _check_record(rec, cfg: dict, k: int, file: Path, line: int) -> None:
@@ -289,8 +232,8 @@ def load_run(path: str | Path) -> RunDirectory:
     if seeds is not None and not (root / CONFIG_FILE).exists():
         raise RunDirError(str(root), None, f"is a multi-seed run (seeds {seeds}); report one "
                           f"seed's run directory inside it, e.g. {seed_dir(root, seeds[0])}")
-    cfg = read_config(root)
-    k = _check_config(cfg, root / CONFIG_FILE)
+    cfg = read_record(root)
+    k = len(cfg["components"]["means"])
     records, notes = _read_records(root, cfg, k)
     file = root / SUMMARY_FILE
     if file.exists():

@@ -1,0 +1,633 @@
+"""A run's settings, checked once: :class:`RunConfig`.
+
+:func:`~beliefplan.experiment.runner.run_task` is a thin wrapper that builds one and hands it
+to :func:`~beliefplan.experiment.runner.run_config`. A :class:`RunConfig` holds what decides a
+run's trials (the task, the strategies, the seeds, the reward table, the models' settings,
+the kitchen's conditions); where and how fast they run (workers, executor, cache, progress,
+run directory) are arguments of the run, not settings.
+
+A run directory's ``config.json`` records the settings resolved (the task spec, the trial
+count, the table's content) with what the fitted models gave (their components and key);
+:meth:`RunConfig.from_record` rebuilds the settings from it, and :func:`decisive` names the
+part of it that a resumed run must reproduce.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import numbers
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from beliefplan.errors import InvalidInputError, UnknownNameError
+from beliefplan.experiment.rundir import CONFIG_FILE, RunDirError, canonical, read_config
+from beliefplan.properties import PROPERTIES
+from beliefplan.validation import check_scalar
+
+__all__ = ["DEFAULT_STRATEGIES", "EVALUATION_SEEDS", "MAX_TRIALS", "RESUME_KEYS",
+           "RunConfig", "check_strategies", "decisive", "parse_seeds", "read_record"]
+
+#: Strategies compared when none are given: the paper's planner and its two baselines.
+DEFAULT_STRATEGIES = ("greedy", "svr-nn", "random")
+
+#: The most trials one seed's run takes: a salad trial costs about 0.2 s on a core, so this
+#: is days of kitchen time, and a typo (``--trials 1000000000``) is refused at once.
+MAX_TRIALS = 100_000
+
+#: The evaluation protocol's run seeds: published figures pool these (seed 0 is the
+#: development seed, on which defaults may be chosen).
+EVALUATION_SEEDS = tuple(range(1, 11))
+
+#: The fields of ``config.json`` that decide a run's trials: a resumed run must rebuild
+#: each as the run recorded it (top-level keys, then ``options.<key>``).
+RESUME_KEYS = ("task", "seed", "trials", "strategies", "max_steps", "reward_table",
+               "components", "options.task_spec", "options.rule", "options.prior",
+               "options.planner_options", "options.kitchen_seed", "options.models_key",
+               "options.derived_planner_options", "options.catalog", "options.robot")
+
+
+_COMPONENT_KEYS = ("means", "covs", "weights", "actions")
+
+
+def read_record(path: str | os.PathLike) -> dict:
+    """A run directory's ``config.json``, read and checked: what a resume and the report
+    both read.
+
+    Parameters
+    ----------
+    path : path
+        The run directory.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    RunDirError
+        For a missing, unreadable, edited or malformed file
+        (:func:`~beliefplan.experiment.rundir.read_config`), or a field of the wrong type or
+        shape (seed, trials, max_steps, task, strategies, properties, components), naming
+        the file and the field.
+    """
+    cfg = read_config(path)
+    _check_fields(cfg, Path(path) / CONFIG_FILE)
+    return cfg
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, numbers.Integral) and not isinstance(v, bool)
+
+
+def _array(value, shape: tuple, file: Path, field_: str) -> np.ndarray:
+    """A finite float array of the given shape (None in ``shape`` matches any length)."""
+    want = "(" + ", ".join("K" if s is None else str(s) for s in shape) + ")"
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise RunDirError(str(file), field_, f"must be an array of numbers of shape {want}"
+                          ) from None
+    if arr.ndim != len(shape) or any(s is not None and s != a
+                                     for s, a in zip(shape, arr.shape, strict=True)):
+        raise RunDirError(str(file), field_, f"must have shape {want}; got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise RunDirError(str(file), field_, "holds NaN or inf")
+    return arr
+
+
+def _check_fields(cfg: dict, file: Path) -> None:
+    """What the trials and the figures need of config.json beyond its keys."""
+    for key, low in (("seed", 0), ("trials", 1), ("max_steps", 1)):
+        if not _is_int(cfg[key]) or cfg[key] < low:
+            raise RunDirError(str(file), key, f"must be an integer >= {low}; got {cfg[key]!r}")
+    if not isinstance(cfg["task"], str):
+        raise RunDirError(str(file), "task", f"must be a string; got {cfg['task']!r}")
+    strategies = cfg["strategies"]
+    if (not isinstance(strategies, list) or not strategies
+            or not all(isinstance(s, str) and s for s in strategies)
+            or len(set(strategies)) != len(strategies)):
+        raise RunDirError(str(file), "strategies", f"must be a non-empty list of distinct "
+                          f"names; got {strategies!r}")
+    props = cfg["properties"]
+    if not isinstance(props, list) or len(props) != len(PROPERTIES) or not all(
+            isinstance(s, str) for s in props):
+        raise RunDirError(str(file), "properties", f"must list the {len(PROPERTIES)} "
+                          f"property names; got {props!r}")
+    comp = cfg["components"]
+    if not isinstance(comp, dict):
+        raise RunDirError(str(file), "components", "must be an object with "
+                          f"{', '.join(_COMPONENT_KEYS)}")
+    for key in _COMPONENT_KEYS:
+        if key not in comp:
+            raise RunDirError(str(file), f"components.{key}", "missing")
+    means = _array(comp["means"], (None, 6), file, "components.means")
+    k = means.shape[0]
+    if k == 0:
+        raise RunDirError(str(file), "components.means", "is empty")
+    _array(comp["covs"], (k, 6, 6), file, "components.covs")
+    _array(comp["weights"], (k,), file, "components.weights")
+    acts = comp["actions"]
+    if not isinstance(acts, list) or len(acts) != k or not all(isinstance(a, str)
+                                                              for a in acts):
+        raise RunDirError(str(file), "components.actions", f"must list {k} action names (one "
+                          f"per component); got {acts!r}")
+
+
+
+def decisive(config: Mapping) -> dict:
+    """The part of a ``config.json`` that decides the trials (:data:`RESUME_KEYS`).
+
+    Parameters
+    ----------
+    config : mapping
+        A run directory's configuration.
+
+    Returns
+    -------
+    dict
+        Dotted key -> value (None where the configuration has no such key), with
+        ``"sha256"`` the digest of the rest: two runs with the same digest make the same
+        trials.
+    """
+    out = {}
+    for key in RESUME_KEYS:
+        top, _, sub = key.partition(".")
+        out[key] = (config.get("options") or {}).get(sub) if sub else config.get(top)
+    out["sha256"] = hashlib.sha256(canonical(out).encode()).hexdigest()
+    return out
+
+
+def check_strategies(strategies) -> tuple[str, ...]:
+    """Registered planner names from a sequence or a comma-separated string.
+
+    Raises
+    ------
+    UnknownNameError
+        For a name no planner is registered under (listing the known ones).
+    InvalidInputError
+        For an empty list, a name given twice or something that is not names.
+    """
+    from beliefplan.planning import planner_names
+
+    if strategies is None:
+        return DEFAULT_STRATEGIES
+    if isinstance(strategies, str):
+        strategies = [s.strip() for s in strategies.split(",")]
+    if not isinstance(strategies, Sequence) or not all(isinstance(s, str) for s in strategies):
+        raise InvalidInputError("strategies must be planner names: a comma-separated string "
+                                f"or a sequence of str; got {strategies!r}")
+    names = tuple(strategies)
+    if not names:
+        raise InvalidInputError("strategies is empty; give at least one")
+    known = planner_names()
+    for s in names:
+        if s not in known:
+            raise UnknownNameError("strategy", s, known)
+    if len(set(names)) != len(names):
+        raise InvalidInputError(f"strategies names one twice: {', '.join(names)}")
+    return names
+
+
+def parse_seeds(seeds) -> list[int]:
+    """Run seeds from a list or a command-line string.
+
+    Parameters
+    ----------
+    seeds : str or sequence of int
+        ``"A-B"`` (inclusive, ``A <= B``), ``"A,B,C"``, or a mix (``"1-3,7"``); or integers.
+
+    Returns
+    -------
+    list of int
+        Distinct seeds >= 0, in the given order.
+
+    Raises
+    ------
+    InvalidInputError
+        For an empty list, a range written backwards, a seed given twice or one that is not
+        a non-negative integer; the message names ``seeds``.
+    """
+    if isinstance(seeds, str):
+        out = []
+        items = [t.strip() for t in seeds.split(",")]
+        if not seeds.strip() or not all(items):
+            raise InvalidInputError(f"seeds: expected A-B or a comma list of seeds; got "
+                                    f"{seeds!r}")
+        for item in items:
+            lo, dash, hi = item.partition("-")
+            try:
+                a, b = (int(lo), int(hi)) if dash else (int(item), int(item))
+            except ValueError:
+                raise InvalidInputError(f"seeds: {item!r} is not a seed or a range A-B of "
+                                        "non-negative integers") from None
+            if b < a:
+                raise InvalidInputError(f"seeds: the range {item!r} is written backwards "
+                                        f"(write {b}-{a})")
+            out.extend(range(a, b + 1))
+    else:
+        if isinstance(seeds, numbers.Integral):
+            seeds = [seeds]
+        try:
+            out = list(seeds)
+        except TypeError:
+            raise InvalidInputError(f"seeds must be a list of integers or a string such as "
+                                    f"'1-10'; got {type(seeds).__name__}") from None
+        for s in out:
+            check_scalar(s, "seeds[...]", low=0)
+        out = [int(s) for s in out]
+    if not out:
+        raise InvalidInputError("seeds is empty; give at least one seed")
+    if len(set(out)) != len(out):
+        dup = next(s for s in out if out.count(s) > 1)
+        raise InvalidInputError(f"seeds names seed {dup} twice")
+    return out
+
+
+def rewards_label(rewards) -> str:
+    """The ``rewards`` entry of config.json: a built-in name, a file's absolute path, or a
+    given table's name."""
+    from beliefplan.rewards import RewardTable
+
+    if isinstance(rewards, RewardTable):
+        return rewards.name
+    from beliefplan.rewards.table import BUILTIN_TABLES
+
+    text = os.fspath(rewards)
+    return text if text in BUILTIN_TABLES else str(Path(text).resolve())
+
+
+def task_source(name, spec=None) -> str:
+    """The ``options.task_source`` of config.json: a built-in name, a file's absolute path
+    (else the spec's own source)."""
+    from beliefplan.tasks import task_names
+
+    if isinstance(name, str) and name in task_names():
+        return name
+    if isinstance(name, str | os.PathLike):
+        return str(Path(name).resolve())
+    return (spec if spec is not None else name).source
+
+
+def spec_dict(spec) -> dict:
+    """A task spec in the file format of :mod:`beliefplan.tasks.registry`."""
+    out = {"name": spec.name, "description": spec.description, "max_steps": spec.max_steps,
+           "headline": spec.headline, "no_task_action": spec.no_task_action}
+    if spec.probe_damage != "reaches":  # recorded where it is not the default (older runs)
+        out["probe_damage"] = spec.probe_damage
+    if spec.trials is not None:
+        out["trials"] = [{"category": c, "subgoal": s} for c, s in spec.trials]
+    else:
+        out["objects"] = (spec.objects if isinstance(spec.objects, str)
+                          else list(spec.objects))
+        out["subgoals"] = list(spec.subgoals)
+    return out
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """The settings of a run: what decides its trials, checked when it is made.
+
+    Every field keeps the name and meaning of the :func:`~beliefplan.experiment.runner.run_task`
+    keyword (and ``beliefplan run`` flag) of the same name; see there for each. Sequences
+    come back as tuples, ``strategies`` as registered names, ``seeds`` as the parsed list,
+    ``faults`` as a :class:`~beliefplan.sim.faults.Faults`.
+
+    Attributes
+    ----------
+    task : str, path or TaskSpec
+    strategies : tuple of str
+    trials : int or None
+        None: one pass over the task.
+    seed : int or None
+        None (without ``seeds``): the development seed 0.
+    seeds : tuple of int or None
+        The seeds whose runs are pooled (instead of ``seed``).
+    rewards : str, path or RewardTable
+    dataset : DatasetConfig or None
+    perception : str, mapping or None
+    categories : mapping or None
+    rule, prior : str
+    planner_options : mapping of str to mapping
+        Each strategy's options, as given (:meth:`planner_settings` merges the defaults).
+    max_steps : int or None
+    faults : Faults
+    unseen : tuple of str
+    oracle : bool
+    catalog, robot, sensor_noise, variability, difficulty, probe_damage
+        The kitchen's conditions, as given (:meth:`resolved` folds them into ``dataset``
+        and ``catalog``).
+
+    Raises
+    ------
+    InvalidInputError, UnknownNameError
+        For a setting that cannot be right whatever else is given (each names it).
+
+    Examples
+    --------
+    >>> from beliefplan.experiment.config import RunConfig
+    >>> cfg = RunConfig("salad", strategies="greedy,random", seeds="1-3")
+    >>> cfg.strategies, cfg.seed_list
+    (('greedy', 'random'), [1, 2, 3])
+    >>> RunConfig.from_dict(cfg.to_dict()) == cfg
+    True
+    """
+
+    task: object = "salad"
+    strategies: tuple = DEFAULT_STRATEGIES
+    trials: int | None = None
+    seed: int | None = None
+    seeds: tuple | None = None
+    rewards: object = "expert"
+    dataset: object = None
+    perception: object = None
+    categories: Mapping | None = None
+    rule: str = "bayes"
+    prior: str = "uniform"
+    planner_options: Mapping = field(default_factory=dict)
+    max_steps: int | None = None
+    faults: object = None
+    unseen: tuple = ()
+    oracle: bool = True
+    catalog: object = None
+    robot: object = None
+    sensor_noise: float | None = None
+    variability: float | None = None
+    difficulty: str | None = None
+    probe_damage: str | None = None
+
+    def __post_init__(self):
+        from beliefplan.sim.faults import Faults
+
+        put = object.__setattr__  # frozen: the checked values replace the given ones
+        if self.task is None or (not isinstance(self.task, str | os.PathLike) and not hasattr(
+                self.task, "base_trials")):
+            raise InvalidInputError(f"task must be a task name, a spec file's path or a "
+                                    f"TaskSpec; got {self.task!r}")
+        put(self, "strategies", check_strategies(self.strategies))
+        if self.trials is not None:
+            put(self, "trials", check_scalar(self.trials, "trials", low=1, high=MAX_TRIALS))
+        if self.seeds is not None:
+            if self.seed is not None:
+                raise InvalidInputError("give seed or seeds, not both")
+            put(self, "seeds", tuple(parse_seeds(self.seeds)))
+        elif self.seed is not None:
+            put(self, "seed", check_scalar(self.seed, "seed", low=0))
+        put(self, "rewards", "expert" if self.rewards is None else self.rewards)
+        if self.max_steps is not None:
+            put(self, "max_steps", check_scalar(self.max_steps, "max_steps", low=1))
+        opts = {} if self.planner_options is None else self.planner_options
+        if not isinstance(opts, Mapping):
+            raise InvalidInputError("planner_options must map strategy names to keyword "
+                                    f"arguments; got {type(opts).__name__}")
+        for s, kw in opts.items():
+            if s not in self.strategies:
+                raise UnknownNameError("strategy", s, self.strategies)
+            if not isinstance(kw, Mapping):
+                raise InvalidInputError(f"planner_options[{s!r}] must be a mapping of "
+                                        f"keyword arguments; got {type(kw).__name__}")
+        put(self, "planner_options", {s: dict(kw) for s, kw in opts.items()})
+        put(self, "faults", Faults.coerce(self.faults))
+        unseen = () if self.unseen is None else self.unseen
+        if isinstance(unseen, str):
+            unseen = tuple(c.strip() for c in unseen.split(",") if c.strip())
+        if not isinstance(unseen, Sequence) or not all(isinstance(c, str) for c in unseen):
+            raise InvalidInputError(f"unseen must be category names; got {self.unseen!r}")
+        put(self, "unseen", tuple(unseen))
+        if not isinstance(self.oracle, bool):
+            raise InvalidInputError(f"oracle must be True or False; got {self.oracle!r}")
+        if self.probe_damage is not None:
+            from beliefplan.tasks.registry import PROBE_DAMAGE
+
+            if self.probe_damage not in PROBE_DAMAGE:
+                raise UnknownNameError("probe_damage rule", self.probe_damage, PROBE_DAMAGE)
+
+    # -- derived ------------------------------------------------------------------------
+    @property
+    def seed_list(self) -> list[int]:
+        """The run seeds: ``seeds``, else ``[seed]`` (0 when neither is given)."""
+        return list(self.seeds) if self.seeds is not None else [
+            0 if self.seed is None else self.seed]
+
+    def planner_settings(self) -> dict[str, dict]:
+        """Each strategy's options over
+        :data:`~beliefplan.planning.setup.DEFAULT_PLANNER_OPTIONS`."""
+        from beliefplan.planning.setup import DEFAULT_PLANNER_OPTIONS
+
+        return {s: {**DEFAULT_PLANNER_OPTIONS.get(s, {}), **self.planner_options.get(s, {})}
+                for s in self.strategies}
+
+    @property
+    def asks_robot(self) -> bool:
+        """Whether the run names a robot (by setting, level or its data set), so that given
+        models must have been fitted on that robot's recordings."""
+        from beliefplan.experiment.models import asked_robot
+
+        return asked_robot(self.dataset, self.robot, self.sensor_noise, self.difficulty)
+
+    def resolved(self) -> RunConfig:
+        """The same run with the kitchen's conditions folded in: ``dataset`` carries the
+        robot and the catalog, ``catalog`` is a :class:`~beliefplan.sim.food.catalogs.Catalog`
+        (a file is read here, so a bad one fails before anything is made), ``robot`` names
+        the robot only where one was asked for, and ``sensor_noise``, ``variability`` and
+        ``difficulty`` are None.
+
+        Raises
+        ------
+        UnknownNameError
+            For an unknown robot or difficulty level.
+        InvalidInputError
+            For a multiplier out of range or a catalog that contradicts the data set's.
+        """
+        from beliefplan.experiment.models import with_conditions
+
+        asked = self.asks_robot
+        dataset, catalog = with_conditions(
+            self.dataset, self.perception, catalog=self.catalog, robot=self.robot,
+            sensor_noise=self.sensor_noise, variability=self.variability,
+            difficulty=self.difficulty)
+        return dataclasses.replace(
+            self, dataset=dataset, catalog=catalog,
+            robot=(dataset.robot or "panda") if asked else None, sensor_noise=None,
+            variability=None, difficulty=None)
+
+    # -- plain data ---------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """The settings as plain JSON values; :meth:`from_dict` rebuilds them.
+
+        A task or table given as an object is written as its content (``{"spec": ...}``,
+        ``{"table": ...}``), a catalog as its content or path, a data set as its fields.
+
+        Raises
+        ------
+        InvalidInputError
+            For a setting that has no JSON form (e.g. an object among a planner's options),
+            naming it.
+        """
+        from beliefplan.experiment.perceivers import _jsonable
+        from beliefplan.rewards import RewardTable
+        from beliefplan.sim.food.catalogs import Catalog
+        from beliefplan.sim.robots import Robot
+
+        out = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "task" and not isinstance(v, str | os.PathLike):
+                v = {"spec": spec_dict(v)}
+            elif f.name == "rewards" and isinstance(v, RewardTable):
+                v = {"table": v.to_dict()}
+            elif f.name == "dataset" and v is not None:
+                v = {**{k: (list(x) if isinstance(x, tuple) else x)
+                        for k, x in v.to_dict().items()},
+                     "catalog": v.catalog_dict, "robot": v.robot_dict}
+            elif f.name == "catalog" and isinstance(v, Catalog):
+                v = {"catalog": v.to_dict()}
+            elif f.name == "robot" and isinstance(v, Robot):
+                v = v.to_dict()
+            elif f.name == "faults":
+                v = v.to_dict()
+            elif isinstance(v, os.PathLike):
+                v = os.fspath(v)
+            out[f.name] = _jsonable(v, f.name)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping, source: str = "<dict>") -> RunConfig:
+        """The settings of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        data : mapping
+        source : str
+            Where ``data`` came from, for the errors.
+
+        Raises
+        ------
+        UnknownNameError
+            For a key that is not a setting.
+        InvalidInputError
+            For a bad value (naming ``source`` and the setting).
+        """
+        from beliefplan.data.dataset import DatasetConfig
+        from beliefplan.rewards import RewardTable
+        from beliefplan.sim.food.catalogs import Catalog
+        from beliefplan.sim.robots import Robot
+        from beliefplan.tasks import TaskSpec
+
+        if not isinstance(data, Mapping):
+            raise InvalidInputError(f"{source}: run settings must be an object; got "
+                                    f"{type(data).__name__}")
+        known = tuple(f.name for f in fields(cls))
+        for key in data:
+            if key not in known:
+                raise UnknownNameError(f"run setting ({source})", key, known)
+        kw = dict(data)
+        catalog = kw.get("catalog")
+        if isinstance(catalog, Mapping):
+            kw["catalog"] = catalog = Catalog.from_dict(catalog["catalog"],
+                                                        source=f"{source} catalog")
+        if isinstance(kw.get("task"), Mapping):
+            kw["task"] = TaskSpec.from_dict(
+                kw["task"]["spec"], source=f"{source} task",
+                catalog=catalog if isinstance(catalog, Catalog) else None)
+        if isinstance(kw.get("rewards"), Mapping):
+            kw["rewards"] = RewardTable.from_dict(kw["rewards"]["table"],
+                                                  source=f"{source} rewards")
+        if isinstance(kw.get("dataset"), Mapping):
+            ds = {k: (tuple(v) if isinstance(v, list) else v)
+                  for k, v in kw["dataset"].items()}
+            cat, robot = ds.pop("catalog", None), ds.pop("robot", None)
+            try:
+                kw["dataset"] = DatasetConfig(
+                    **ds, catalog=None if cat is None else Catalog.from_dict(
+                        cat, source=f"{source} dataset.catalog"),
+                    robot=None if robot is None else Robot.from_dict(robot))
+            except TypeError as exc:
+                raise InvalidInputError(f"{source} dataset: {exc}") from None
+        if isinstance(kw.get("robot"), Mapping):
+            kw["robot"] = Robot.from_dict(kw["robot"])
+        for key in ("strategies", "seeds", "unseen"):
+            if isinstance(kw.get(key), list):
+                kw[key] = tuple(kw[key])
+        return cls(**kw)
+
+    @classmethod
+    def from_record(cls, config: Mapping, where: str) -> RunConfig:
+        """The settings a run directory's ``config.json`` recorded (resolved: the task as
+        its spec, the reward table as its content, the trial count and the steps as the
+        run used them).
+
+        Parameters
+        ----------
+        config : mapping
+            :func:`~beliefplan.experiment.rundir.read_config`'s dictionary.
+        where : str
+            The file, for the errors.
+
+        Raises
+        ------
+        RunDirError
+            For a recorded setting that cannot be rebuilt, naming the file and the field.
+        """
+        from beliefplan.data.dataset import DatasetConfig
+        from beliefplan.rewards import RewardTable
+        from beliefplan.sim.food.catalogs import Catalog
+        from beliefplan.tasks import TaskSpec
+
+        opts = config["options"]
+        try:
+            # the run's own catalog, from its recorded content (the user's file may have
+            # moved)
+            catalog = None
+            if opts.get("catalog") is not None:
+                catalog = Catalog.from_dict(opts["catalog"],
+                                            source=f"{where} options.catalog")
+            spec = TaskSpec.from_dict(opts["task_spec"], source=f"{where} options.task_spec",
+                                      catalog=catalog)
+            table = RewardTable.from_dict(config["reward_table"],
+                                          source=f"{where} reward_table")
+        except InvalidInputError as exc:
+            raise RunDirError(where, None, f"cannot rebuild the run's catalog, task or "
+                              f"reward table: {exc}") from exc
+        dataset = None
+        if opts.get("dataset") is not None:
+            if not isinstance(opts["dataset"], dict):
+                raise RunDirError(where, "options.dataset", "must be an object of data-set "
+                                  f"settings; got {opts['dataset']!r}")
+            ds = {k: (tuple(v) if isinstance(v, list) else v)
+                  for k, v in opts["dataset"].items()}
+            try:
+                dataset = DatasetConfig(**ds)
+            except TypeError as exc:
+                raise RunDirError(where, "options.dataset", str(exc)) from exc
+            if opts.get("robot") is not None:
+                from beliefplan.sim.robots import Robot
+
+                try:
+                    robot = Robot.from_dict(opts["robot"])
+                except (InvalidInputError, UnknownNameError) as exc:
+                    raise RunDirError(where, "options.robot", str(exc)) from exc
+                dataset = dataclasses.replace(dataset, robot=robot)
+        if not isinstance(config["strategies"], list) or not all(
+                isinstance(x, str) for x in config["strategies"]):
+            raise RunDirError(where, "strategies", f"must be a list of planner names; got "
+                              f"{config['strategies']!r}")
+        try:
+            return cls(spec, strategies=tuple(config["strategies"]), trials=config["trials"],
+                       seed=config["seed"], rewards=table, dataset=dataset,
+                       perception=opts.get("perception"), categories=opts.get("categories"),
+                       rule=opts["rule"], prior=opts["prior"],
+                       planner_options=opts["planner_options"],
+                       max_steps=config["max_steps"], faults=opts.get("faults"),
+                       unseen=opts.get("unseen"), oracle=opts.get("oracle", True),
+                       catalog=catalog)
+        except InvalidInputError as exc:  # a setting of the recorded run is wrong
+            raise RunDirError(where, None, f"the recorded run's settings are invalid: {exc}"
+                              ) from exc
+        except (TypeError, ValueError, AttributeError, KeyError) as exc:  # a hand-edited file
+            raise RunDirError(where, None, f"the recorded run's settings are malformed "
+                              f"({exc})") from exc
