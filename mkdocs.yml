@@ -15,12 +15,13 @@ theme:
 nav:
   - Home: index.md
   - Tutorial: tutorial.md
-  - User guide: guide.md
+  - How-to guides: guide.md
+  - Reference (CLI, JSON, files): reference.md
   - Your robot, properties, foods: your-robot.md
   - Robots and difficulty: robots.md
   - Benchmark protocol: protocol.md
   - Figures (perception, speed): figures.md
-  - Layers and the simulation: design.md
+  - Design and choices: design.md
   - API reference:
       - The package: api/beliefplan.md
       - The kitchen (sim): api/sim.md

@@ -1,10 +1,24 @@
-"""Shared fixtures: one kitchen per test session (building one takes a quarter second)."""
+"""Shared fixtures: one kitchen per test session (building one takes a quarter second), and
+the caches the slow modules share, across pytest-xdist workers too."""
+
+import os
+
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    # each pytest-xdist worker has a core: one BLAS / OpenMP thread each (inherited by the
+    # processes its tests start), or the workers' threads fight over the cores
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"
 
 import numpy as np
 import pytest
 from small_kitchen import small_config, small_fit
 
 from beliefplan.sim import Kitchen
+
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)  # the libraries a plugin loaded before this file
 
 
 @pytest.fixture(scope="session")
@@ -20,9 +34,21 @@ def rng():
 
 
 @pytest.fixture(scope="session")
-def small_cache(tmp_path_factory):
+def shared_tmp(tmp_path_factory):
+    """A folder of this test run that every pytest-xdist worker shares (each worker is a
+    process with a base folder of its own, inside the run's); the base folder without
+    xdist. The caches in it lock each entry while it is built, so one worker fits and the
+    others wait and read."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+@pytest.fixture(scope="session")
+def small_cache(shared_tmp):
     """The cache that :func:`small_models` and the modules fitting :data:`SMALL` share."""
-    return tmp_path_factory.mktemp("small-cache")
+    path = shared_tmp / "small-cache"
+    path.mkdir(exist_ok=True)
+    return path
 
 
 @pytest.fixture(scope="session")
@@ -35,12 +61,12 @@ def small_models(small_cache):
 
 
 @pytest.fixture(scope="session")
-def small_dataset():
+def small_dataset(small_cache):
     """A small kitchen data set (split and bend on 60 instances), split by instance."""
-    from beliefplan.data.dataset import DatasetConfig, generate
+    from beliefplan.data.dataset import DatasetConfig, load_or_generate
 
     cfg = DatasetConfig(n_probes=120, n_instances=60, actions=("split", "bend"), seed=2)
-    ds = generate(cfg, workers=2, progress=False)
+    ds = load_or_generate(cfg, cache_dir=small_cache, workers=2, progress=False)
     return ds.subset(ds.train), ds.subset(~ds.train)
 
 

@@ -56,3 +56,9 @@ def test_a_table_is_the_result_it_renders(tmp_path):
         f"a\n<!-- figures: food-expert/outcomes -->\n{table}\n<!-- /figures -->\nb\n")
     with pytest.raises(SystemExit, match="unknown block 'nope'"):
         fig.render_page("<!-- figures: nope -->\n<!-- /figures -->", "x")
+
+
+def test_every_image_of_the_pages_is_in_docs_img_and_shown():
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "doc_images.py"),
+                           "--check"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr

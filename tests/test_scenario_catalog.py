@@ -145,7 +145,7 @@ def test_the_command_line_plans_for_the_soft_cheese_through_its_catalog(
         board, models, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     # this module's models (fitted with the catalog) stand in for the default fit
-    monkeypatch.setattr("beliefplan.experiment.runner.fit_models", lambda *a, **k: models)
+    monkeypatch.setattr("beliefplan.experiment.prepare.fit_models", lambda *a, **k: models)
     out = tmp_path / "run"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the interpolation warning: tested above

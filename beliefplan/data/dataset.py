@@ -14,6 +14,7 @@ import json
 import multiprocessing as mp
 import os
 import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass, field, fields
 from functools import partial
 from importlib import resources
@@ -423,6 +424,33 @@ def cache_dir_of(cache_dir=None) -> Path:
     return path
 
 
+@contextmanager
+def cache_lock(path: Path):
+    """Hold ``<path>.lock`` while a cache entry is built.
+
+    A second process asking for the same entry (another run, a parallel test worker) waits,
+    then reads what the first one built instead of building it again. Where no lock file
+    can be made (a read-only cache), nothing is locked.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The entry (its suffix is replaced by ``.lock``).
+    """
+    from filelock import FileLock
+
+    lock = FileLock(str(Path(path).with_suffix(".lock")))
+    try:
+        lock.acquire()
+    except OSError:  # e.g. a read-only cache: building twice is the worst that happens
+        lock = None
+    try:
+        yield
+    finally:
+        if lock is not None:
+            lock.release()
+
+
 def save(ds: HapticDataset, path: Path) -> None:
     """Write a data set as ``<path>.npz`` plus a JSON manifest with its checksum."""
     path = Path(path)
@@ -498,14 +526,24 @@ def load_or_generate(config: DatasetConfig | None = None, cache_dir: Path | None
     """
     cfg = (config or DatasetConfig()).resolved()
     path = cache_dir_of(cache_dir) / f"haptic-{cfg.key()}"
-    if path.with_suffix(".json").exists():
+
+    def cached(warn: bool):
+        if path.with_suffix(".json").exists():
+            try:
+                return load(path)
+            except CacheError as exc:
+                if warn:
+                    warnings.warn(f"{exc}; rebuilding it", stacklevel=3)
+        return None
+
+    if (ds := cached(warn=False)) is not None:
+        return ds
+    with cache_lock(path):
+        if (ds := cached(warn=True)) is not None:  # built meanwhile by another process
+            return ds
+        ds = generate(cfg, workers=workers, progress=progress)
         try:
-            return load(path)
-        except CacheError as exc:
-            warnings.warn(f"{exc}; rebuilding it", stacklevel=2)
-    ds = generate(cfg, workers=workers, progress=progress)
-    try:
-        save(ds, path)
-    except OSError as exc:
-        warnings.warn(f"could not cache the data set at {path}: {exc}", stacklevel=2)
+            save(ds, path)
+        except OSError as exc:
+            warnings.warn(f"could not cache the data set at {path}: {exc}", stacklevel=2)
     return ds

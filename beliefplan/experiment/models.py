@@ -226,7 +226,7 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     file is reported with a warning and rebuilt. With the models cached, the data set is not
     loaded at all.
     """
-    from beliefplan.data.dataset import DatasetConfig, cache_dir_of, load_or_generate
+    from beliefplan.data.dataset import DatasetConfig, cache_dir_of, cache_lock
 
     perc = perception_settings(perception)
     if dataset is None:
@@ -238,13 +238,29 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     held = _held_out(check_unseen(unseen, cfg.catalog), cfg.catalog)
     key = models_key(cfg, perc, cats_kw, held)
     path = cache_dir_of(cache_dir) / f"models-{key}.pkl"
-    if path.exists():
-        try:
-            return load_models(path, key, FittedModels)
-        except CacheError as exc:
-            warnings.warn(f"{exc}; rebuilding it", stacklevel=2)
 
+    def cached(warn: bool):
+        if path.exists():
+            try:
+                return load_models(path, key, FittedModels)
+            except CacheError as exc:
+                if warn:
+                    warnings.warn(f"{exc}; rebuilding it", stacklevel=3)
+        return None
+
+    if (models := cached(warn=False)) is not None:
+        return models
+    with cache_lock(path):  # a second process waits for this fit, then reads it
+        if (models := cached(warn=True)) is not None:
+            return models
+        return _fit(cfg, perc, cats_kw, held, key, path, cache_dir=cache_dir,
+                    workers=workers, progress=progress)
+
+
+def _fit(cfg, perc, cats_kw, held, key, path, *, cache_dir, workers, progress):
+    """The fit behind :func:`fit_models` (its cache entry missing or damaged)."""
     from beliefplan.belief import discover_categories
+    from beliefplan.data.dataset import load_or_generate
 
     ds = load_or_generate(cfg, cache_dir=cache_dir, workers=workers, progress=progress)
     train = ds.subset(ds.train & ~np.isin(ds.categories, held))

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from beliefplan.experiment.config import read_record
+from beliefplan.experiment.recorded import read_record
 from beliefplan.experiment.rundir import (
     CONFIG_FILE,
     SUMMARY_FILE,

@@ -37,6 +37,32 @@ def test_workers_do_not_change_the_result(small):
     assert np.array_equal(small.train, par.train)
 
 
+def test_two_callers_build_a_cache_entry_once(small, tmp_path, monkeypatch):
+    # a second run (or test worker) asking for the entry being built waits for it and
+    # reads it, rather than probing the same objects again
+    from concurrent.futures import ThreadPoolExecutor
+
+    from beliefplan.data import dataset as module
+
+    built = []
+
+    def slow_generate(cfg, **kw):
+        import time
+
+        built.append(cfg.key())
+        time.sleep(0.5)  # long enough for the second caller to reach the lock
+        return small
+
+    monkeypatch.setattr(module, "generate", slow_generate)
+    with ThreadPoolExecutor(2) as pool:
+        a, b = pool.map(lambda _: load_or_generate(SMALL, cache_dir=tmp_path, progress=False),
+                        range(2))
+    assert built == [SMALL.resolved().key()]
+    assert [r.data.tobytes() for r in a.recordings] == [r.data.tobytes()
+                                                        for r in b.recordings]
+    assert np.array_equal(a.y, small.y) and np.array_equal(b.y, small.y)
+
+
 def test_cache_round_trip_and_damage_is_rebuilt(small, tmp_path):
     path = tmp_path / "ds"
     save(small, path)

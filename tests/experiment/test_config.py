@@ -6,12 +6,8 @@ import pytest
 
 import beliefplan
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.experiment.config import (
-    DEFAULT_STRATEGIES,
-    RESUME_KEYS,
-    RunConfig,
-    decisive,
-)
+from beliefplan.experiment.config import DEFAULT_STRATEGIES, RunConfig
+from beliefplan.experiment.recorded import RESUME_KEYS, decisive
 from beliefplan.rewards import RewardTable
 from beliefplan.sim.faults import Faults
 from beliefplan.tasks import load_task

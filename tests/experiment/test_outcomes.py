@@ -199,7 +199,7 @@ def test_the_tree_search_gets_the_damage_only_under_spoils(damage, cache, tmp_pa
 
 
 def test_probe_damage_covers_only_what_the_planners_table_keeps(damage, cache):
-    from beliefplan.experiment.runner import _probe_damage
+    from beliefplan.experiment.prepare import _probe_damage
 
     data = RewardTable.load("expert").to_dict()
     del data["actions"]["split"]  # as for a perceiver fitted without the split probe

@@ -23,9 +23,9 @@ FIT = {"perception": {**LINEAR, "nu_grid": [0.5], "C_grid": [0.1], "cv": 2}}
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
+def cache(shared_tmp):
     # one cache for the run-directory test modules of a session: the models are fitted once
-    path = tmp_path_factory.getbasetemp() / "tiny-models"
+    path = shared_tmp / "tiny-models"
     path.mkdir(exist_ok=True)
     fit_models(TINY, cache_dir=path, workers=2, progress=False, **FIT)
     return path

@@ -39,9 +39,9 @@ N_JOBS = 12
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
+def cache(shared_tmp):
     # one cache for the run-directory test modules of a session: the models are fitted once
-    path = tmp_path_factory.getbasetemp() / "tiny-models"
+    path = shared_tmp / "tiny-models"
     path.mkdir(exist_ok=True)
     fit_models(TINY, cache_dir=path, workers=2, progress=False, **FIT)
     return path

@@ -258,7 +258,7 @@ def test_bad_arguments_fail_before_any_work(tmp_path, monkeypatch, capsys):
     def no_training(*a, **k):
         raise AssertionError("the models were fitted before the arguments were checked")
 
-    monkeypatch.setattr("beliefplan.experiment.runner.fit_models", no_training)
+    monkeypatch.setattr("beliefplan.experiment.prepare.fit_models", no_training)
     a_file = tmp_path / "a-file"
     a_file.write_text("x")
     full = tmp_path / "full"
@@ -416,7 +416,7 @@ def test_the_cli_runs_a_planner_of_another_package(models, stand_in, plugin_site
     err = capsys.readouterr().err.strip()
     assert "unknown strategy 'lost'; known: greedy, " in err and err.endswith(", last")
     # this module's models stand in for the default ones (whose fit takes minutes)
-    monkeypatch.setattr("beliefplan.experiment.runner.fit_models", lambda *a, **k: models)
+    monkeypatch.setattr("beliefplan.experiment.prepare.fit_models", lambda *a, **k: models)
     out = tmp_path / "run"
     assert main(["run", "salad", "--strategies", "last,random", "--trials", "3", "--no-oracle",
                  "--workers", "1", "--json", "--out", str(out)]) == 0
