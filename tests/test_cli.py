@@ -10,8 +10,14 @@ from beliefplan.cli import main
 
 
 @pytest.mark.slow
-def test_perception_json_keys(tmp_path, capsys):
-    # the linear rows only: the RBF rows cost minutes (tests/perception covers them)
+def test_perception_json_keys(tmp_path, capsys, monkeypatch):
+    # the linear rows only: the RBF rows cost minutes (tests/perception covers them); one
+    # grid point each (the JSON's layout is what is tested: the search, in tests/perception)
+    from beliefplan.perception import evaluate
+
+    real = evaluate.perception_table
+    monkeypatch.setattr(evaluate, "perception_table",
+                        lambda *a, **kw: real(*a, nu_grid=(0.5,), C_grid=(0.1,), **kw))
     code = main(["perception", "--json", "--probes", "60", "--instances", "30", "--workers",
                  "2", "--cache-dir", str(tmp_path), "--kernels", "linear"])
     assert code == 0
