@@ -10,6 +10,7 @@ each line runs with the package as it is, not the figures.
 from __future__ import annotations
 
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -102,13 +103,22 @@ def held_small(small, cache, monkeypatch, tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("page, blocks", _pages_with_snippets())
 def test_every_snippet_runs(page, blocks, small, held_small, tmp_path):
-    # docs/your-robot.md's worked example reads a lab's folder of squeeze recordings
-    lab = tmp_path / "my_lab"
-    write_squeeze_folder(lab, n_objects=36, probes=1, seed=0)
-    namespace = {"rng": np.random.default_rng(0), "lab_folder": lab, **small}
+    # the pages read the lab folder shipped under docs/examples/, from the checkout root
+    shutil.copytree(ROOT / "docs" / "examples", tmp_path / "docs" / "examples")
+    namespace = {"rng": np.random.default_rng(0), **small}
     for i, code in enumerate(blocks):
         try:
             exec(compile(code, f"{page.name} snippet {i + 1}", "exec"), namespace)
         except Exception as exc:  # the page and the snippet, not only the line
             raise AssertionError(f"{page.relative_to(ROOT)} snippet {i + 1} fails: "
                                  f"{type(exc).__name__}: {exc}") from exc
+
+
+def test_the_shipped_lab_folder_is_what_its_generator_writes(tmp_path):
+    # docs/examples/squeeze-lab is generated data, not typed: regenerate it if this fails
+    write_squeeze_folder(tmp_path, n_objects=36, probes=1, seed=0)
+    shipped = ROOT / "docs" / "examples" / "squeeze-lab"
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == sorted(p.name for p in shipped.iterdir()) and len(names) == 38
+    for name in names:
+        assert (shipped / name).read_bytes() == (tmp_path / name).read_bytes(), name

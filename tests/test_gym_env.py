@@ -143,6 +143,32 @@ def test_probing_updates_the_belief_and_rewards_follow_the_table(env):
 
 
 @pytest.mark.slow
+def test_the_env_folds_a_probe_as_the_agent_and_the_runner_do(models):
+    # one decision loop: the env's belief after a probe is the Agent's on the same
+    # recording (and the Agent's decisions are the runner's: tests/test_scenario_salad.py)
+    from beliefplan import Agent
+
+    env, twin = (FoodProbeEnv(models=models, categories=("tomato", "bread")) for _ in range(2))
+    try:
+        env.reset(seed=4, options={"subgoal": "cut"})
+        twin.reset(seed=4, options={"subgoal": "cut"})
+        ep = twin._episode  # the same object and probe noise as env's episode
+        lay = env.observation_layout
+        agent = Agent(models, "expert", "greedy", subgoal="cut", unseen=("tofu",),
+                      out_of_distribution="use")
+        assert agent.table.to_dict() == env.table.to_dict()  # tofu's column hidden in both
+        for step, action in enumerate(("split", "bend")):
+            obs, *_ = env.step(env.actions.index(action))
+            rec = twin._kitchen.probe(ep["object"], action, rng=ep["probe_rngs"][step])
+            agent.observe(rec)
+            np.testing.assert_allclose(obs[lay["weights"]], agent.belief.weights, atol=1e-6)
+            np.testing.assert_allclose(obs[lay["mean"]], agent.belief.mean(), atol=1e-6)
+    finally:
+        env.close()
+        twin.close()
+
+
+@pytest.mark.slow
 def test_wrong_subgoal_and_truncation(models):
     env = FoodProbeEnv(models=models, subgoal=["cut", "flip"], max_steps=3, info_reward=-0.05,
                        failure_penalty=-2.0)

@@ -22,7 +22,7 @@ LAYERS = {
     "tasks": 2, "data": 2, "planning": 2,
     "experiment": 3,
     "reporting": 4, "envs": 4, "agent": 4,
-    "cli": 5, "init": 5,
+    "cli": 5, "commands": 5, "init": 5,
 }
 BASE = ("errors", "properties", "recording", "io", "jsonfile", "validation")
 

@@ -155,6 +155,11 @@ class FoodProbeEnv(gym.Env):
         The subgoals episodes draw from.
     observation_layout : dict of str to slice
         Where each block of the observation lies.
+    table : RewardTable
+        The table the episode's decision loop reads, built as the runner's and the Agent's
+        (:class:`~beliefplan.planning.setup.DecisionSetup`): the info actions the perceiver
+        observes, no column of a category the models never learned (the catalog's unseen
+        ones). The rewards an episode pays come from the given table, every column kept.
     """
 
     metadata: ClassVar[dict] = {"render_modes": []}
