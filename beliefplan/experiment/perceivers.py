@@ -284,10 +284,12 @@ class PerceiverBackend:
 
 #: Files of every backend's models: the contract, the categories and this registry.
 _SHARED_MODULES = ("perception/base.py", "belief/categories.py", "experiment/perceivers.py")
-_SVR_MODULES = ("perception/features.py", "perception/svr.py", "perception/rbf.py",
+_SVR_MODULES = ("perception/features.py", "perception/svr.py", "perception/svr_params.py",
+                "perception/svr_fit.py", "perception/feature_spread.py", "perception/rbf.py",
                 "perception/families.py", "perception/search.py", "perception/metrics.py",
                 "perception/uncertainty.py", "perception/base.py", "belief/categories.py")
-_LATENT_MODULES = ("perception/latent.py", "perception/group_vae.py",
+_LATENT_MODULES = ("perception/latent.py", "perception/latent_base.py",
+                   "perception/latent_checkpoint.py", "perception/group_vae.py",
                    "perception/latent_filter.py", "perception/nets.py",
                    "perception/heads.py", "perception/kalman.py", "perception/signals.py",
                    "perception/sequences.py", "perception/training.py",

@@ -16,31 +16,27 @@ a confident estimate from a regressor, so :meth:`SVRPerceiver.observe` measures 
 features lie from the training features and, beyond what held-out training recordings
 reach (:data:`OOD_MARGIN`), warns with an
 :class:`~beliefplan.errors.OutOfDistributionWarning`.
+
+The estimator is here; the checks and candidate lists of its parameters are in
+:mod:`beliefplan.perception.svr_params`, its per-action fits in
+:mod:`beliefplan.perception.svr_fit` and the feature distance in
+:mod:`beliefplan.perception.feature_spread` (``KERNELS``, ``KERNEL_CHOICES`` and
+``OOD_MARGIN`` are importable from here too).
 """
 
 from __future__ import annotations
 
-import tempfile
 import warnings
 from collections.abc import Mapping, Sequence
 from typing import ClassVar
 
 import numpy as np
-from joblib import Memory
 from sklearn import config_context
-from sklearn.base import clone
-from sklearn.model_selection import (
-    GridSearchCV,
-    cross_val_predict,
-)
 from sklearn.pipeline import Pipeline
-from sklearn.preprocessing import StandardScaler
-from sklearn.svm import NuSVR
 
 from beliefplan.errors import (
     InvalidInputError,
     OutOfDistributionWarning,
-    ParameterRangeError,
     UnknownNameError,
 )
 from beliefplan.perception.base import (
@@ -49,33 +45,27 @@ from beliefplan.perception.base import (
     check_fit_inputs,
     check_is_fitted,
 )
-from beliefplan.perception.families import (
-    FAMILIES,
-    MAX_CROSS_CHANNELS,
-    family_features,
-    family_name,
-    family_names,
-    features_of,
-    parse_families,
+from beliefplan.perception.families import features_of
+from beliefplan.perception.feature_spread import (  # noqa: F401 (public names kept here)
+    OOD_MARGIN,
+    feature_spread,
+    spread_distance,
 )
-from beliefplan.perception.features import (
-    FEATURE_NAMES,
-    FEATURE_SETS,
-    channel_mask,
-    is_pattern_sets,
-    recording_features,
-)
+from beliefplan.perception.features import FEATURE_NAMES, recording_features
 from beliefplan.perception.metrics import nrmse
 from beliefplan.perception.rbf import (
-    freeze_selection,
     grouped_folds,
-    rbf_pipeline,
     rbf_predict,
     rbf_terms,
 )
-from beliefplan.perception.search import SELECTION_RULE, Search, final_pipeline
+from beliefplan.perception.search import SELECTION_RULE
+from beliefplan.perception.svr_fit import SVRFits
+from beliefplan.perception.svr_params import (  # noqa: F401 (public names kept here)
+    KERNEL_CHOICES,
+    KERNELS,
+    SVRParams,
+)
 from beliefplan.perception.uncertainty import (
-    UNCERTAINTIES,
     fit_distance_scale,
     nearest_distance,
 )
@@ -89,89 +79,9 @@ COV_JITTER = 1e-4
 #: Training rows of one action from which its linear fits run in ``n_jobs`` processes
 #: (fewer run in this one: the pool's overhead per call outweighs them, see ``fit``).
 PARALLEL_MIN_ROWS = 100
-#: The kernels of :class:`SVRPerceiver`.
-KERNELS = ("rbf", "linear")
-#: What ``SVRPerceiver(kernel=)`` accepts: a kernel, or ``"auto"``.
-KERNEL_CHOICES = ("auto", *KERNELS)
-#: Grids used when ``nu_grid`` / ``C_grid`` are None, per kernel.
-_DEFAULT_GRIDS = {
-    "linear": {"nu": (0.25, 0.5, 0.75), "C": (0.001, 0.01, 0.1)},
-    "rbf": {"nu": (0.5,), "C": (1.0, 3.0, 10.0)},
-}
-#: :meth:`SVRPerceiver.observe` warns when a recording's feature distance
-#: (:meth:`SVRPerceiver.feature_distance`) exceeds this; 1 is the farthest a training
-#: recording lies from the other folds' training recordings. Measured per action: held-out
-#: objects reached at most 1.17 on kitchen data (400 probes; tofu, never trained on, 0.80)
-#: and 1.24 on the synthetic test data; white noise (std 0.01 to 100) at least 1.94, an
-#: all-zero recording 9.7.
-OOD_MARGIN = 1.5
-#: Share of the standardized training features' variance the principal axes keep. More
-#: axes (0.99) follow the training folds' own noise: held-out kitchen probes then reach 1.5.
-_OOD_VARIANCE = 0.9
 
 
-def _feature_model(X: np.ndarray) -> dict:
-    """Per-feature mean and std of the rows of ``X``, and their standardized principal axes.
-
-    The axes kept explain :data:`_OOD_VARIANCE` of the standardized rows' variance.
-    """
-    std = X.std(axis=0)
-    mean, std = X.mean(axis=0), np.where(std > 0.0, std, 1.0)  # as StandardScaler's scale_
-    _, sv, axes = np.linalg.svd((X - mean) / std, full_matrices=False)
-    power = np.cumsum(sv**2)
-    k = int(np.searchsorted(power / power[-1], _OOD_VARIANCE)) + 1 if power[-1] > 0 else 0
-    return {"mean": mean, "std": std, "axes": axes[:k]}
-
-
-def _raw_distances(X: np.ndarray, model: dict) -> np.ndarray:
-    """Level and structure distance of each row of ``X``, shape (n, 2).
-
-    Level: the median over features of ``|z|``, ``z`` the row standardized by the training
-    mean and std; it grows when most features sit at levels training never had (a dead or
-    rescaled sensor) and ignores the few that any new object pushes into the tails. Structure:
-    the median of ``|z - P z|``, ``P`` the projection onto the training's principal axes; it
-    grows when the features do not vary together as in training (noise at a sensor's own
-    level).
-    """
-    Z = (X - model["mean"]) / model["std"]
-    axes = model["axes"]
-    R = Z - (Z @ axes.T) @ axes
-    return np.column_stack([np.median(np.abs(Z), axis=1), np.median(np.abs(R), axis=1)])
-
-
-def _feature_spread(X: np.ndarray, folds: list) -> dict:
-    """What an action's training features look like, and how far held-out ones lie.
-
-    Each training row's distances are measured to a model of the other folds, as a new
-    object's would be (in-sample distances are smaller); ``scale`` is their maximum, so the
-    distance (:func:`_distance`) of the farthest held-out training recording is 1.
-    """
-    oof = np.empty((len(X), 2))
-    for train, test in folds:
-        oof[test] = _raw_distances(X[test], _feature_model(X[train]))
-    scale = oof.max(axis=0)
-    scale = np.where(scale > 0.0, scale, 1.0)  # identical training recordings: raw units
-    return {**_feature_model(X), "scale": scale, "oof_distance": (oof / scale).max(axis=1),
-            "limit": OOD_MARGIN}
-
-
-def _distance(X: np.ndarray, spread: dict) -> np.ndarray:
-    """The larger of the level and structure distances in units of ``spread["scale"]``."""
-    return (_raw_distances(X, spread) / spread["scale"]).max(axis=1)
-
-
-def _check_any(scores: dict, action: str, channels: Sequence[str]) -> None:
-    if not scores:
-        raise InvalidInputError(
-            f"no feature set selects a channel of action {action!r} (its channels: "
-            f"{', '.join(channels[:4])}...); give feature_sets='all' or patterns")
-
-
-def _pipeline() -> Pipeline:
-    return Pipeline([("scale", StandardScaler()), ("svr", NuSVR(kernel="linear"))])
-
-
-class SVRPerceiver(Perceiver):
+class SVRPerceiver(SVRParams, SVRFits, Perceiver):
     """One nu-SVR per action and property, on the spectral features of a feature set.
 
     Parameters
@@ -360,152 +270,7 @@ class SVRPerceiver(Perceiver):
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update({**self.added_params, **state})
-
-    # -- parameter checks ---------------------------------------------------------------
-
-    def _grid(self, name: str, kernel: str | None = None) -> tuple[float, ...]:
-        given = getattr(self, f"{name}_grid")
-        kernel = self.kernel if kernel is None else kernel
-        return tuple(_DEFAULT_GRIDS[kernel][name] if given is None else given)
-
-    def _search_plan(self, table_i: bool) -> tuple[tuple, tuple, bool]:
-        """Kernels, families and whether the families are searched, for one action."""
-        kernels = ((("rbf",) if table_i else ("linear", "rbf")) if self.kernel == "auto"
-                   else (self.kernel,))
-        fam = self.feature_family
-        if isinstance(fam, str) and fam == "auto":
-            if table_i:
-                return kernels, ("spectra",), False
-            return kernels, FAMILIES, True  # "cross" is dropped per set, by its channels
-        if isinstance(fam, str):
-            return kernels, parse_families(fam), False
-        return kernels, parse_families(fam), len(parse_families(fam)) > 1
-
-    def _check_params(self) -> None:
-        if self.kernel not in KERNEL_CHOICES:
-            raise UnknownNameError("kernel", self.kernel, KERNEL_CHOICES)
-        if not (isinstance(self.feature_family, str) and self.feature_family == "auto"):
-            if not isinstance(self.feature_family, (str, Sequence)):
-                raise InvalidInputError(
-                    f"feature_family must be 'auto', a family such as 'time+cross', or a "
-                    f"list of families to choose among; got {type(self.feature_family).__name__}")
-            parse_families(self.feature_family)
-        if self.uncertainty not in UNCERTAINTIES:
-            raise UnknownNameError("uncertainty", self.uncertainty, UNCERTAINTIES)
-        for name in ("cv", "cv_oof"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 2:
-                raise InvalidInputError(f"{name} must be an integer >= 2; got {v!r}")
-        for name, v in (("n_trees", self.n_trees), ("random_state", self.random_state)):
-            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 0 or (
-                    name == "n_trees" and v < 1):
-                raise InvalidInputError(f"{name} must be an integer >= "
-                                        f"{1 if name == 'n_trees' else 0}; got {v!r}")
-        kernel = "rbf" if self.kernel == "auto" else self.kernel
-        for name, grid, low, high in (
-            ("nu_grid", self._grid("nu", kernel), 0.0, 1.0),
-            ("C_grid", self._grid("C", kernel), 0.0, np.inf),
-        ):
-            values = list(grid)
-            if not values:
-                raise InvalidInputError(f"{name} is empty; give at least one value")
-            for v in values:
-                try:
-                    ok = bool(np.isfinite(float(v)) and low < float(v) <= high)
-                except (TypeError, ValueError):
-                    ok = False
-                if not ok:
-                    raise ParameterRangeError(name, v, low, high, "SVRPerceiver")
-        ks = list(self.n_features_grid)
-        if not ks or not all(isinstance(k, (int, np.integer)) and not isinstance(k, bool)
-                             and k >= 1 for k in ks):
-            raise InvalidInputError(f"n_features_grid must hold integers >= 1; got "
-                                    f"{self.n_features_grid!r}")
-
-    def _candidates(self, action: str, table_i: bool = True,
-                    kernel: str = "rbf") -> tuple[tuple, bool]:
-        """Feature sets to try for ``action`` and whether the user fixed the set.
-
-        A candidate is a set name, or ``(name, patterns)`` for a set of channel patterns.
-        ``table_i``: whether every channel of the action's recordings is a Table I input;
-        ``kernel``: the one the action's model uses (the linear one searches the sets).
-        """
-        fs = self.feature_sets
-        if isinstance(fs, str):
-            if fs == "auto":
-                fs = ("C+E+D" if kernel == "rbf" else "best") if table_i else "all"
-            if fs == "best":
-                return FEATURE_SETS, False
-            if fs != "all" and fs not in FEATURE_SETS:
-                raise UnknownNameError("feature set", fs, ("auto", "best", "all", *FEATURE_SETS))
-            return (fs,), True
-        if is_pattern_sets(fs):
-            sets = tuple((str(name), tuple(pats)) for name, pats in fs.items())
-            return sets, len(sets) == 1
-        if isinstance(fs, Mapping):
-            if action not in fs:
-                raise InvalidInputError(
-                    f"feature_sets has no entry for action {action!r}; "
-                    f"it names: {', '.join(map(str, fs))}"
-                )
-            if fs[action] != "all" and fs[action] not in FEATURE_SETS:
-                raise UnknownNameError("feature set", fs[action], ("all", *FEATURE_SETS))
-            return (fs[action],), True
-        raise InvalidInputError(
-            f"feature_sets must be 'auto', 'best', 'all', a feature set name, a mapping action "
-            f"-> set or a mapping set name -> channel patterns; got {type(fs).__name__}"
-        )
-
     # -- fitting ------------------------------------------------------------------------
-
-    def _search_linear(self, X: np.ndarray, y: np.ndarray, groups: np.ndarray):
-        """Grouped grid search per property; returns (params per property, CV NRMSE)."""
-        folds = grouped_folds(self.cv, y, groups)
-        grid = {"svr__nu": [float(v) for v in self._grid("nu", "linear")],
-                "svr__C": [float(v) for v in self._grid("C", "linear")]}
-        single = len(grid["svr__nu"]) * len(grid["svr__C"]) == 1
-        params, oof = [], np.empty_like(y)
-        for p in range(y.shape[1]):
-            if single:  # nothing to choose: skip the search
-                best = {k: v[0] for k, v in grid.items()}
-            else:
-                search = GridSearchCV(
-                    _pipeline(),
-                    grid,
-                    scoring="neg_root_mean_squared_error",
-                    cv=folds,
-                    n_jobs=self._fit_jobs,
-                    refit=False,
-                )
-                best = search.fit(X, y[:, p], groups=groups).best_params_
-            est = clone(_pipeline()).set_params(**best)
-            oof[:, p] = cross_val_predict(
-                est, X, y[:, p], groups=groups, cv=folds, n_jobs=self._fit_jobs
-            )
-            params.append(dict(best))
-        return params, nrmse(y, np.clip(oof, 0.0, 1.0))
-
-    def _search_rbf(self, X: np.ndarray, y: np.ndarray, groups: np.ndarray):
-        """Grouped grid search over (k, C, nu), shared by the properties."""
-        ks = sorted({min(int(k), X.shape[1]) for k in self.n_features_grid})
-        grid = {"select__max_features": ks,
-                "svr__estimator__C": [float(v) for v in self._grid("C", "rbf")],
-                "svr__estimator__nu": [float(v) for v in self._grid("nu", "rbf")]}
-        # the pipeline's memory keeps each fold's ranking across the C and nu candidates
-        with tempfile.TemporaryDirectory(prefix="beliefplan-svr-") as tmp:
-            pipe = rbf_pipeline(self.n_trees, self.random_state, Memory(tmp, verbose=0))
-            search = GridSearchCV(pipe, grid, scoring="neg_root_mean_squared_error",
-                                  cv=grouped_folds(self.cv, y, groups), n_jobs=self._fit_jobs,
-                                  refit=False).fit(X, y, groups=groups)
-        best = search.best_params_
-        params = {"n_features": int(best["select__max_features"]),
-                  "C": float(best["svr__estimator__C"]), "nu": float(best["svr__estimator__nu"])}
-        return params, float(-search.best_score_)
-
-    def _final_rbf(self, params: dict) -> Pipeline:
-        return rbf_pipeline(self.n_trees, self.random_state).set_params(
-            select__max_features=params["n_features"], svr__estimator__C=params["C"],
-            svr__estimator__nu=params["nu"])
 
     def fit(self, recordings: Sequence[HapticRecording], y, groups=None) -> SVRPerceiver:
         """Fit every action's models.
@@ -584,7 +349,7 @@ class SVRPerceiver(Perceiver):
              selected[action], set_scores[action], cand_lists) = fit
             if isinstance(models[action], Pipeline):
                 terms[action] = rbf_terms(models[action], X)
-            spread[action] = _feature_spread(X, oof_folds)
+            spread[action] = feature_spread(X, oof_folds)
             oof = np.clip(oof.reshape(len(idx), d), 0.0, 1.0)
             resid = ya - oof
             cov[action] = space.denormalize_cov(resid.T @ resid / len(idx)
@@ -627,117 +392,6 @@ class SVRPerceiver(Perceiver):
         self.selection_rule_ = SELECTION_RULE
         self._rbf_terms = terms
         return self
-
-    def _fit_table_ii(self, action, recs, ya, ga, all_channels, candidates, fixed, kernel,
-                      oof_folds):
-        """Table II's models of one action: spectra, a set chosen by grouped CV."""
-        d = ya.shape[1]
-        # Spectra once per recording; every feature set slices this cache.
-        feats = np.stack([recording_features(r, all_channels) for r in recs])
-        scores, results = {}, {}
-        for cand in candidates:
-            name, mask = channel_mask(all_channels, cand)
-            if not mask.any():
-                if fixed:
-                    raise InvalidInputError(
-                        f"feature set {name!r} selects none of the channels of "
-                        f"action {action!r}"
-                    )
-                continue
-            X = feats[:, mask].reshape(len(recs), -1)
-            search = self._search_rbf if kernel == "rbf" else self._search_linear
-            prm, scores[name] = search(X, ya, ga)
-            results[name] = (mask, X, prm)
-        _check_any(scores, action, all_channels)
-        best = min(scores, key=scores.__getitem__)  # ties: first in FEATURE_SETS order
-        mask, X, prm = results[best]
-        set_channels = tuple(c for c, m in zip(all_channels, mask, strict=True) if m)
-        names = [(c, f) for c in set_channels for f in FEATURE_NAMES]
-        if kernel == "rbf":
-            final = self._final_rbf(prm)
-            oof = cross_val_predict(final, X, ya, groups=ga, cv=oof_folds, n_jobs=self._fit_jobs)
-            model, keep = freeze_selection(final.fit(X, ya))
-            selected = tuple(n for n, k in zip(names, keep, strict=True) if k)
-            params = tuple(dict(prm) for _ in range(d))
-        else:
-            ests = [clone(_pipeline()).set_params(**prm[p]) for p in range(d)]
-            oof = np.column_stack([
-                cross_val_predict(e, X, ya[:, p], groups=ga, cv=oof_folds, n_jobs=self._fit_jobs)
-                for p, e in enumerate(ests)])
-            model = tuple(e.fit(X, ya[:, p]) for p, e in enumerate(ests))
-            selected, params = tuple(names), tuple(prm)
-        return (best, set_channels, ("spectra",), X, oof, model, params, selected, scores,
-                tuple([] for _ in range(d)))
-
-    def _fit_searched(self, action, recs, ya, ga, all_channels, candidates, fixed, kernels,
-                      fams, search, oof_folds):
-        """One action's models chosen per property among families and kernels."""
-        d = ya.shape[1]
-        folds = grouped_folds(self.cv, ya, ga)
-        grid = {"C": self.C_grid, "nu": self.nu_grid}
-        scores, results = {}, {}
-        for cand in candidates:
-            name, mask = channel_mask(all_channels, cand)
-            set_channels = tuple(c for c, m in zip(all_channels, mask, strict=True) if m)
-            if not set_channels:
-                if fixed:
-                    raise InvalidInputError(
-                        f"feature set {name!r} selects none of the channels of "
-                        f"action {action!r}")
-                continue
-            # a fixed combination is computed as asked: its own errors name what is wrong
-            usable = tuple(f for f in fams if not search or f != "cross"
-                           or len(set_channels) <= MAX_CROSS_CHANNELS)
-            if not usable:
-                continue
-            blocks = {f: np.stack([family_features(r, set_channels, f) for r in recs])
-                      for f in usable}
-            # a pair family of one channel has no column
-            blocks = {f: b for f, b in blocks.items() if b.shape[1] > 0}
-            if not blocks:
-                if fixed or not search:
-                    raise InvalidInputError(
-                        f"feature family {family_name(usable)!r} has no feature on the "
-                        f"{len(set_channels)} channel(s) of set {name!r} of action {action!r}"
-                        " (a pair family needs two channels)")
-                continue
-            usable = tuple(blocks)
-            searcher = Search(blocks, ya, folds, grid, self.n_trees, self.random_state,
-                              self._fit_jobs)
-            chosen, lists = [], []
-            for p in range(d):
-                c, scored = searcher.choose(p, kernels, usable, search)
-                chosen.append(c)
-                lists.append([k.to_dict() for k in scored])
-            scores[name] = float(np.sqrt(np.mean([c.cv_rmse**2 for c in chosen])))
-            results[name] = (set_channels, blocks, chosen, lists)
-        _check_any(scores, action, all_channels)
-        best = min(scores, key=scores.__getitem__)
-        set_channels, blocks, chosen, lists = results[best]
-        # the features are computed even where every property got the mean: the
-        # distribution check reads them
-        read = (tuple(f for f in FAMILIES if any(f in c.families for c in chosen))
-                or tuple(blocks)[:1])
-        X = np.hstack([blocks[f] for f in read])
-        names = [n for f in read for n in family_names(set_channels, f)]
-        offsets = np.cumsum([0, *(blocks[f].shape[1] for f in read)])
-        start = {f: int(offsets[i]) for i, f in enumerate(read)}
-        models, oof, params, selected = [], np.empty_like(ya), [], []
-        for p, c in enumerate(chosen):
-            cols = np.concatenate([np.arange(start[f], start[f] + blocks[f].shape[1])
-                                   for f in c.families] or [np.zeros(0, dtype=int)])
-            pipe = final_pipeline(c, cols, p, self.n_trees, self.random_state)
-            oof[:, p] = cross_val_predict(pipe, X, ya, groups=ga, cv=oof_folds,
-                                          n_jobs=self._fit_jobs)
-            models.append(pipe.fit(X, ya))
-            if "rank" in pipe.named_steps:
-                order = pipe.named_steps["rank"].order_[: c.params["n_features"]]
-                selected += [names[i] for i in cols[order]]
-            params.append({"feature_family": family_name(c.families) or "none",
-                           "kernel": c.kernel, **c.params})
-        selected = tuple(dict.fromkeys(selected))
-        return (best, set_channels, read, X, oof, tuple(models), tuple(params), selected,
-                scores, tuple(lists))
 
     def feature_usage(self) -> dict:
         """Where the information sits: the shares of the read features per input and band.
@@ -840,7 +494,7 @@ class SVRPerceiver(Perceiver):
         out = np.full(len(recs), np.nan)
         for i, (rec, x) in enumerate(zip(recs, rows, strict=True)):
             if rec.action in spread:
-                out[i] = _distance(x[None], spread[rec.action])[0]
+                out[i] = spread_distance(x[None], spread[rec.action])[0]
         return out
 
     def observation_covs(self, actions: Sequence[str], estimates) -> np.ndarray:
@@ -909,7 +563,7 @@ class SVRPerceiver(Perceiver):
         meta = {}
         spread = getattr(self, "feature_spread_", {}).get(action)  # absent from older pickles
         if spread is not None:
-            dist = float(_distance(x, spread)[0])
+            dist = float(spread_distance(x, spread)[0])
             far = dist > spread["limit"]
             meta = {"feature_distance": dist, "feature_distance_limit": spread["limit"],
                     "out_of_distribution": far}
