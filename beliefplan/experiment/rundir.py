@@ -39,23 +39,48 @@ Reading ``trials.jsonl`` (:meth:`TrialLog.load`, :func:`read_trials`): a record 
 or checksum is bad is refused with a :class:`RunDirError` naming the file and the line,
 unless it is the last line -- the trace of a process killed while writing it: that line is
 dropped with a warning (and cut off the file when repairing), and its trial runs again.
+
+This module is the directory itself: its writer :class:`TrialLog`, the checks of a new one,
+``config.json`` and the seeds of a multi-seed run. The format number, file names, error and
+canonical JSON are in :mod:`~beliefplan.experiment.rundir_format`, a record's line in
+:mod:`~beliefplan.experiment.trial_codec` and the readers of ``trials.jsonl`` in
+:mod:`~beliefplan.experiment.trial_lines`; their public names are importable from here too.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
-import numbers
 import os
 import re
 import warnings
-from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-import numpy as np
-
 from beliefplan.errors import InvalidInputError
+from beliefplan.experiment.rundir_format import (
+    CONFIG_FILE,
+    DIGEST_KEY,
+    FORMAT,
+    SEEDS_FILE,
+    SUMMARY_FILE,
+    TRIALS_FILE,
+    RunDirError,
+    canonical,
+    config_digest,
+)
+from beliefplan.experiment.trial_codec import (
+    decode_record,
+    encode_record,
+    record_from_dict,
+    record_to_dict,
+)
+from beliefplan.experiment.trial_lines import (
+    DroppedLine,
+    TrialLines,
+    _parse_trials,
+    read_trial_lines,
+    read_trials,
+)
 
 __all__ = [
     "CONFIG_FILE",
@@ -80,242 +105,8 @@ __all__ = [
     "record_to_dict",
 ]
 
-FORMAT = 1
-CONFIG_FILE, TRIALS_FILE, SUMMARY_FILE = "config.json", "trials.jsonl", "summary.json"
-#: A multi-seed run's directory: this file lists the seeds, one run directory each
-#: (``seed<S>/``), and ``summary.json`` holds the pooled result.
-SEEDS_FILE = "seeds.json"
-
 _CONFIG_KEYS = ("format", "task", "seed", "trials", "strategies", "rewards", "max_steps",
                 "options", "versions", "created", "properties", "components", "reward_table")
-_RECORD_KEYS = ("strategy", "trial", "category", "subgoal", "instance_id", "actions", "kinds",
-                "observations", "beliefs", "result", "reason", "best", "details")
-
-
-class RunDirError(InvalidInputError):
-    """A run directory is missing, malformed, damaged or belongs to another run.
-
-    Parameters
-    ----------
-    path : str
-        The file (or directory) concerned.
-    where : int, str or None
-        The line number (1-based) in ``trials.jsonl``, or the dotted field of
-        ``config.json``.
-    message : str
-        What is wrong.
-    """
-
-    def __init__(self, path: str, where: int | str | None, message: str):
-        self.path, self.where, self.message = str(path), where, message
-        if isinstance(where, int):
-            loc = f"{self.path} line {where}"
-        elif where:
-            loc = f"{self.path} field {where!r}"
-        else:
-            loc = self.path
-        super().__init__(f"{loc}: {message}")
-
-    def __reduce__(self):
-        return (type(self), (self.path, self.where, self.message))
-
-
-# ------------------------------------------------------------------------------ records
-def canonical(obj) -> str:
-    """The canonical JSON text of plain data: sorted keys, no spaces.
-
-    Parameters
-    ----------
-    obj : plain JSON data (dict, list, str, int, float, bool, None)
-
-    Returns
-    -------
-    str
-    """
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"))
-
-
-def _sha256(obj) -> str:
-    return hashlib.sha256(canonical(obj).encode()).hexdigest()
-
-
-#: The key of ``config.json`` that holds the digest of the rest of it.
-DIGEST_KEY = "config_sha256"
-
-
-def config_digest(config: dict) -> str:
-    """SHA-256 of a run configuration's canonical JSON, without its own digest key.
-
-    Written into ``config.json`` when the run starts; :func:`read_config` refuses a
-    configuration whose digest no longer matches (an edit after the start). Configurations
-    written before the digest existed have none and are read as they are.
-
-    Parameters
-    ----------
-    config : dict
-
-    Returns
-    -------
-    str
-    """
-    return _sha256({k: v for k, v in config.items() if k != DIGEST_KEY})
-
-
-def _plain(value):
-    """NumPy values as plain Python ones (arrays as nested lists), recursively."""
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, bool | np.bool_):
-        return bool(value)
-    if isinstance(value, numbers.Integral):
-        return int(value)
-    if isinstance(value, numbers.Real):
-        return float(value)
-    return value
-
-
-def record_to_dict(rec) -> dict:
-    """A :class:`~beliefplan.experiment.results.TrialRecord` as plain data (without ``sha256``).
-
-    Parameters
-    ----------
-    rec : TrialRecord
-
-    Returns
-    -------
-    dict
-        The keys of the ``trials.jsonl`` format but ``sha256``.
-    """
-    return {
-        "strategy": rec.strategy,
-        "trial": int(rec.index),
-        "category": rec.category,
-        "subgoal": rec.subgoal,
-        "instance_id": None if rec.instance_id is None else int(rec.instance_id),
-        "actions": list(rec.actions),
-        "kinds": list(rec.kinds),
-        "observations": [None if o is None else
-                         {"action": o.action, "mean": o.mean.tolist(), "cov": o.cov.tolist()}
-                         for o in rec.observations],
-        "beliefs": [{"weights": b.weights.tolist(), "means": b.means.tolist(),
-                     "covs": b.covs.tolist()} for b in rec.beliefs],
-        "result": rec.result,
-        "reason": rec.reason,
-        "best": list(rec.best),
-        "details": _plain(dict(rec.details)),
-    }
-
-
-def encode_record(rec) -> bytes:
-    """The ``trials.jsonl`` line of a record: canonical JSON with its ``sha256``, and a newline.
-
-    Parameters
-    ----------
-    rec : TrialRecord
-
-    Returns
-    -------
-    bytes
-    """
-    data = record_to_dict(rec)
-    data["sha256"] = _sha256(data)
-    return canonical(data).encode() + b"\n"
-
-
-def record_from_dict(data: dict, where: str = "<record>"):
-    """Rebuild a :class:`~beliefplan.experiment.results.TrialRecord` (:func:`record_to_dict`).
-
-    Parameters
-    ----------
-    data : dict
-        The record's keys (a ``sha256`` key is ignored; check it with :func:`decode_record`).
-    where : str
-        Named in errors.
-
-    Returns
-    -------
-    TrialRecord
-
-    Raises
-    ------
-    InvalidInputError
-        For missing keys or values of the wrong type or shape.
-    """
-    from beliefplan.experiment.results import BeliefSummary, ObservationSummary, TrialRecord
-
-    if not isinstance(data, dict):
-        raise InvalidInputError(f"{where}: a record must be a JSON object; got "
-                                f"{type(data).__name__}")
-    missing = [k for k in _RECORD_KEYS if k not in data]
-    if missing:
-        raise InvalidInputError(f"{where}: the record lacks {', '.join(missing)}")
-    strs = {k: data[k] for k in ("strategy", "category", "subgoal", "result", "reason")}
-    for k, v in strs.items():
-        if not isinstance(v, str):
-            raise InvalidInputError(f"{where}: {k} must be a string; got {v!r}")
-    for k in ("trial", "instance_id"):
-        v = data[k]
-        if not (isinstance(v, int) and not isinstance(v, bool)) and not (
-                k == "instance_id" and v is None):
-            raise InvalidInputError(f"{where}: {k} must be an integer; got {v!r}")
-    for k in ("actions", "kinds", "best", "observations", "beliefs"):
-        if not isinstance(data[k], list):
-            raise InvalidInputError(f"{where}: {k} must be a list; got {data[k]!r}")
-    if not isinstance(data["details"], dict):
-        raise InvalidInputError(f"{where}: details must be an object")
-    n = len(data["actions"])
-    if len(data["kinds"]) != n or len(data["observations"]) != n or (
-            len(data["beliefs"]) != n + 1):
-        raise InvalidInputError(f"{where}: {n} actions need {n} kinds, {n} observations and "
-                                f"{n + 1} beliefs; got {len(data['kinds'])}, "
-                                f"{len(data['observations'])} and {len(data['beliefs'])}")
-    try:
-        obs = tuple(None if o is None else ObservationSummary(o["action"], o["mean"], o["cov"])
-                    for o in data["observations"])
-        beliefs = tuple(BeliefSummary(b["weights"], b["means"], b["covs"])
-                        for b in data["beliefs"])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{where}: malformed observations or beliefs ({exc})") from exc
-    return TrialRecord(strs["strategy"], data["trial"], strs["category"], strs["subgoal"],
-                       data["instance_id"], tuple(data["actions"]), tuple(data["kinds"]),
-                       strs["result"], strs["reason"], tuple(data["best"]),
-                       dict(data["details"]), obs, beliefs)
-
-
-def decode_record(line: bytes | str, where: str = "<record>"):
-    """Verify a ``trials.jsonl`` line and rebuild its record.
-
-    Parameters
-    ----------
-    line : bytes or str
-        One line (a trailing newline is allowed).
-    where : str
-        Named in errors.
-
-    Returns
-    -------
-    TrialRecord
-
-    Raises
-    ------
-    InvalidInputError
-        For invalid JSON, a missing or wrong ``sha256``, or a malformed record.
-    """
-    try:
-        text = line.decode("utf-8") if isinstance(line, bytes) else line
-        data = json.loads(text)
-    except (UnicodeDecodeError, ValueError) as exc:
-        raise InvalidInputError(f"{where}: not valid JSON ({exc})") from None
-    if not isinstance(data, dict) or not isinstance(data.get("sha256"), str):
-        raise InvalidInputError(f"{where}: not a record with a sha256")
-    digest = data.pop("sha256")
-    if _sha256(data) != digest:
-        raise InvalidInputError(f"{where}: the sha256 does not match the record (damaged)")
-    return record_from_dict(data, where)
 
 
 # ----------------------------------------------------------------------------- the files
@@ -615,115 +406,6 @@ class TrialLog:
 
     def __exit__(self, *exc):
         self.close()
-
-
-@dataclass(frozen=True)
-class DroppedLine:
-    """A damaged or truncated last line of ``trials.jsonl``, left out by the readers.
-
-    Attributes
-    ----------
-    file : str
-    line : int
-        Its line number (1-based).
-    reason : str
-        Why it cannot be decoded.
-    """
-
-    file: str
-    line: int
-    reason: str
-
-    def __str__(self) -> str:
-        return f"{self.file} line {self.line}: damaged or truncated last record ({self.reason})"
-
-
-@dataclass(frozen=True)
-class TrialLines:
-    """What :func:`read_trial_lines` read: the intact records and the line it left out."""
-
-    records: list
-    dropped: DroppedLine | None
-
-
-def _parse_trials(data: bytes, path: Path, line_of: dict
-                  ) -> tuple[list, int | None, DroppedLine | None]:
-    """Records of a ``trials.jsonl`` content, the byte offset to cut a bad last line at and
-    that line (as data: each caller says what it does with it)."""
-    lines = data.split(b"\n")
-    if lines and lines[-1] == b"":
-        lines.pop()  # the newline that ends the last record
-    records, offset, cut, dropped = [], 0, None, None
-    line_of.clear()
-    for i, raw in enumerate(lines):
-        number = i + 1
-        try:
-            rec = decode_record(raw, f"{path} line {number}")
-        except InvalidInputError as exc:
-            if i < len(lines) - 1:
-                raise RunDirError(str(path), number, f"damaged record in the middle of the "
-                                  f"file ({_reason(exc)}); it cannot be redone safely: "
-                                  "restore the line or start a new run") from None
-            dropped = DroppedLine(str(path), number, _reason(exc))
-            cut = offset
-            break
-        key = (rec.strategy, rec.index)
-        if key in line_of:
-            raise RunDirError(str(path), number, f"({rec.strategy!r}, trial {rec.index}) "
-                              f"was already recorded on line {line_of[key]}")
-        line_of[key] = number
-        records.append(rec)
-        offset += len(raw) + 1
-    return records, cut, dropped
-
-
-def _reason(exc: InvalidInputError) -> str:
-    # the message without the "<file> line N: " it was given for context
-    text = str(exc)
-    return text.split(": ", 1)[1] if ": " in text else text
-
-
-def read_trials(path: str | os.PathLike) -> list:
-    """The verified records of a run directory, without changing it (e.g. for a report).
-
-    Parameters
-    ----------
-    path : path
-        The run directory.
-
-    Returns
-    -------
-    list of TrialRecord
-        In file (completion) order; a damaged last line is left out with a warning.
-
-    Raises
-    ------
-    RunDirError
-        For a missing ``trials.jsonl``, a damaged record that is not the last line, or a
-        (strategy, trial) recorded twice.
-    """
-    got = read_trial_lines(path)
-    if got.dropped is not None:
-        warnings.warn(f"{got.dropped}; dropping it and running that trial again", stacklevel=2)
-    return got.records
-
-
-def read_trial_lines(path: str | os.PathLike) -> TrialLines:
-    """:func:`read_trials` without the warning: the records, and the dropped last line as
-    data (for a reader that reports it in its own words, as ``beliefplan report`` does).
-
-    Raises
-    ------
-    RunDirError
-        As :func:`read_trials`.
-    """
-    file = Path(path) / TRIALS_FILE
-    try:
-        data = file.read_bytes()
-    except OSError as exc:
-        raise RunDirError(str(file), None, f"cannot be read ({exc.strerror or exc})") from None
-    records, _, dropped = _parse_trials(data, file, {})
-    return TrialLines(records, dropped)
 
 
 # ----------------------------------------------------------------------- multi-seed runs
