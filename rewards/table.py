@@ -21,10 +21,7 @@ always lies within the range of the row ``R[a]``. The file format is described i
 
 from __future__ import annotations
 
-import json
-import math
 import os
-import re
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
@@ -34,20 +31,19 @@ import numpy as np
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.jsonfile import parse, read_text
-from beliefplan.properties import DEFAULT_SPACE, PropertySpace, as_space
+from beliefplan.rewards.checks import _check_contents
 from beliefplan.rewards.fileformat import (
-    _EXACT_ATOL,
     DEFAULT_K,
     DEFAULT_POWER,
     KINDS,
     MAX_ABS_REWARD,
     PROTOTYPE_RANGE,
     RewardFileError,
-    _check_values,
     _parse,
     _readonly,
 )
 from beliefplan.rewards.interpolation import inverse_distance_weights
+from beliefplan.rewards.writing import _table_dict, _table_text
 
 __all__ = ["BUILTIN_TABLES", "KINDS", "MAX_ABS_REWARD", "PROTOTYPE_RANGE", "RewardFileError",
            "RewardTable", "UnknownRewardTableError", "UnknownSubgoalError", "load_table"]
@@ -193,49 +189,10 @@ class RewardTable:
         rew = _readonly(rewards)
         kinds = tuple(kinds)
         subs = tuple(subgoals)
-        K, A = len(cats), len(acts)
-        if len(set(cats)) != K or len(set(acts)) != A:
-            raise InvalidInputError("category and action names must be unique; got "
-                                    f"categories {cats} and actions {acts}")
-        if K == 0 or A == 0:
-            raise InvalidInputError(f"a reward table needs categories and actions; got K={K}, "
-                                    f"A={A}")
-        space = _table_space(properties, protos)
-        d = space.dim
-        if protos.shape != (K, d):
-            what = ("" if protos.ndim != 2 or properties is None else
-                    f" (the prototypes have d = {protos.shape[1]} properties, the property "
-                    f"space {space.names} d = {d})")
-            raise InvalidInputError(f"prototypes must have shape (K, d) = ({K}, {d}){what}; "
-                                    f"got {protos.shape}")
-        if rew.shape != (A, K):
-            raise InvalidInputError(f"rewards must have shape (A, K) = ({A}, {K}); "
-                                    f"got {rew.shape}")
-        _check_values(repr(str(name)) if source is None else str(source), cats, protos, acts,
-                      rew, space)
-        if len(kinds) != A or len(subs) != A:
-            raise InvalidInputError(f"kinds and subgoals need one entry per action ({A}); "
-                                    f"got {len(kinds)} and {len(subs)}")
-        for a, kd, s in zip(acts, kinds, subs, strict=True):
-            if kd not in KINDS:
-                raise InvalidInputError(f"action {a!r}: kind must be one of {KINDS}; got {kd!r}")
-            if (kd == "task") != isinstance(s, str):
-                raise InvalidInputError(f"action {a!r}: a task action needs a subgoal name and "
-                                        f"an info action None; got kind {kd!r}, subgoal {s!r}")
-        # Distances are measured in normalized coordinates (see the module docstring); the
-        # default space's are the prototypes themselves, bit for bit.
-        unit = _readonly(space.normalize(protos))
-        # Two categories on one point would make "the reward at a prototype" ambiguous.
-        d2 = ((unit[:, None, :] - unit[None, :, :]) ** 2).sum(-1)
-        i, j = np.nonzero(np.triu(d2 <= _EXACT_ATOL**2, 1))
-        if len(i):
-            raise InvalidInputError(f"categories {cats[i[0]]!r} and {cats[j[0]]!r} have the "
-                                    "same prototype")
-        if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
-            raise InvalidInputError(f"k must be an integer >= 1; got {k!r}")
-        power = float(power)
-        if not (math.isfinite(power) and power > 0):
-            raise InvalidInputError(f"power must be a finite number > 0; got {power}")
+        space, unit, power = _check_contents(name, cats, protos, acts, kinds, subs, rew, k=k,
+                                             power=power, source=source,
+                                             properties=properties)
+        K = len(cats)
         set_(self, "name", str(name))
         set_(self, "categories", cats)
         set_(self, "prototypes", protos)
@@ -357,28 +314,7 @@ class RewardTable:
     def to_dict(self) -> dict:
         """The table in the file format (plain JSON types; round-trips through :meth:`from_dict`).
         """
-        actions = {}
-        for i, a in enumerate(self.actions):
-            spec = {"kind": self.kinds[i], "subgoal": self.action_subgoals[i]}
-            if a in self.notes:
-                spec["notes"] = self.notes[a]
-            spec["rewards"] = {c: float(r) for c, r in zip(self.categories, self.rewards[i],
-                                                            strict=True)}
-            actions[a] = spec
-        out = {"name": self.name}
-        if self.table_notes is not None:
-            out["notes"] = self.table_notes
-        if not self.properties.is_default:  # absent means the default six: files stay as they are
-            out["properties"] = self.properties.to_dict()
-        out["categories"] = {c: [float(x) for x in p]
-                             for c, p in zip(self.categories, self.prototypes, strict=True)}
-        out["actions"] = actions
-        out["interpolation"] = {"k": self.k, "power": self.power}
-        if self.learned_from is not None:
-            out["learned_from"] = list(self.learned_from)
-        if self.outcomes is not None:
-            out["instance_outcomes"] = self.outcomes.to_dict()
-        return out
+        return _table_dict(self)
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the table as JSON in the format :meth:`load` reads (floats written exactly).
@@ -392,11 +328,7 @@ class RewardTable:
         pathlib.Path
             The path written.
         """
-        text = json.dumps(self.to_dict(), indent=2, ensure_ascii=False)
-        # One line per prototype: a list of numbers needs no vertical space to be readable.
-        text = re.sub(r"\[\s+([-+0-9.eE,\s]*?)\s+\]",
-                      lambda m: "[" + ", ".join(x.strip() for x in m.group(1).split(",")) + "]",
-                      text)
+        text = _table_text(self.to_dict())
         path = Path(path)
         try:
             path.write_text(text + "\n", encoding="utf-8")
@@ -612,16 +544,6 @@ class RewardTable:
                            power=self.power, notes=self.notes, table_notes=self.table_notes,
                            learned_from=self.learned_from, source=self.source,
                            properties=self.properties, outcomes=self.outcomes)
-
-
-def _table_space(properties, protos: np.ndarray) -> PropertySpace:
-    """The table's property space: ``properties``, or one inferred from the prototypes'
-    dimension (the default space for d = 6, a unitless unit cube otherwise)."""
-    if properties is not None:
-        return as_space(properties)
-    if protos.ndim != 2 or protos.shape[1] in (0, DEFAULT_SPACE.dim):
-        return DEFAULT_SPACE  # the shape check that follows reports a malformed array
-    return PropertySpace([f"property_{j}" for j in range(protos.shape[1])])
 
 
 def _rebuild(data: dict, source: str | None = None) -> RewardTable:

@@ -34,16 +34,22 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-from filterpy.kalman import update as kalman_update
 from scipy.special import logsumexp
 
 from beliefplan.belief._checks import (
     _as_generator,
     _check_observation,
-    _check_spd,
     _readonly,
 )
 from beliefplan.belief.categories import HapticCategories
+from beliefplan.belief.gaussians import (
+    _LOG_2PI,
+    _bayes_step,
+    _check_components,
+    _check_points,
+    _component_loglik,
+    _paper_step,
+)
 from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
 from beliefplan.properties import PropertySpace
 from beliefplan.validation import check_scalar
@@ -52,8 +58,6 @@ __all__ = ["RULES", "MixtureBelief"]
 
 #: The update rules of :class:`MixtureBelief`.
 RULES: tuple[str, ...] = ("bayes", "paper")
-
-_LOG_2PI = float(np.log(2.0 * np.pi))
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,12 +133,12 @@ class MixtureBelief:
             raise InvalidInputError(f"decay must be a number; got {self.decay!r}") from None
         if not (np.isfinite(decay) and 0.0 < decay <= 1.0):
             raise ParameterRangeError("decay", self.decay, 0.0, 1.0, "MixtureBelief")
-        weights, means, covs = self._check_components(self.weights, self.means, self.covs, "")
+        weights, means, covs = _check_components(self.weights, self.means, self.covs, "")
         k, d = means.shape
         if self.prior_weights is None and self.prior_means is None and self.prior_covs is None:
             pw, pm, pc = weights, means, covs  # shared, so the paper rule reuses the factors
         else:
-            pw, pm, pc = self._check_components(
+            pw, pm, pc = _check_components(
                 weights if self.prior_weights is None else self.prior_weights,
                 means if self.prior_means is None else self.prior_means,
                 covs if self.prior_covs is None else self.prior_covs,
@@ -177,50 +181,6 @@ class MixtureBelief:
             history_covs=hc,
         )
 
-    @staticmethod
-    def _check_components(weights, means, covs, prefix: str, dim: int | None = None):
-        """Validated (weights (K,), means (K, d), covs (K, d, d)); d from the means, and it
-        must equal ``dim`` where one is given (the prior's d is the belief's)."""
-        w = np.array(weights, dtype=float)
-        if w.ndim != 1 or w.shape[0] < 1:
-            raise InvalidInputError(
-                f"{prefix}weights must have shape (K,) with K >= 1; got shape {w.shape}"
-            )
-        try:
-            mu = np.array(means, dtype=float)
-        except (TypeError, ValueError):
-            raise InvalidInputError(f"{prefix}means must be a numeric (K, d) array") from None
-        if mu.ndim != 2 or mu.shape[1] < 1:
-            raise InvalidInputError(
-                f"{prefix}means must have shape (K, d) with d >= 1; got shape {mu.shape}"
-            )
-        if dim is not None and mu.shape[1] != dim:
-            raise InvalidInputError(
-                f"{prefix}means have d = {mu.shape[1]} properties but the belief's means have "
-                f"d = {dim}; expected shape (K, {dim})"
-            )
-        # the components are the means; weights and covs must match them
-        k, d = mu.shape
-        if w.shape[0] != k:
-            raise InvalidInputError(
-                f"{prefix}weights must have one entry per component ({k}); got {w.shape[0]}"
-            )
-        cov = np.array(covs, dtype=float)
-        if cov.shape != (k, d, d):
-            raise InvalidInputError(
-                f"{prefix}covs must have shape ({k}, {d}, {d}); got shape {cov.shape}"
-            )
-        for name, arr in (("weights", w), ("means", mu), ("covs", cov)):
-            if not np.all(np.isfinite(arr)):
-                raise InvalidInputError(f"{prefix}{name} contains NaN or inf")
-        if np.any(w < 0):
-            raise InvalidInputError(f"{prefix}weights must be >= 0; got minimum {w.min():.3g}")
-        total = w.sum()
-        if abs(total - 1.0) > 1e-6:
-            raise InvalidInputError(f"{prefix}weights must sum to 1; got sum {total:.6g}")
-        _check_spd(cov, f"{prefix}covs")
-        return w / total, mu, 0.5 * (cov + np.swapaxes(cov, 1, 2))
-
     def _assign(self, **fields) -> None:
         """Set the (already validated) fields read-only and compute the caches."""
         for name, value in fields.items():
@@ -242,7 +202,8 @@ class MixtureBelief:
 
     @classmethod
     def _trusted(cls, **fields) -> MixtureBelief:
-        """Build from arrays this module produced (skips validation; may raise LinAlgError)."""
+        """Build from arrays this module (or :mod:`~beliefplan.belief.gaussians`) produced
+        (skips validation; may raise LinAlgError)."""
         obj = object.__new__(cls)
         obj._assign(**fields)
         return obj
@@ -339,8 +300,8 @@ class MixtureBelief:
             ``log N(y_i; mu_k, Sigma_k)``; ``n = 1`` for a single point. May hold ``-inf``
             for points so far away that the squared Mahalanobis distance overflows.
         """
-        y = self._check_points(y, self.dim)
-        return self._component_loglik(y, self.means, self._chol_inv, self._logdet)
+        y = _check_points(y, self.dim)
+        return _component_loglik(y, self.means, self._chol_inv, self._logdet)
 
     def log_pdf(self, y) -> np.ndarray:
         """Log density of the mixture.
@@ -356,34 +317,6 @@ class MixtureBelief:
         ll = self.component_log_likelihood(y)
         with np.errstate(divide="ignore"):
             return logsumexp(ll + np.log(self.weights), axis=1)
-
-    @staticmethod
-    def _check_points(y, dim: int) -> np.ndarray:
-        try:
-            arr = np.array(y, dtype=float)
-        except (TypeError, ValueError):
-            raise InvalidInputError("y must be a numeric array") from None
-        if arr.ndim == 1:
-            arr = arr[None]
-        if arr.ndim != 2 or arr.shape[1] != dim:
-            raise InvalidInputError(
-                f"y must have shape ({dim},) or (n, {dim}) for a belief over d = {dim} "
-                f"properties; got shape {np.shape(y)}"
-            )
-        if not np.all(np.isfinite(arr)):
-            raise InvalidInputError("y contains NaN or inf")
-        return arr
-
-    @staticmethod
-    def _component_loglik(y, means, chol_inv, logdet) -> np.ndarray:
-        """log N(y_n; means_k, L_k L_k^T) for y (n, d), via L^-1 (K, d, d); returns (n, K)."""
-        diff = y[:, None, :] - means[None, :, :]  # (n, K, d)
-        with np.errstate(over="ignore", invalid="ignore"):
-            z = np.einsum("kij,nkj->nki", chol_inv, diff)
-            maha = np.einsum("nki,nki->nk", z, z)  # overflows to +inf far away
-        # an overflowed diff (inf) times a zero of L^-1 gives NaN: it means infinitely far
-        maha = np.where(np.isnan(maha), np.inf, maha)
-        return -0.5 * (y.shape[1] * _LOG_2PI + logdet[None, :] + maha)
 
     # -- moments, sampling, entropy ---------------------------------------------------------
 
@@ -478,7 +411,7 @@ class MixtureBelief:
             raise UnknownNameError("entropy method", method, ("mc", "upper"))
         n_samples = check_scalar(n_samples, "n_samples", low=1)
         y = self.sample(n_samples, rng)
-        ll = self._component_loglik(y, self.means, self._chol_inv, self._logdet)
+        ll = _component_loglik(y, self.means, self._chol_inv, self._logdet)
         with np.errstate(divide="ignore"):
             logp = logsumexp(ll + np.log(self.weights), axis=1)
         return float(-logp.mean())
@@ -536,9 +469,10 @@ class MixtureBelief:
         hist_m = np.concatenate([self.history_means, y[None]])
         hist_c = np.concatenate([self.history_covs, r[None]])
         if self.rule == "bayes":
-            result = self._bayes(y, r)
+            result = _bayes_step(self.weights, self.means, self.covs, y, r)
         else:
-            result = self._paper(hist_m)
+            result = _paper_step(hist_m, self.decay, self.prior_weights, self.prior_means,
+                                 self.prior_covs, *self._prior_factors())
         if result is None:
             warnings.warn(
                 f"the {self.rule!r} belief degenerated: no component has a finite likelihood "
@@ -570,54 +504,6 @@ class MixtureBelief:
                 stacklevel=2,
             )
             return self.prior()
-
-    @staticmethod
-    def _normalize(log_w: np.ndarray) -> np.ndarray | None:
-        """Normalize log weights (K,); None when that is impossible."""
-        with np.errstate(all="ignore"):
-            total = logsumexp(log_w)
-            if not np.isfinite(total):
-                return None
-            w = np.exp(log_w - total)
-        if not np.all(np.isfinite(w)) or w.sum() <= 0:
-            return None
-        return w / w.sum()
-
-    def _bayes(self, y: np.ndarray, r: np.ndarray):
-        s = self.covs + r[None]  # (K, d, d) innovation covariances
-        chol_s = np.linalg.cholesky(s)  # SPD: sum of two SPD matrices
-        logdet_s = 2.0 * np.log(np.diagonal(chol_s, axis1=1, axis2=2)).sum(axis=1)
-        ll = self._component_loglik(y[None], self.means, np.linalg.inv(chol_s), logdet_s)[0]
-        with np.errstate(divide="ignore"):
-            w = self._normalize(np.log(self.weights) + ll)
-        if w is None:
-            return None
-        # one Kalman measurement update per component (K is small: tens of categories)
-        means = np.empty_like(self.means)
-        covs = np.empty_like(self.covs)
-        eye = np.eye(self.dim)  # H = I: the estimate measures the properties themselves
-        with np.errstate(all="ignore"):
-            for k in range(self.n_components):
-                means[k], covs[k] = kalman_update(self.means[k], self.covs[k], y, r, eye)
-        covs = 0.5 * (covs + np.swapaxes(covs, 1, 2))
-        if not (np.all(np.isfinite(means)) and np.all(np.isfinite(covs))):
-            return None
-        return w, means, covs
-
-    def _paper(self, hist_m: np.ndarray):
-        m = hist_m.shape[0]
-        ll = self._component_loglik(
-            hist_m, self.prior_means, *self._prior_factors()
-        )  # (m, K), oldest first
-        ages = np.arange(m - 1, -1, -1)  # newest observation has age 0
-        coef = (self.decay**ages)[:, None]
-        # a coefficient that underflowed to 0 drops its observation (0 * -inf would be NaN)
-        decayed = np.where(coef > 0, coef * ll, 0.0).sum(axis=0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            w = self._normalize(np.log(self.prior_weights) + decayed)
-        if w is None:
-            return None
-        return w, self.prior_means, self.prior_covs
 
     def _prior_factors(self) -> tuple[np.ndarray, np.ndarray]:
         """Inverse Cholesky factors (K, d, d) and log-determinants (K,) of the prior."""
