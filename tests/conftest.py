@@ -70,6 +70,21 @@ def small_dataset(small_cache):
     return ds.subset(ds.train), ds.subset(~ds.train)
 
 
+@pytest.fixture(scope="session")
+def small_linear_models(small_dataset):
+    """The paper's linear nu-SVR on :func:`small_dataset`'s training split (C+D, a two-point
+    grid) and its haptic categories, as ``FittedModels`` with no test instances."""
+    from beliefplan.belief import discover_categories
+    from beliefplan.experiment.models import FittedModels
+    from beliefplan.perception import SVRPerceiver
+
+    train, _ = small_dataset
+    perceiver = SVRPerceiver(kernel="linear", feature_sets="C+D", nu_grid=(0.5,),
+                             C_grid=(0.01, 0.1)).fit(train.recordings, train.y, train.groups)
+    return FittedModels(perceiver, discover_categories(perceiver.oof_, random_state=0), (),
+                        kitchen_seed=2)
+
+
 #: A plugin's planner module, recognizable by its decisions: it probes once with the
 #: table's last info action (``probe=True``), then acts with the subgoal's last task action.
 PLUGIN_PLANNER = """

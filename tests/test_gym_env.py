@@ -11,23 +11,15 @@ import pytest
 gym = pytest.importorskip("gymnasium")
 
 import beliefplan  # noqa: E402,F401  (registers the environment)
-from beliefplan.belief import discover_categories  # noqa: E402
 from beliefplan.envs import ENV_ID, FoodProbeEnv  # noqa: E402
 from beliefplan.errors import InvalidInputError, UnknownNameError  # noqa: E402
 from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR  # noqa: E402
-from beliefplan.experiment.runner import FittedModels  # noqa: E402
-from beliefplan.perception import SVRPerceiver  # noqa: E402
 from beliefplan.sim.faults import Faults  # noqa: E402
 
 
 @pytest.fixture(scope="module")
-def models(small_dataset):
-    train, _ = small_dataset
-    perceiver = SVRPerceiver(kernel="linear", feature_sets="C+D", nu_grid=(0.5,),
-                             C_grid=(0.01, 0.1)).fit(
-        train.recordings, train.y, train.groups)
-    return FittedModels(perceiver, discover_categories(perceiver.oof_, random_state=0), (),
-                        kitchen_seed=2)
+def models(small_linear_models):
+    return small_linear_models  # shared with the other modules (conftest)
 
 
 @pytest.fixture

@@ -12,14 +12,12 @@ import numpy as np
 import pytest
 
 import beliefplan
-from beliefplan.belief import discover_categories
 from beliefplan.cli import main
 from beliefplan.data.dataset import DatasetConfig, load_or_generate
 from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
 from beliefplan.experiment.results import BY_PROBE_REASON
 from beliefplan.experiment.runner import (
-    FittedModels,
     TaskResult,
     TrialRecord,
     best_task_actions,
@@ -28,7 +26,6 @@ from beliefplan.experiment.runner import (
     run_task,
     wilson_interval,
 )
-from beliefplan.perception import SVRPerceiver
 from beliefplan.planning.base import Planner
 from beliefplan.rewards import RewardTable
 from beliefplan.sim import Kitchen
@@ -55,13 +52,8 @@ def stand_in(monkeypatch):
 
 
 @pytest.fixture(scope="module")
-def models(small_dataset):
-    train, _ = small_dataset
-    perceiver = SVRPerceiver(kernel="linear", feature_sets="C+D", nu_grid=(0.5,),
-                             C_grid=(0.01, 0.1)).fit(
-        train.recordings, train.y, train.groups)
-    cats = discover_categories(perceiver.oof_, random_state=0)
-    return FittedModels(perceiver, cats, (), kitchen_seed=2)
+def models(small_linear_models):
+    return small_linear_models  # shared with the other modules (conftest)
 
 
 # ------------------------------------------------------------------------- statistics

@@ -6,10 +6,8 @@ import warnings
 import numpy as np
 import pytest
 
-from beliefplan.belief import discover_categories
 from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
-from beliefplan.experiment.runner import FittedModels, observable_table, run_task
-from beliefplan.perception import SVRPerceiver
+from beliefplan.experiment.runner import observable_table, run_task
 from beliefplan.planning import make
 from beliefplan.rewards import RewardTable
 from beliefplan.sim import Kitchen
@@ -176,13 +174,8 @@ def test_apply_sensor_faults_keeps_the_recording_valid(faulty):
 
 # ------------------------------------------------------------------ graceful degradation
 @pytest.fixture(scope="module")
-def models(small_dataset):
-    train, _ = small_dataset
-    perceiver = SVRPerceiver(kernel="linear", feature_sets="C+D", nu_grid=(0.5,),
-                             C_grid=(0.01, 0.1)).fit(
-        train.recordings, train.y, train.groups)
-    return FittedModels(perceiver, discover_categories(perceiver.oof_, random_state=0), (),
-                        kitchen_seed=2)
+def models(small_linear_models):
+    return small_linear_models  # shared with the other modules (conftest)
 
 
 @pytest.mark.slow
