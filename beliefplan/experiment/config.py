@@ -239,8 +239,8 @@ class RunConfig:
         from beliefplan.sim.faults import Faults
 
         put = object.__setattr__  # frozen: the checked values replace the given ones
-        if self.task is None or (not isinstance(self.task, str | os.PathLike) and not hasattr(
-                self.task, "base_trials")):
+        named = isinstance(self.task, str | os.PathLike)
+        if not named and not hasattr(self.task, "base_trials"):  # neither a name nor a spec
             raise InvalidInputError(f"task must be a task name, a spec file's path or a "
                                     f"TaskSpec; got {self.task!r}")
         put(self, "strategies", check_strategies(self.strategies))
