@@ -439,11 +439,20 @@ def cache_lock(path: Path):
     """
     from filelock import FileLock
 
-    lock = FileLock(str(Path(path).with_suffix(".lock")))
+    folder = Path(path).parent
+    lock = None
     try:
-        lock.acquire()
-    except OSError:  # e.g. a read-only cache: building twice is the worst that happens
-        lock = None
+        folder.mkdir(parents=True, exist_ok=True)  # a first run's cache, locked too
+    except OSError:
+        pass
+    # a read-only cache is not locked (some platforms would report its lock as held and
+    # wait forever); nor is a file system without locks: building twice is the worst case
+    if folder.is_dir() and os.access(folder, os.W_OK):
+        lock = FileLock(str(Path(path).with_suffix(".lock")))
+        try:
+            lock.acquire()
+        except (OSError, NotImplementedError):
+            lock = None
     try:
         yield
     finally:

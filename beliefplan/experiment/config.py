@@ -163,6 +163,36 @@ def spec_dict(spec) -> dict:
     return out
 
 
+def _plain_setting(value):
+    """A catalog, robot or sequence setting as plain data (:meth:`RunConfig.to_dict`)."""
+    from beliefplan.sim.food.catalogs import Catalog
+    from beliefplan.sim.robots import Robot
+
+    if isinstance(value, Catalog):  # its content; the built-in one is no setting
+        return None if value.is_builtin else {"catalog": value.to_dict()}
+    if isinstance(value, Robot):
+        return value.to_dict()
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    if isinstance(value, tuple):
+        return list(value)
+    return value
+
+
+def _setting_back(name: str, value, source: str):
+    """:func:`_plain_setting` undone (:meth:`RunConfig.from_dict`)."""
+    from beliefplan.sim.food.catalogs import Catalog
+    from beliefplan.sim.robots import Robot
+
+    if name == "catalog" and isinstance(value, Mapping):
+        return Catalog.from_dict(value["catalog"], source=f"{source} catalog")
+    if name == "robot" and isinstance(value, Mapping):
+        return Robot.from_dict(value)
+    if isinstance(value, list):
+        return tuple(value)
+    return value
+
+
 @dataclass(frozen=True)
 class RunConfig:
     """The settings of a run: what decides its trials, checked when it is made.
@@ -208,7 +238,7 @@ class RunConfig:
     >>> cfg = RunConfig("salad", strategies="greedy,random", seeds="1-3")
     >>> cfg.strategies, cfg.seed_list
     (('greedy', 'random'), [1, 2, 3])
-    >>> RunConfig.from_dict(cfg.to_dict()) == cfg
+    >>> RunConfig.from_dict(cfg.to_dict()) == cfg   # settings given by name compare equal
     True
     """
 
@@ -269,10 +299,14 @@ class RunConfig:
         put(self, "faults", Faults.coerce(self.faults))
         unseen = () if self.unseen is None else self.unseen
         if isinstance(unseen, str):
-            unseen = tuple(c.strip() for c in unseen.split(",") if c.strip())
-        if not isinstance(unseen, Sequence) or not all(isinstance(c, str) for c in unseen):
+            unseen = [c.strip() for c in unseen.split(",") if c.strip()]
+        try:
+            unseen = tuple(unseen)  # any iterable of names, as check_unseen takes
+        except TypeError:
+            unseen = None
+        if unseen is None or not all(isinstance(c, str) for c in unseen):
             raise InvalidInputError(f"unseen must be category names; got {self.unseen!r}")
-        put(self, "unseen", tuple(unseen))
+        put(self, "unseen", unseen)
         if not isinstance(self.oracle, bool):
             raise InvalidInputError(f"oracle must be True or False; got {self.oracle!r}")
         if self.probe_damage is not None:
@@ -291,10 +325,9 @@ class RunConfig:
     def planner_settings(self) -> dict[str, dict]:
         """Each strategy's options over
         :data:`~beliefplan.planning.setup.DEFAULT_PLANNER_OPTIONS`."""
-        from beliefplan.planning.setup import DEFAULT_PLANNER_OPTIONS
+        from beliefplan.planning.setup import planner_options
 
-        return {s: {**DEFAULT_PLANNER_OPTIONS.get(s, {}), **self.planner_options.get(s, {})}
-                for s in self.strategies}
+        return {s: planner_options(s, self.planner_options.get(s)) for s in self.strategies}
 
     @property
     def asks_robot(self) -> bool:
@@ -345,8 +378,6 @@ class RunConfig:
         """
         from beliefplan.experiment.perceivers import _jsonable
         from beliefplan.rewards import RewardTable
-        from beliefplan.sim.food.catalogs import Catalog
-        from beliefplan.sim.robots import Robot
 
         out = {}
         for f in fields(self):
@@ -356,17 +387,11 @@ class RunConfig:
             elif f.name == "rewards" and isinstance(v, RewardTable):
                 v = {"table": v.to_dict()}
             elif f.name == "dataset" and v is not None:
-                v = {**{k: (list(x) if isinstance(x, tuple) else x)
-                        for k, x in v.to_dict().items()},
-                     "catalog": v.catalog_dict, "robot": v.robot_dict}
-            elif f.name == "catalog" and isinstance(v, Catalog):
-                v = {"catalog": v.to_dict()}
-            elif f.name == "robot" and isinstance(v, Robot):
-                v = v.to_dict()
+                v = {g.name: _plain_setting(getattr(v, g.name)) for g in fields(v)}
             elif f.name == "faults":
                 v = v.to_dict()
-            elif isinstance(v, os.PathLike):
-                v = os.fspath(v)
+            else:
+                v = _plain_setting(v)
             out[f.name] = _jsonable(v, f.name)
         return out
 
@@ -390,7 +415,6 @@ class RunConfig:
         from beliefplan.data.dataset import DatasetConfig
         from beliefplan.rewards import RewardTable
         from beliefplan.sim.food.catalogs import Catalog
-        from beliefplan.sim.robots import Robot
         from beliefplan.tasks import TaskSpec
 
         if not isinstance(data, Mapping):
@@ -401,30 +425,23 @@ class RunConfig:
             if key not in known:
                 raise UnknownNameError(f"run setting ({source})", key, known)
         kw = dict(data)
-        catalog = kw.get("catalog")
-        if isinstance(catalog, Mapping):
-            kw["catalog"] = catalog = Catalog.from_dict(catalog["catalog"],
-                                                        source=f"{source} catalog")
+        catalog = kw["catalog"] = _setting_back("catalog", kw.get("catalog"), source)
         if isinstance(kw.get("task"), Mapping):
+            # a spec naming a user's foods is read against the run's catalog
             kw["task"] = TaskSpec.from_dict(
                 kw["task"]["spec"], source=f"{source} task",
-                catalog=catalog if isinstance(catalog, Catalog) else None)
+                catalog=None if catalog is None else Catalog.coerce(catalog))
         if isinstance(kw.get("rewards"), Mapping):
             kw["rewards"] = RewardTable.from_dict(kw["rewards"]["table"],
                                                   source=f"{source} rewards")
         if isinstance(kw.get("dataset"), Mapping):
-            ds = {k: (tuple(v) if isinstance(v, list) else v)
+            ds = {k: _setting_back(k, v, f"{source} dataset")
                   for k, v in kw["dataset"].items()}
-            cat, robot = ds.pop("catalog", None), ds.pop("robot", None)
             try:
-                kw["dataset"] = DatasetConfig(
-                    **ds, catalog=None if cat is None else Catalog.from_dict(
-                        cat, source=f"{source} dataset.catalog"),
-                    robot=None if robot is None else Robot.from_dict(robot))
+                kw["dataset"] = DatasetConfig(**ds)
             except TypeError as exc:
                 raise InvalidInputError(f"{source} dataset: {exc}") from None
-        if isinstance(kw.get("robot"), Mapping):
-            kw["robot"] = Robot.from_dict(kw["robot"])
+        kw["robot"] = _setting_back("robot", kw.get("robot"), source)
         for key in ("strategies", "seeds", "unseen"):
             if isinstance(kw.get(key), list):
                 kw[key] = tuple(kw[key])

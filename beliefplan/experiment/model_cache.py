@@ -114,4 +114,5 @@ def cache_models(models, path: Path) -> None:
     try:
         save_models(models, path)
     except OSError as exc:
-        warnings.warn(f"could not cache the fitted models at {path}: {exc}", stacklevel=3)
+        # cache_models <- _fit <- fit_models <- its caller
+        warnings.warn(f"could not cache the fitted models at {path}: {exc}", stacklevel=4)

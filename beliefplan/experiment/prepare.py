@@ -77,8 +77,6 @@ def _probe_damage(dataset, perception, catalog, unseen, table, robot, **kw) -> d
     """The kitchen's probe damage on the run's training instances (less the held-out
     categories), at the planners' table's columns, for its subgoals and the info actions
     it keeps; probed by the robot of the models (given models name no data set)."""
-    import dataclasses
-
     from beliefplan.experiment.outcomes import collect_probe_damage
 
     cfg = with_catalog(default_dataset(perception) if dataset is None else dataset, catalog)
@@ -105,10 +103,12 @@ def versions() -> dict:
 
 
 def prepare_run(config: RunConfig, seed: int, *, workers, progress, cache_dir, models,
-             label=None, fitted=None) -> PreparedRun:
-    """One seed's run of a resolved configuration: the models fitted (or ``fitted``: the
-    same settings' models of an earlier seed), the planners built, the trials listed and
-    the ``config.json`` it records."""
+                label=None, fitted=None) -> PreparedRun:
+    """One seed's run of a configuration (resolved by :meth:`RunConfig.resolved`, or as a run
+    directory recorded it): the models fitted (or ``fitted``: the same settings' models of
+    an earlier seed), the planners built, the trials listed and the ``config.json`` it
+    records. Its warnings name the line that called ``run_task``, ``run_config`` or
+    ``resume_run`` (``stacklevel=4``: this, the entry point's helper, the entry point)."""
     from datetime import datetime, timezone
 
     from beliefplan.experiment.models import check_unseen
@@ -269,7 +269,8 @@ def prepare_run(config: RunConfig, seed: int, *, workers, progress, cache_dir, m
         "reward_table": given_table.to_dict(),
     }
     return PreparedRun(spec=spec, names=names, seed=seed, steps=steps, n=n, table=table,
-                planners=planners, prior_belief=setup.prior, models=models,
-                trial_list=trial_list, config=record, faults=config.faults,
-                config_error=config_error, best_table=given_table, unseen=unseen,
-                oracle=config.oracle, catalog=catalog, interpolated=tuple(interpolated))
+                       planners=planners, prior_belief=setup.prior, models=models,
+                       trial_list=trial_list, config=record, faults=config.faults,
+                       config_error=config_error, best_table=given_table, unseen=unseen,
+                       oracle=config.oracle, catalog=catalog,
+                       interpolated=tuple(interpolated))

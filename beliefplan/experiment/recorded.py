@@ -135,8 +135,8 @@ def decisive(config: Mapping) -> dict:
     -------
     dict
         Dotted key -> value (None where the configuration has no such key), with
-        ``"sha256"`` the digest of the rest: two runs with the same digest make the same
-        trials.
+        ``"sha256"`` the digest of the rest. What a resume compares, not all that shapes
+        the trials: the faults and the oracle, for one, are rebuilt from the record.
     """
     out = {}
     for key in RESUME_KEYS:

@@ -260,8 +260,8 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
                        unseen=unseen, oracle=oracle, catalog=catalog, robot=robot,
                        sensor_noise=sensor_noise, variability=variability,
                        difficulty=difficulty, probe_damage=probe_damage)
-    return run_config(config, workers=workers, progress=progress, cache_dir=cache_dir,
-                      models=models, out=out, executor=executor)
+    return _run_config(config, workers=workers, progress=progress, cache_dir=cache_dir,
+                       models=models, out=out, executor=executor)
 
 
 def run_config(config: RunConfig, *, workers: int | None = None, progress: bool = True,
@@ -284,6 +284,13 @@ def run_config(config: RunConfig, *, workers: int | None = None, progress: bool 
     -------
     TaskResult
     """
+    return _run_config(config, workers=workers, progress=progress, cache_dir=cache_dir,
+                       models=models, out=out, executor=executor)
+
+
+def _run_config(config, *, workers, progress, cache_dir, models, out, executor) -> TaskResult:
+    """:func:`run_config`'s work, one frame below both entry points (so that the warnings
+    of the run's preparation name the caller's line either way)."""
     if not isinstance(config, RunConfig):
         raise InvalidInputError(f"config must be a RunConfig; got {type(config).__name__}")
     executor = _executor(executor, None)
@@ -393,6 +400,8 @@ def resume_run(path: str | os.PathLike, *, workers: int | None = None, progress:
     from beliefplan.experiment.rundir import read_seeds
 
     backend = _executor(executor, backend)
+    if workers is not None:
+        workers = check_scalar(workers, "workers", low=1)
     seed_list = read_seeds(path)
     if seed_list is not None:  # a multi-seed run: continue every seed's run, then pool
         if seed is not None:

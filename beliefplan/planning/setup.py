@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from beliefplan.errors import InvalidInputError
 
 __all__ = ["DAMAGE_AWARE", "DEFAULT_PLANNER_OPTIONS", "SIMULATING", "DecisionSetup",
-           "observable_table", "planner_kwargs"]
+           "observable_table", "planner_kwargs", "planner_options"]
 
 #: Planner settings the runner uses unless ``planner_options`` says otherwise. Greedy performs
 #: each info action at most once per object (then only task actions remain), as the paper's
@@ -37,6 +37,11 @@ SIMULATING = ("mc", "pouct", "mc-safe", "pouct-safe")
 #: The damage-aware planners: under the task rule ``probe_damage="spoils"`` they get the
 #: kitchen's measured probe damage (:func:`~beliefplan.experiment.outcomes.collect_probe_damage`).
 DAMAGE_AWARE = ("greedy-safe", "mc-safe", "pouct-safe")
+
+
+def planner_options(strategy: str, given: Mapping | None = None) -> dict:
+    """A planner's settings: ``given`` over :data:`DEFAULT_PLANNER_OPTIONS`."""
+    return {**DEFAULT_PLANNER_OPTIONS.get(strategy, {}), **(given or {})}
 
 
 def planner_kwargs(strategy: str, options: Mapping, perceiver, table, max_steps: int,
@@ -186,10 +191,6 @@ class DecisionSetup:
                    perceiver,
                    MixtureBelief.from_categories(categories, weights=prior, rule=rule), hidden)
 
-    def options(self, strategy: str, given: Mapping | None = None) -> dict:
-        """A planner's settings: ``given`` over :data:`DEFAULT_PLANNER_OPTIONS`."""
-        return {**DEFAULT_PLANNER_OPTIONS.get(strategy, {}), **(given or {})}
-
     def planner_kwargs(self, strategy: str, options: Mapping, max_steps: int,
                        no_task_action: str = "undecided", probe_damage=None) -> dict:
         """:func:`planner_kwargs` on this setup's perceiver and table."""
@@ -207,7 +208,7 @@ class DecisionSetup:
         from beliefplan.planning.registry import make
 
         return make(strategy, self.table, **self.planner_kwargs(
-            strategy, self.options(strategy, options), max_steps, no_task_action,
+            strategy, planner_options(strategy, options), max_steps, no_task_action,
             probe_damage))
 
     def loop(self, planner, subgoal: str, max_steps: int, rng,

@@ -63,6 +63,23 @@ def test_two_callers_build_a_cache_entry_once(small, tmp_path, monkeypatch):
     assert np.array_equal(a.y, small.y) and np.array_equal(b.y, small.y)
 
 
+def test_a_cache_that_cannot_be_written_is_not_locked(small, tmp_path, monkeypatch):
+    # a read-only cache takes no lock file (some platforms would wait on it forever)
+    from beliefplan.data import dataset as module
+
+    built = []
+    monkeypatch.setattr(module.os, "access", lambda path, mode: False)
+    monkeypatch.setattr(module, "generate", lambda cfg, **kw: built.append(1) or small)
+    back = load_or_generate(SMALL, cache_dir=tmp_path, progress=False)
+    assert built == [1] and np.array_equal(back.y, small.y)
+    assert not any(p.suffix == ".lock" for p in tmp_path.iterdir())
+    monkeypatch.undo()
+    (tmp_path / "fresh").mkdir()
+    monkeypatch.setattr(module, "generate", lambda cfg, **kw: small)
+    load_or_generate(SMALL, cache_dir=tmp_path / "fresh", progress=False)
+    assert any(p.suffix == ".lock" for p in (tmp_path / "fresh").iterdir())  # locked here
+
+
 def test_cache_round_trip_and_damage_is_rebuilt(small, tmp_path):
     path = tmp_path / "ds"
     save(small, path)

@@ -22,6 +22,7 @@ def test_defaults_and_coercions():
                     planner_options={"greedy": {"n_samples": 10}})
     assert cfg.strategies == ("greedy", "random") and cfg.seeds == (3, 4, 5, 9)
     assert cfg.seed_list == [3, 4, 5, 9] and cfg.unseen == ("apple", "tofu")
+    assert RunConfig(unseen={"apple"}).unseen == ("apple",)  # any iterable, as before
     # the runner's defaults under the user's options
     assert cfg.planner_settings() == {"greedy": {"max_info_uses": 1, "n_samples": 10},
                                       "random": {}}
@@ -44,6 +45,7 @@ def test_defaults_and_coercions():
     ({"probe_damage": "maybe"}, UnknownNameError, "maybe"),
     ({"faults": 3}, InvalidInputError, "faults must be None, a Faults or a mapping"),
     ({"unseen": [1]}, InvalidInputError, "unseen must be category names"),
+    ({"unseen": 3}, InvalidInputError, "unseen must be category names; got 3"),
     ({"task": None}, InvalidInputError, "task must be a task name"),
 ])
 def test_each_bad_setting_is_named(kw, error, match):
@@ -99,3 +101,27 @@ def test_decisive_names_what_a_resume_compares():
     assert decisive({**config, "seed": 1})["sha256"] != got["sha256"]
     deeper = {**config, "options": {**config["options"], "prior": "counts"}}
     assert decisive(deeper)["sha256"] != got["sha256"]
+
+
+def test_resolved_settings_and_data_sets_round_trip_through_json(tmp_path):
+    import dataclasses
+
+    from beliefplan.data.dataset import DatasetConfig
+
+    for cfg in (RunConfig().resolved(), RunConfig(robot="pr2", sensor_noise=2.0).resolved(),
+                RunConfig(dataset=DatasetConfig(n_probes=60, n_instances=30, variability=2.0,
+                                                sensor_noise=1.5, seed=4))):
+        back = RunConfig.from_dict(json.loads(json.dumps(cfg.to_dict())))
+        assert back.to_dict() == cfg.to_dict()
+        if cfg.dataset is not None:  # every field of the data set, so its key too
+            assert dataclasses.asdict(back.dataset) == dataclasses.asdict(cfg.dataset)
+            assert back.dataset.resolved().key() == cfg.dataset.resolved().key()
+    # a spec naming a user's food travels with the catalog file that defines it
+    from pathlib import Path
+
+    examples = Path(__file__).resolve().parents[2] / "docs" / "examples"
+    catalog = examples / "soft_cheese.json"
+    spec = load_task(examples / "soft_cheese_task.json", catalog=catalog)
+    cfg = RunConfig(spec, catalog=catalog, strategies="greedy")
+    back = RunConfig.from_dict(json.loads(json.dumps(cfg.to_dict())))
+    assert back.task.name == spec.name and back.catalog == str(catalog)

@@ -268,6 +268,11 @@ def test_bad_arguments_fail_before_any_work(tmp_path, monkeypatch, capsys):
     ]:
         with pytest.raises(error, match=match):
             run_task("salad", **kw)
+    from beliefplan.experiment.runner import resume_run
+
+    for workers in (0, 2.5):  # checked before the run directory is read, as run_task does
+        with pytest.raises(InvalidInputError, match="workers must be an integer"):
+            resume_run(full, workers=workers)
     assert (full / "notes.txt").read_text() == "mine" and a_file.read_text() == "x"
     assert not (tmp_path / "run").exists()
     monkeypatch.setenv("BELIEFPLAN_CACHE", str(a_file))
