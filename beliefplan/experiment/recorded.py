@@ -89,8 +89,17 @@ def _check_fields(cfg: dict, file: Path) -> None:
     for key, low in (("seed", 0), ("trials", 1), ("max_steps", 1)):
         if not _is_int(cfg[key]) or cfg[key] < low:
             raise RunDirError(str(file), key, f"must be an integer >= {low}; got {cfg[key]!r}")
-    if not isinstance(cfg["task"], str):
-        raise RunDirError(str(file), "task", f"must be a string; got {cfg['task']!r}")
+    for key in ("task", "rewards"):
+        if not isinstance(cfg[key], str):
+            raise RunDirError(str(file), key, f"must be a string; got {cfg[key]!r}")
+    spec = cfg["options"]["task_spec"]
+    # how the task scores its trials: the report's recomputed summary reads them as recorded
+    for key, allowed in (("headline", ("success", "failure")),
+                         ("no_task_action", ("failure", "undecided"))):
+        value = spec.get(key) if isinstance(spec, dict) else None
+        if value not in allowed:
+            raise RunDirError(str(file), f"options.task_spec.{key}", f"must be one of "
+                              f"{', '.join(allowed)}; got {value!r}")
     strategies = cfg["strategies"]
     if (not isinstance(strategies, list) or not strategies
             or not all(isinstance(s, str) and s for s in strategies)

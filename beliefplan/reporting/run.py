@@ -145,12 +145,7 @@ def _recomputed_summary(cfg: dict, records: list) -> dict:
     """TaskResult.to_dict() of the records present (a run without summary.json)."""
     from beliefplan.experiment.results import TaskResult
 
-    spec = cfg.get("options", {}).get("task_spec")
-    spec = spec if isinstance(spec, dict) else {}
-    headline = spec.get("headline") if spec.get("headline") in ("success", "failure") \
-        else "success"
-    no_act = spec.get("no_task_action") if spec.get("no_task_action") in (
-        "failure", "undecided") else "failure"
+    spec = cfg["options"]["task_spec"]  # read_record checked how it scores the trials
     by = {s: [] for s in cfg["strategies"]}
     for r in sorted(records, key=lambda r: r.index):
         by[r.strategy].append(r)
@@ -159,12 +154,12 @@ def _recomputed_summary(cfg: dict, records: list) -> dict:
     seen = list(dict.fromkeys(r.subgoal for r in records))
     if isinstance(order, list):
         seen = [s for s in order if s in seen] + [s for s in seen if s not in order]
-    rewards = cfg.get("rewards")
     result = TaskResult(task=cfg["task"], seed=cfg["seed"], trials=cfg["trials"],
-                        max_steps=cfg["max_steps"], headline=headline, no_task_action=no_act,
+                        max_steps=cfg["max_steps"], headline=spec["headline"],
+                        no_task_action=spec["no_task_action"],
                         strategies=tuple(cfg["strategies"]),
                         records={s: tuple(v) for s, v in by.items()}, subgoals=tuple(seen),
-                        rewards=rewards if isinstance(rewards, str) else "expert")
+                        rewards=cfg["rewards"])
     return result.to_dict()
 
 

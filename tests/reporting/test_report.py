@@ -217,6 +217,11 @@ def test_bad_config_json_names_the_line(tmp_path):
      r"field 'components.covs': must have shape \(5, 6, 6\)"),
     (lambda c: c["components"].update(actions=["pierce"]), "must list 5 action names"),
     (lambda c: c.update(strategies=["greedy"]), "line 5: strategy 'random' is not one of"),
+    (lambda c: c["options"]["task_spec"].update(headline="maybe"),
+     "field 'options.task_spec.headline': must be one of success, failure; got 'maybe'"),
+    (lambda c: c["options"]["task_spec"].pop("no_task_action"),
+     "field 'options.task_spec.no_task_action': must be one of failure, undecided; got None"),
+    (lambda c: c.update(rewards=3), "field 'rewards': must be a string; got 3"),
 ])
 def test_config_errors_name_the_field(tmp_path, change, message):
     d = make_run_dir(tmp_path / "run")
