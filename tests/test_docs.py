@@ -77,6 +77,7 @@ def held_small(small, cache, monkeypatch, tmp_path):
 
     def run_task(name, **kw):
         kw.setdefault("trials", 2)
+        kw.setdefault("oracle", False)  # the clairvoyant bound's executions test nothing here
         kw.setdefault("workers", 1)
         kw.setdefault("progress", False)
         kw.setdefault("cache_dir", cache)

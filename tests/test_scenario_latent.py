@@ -56,10 +56,11 @@ def test_models_are_cached_and_reloaded(vae_models, cache):
 
 
 def test_a_salad_run_with_a_latent_backend(vae_models):
+    # no oracle rows: their executions would test nothing about the latent perceiver
     res = run_task("salad", trials=6, seed=0, models=vae_models, strategies=["greedy"],
-                   workers=1, progress=False)
+                   workers=1, progress=False, oracle=False)
     again = run_task("salad", trials=6, seed=0, models=vae_models, strategies=["greedy"],
-                     workers=2, progress=False)
+                     workers=2, progress=False, oracle=False)
     assert res.to_dict() == again.to_dict()  # seeded, independent of the workers
     for r in res.records["greedy"]:
         assert r.result in ("success", "failure")
@@ -72,7 +73,7 @@ def test_a_salad_run_with_a_latent_backend(vae_models):
 def test_latent_filter_run_task_by_name(cache):
     res = run_task("salad", trials=3, seed=1, strategies=["greedy"], dataset=SMALL,
                    perception={"backend": "latent-filter", **TINY}, cache_dir=cache,
-                   workers=1, progress=False)
+                   workers=1, progress=False, oracle=False)
     assert len(res.records["greedy"]) == 3
 
 

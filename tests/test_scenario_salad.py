@@ -19,7 +19,8 @@ from beliefplan.rewards import RewardTable
 #: Whole scenarios in the kitchen: the development loop (``-m "not slow"``) leaves them to CI.
 pytestmark = pytest.mark.slow
 
-# the configuration conftest fits once per session (small_models)
+# the configuration conftest fits once per session (small_models); runs whose oracle rows
+# no test reads skip them (oracle=False: a fifth more kitchen time, testing nothing there)
 SMALL = small_config()
 TRIALS = 12
 
@@ -102,7 +103,7 @@ PINNED_MC = ['cut cut_saw +', 'pierce move_gripper +', 'bend split split_hands +
 
 def test_small_salad_run_of_mc_makes_the_pinned_decisions(models):
     res = run_task("salad", trials=TRIALS, seed=0, strategies=["mc"], models=models,
-                   workers=2, progress=False)
+                   workers=2, progress=False, oracle=False)
     assert [" ".join(r.actions) + (" +" if r.result == "success" else " -")
             for r in res.records["mc"]] == PINNED_MC
 
@@ -141,7 +142,8 @@ def test_a_user_reward_table_changes_the_decisions(models, tmp_path):
     # a user who trusts the gripper-held knife above everything for cutting
     mine = expert.with_rewards("cut_knife_gripper", np.ones(len(expert.categories)))
     path = mine.save(tmp_path / "mine.json")
-    kw = dict(strategies="greedy", trials=6, seed=0, models=models, workers=1, progress=False)
+    kw = dict(strategies="greedy", trials=6, seed=0, models=models, workers=1, progress=False,
+              oracle=False)
     base = run_task("salad", **kw).records["greedy"]
     user = run_task("salad", rewards=str(path), **kw).records["greedy"]
     cut = [i for i, r in enumerate(base) if r.subgoal == "cut"]
@@ -161,7 +163,7 @@ def test_small_food_run_counts_undecided_apart(models):
                                          r"in turn, so 8 of its \d+ trials cover only the "
                                          r"first 2 of \d+ objects"):
         res = run_task("food", strategies=["greedy", "random"], trials=8, seed=0,
-                       models=models, workers=2, progress=False)
+                       models=models, workers=2, progress=False, oracle=False)
     for name in res.strategies:
         recs = res.records[name]
         assert len(recs) == 8 and all(len(r.actions) <= 3 for r in recs)
@@ -180,7 +182,8 @@ def test_a_planner_that_stops_ends_the_trial_without_a_task_action(models, tmp_p
     # apart as undecided, salad as a failure
     opts = {"mc": {"no_act_value": 5.0, "n_samples": 50, "n_obs": 2}}
     food = run_task("food", strategies=["mc"], trials=4, seed=0, models=models,
-                    planner_options=opts, workers=1, progress=False, out=tmp_path / "run")
+                    planner_options=opts, workers=1, progress=False, out=tmp_path / "run",
+                    oracle=False)
     for r in food.records["mc"]:
         assert r.actions == () and r.result == "undecided"
         assert r.reason.startswith("stopped after 0 probes")
@@ -194,7 +197,7 @@ def test_a_planner_that_stops_ends_the_trial_without_a_task_action(models, tmp_p
     assert cfg["options"]["derived_planner_options"] == {
         "mc": {"max_steps": 3, "no_act_value": 5.0}}
     salad = run_task("salad", strategies=["mc"], trials=2, seed=0, models=models,
-                     planner_options=opts, workers=1, progress=False)
+                     planner_options=opts, workers=1, progress=False, oracle=False)
     assert [r.result for r in salad.records["mc"]] == ["failure"] * 2
 
 
@@ -222,7 +225,7 @@ def test_calibration_on_training_beliefs_writes_a_table_the_runner_accepts(model
     assert out.agreement >= out.agreement_before
     path = out.save(tmp_path / "calibrated.json")
     result = run_task("salad", strategies=["greedy"], trials=4, seed=0, rewards=str(path),
-                      models=models, workers=1, progress=False)
+                      models=models, workers=1, progress=False, oracle=False)
     assert len(result.records["greedy"]) == 4
 
 
@@ -232,7 +235,8 @@ def test_monte_carlo_planner_probes_on_a_cost_only_table(models, tmp_path):
         table = table.with_rewards(a, np.full(len(table.categories), -0.05))
     path = table.save(tmp_path / "cost_only.json")
     result = run_task("salad", strategies=["greedy", "mc", "pouct"], trials=6, seed=0,
-                      rewards=str(path), models=models, workers=2, progress=False)
+                      rewards=str(path), models=models, workers=2, progress=False,
+                      oracle=False)
     first = {s: [r.kinds[0] for r in recs] for s, recs in result.records.items()}
     assert "info" not in first["greedy"]  # probing only costs: greedy never looks
     assert first["mc"].count("info") >= 3  # lookahead sees what a probe is worth
@@ -254,7 +258,7 @@ def test_an_agent_driven_by_recordings_makes_the_runs_decisions(models, salad, s
     spec = load_task("salad")
     records = (salad.records["greedy"] if strategy == "greedy" else run_task(
         "salad", trials=6, seed=0, strategies=["mc"], models=models, workers=1,
-        progress=False).records["mc"])
+        progress=False, oracle=False).records["mc"])
     trials = make_trials(spec, len(records), 0, models.test_instances)
     probes = 0
     with Kitchen(seed=models.kitchen_seed) as kitchen:
