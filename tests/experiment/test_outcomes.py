@@ -88,7 +88,7 @@ def test_learned_table_runs_and_respects_held_out_categories(outcomes, cache, tm
     held_path = held.save(tmp_path / "held.json")
     res = run_task("salad", trials=3, strategies=["greedy"], rewards=held_path,
                    unseen=["bread"], dataset=SMALL, perception=FIT, cache_dir=cache,
-                   workers=2, progress=False)
+                   workers=2, progress=False, oracle=False)
     assert res.unseen == ("bread",) and res.counts("greedy")["trials"] == 3
 
 
@@ -115,7 +115,7 @@ def test_an_instance_table_runs_records_its_models_and_resumes(outcomes, cache, 
     out = tmp_path / "run"
     res = run_task("food", trials=4, strategies=["greedy", "mc"], rewards=table,
                    dataset=SMALL, perception={**FIT, "labels": "instance"}, cache_dir=cache,
-                   workers=2, progress=False, out=out)
+                   workers=2, progress=False, out=out, oracle=False)
     config = json.loads((out / "config.json").read_text())
     assert config["options"]["perception"]["labels"] == "instance"
     assert RewardTable.from_dict(config["reward_table"]).outcomes is not None

@@ -162,7 +162,7 @@ def test_held_out_category_leaves_training_and_the_planners_table(cache, models,
     out = tmp_path / "run"
     res = run_task("salad", trials=6, seed=0, strategies=["greedy"], dataset=SMALL,
                    perception=FIT, unseen=["bread"], cache_dir=cache, workers=2,
-                   progress=False, out=out)
+                   progress=False, out=out, oracle=False)
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["options"]["unseen"] == ["bread"]
     assert cfg["options"]["models_key"] == held.key
