@@ -536,23 +536,46 @@ def load_or_generate(config: DatasetConfig | None = None, cache_dir: Path | None
     cfg = (config or DatasetConfig()).resolved()
     path = cache_dir_of(cache_dir) / f"haptic-{cfg.key()}"
 
-    def cached(warn: bool):
-        if path.with_suffix(".json").exists():
-            try:
-                return load(path)
-            except CacheError as exc:
-                if warn:
-                    warnings.warn(f"{exc}; rebuilding it", stacklevel=3)
-        return None
-
-    if (ds := cached(warn=False)) is not None:
-        return ds
-    with cache_lock(path):
-        if (ds := cached(warn=True)) is not None:  # built meanwhile by another process
-            return ds
+    def build():
         ds = generate(cfg, workers=workers, progress=progress)
         try:
             save(ds, path)
-        except OSError as exc:
-            warnings.warn(f"could not cache the data set at {path}: {exc}", stacklevel=2)
-    return ds
+        except OSError as exc:  # build <- cached_or_built <- load_or_generate <- its caller
+            warnings.warn(f"could not cache the data set at {path}: {exc}", stacklevel=4)
+        return ds
+
+    return cached_or_built(path, lambda: path.with_suffix(".json").exists(),
+                           lambda: load(path), build)
+
+
+def cached_or_built(path: Path, exists, read, build):
+    """A cache entry read back, else built while :func:`cache_lock` holds it.
+
+    The data set's and the models' caches share this: a damaged entry is reported with a
+    warning (naming the caller of the function that called this) and rebuilt; a second
+    process asking for an entry being built waits, then reads it.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The entry (its lock is ``<path>.lock``).
+    exists, read, build : callable
+        ``exists()``: whether the entry is there; ``read()``: the entry, or
+        :class:`~beliefplan.errors.CacheError` when it is damaged; ``build()``: the value,
+        built and cached.
+    """
+    def cached(warn: bool):
+        if exists():
+            try:
+                return read()
+            except CacheError as exc:
+                if warn:
+                    warnings.warn(f"{exc}; rebuilding it", stacklevel=4)
+        return None
+
+    if (got := cached(warn=False)) is not None:
+        return got
+    with cache_lock(path):
+        if (got := cached(warn=True)) is not None:  # built meanwhile by another process
+            return got
+        return build()

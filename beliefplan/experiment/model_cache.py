@@ -114,5 +114,5 @@ def cache_models(models, path: Path) -> None:
     try:
         save_models(models, path)
     except OSError as exc:
-        # cache_models <- _fit <- fit_models <- its caller
-        warnings.warn(f"could not cache the fitted models at {path}: {exc}", stacklevel=4)
+        # cache_models <- _fit <- its lambda <- cached_or_built <- fit_models <- its caller
+        warnings.warn(f"could not cache the fitted models at {path}: {exc}", stacklevel=6)

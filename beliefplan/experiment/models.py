@@ -9,14 +9,13 @@ The backends live in :mod:`beliefplan.experiment.perceivers` (one registry), the
 from __future__ import annotations
 
 import os
-import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 from tqdm.auto import tqdm
 
-from beliefplan.errors import CacheError, InvalidInputError, UnknownNameError
+from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.experiment.model_cache import cache_models, load_models, models_key
 from beliefplan.experiment.perceivers import (  # noqa: F401 (public names kept here)
     DEFAULT_FEATURE_SETS,
@@ -226,7 +225,7 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     file is reported with a warning and rebuilt. With the models cached, the data set is not
     loaded at all.
     """
-    from beliefplan.data.dataset import DatasetConfig, cache_dir_of, cache_lock
+    from beliefplan.data.dataset import DatasetConfig, cache_dir_of, cached_or_built
 
     perc = perception_settings(perception)
     if dataset is None:
@@ -239,22 +238,11 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     key = models_key(cfg, perc, cats_kw, held)
     path = cache_dir_of(cache_dir) / f"models-{key}.pkl"
 
-    def cached(warn: bool):
-        if path.exists():
-            try:
-                return load_models(path, key, FittedModels)
-            except CacheError as exc:
-                if warn:
-                    warnings.warn(f"{exc}; rebuilding it", stacklevel=3)
-        return None
-
-    if (models := cached(warn=False)) is not None:
-        return models
-    with cache_lock(path):  # a second process waits for this fit, then reads it
-        if (models := cached(warn=True)) is not None:
-            return models
-        return _fit(cfg, perc, cats_kw, held, key, path, cache_dir=cache_dir,
-                    workers=workers, progress=progress)
+    # a second process asking for these models waits for this fit, then reads it
+    return cached_or_built(path, path.exists, lambda: load_models(path, key, FittedModels),
+                           lambda: _fit(cfg, perc, cats_kw, held, key, path,
+                                        cache_dir=cache_dir, workers=workers,
+                                        progress=progress))
 
 
 def _fit(cfg, perc, cats_kw, held, key, path, *, cache_dir, workers, progress):
