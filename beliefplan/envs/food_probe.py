@@ -172,7 +172,7 @@ class FoodProbeEnv(gym.Env):
                  faults=None, workers: int | None = None, catalog=None, robot=None,
                  sensor_noise=None, variability=None, difficulty=None):
         from beliefplan.experiment.models import FittedModels, fit_models
-        from beliefplan.planning.setup import DecisionSetup
+        from beliefplan.planning.setup import DecisionSetup, hidden_categories
         from beliefplan.rewards import RewardTable
         from beliefplan.sim import Kitchen
         from beliefplan.sim.faults import Faults
@@ -230,19 +230,18 @@ class FoodProbeEnv(gym.Env):
         self.models = models
         # the loop's parts, as the runner and the Agent build them: no column of a category
         # the models never learned, only the info actions the perceiver observes
-        self._setup = DecisionSetup.build(
-            table, models.perceiver, models.categories, prior=prior, rule=rule,
-            hidden=[c for c in catalog.names() if c not in catalog.names(include_unseen=False)])
+        self._setup = DecisionSetup.build(table, models.perceiver, models.categories,
+                                          prior=prior, rule=rule,
+                                          hidden=hidden_categories(catalog))
         self.table = self._setup.table
         # the world's rewards are the given table's, every category's own column included
         self._rewards = table
-        self._prior = self._setup.prior
         info = self.table.info_actions
         task = tuple(a for a in self.table.task_actions
                      if self.table.action_subgoals[self.table.action_index(a)] in self.subgoals)
         self.actions = info + task
         self._n_info = len(info)
-        k = self._prior.n_components
+        k = self._setup.prior.n_components
         sizes = {"features": len(self._channels) * FEATURES_PER_INPUT, "last_probe": len(info),
                  "weights": k, "mean": N_PROPERTIES, "std": N_PROPERTIES,
                  "subgoal": len(self.subgoals), "progress": 1}

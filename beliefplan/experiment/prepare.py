@@ -113,7 +113,12 @@ def prepare_run(config: RunConfig, seed: int, *, workers, progress, cache_dir, m
 
     from beliefplan.experiment.models import check_unseen
     from beliefplan.planning import make
-    from beliefplan.planning.setup import DAMAGE_AWARE, SIMULATING, DecisionSetup
+    from beliefplan.planning.setup import (
+        DAMAGE_AWARE,
+        SIMULATING,
+        DecisionSetup,
+        hidden_categories,
+    )
     from beliefplan.properties import PROPERTIES
     from beliefplan.rewards import RewardTable
     from beliefplan.tasks import load_task
@@ -171,9 +176,9 @@ def prepare_run(config: RunConfig, seed: int, *, workers, progress, cache_dir, m
             f"(beliefplan learn-rewards --unseen {','.join(unseen)})")
     # what the planners read: no column of a category held out or never seen in training
     trained = catalog.names(include_unseen=False)
-    hidden = sorted(set(unseen) | (set(catalog.names()) - set(trained)))
     setup = DecisionSetup.build(given_table, models.perceiver, models.categories,
-                                hidden=hidden, prior=config.prior, rule=config.rule)
+                                hidden=hidden_categories(catalog, unseen), prior=config.prior,
+                                rule=config.rule)
     table = setup.table
     damage = None
     if spec.probe_damage == "spoils" and any(s in DAMAGE_AWARE for s in names):

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from beliefplan.errors import InvalidInputError
 
 __all__ = ["DAMAGE_AWARE", "DEFAULT_PLANNER_OPTIONS", "SIMULATING", "DecisionSetup",
-           "observable_table", "planner_kwargs", "planner_options"]
+           "hidden_categories", "observable_table", "planner_kwargs", "planner_options"]
 
 #: Planner settings the runner uses unless ``planner_options`` says otherwise. Greedy performs
 #: each info action at most once per object (then only task actions remain), as the paper's
@@ -37,6 +37,13 @@ SIMULATING = ("mc", "pouct", "mc-safe", "pouct-safe")
 #: The damage-aware planners: under the task rule ``probe_damage="spoils"`` they get the
 #: kitchen's measured probe damage (:func:`~beliefplan.experiment.outcomes.collect_probe_damage`).
 DAMAGE_AWARE = ("greedy-safe", "mc-safe", "pouct-safe")
+
+
+def hidden_categories(catalog, unseen: Sequence[str] = ()) -> tuple[str, ...]:
+    """The categories no planner may see a column of: those held out of training
+    (``unseen``) and those the catalog marks unseen (tofu), in catalog order."""
+    trained = set(catalog.names(include_unseen=False))
+    return tuple(c for c in catalog.names() if c in unseen or c not in trained)
 
 
 def planner_options(strategy: str, given: Mapping | None = None) -> dict:
