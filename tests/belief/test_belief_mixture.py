@@ -327,3 +327,24 @@ def test_pickle_round_trip_stays_immutable():
     np.testing.assert_allclose(back.update(obs(0.4)).weights, post.update(obs(0.4)).weights)
     cats = pickle.loads(pickle.dumps(two_cats()))
     assert not cats.means.flags.writeable
+
+
+def test_the_stacked_kalman_update_is_filterpys_bit_for_bit():
+    # the belief runs filterpy's steps on the stack of components at once; one filterpy call
+    # per component must give the same bits (the published figures were made with those)
+    from filterpy.kalman import update
+
+    from beliefplan.belief.gaussians import _kalman_updates
+
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        k, d = int(rng.integers(1, 40)), int(rng.integers(1, 8))
+        a = rng.normal(size=(k, d, d))
+        covs = a @ np.swapaxes(a, 1, 2) + 0.01 * np.eye(d)
+        means, y = rng.normal(size=(k, d)), rng.normal(size=d)
+        b = rng.normal(size=(d, d))
+        r = b @ b.T + 0.1 * np.eye(d)
+        got_m, got_c = _kalman_updates(means, covs, y, r)
+        for j in range(k):
+            m, c = update(means[j], covs[j], y, r, np.eye(d))
+            assert np.array_equal(m, got_m[j]) and np.array_equal(c, got_c[j])
