@@ -258,12 +258,56 @@ class Kitchen:
             After :meth:`close`.
         """
         self._check_open("probe")
+        noise_rng = self._probe_rng if rng is None else rng
+        fault_rng = fault_generator(noise_rng) if self._faults.active else None
+        raw_rec, prm, meta, slips = self._probe_physics(obj, action, params, fault_rng)
+        rec = sensors.sample(raw_rec, noise_rng, action, prm, meta, self.robot)
+        if fault_rng is not None:
+            rec = apply_sensor_faults(rec, self._faults, fault_rng, _slip_events(slips))
+        return rec
+
+    def probe_repeats(self, obj: FoodObject, action: str, rngs, **params) -> list:
+        """One probe's physics, sensed once per noise stream (without injected faults).
+
+        The physics of a probe does not depend on its sensor noise, so ``probe_repeats(obj,
+        a, [g1, g2])`` gives what ``probe`` gives on two identical copies of ``obj`` with the
+        generators ``g1`` and ``g2`` (bit for bit), at the cost of one probe's physics.
+
+        Parameters
+        ----------
+        obj : FoodObject
+            Its ``state`` is updated once, as by one :meth:`probe`.
+        action : str
+        rngs : sequence of numpy.random.Generator
+            One sensor-noise stream per recording.
+        **params
+            As :meth:`probe`.
+
+        Returns
+        -------
+        list of HapticRecording
+            One per generator, in order.
+
+        Raises
+        ------
+        InvalidInputError
+            With :attr:`faults` active (a fault changes the physics of each repeat).
+        """
+        self._check_open("probe_repeats")
+        if self._faults.active:
+            raise InvalidInputError("probe_repeats senses one probe's physics several times; "
+                                    "injected faults change the physics of each probe: use "
+                                    "probe() once per repeat")
+        raw_rec, prm, meta, _ = self._probe_physics(obj, action, params, None)
+        return [sensors.sample(raw_rec, g, action, prm, meta, self.robot) for g in rngs]
+
+    def _probe_physics(self, obj, action, params, fault_rng):
+        """Run a probe in PyBullet and commit what it did to ``obj``: the noise-free
+        signals of each recorded arm, the parameters, the recording's meta and the slips."""
         manipulation.check_object(obj, "probe")
         spec = get_action(action)
         prm = resolve_params(action, params)
         plan = plan_action(action, obj, prm)
-        noise_rng = self._probe_rng if rng is None else rng
-        fault_rng = fault_generator(noise_rng) if self._faults.active else None
         trajs, tips, n_steps = self._stage(obj, spec, plan, action)
         contacts = _contacts(obj, spec, plan)
         link = CohesiveLink(obj, plan.gauge) if action == "split" else None
@@ -284,10 +328,7 @@ class Kitchen:
                 "instance_id": obj.instance_id, "depth_used": plan.depth}
         if not self.robot.is_default:
             meta["robot"] = self.robot.to_dict()
-        rec = sensors.sample(raw_rec, noise_rng, action, prm, meta, self.robot)
-        if fault_rng is not None:
-            rec = apply_sensor_faults(rec, self._faults, fault_rng, _slip_events(slips))
-        return rec
+        return raw_rec, prm, meta, slips
 
     # -- task actions ----------------------------------------------------------------
     def execute(self, obj: FoodObject, action: str) -> Outcome:

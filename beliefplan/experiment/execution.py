@@ -30,12 +30,17 @@ def check_backend(backend) -> None:
                                     "pip install 'beliefplan[ray]'")
 
 
-def map_jobs(fn, jobs, ctx_args, workers, backend):
-    """Yield ``fn(job)`` for every job, in completion order, on the chosen backend."""
+def map_jobs(fn, jobs, ctx_args, workers, backend, init=None):
+    """Yield ``fn(job)`` for every job, in completion order, on the chosen backend.
+
+    ``init`` is ``(init, close, worker_init)``: the per-process context's set-up from
+    ``ctx_args``, its tear-down and a pool worker's set-up (default: the trials' own).
+    """
     if not jobs:
         return
+    init_context, close_context, init_worker = init or _TRIALS
     if backend == "ray":
-        yield from _ray_map(fn, jobs, ctx_args, workers)
+        yield from _ray_map(fn, jobs, ctx_args, workers, init_context)
         return
     n_workers = (os.cpu_count() or 1) if workers is None else workers
     n_workers = max(1, min(n_workers, len(jobs)))
@@ -56,17 +61,20 @@ def map_jobs(fn, jobs, ctx_args, workers, backend):
         yield from pool.imap_unordered(fn, jobs)
 
 
-class _TrialActor:
-    """A Ray actor: one kitchen and the run's models, trials one at a time."""
+_TRIALS = (init_context, close_context, init_worker)
 
-    def __init__(self, ctx_args):
-        init_context(*ctx_args)
+
+class _TrialActor:
+    """A Ray actor: one kitchen and the run's models, jobs one at a time."""
+
+    def __init__(self, init, ctx_args):
+        init(*ctx_args)
 
     def run(self, fn, job):
         return fn(job)
 
 
-def _ray_map(fn, jobs, ctx_args, workers):
+def _ray_map(fn, jobs, ctx_args, workers, init):
     import ray
 
     started = not ray.is_initialized()
@@ -78,7 +86,7 @@ def _ray_map(fn, jobs, ctx_args, workers):
         n = max(1, min(n, len(jobs)))
         actor_cls = ray.remote(num_cpus=1)(_TrialActor)
         ctx_ref = ray.put(ctx_args)
-        actors = [actor_cls.remote(ctx_ref) for _ in range(n)]
+        actors = [actor_cls.remote(init, ctx_ref) for _ in range(n)]
         todo = iter(jobs)
         pending = {}
         for actor in actors:

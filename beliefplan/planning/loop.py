@@ -162,18 +162,55 @@ class DecisionLoop:
         if recording.action not in self.perceiver.actions_:
             raise UnknownNameError("probe action of the perceiver", recording.action,
                                    self.perceiver.actions_)
-        if self._pending is None:
-            self.actions.append(recording.action)  # a probe the agent did not ask for
-        self._pending = None
         obs, belief = integrate(self.perceiver, recording, self.belief, self.prior,
                                 self._last)
+        return self._fold(obs, belief)
+
+    def take(self, obs: Observation) -> Observation:
+        """Fold an observation the perceiver already made (a banked probe's) into the belief.
+
+        As :meth:`observe` of the recording it was perceived from, without perceiving it
+        again: the observation of a plain perceiver is one more piece of evidence; a
+        sequential perceiver's, which already holds the object's earlier probes, updates
+        the prior.
+
+        Parameters
+        ----------
+        obs : Observation
+            Of an action the perceiver was fitted on.
+
+        Returns
+        -------
+        Observation
+            ``obs``.
+
+        Raises
+        ------
+        InvalidInputError, UnknownNameError
+            As :meth:`observe`.
+        """
+        if self.decision is not None:
+            raise InvalidInputError(f"the agent has decided ({self.decision!r}); start a new "
+                                    "one for the next object")
+        if not isinstance(obs, Observation):
+            raise InvalidInputError(f"take takes an Observation; got {type(obs).__name__}")
+        if obs.action not in self.perceiver.actions_:
+            raise UnknownNameError("probe action of the perceiver", obs.action,
+                                   self.perceiver.actions_)
+        start = self.prior if getattr(self.perceiver, "sequential", False) else self.belief
+        return self._fold(obs, start.update(obs))
+
+    def _fold(self, obs: Observation, belief) -> Observation:
+        if self._pending is None:
+            self.actions.append(obs.action)  # a probe the agent did not ask for
+        self._pending = None
         if self.out_of_distribution == "skip" and is_out_of_distribution(obs):
             # an extrapolated estimate is as tight as any other, so folding it in would
             # make the belief confident about an object the perceiver never saw the like of
             self.skipped.append(len(self.history))
         else:
             self.belief, self._last = belief, obs
-        self.history.append((recording.action, obs))
+        self.history.append((obs.action, obs))
         return obs
 
     # -- what it knows ------------------------------------------------------------------
