@@ -94,6 +94,18 @@ class _Renamed(argparse.Action):
         setattr(namespace, self.dest, values)
 
 
+def _count(text: str) -> int:
+    """A non-negative integer."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer; got {text!r}") \
+            from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer; got {text!r}")
+    return value
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -301,6 +313,30 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--cache-dir", default=None)
     _add_conditions(learn)
     learn.set_defaults(func=commands.learn_rewards)
+    bank = sub.add_parser(
+        "bank",
+        help="simulate every probe sequence of a food split once (sensed --repeats times) "
+             "and every task action's outcome after it, for the Gymnasium environment's "
+             "mode='bank' (cached)")
+    bank.add_argument("--instances", type=_count, default=None,
+                      help="training-split instances, new ones of the training categories "
+                           "(default: 99); the test split is the data set's held-out "
+                           "instances")
+    bank.add_argument("--repeats", type=_positive_int, default=None,
+                      help="sensor-noise draws of every probe (default: 4)")
+    bank.add_argument("--steps", type=_positive_int, default=None,
+                      help="actions per episode served, 2-6 (default: 3, the food task's)")
+    bank.add_argument("--seed", type=_count, default=0,
+                      help="draws the training instances and the probes' noise")
+    bank.add_argument("--catalog", metavar="FILE", default=None,
+                      help="a catalog file of your own foods (the models' catalog)")
+    bank.add_argument("--workers", type=_positive_int, default=None)
+    bank.add_argument("--executor", choices=EXECUTION_BACKENDS, default="local",
+                      help="where the instances are simulated: local processes or Ray actors")
+    bank.add_argument("--cache-dir", default=None)
+    bank.add_argument("--json", action="store_true", help="print what was built as JSON")
+    _add_conditions(bank)
+    bank.set_defaults(func=commands.bank)
     return parser
 
 

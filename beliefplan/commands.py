@@ -15,7 +15,7 @@ from pathlib import Path
 
 from beliefplan.errors import BeliefplanError
 
-__all__ = ["calibrate", "learn_rewards", "perception", "report", "run"]
+__all__ = ["bank", "calibrate", "learn_rewards", "perception", "report", "run"]
 
 
 class _Interrupted(KeyboardInterrupt):
@@ -272,6 +272,40 @@ def learn_rewards(args: argparse.Namespace) -> int:
         print(f"wrote {args.out}: rewards of {len(table.actions)} actions on "
               f"{len(table.categories)} training categories, learned from the kitchen's "
               f"outcomes; use it with --rewards {args.out}")
+    return 0
+
+
+def bank(args: argparse.Namespace) -> int:
+    from beliefplan.data.dataset import cache_dir_of
+    from beliefplan.experiment import bank as banks
+    from beliefplan.experiment.models import fit_models
+
+    # the counts are checked before the models are fitted: nothing runs on a bad flag
+    instances, repeats, steps = banks.check_counts(
+        banks.DEFAULT_INSTANCES if args.instances is None else args.instances,
+        banks.DEFAULT_REPEATS if args.repeats is None else args.repeats,
+        banks.DEFAULT_STEPS if args.steps is None else args.steps)
+    catalog = _catalog_file(args.catalog)
+    dataset, catalog = _conditions(args, None, catalog)
+    models = fit_models(dataset, cache_dir=args.cache_dir, workers=args.workers,
+                        progress=not args.json, catalog=catalog)
+    got = banks.load_or_build_bank(
+        models, instances=instances, repeats=repeats, steps=steps, seed=args.seed,
+        catalog=catalog, cache_dir=args.cache_dir, workers=args.workers,
+        executor=args.executor, progress=not args.json)
+    path = cache_dir_of(args.cache_dir) / f"bank-{got.meta['key']}"
+    n_train, n_test = len(got.indices("train")), len(got.indices("test"))
+    info = {"key": got.meta["key"], "path": str(path), "train": n_train, "test": n_test,
+            "repeats": got.repeats, "steps": got.meta["steps"],
+            "sequences": len(got.sequences), "robot": got.meta["robot"],
+            "bytes": got.nbytes}
+    if args.json:
+        print(json.dumps(info))
+    else:
+        print(f"probe bank {info['key']}: {n_train} training and {n_test} test instances, "
+              f"{info['sequences']} probe sequences x {info['repeats']} noise repeats each "
+              f"and every task action after them ({info['bytes'] / 1e6:.1f} MB) at {path}; "
+              f"use it with FoodProbeEnv(mode='bank', bank='{path}')")
     return 0
 
 

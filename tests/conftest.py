@@ -85,6 +85,31 @@ def small_linear_models(small_dataset):
                         kitchen_seed=2)
 
 
+@pytest.fixture(scope="session")
+def small_bank(small_linear_models, shared_tmp):
+    """A probe bank of :func:`small_linear_models` (split and bend) for three-step episodes:
+    one held-out bread (seed 11) as the test split, one new bread as the training split, two
+    noise repeats; built once per test run (``(models, bank)``)."""
+    import dataclasses
+
+    from beliefplan.data.dataset import cached_or_built
+    from beliefplan.experiment.bank import ProbeBank, build_bank
+    from beliefplan.experiment.models import HeldOutInstance
+
+    models = dataclasses.replace(small_linear_models,
+                                 test_instances=(HeldOutInstance(7, "bread", 11),))
+    path = shared_tmp / "small-bank"
+
+    def build():
+        bank = build_bank(models, instances=1, repeats=2, steps=3, seed=3, workers=1,
+                          progress=False)
+        bank.save(path)
+        return bank
+
+    return models, cached_or_built(path, lambda: path.with_suffix(".json").exists(),
+                                   lambda: ProbeBank.load(path), build)
+
+
 #: A plugin's planner module, recognizable by its decisions: it probes once with the
 #: table's last info action (``probe=True``), then acts with the subgoal's last task action.
 PLUGIN_PLANNER = """

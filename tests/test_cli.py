@@ -150,3 +150,18 @@ def test_labels_and_instance_tables_parse():
     assert parser.parse_args(["learn-rewards", "--out", "t.json", "--instance"]).instance
     with pytest.raises(SystemExit):
         parser.parse_args(["run", "food", "--labels", "ripeness"])
+
+
+def test_bank_refuses_bad_steps_in_one_line_before_any_work(capsys, tmp_path):
+    assert main(["bank", "--steps", "9", "--cache-dir", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "steps" in err[0] and "9" in err[0]
+    assert not list(tmp_path.iterdir())  # nothing fitted, nothing cached
+
+
+@pytest.mark.parametrize("flag, value", [("--repeats", "0"), ("--instances", "-3"),
+                                         ("--robot", "ur5")])
+def test_bank_flags_are_checked_by_the_parser(flag, value, capsys):
+    with pytest.raises(SystemExit) as got:
+        main(["bank", flag, value])
+    assert got.value.code == 2 and flag in capsys.readouterr().err

@@ -1,18 +1,22 @@
-"""``executor="ray"``: trials on Ray actors give the local result; Ray is imported only then.
+"""``executor="ray"``: trials and probe banks on Ray actors give the local result; Ray is
+imported only then.
 
 The Ray test starts a local Ray instance with two CPUs and is skipped when ray is absent
 (``pip install 'beliefplan[ray]'``).
 """
 
+import dataclasses
 import shutil
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from beliefplan.cli import main
 from beliefplan.data.dataset import DatasetConfig
 from beliefplan.errors import UnknownNameError
+from beliefplan.experiment.bank import ProbeBank, build_bank
 from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
 from beliefplan.experiment.rundir import CONFIG_FILE, SUMMARY_FILE, TRIALS_FILE, read_trials
 from beliefplan.experiment.runner import fit_models, run_task
@@ -75,11 +79,20 @@ def test_ray_gives_the_local_result(cache, tmp_path):
     kw = dict(strategies="greedy,random", trials=3, seed=2, dataset=TINY, cache_dir=cache,
               progress=False, **FIT)
     local = run_task("salad", workers=1, out=tmp_path / "local", **kw)
+    # a probe bank too: one held-out and one new instance, two-step episodes
+    models = fit_models(TINY, cache_dir=cache, progress=False, **FIT)
+    models = dataclasses.replace(models, test_instances=models.test_instances[:1])
+    bank_kw = dict(instances=1, repeats=2, steps=2, seed=1, progress=False)
+    local_bank = build_bank(models, workers=1, **bank_kw)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         remote = run_task("salad", executor="ray", out=tmp_path / "ray", **kw)
         assert remote.to_dict() == local.to_dict()
         assert remote.records == local.records
+        remote_bank = build_bank(models, executor="ray", workers=2, **bank_kw)
+        assert remote_bank.meta == local_bank.meta
+        for k in ProbeBank._ARRAYS:
+            assert np.array_equal(getattr(remote_bank, k), getattr(local_bank, k)), k
         # the command line reaches the same backend (and uses the running instance): resume
         # the local run's first half on Ray actors
         part = tmp_path / "part"
