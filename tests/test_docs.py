@@ -2,13 +2,15 @@
 
 A page's snippets run in order in one namespace, as a reader would type them. The names a
 snippet takes from the text around it (``model``, ``models``, ``rng``, ``recordings``...)
-are given small real objects, and ``run_task`` and the latent perceivers are held to small
-settings (a couple of trials on a tiny data set, a tiny network): what is checked is that
+are given small real objects, and ``run_task``, ``build_bank`` and the latent perceivers are
+held to small settings (a couple of trials on a tiny data set, one held-out instance, a tiny
+network): what is checked is that
 each line runs with the package as it is, not the figures.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import shutil
 from pathlib import Path
@@ -20,6 +22,7 @@ from foreign_data import write_squeeze_folder
 import beliefplan
 import beliefplan.perception
 from beliefplan.data.dataset import DatasetConfig, load_or_generate
+from beliefplan.experiment import bank as bank_module
 from beliefplan.experiment import runner
 from beliefplan.experiment.models import LINEAR_SVR_SETTINGS, fit_models
 from beliefplan.perception import latent as latent_module
@@ -93,6 +96,13 @@ def held_small(small, cache, monkeypatch, tmp_path):
             return cls(**{**kw, **TINY_LATENT})
         return make
 
+    real_bank = bank_module.build_bank
+
+    def build_bank(models, **kw):  # one held-out instance: each costs seconds of physics
+        return real_bank(dataclasses.replace(models, test_instances=models.test_instances[:1]),
+                         **kw)
+
+    monkeypatch.setattr(bank_module, "build_bank", build_bank)
     monkeypatch.setattr(beliefplan, "run_task", run_task)
     monkeypatch.setattr(runner, "run_task", run_task)
     for name in ("GroupVAEPerceiver", "LatentFilterPerceiver"):

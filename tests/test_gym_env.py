@@ -1,6 +1,7 @@
 """The Gymnasium environment ``beliefplan/FoodProbe-v0``: registration, Gymnasium's own
 checker, seeding, spaces, rewards and bad input."""
 
+import copy
 import subprocess
 import sys
 import warnings
@@ -231,3 +232,161 @@ def test_models_fitted_from_a_data_set_config(tmp_path):
         assert env.observation_space.contains(obs) and np.isfinite(r)
     finally:
         env.close()
+
+
+# -- bank mode ----------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def banked(small_bank):
+    return small_bank
+
+
+def _bank_env(banked, **kw):
+    models, bank = banked
+    return FoodProbeEnv(models=models, mode="bank", bank=bank, categories=("bread",), **kw)
+
+
+def test_a_bank_episode_folds_the_probes_a_live_loop_folds(banked):
+    # the bank's belief after two probes is a live loop's on the recordings of the same
+    # instance, sequence and noise repeat, bit for bit
+    from beliefplan.sim import Kitchen
+
+    _, bank = banked
+    env = _bank_env(banked, split="test", subgoal="cut")
+    _, info = env.reset(seed=4, options={"instance": 0})
+    assert info["instance"] == 0 and info["category"] == "bread"
+    reps = []
+    for a in (0, 1):  # split, then bend
+        _, _, term, trunc, step = env.step(a)
+        assert step["banked"] and not (term or trunc)
+        reps.append(step["repeat"])
+    loop = env.decision_setup.loop(None, "cut", 3, None, out_of_distribution="use")
+    k = Kitchen(seed=bank.meta["kitchen_seed"])
+    try:
+        row = int(bank.indices("test")[0])
+        obj = k.sample_object("bread", rng=np.random.default_rng(int(bank.object_seeds[row])))
+        obj.instance_id = int(bank.instance_ids[row])
+        for n, (a, rep) in enumerate(zip(("split", "bend"), reps, strict=True)):
+            seq = (0, 1)[: n + 1]
+            loop.observe(k.probe(obj, a, rng=bank.noise_streams("test", 0, seq)[rep]))
+        outcome = k.execute(copy.deepcopy(obj), "cut_saw")
+    finally:
+        k.close()
+    assert np.array_equal(loop.belief.weights, env.belief.weights)
+    assert np.array_equal(loop.belief.means, env.belief.means)
+    assert np.array_equal(loop.belief.covs, env.belief.covs)
+    _, _, term, trunc, step = env.step(env.actions.index("cut_saw"))
+    assert term and step["success"] == outcome.success and step["reason"] == outcome.reason
+
+
+def test_the_last_steps_probe_is_not_banked_and_ends_the_episode(banked):
+    env = _bank_env(banked, info_reward=-0.05)
+    obs, _ = env.reset(seed=0)
+    env.step(0)
+    before = env.step(1)[0]
+    obs, reward, term, trunc, info = env.step(0)
+    assert trunc and not term and info["banked"] is False and info["repeat"] == -1
+    assert reward == -0.05
+    lay = env.observation_layout
+    assert np.array_equal(obs[lay["mean"]], before[lay["mean"]])
+
+
+def test_bank_episodes_are_seeded_and_check_env_passes(banked):
+    from gymnasium.utils.env_checker import check_env
+
+    for observation in ("moments", "features", "mixture"):
+        env = _bank_env(banked, observation=observation)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # the checker warns on any deviation
+            check_env(env, skip_render_check=True)
+        a, b = _rollout(env, 9, [1, 0, 2]), _rollout(_bank_env(banked, observation=observation),
+                                                     9, [1, 0, 2])
+        for x, y in zip(a, b, strict=True):
+            assert np.array_equal(x[0], y[0])
+
+
+def test_the_mixture_observation_holds_every_component(banked):
+    env = _bank_env(banked, observation="mixture")
+    env.reset(seed=1)
+    obs = env.step(0)[0]
+    lay, belief = env.observation_layout, env.belief
+    k, d = belief.means.shape
+    assert obs[lay["component_means"]].shape == (k * d,)
+    assert np.allclose(obs[lay["component_means"]], np.clip(belief.means, 0, 1).ravel(),
+                       atol=1e-6)
+    rows, cols = np.triu_indices(d)
+    assert np.allclose(obs[lay["component_covs"]], belief.covs[:, rows, cols].ravel(),
+                       atol=1e-6)
+    plain = _bank_env(banked, observation="features")
+    assert set(plain.observation_layout) == {"features", "last_probe", "subgoal", "progress"}
+
+
+def test_the_vector_envs_step_bank_envs_as_one_env_does(banked):
+    def make():
+        return _bank_env(banked)
+
+    single = [_rollout(make(), s, [0, 2]) for s in (5, 6)]
+    for vec in (gym.vector.SyncVectorEnv([make, make]),
+                gym.vector.AsyncVectorEnv([make, make])):
+        try:
+            obs, _ = vec.reset(seed=[5, 6])
+            assert np.array_equal(obs, np.stack([single[0][0][0], single[1][0][0]]))
+            obs, *_ = vec.step(np.array([0, 0]))
+            assert np.array_equal(obs, np.stack([single[0][1][0], single[1][1][0]]))
+        finally:
+            vec.close()
+
+
+def test_planners_and_the_oracle_play_the_evaluation_episodes(banked):
+    from beliefplan.envs.evaluate import (
+        evaluation_episodes,
+        oracle_episode,
+        planner_policy,
+        run_episode,
+        summarize,
+    )
+
+    env = _bank_env(banked, split="test", info_reward=-0.05)
+    eps = evaluation_episodes(env, [0, 1])
+    assert [o for _, o in eps[:4]] == [{"instance": 0, "subgoal": s}
+                                       for s in ("cut", "split", "flip", "move")]
+    assert len(eps) == 8 and len({s for s, _ in eps}) == 8
+    greedy = planner_policy(env.decision_setup.planner("greedy", max_steps=3),
+                            np.random.default_rng(0))
+    played = [run_episode(env, greedy, s, o) for s, o in eps]
+    again = [run_episode(env, planner_policy(env.decision_setup.planner(
+        "greedy", max_steps=3), np.random.default_rng(0)), s, o) for s, o in eps]
+    assert played == again
+    summary = summarize(played)
+    assert summary["episodes"] == 8
+    assert sum(summary[k]["count"] for k in ("success", "failure", "undecided")) == 8
+    oracle = summarize([oracle_episode(env, s, o) for s, o in eps])
+    # the oracle knows which action works: nothing succeeds where it fails
+    assert oracle["success"]["count"] >= summary["success"]["count"]
+    lo, hi = summary["success"]["ci95"]
+    assert lo <= summary["success"]["rate"] <= hi
+
+
+def test_bank_mode_refuses_what_it_cannot_serve(banked):
+    models, bank = banked
+    with pytest.raises(InvalidInputError, match="exceeds the bank's 3 steps"):
+        _bank_env(banked, max_steps=4)
+    with pytest.raises(InvalidInputError, match="faults need mode='live'"):
+        _bank_env(banked, faults=Faults(tool_slip=0.5))
+    with pytest.raises(InvalidInputError, match="holds no instance of 'tomato'"):
+        FoodProbeEnv(models=models, mode="bank", bank=bank, categories=("tomato",))
+    with pytest.raises(InvalidInputError, match="mode='bank'"):
+        FoodProbeEnv(models=models, bank=bank)
+    with pytest.raises(UnknownNameError, match="mode"):
+        FoodProbeEnv(models=models, mode="replay")
+    with pytest.raises(UnknownNameError, match="observation"):
+        _bank_env(banked, observation="pixels")
+    with pytest.raises(InvalidInputError, match="features of"):
+        _bank_env(banked, feature_inputs=("D1",))
+    env = _bank_env(banked, split="test")
+    with pytest.raises(InvalidInputError, match=r"'test' split holds 1 instances \(0 to 0\)"):
+        env.reset(options={"instance": 1})
+    live = FoodProbeEnv(models=models, categories=("bread",))
+    with pytest.raises(UnknownNameError, match="reset option"):
+        live.reset(options={"instance": 0})
+    live.close()

@@ -33,6 +33,26 @@ marks the actions that serve the episode's subgoal (the info actions and its tas
 ``progress``
     Steps taken over ``max_steps``, in [0, 1].
 
+Modes
+-----
+``mode="live"`` (the default) runs every probe and task action in the PyBullet kitchen.
+``mode="bank"`` serves them from a probe bank (:mod:`beliefplan.experiment.bank`,
+``beliefplan bank``): an episode draws an instance of the bank's ``split`` (``"train"``, new
+instances of the training categories; ``"test"``, the data set's held-out instances, the
+food task's objects) and each probe is the banked observation of the sequence of probes
+so far, one of its noise repeats drawn from the step's stream; a task action's outcome is
+the banked one on the object as those probes left it. No simulator runs, so a step costs
+the belief update. A probe at the bank's last step is not banked (no action can follow
+it): the episode ends as live, with its info reward, and the observation keeps what the
+earlier probes gave (``info["banked"]`` is False). ``max_steps`` is at most the bank's
+``steps`` (its default there).
+
+Observations
+------------
+``observation="moments"`` (the default, the layout above), ``"features"`` (the latest
+probe alone) or ``"mixture"`` (the moments and every component's mean and covariance in a
+fixed size): :mod:`beliefplan.envs.layout`.
+
 Rewards
 -------
 An info action earns ``info_reward``: ``"table"`` (default) gives the reward table's value
@@ -69,19 +89,19 @@ except ModuleNotFoundError as exc:  # pragma: no cover - exercised without the e
     raise ModuleNotFoundError(
         "beliefplan.envs needs gymnasium: pip install 'beliefplan[gym]'") from exc
 
+from beliefplan.envs.layout import FEATURE_HIGH, FEATURE_LOW, OBSERVATIONS, fill_observation
+from beliefplan.envs.layout import layout as _layout
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.perception.features import EPS, FEATURES_PER_INPUT, recording_features
+from beliefplan.experiment.bank import DEFAULT_INPUTS, FEATURE_ARM, default_channels
+from beliefplan.perception.base import Observation
+from beliefplan.perception.features import FEATURES_PER_INPUT, recording_features
 from beliefplan.properties import N_PROPERTIES
 from beliefplan.recording import INPUTS
 
-__all__ = ["FEATURE_HIGH", "FEATURE_LOW", "FoodProbeEnv"]
+__all__ = ["FEATURE_ARM", "FEATURE_HIGH", "FEATURE_LOW", "MODES", "FoodProbeEnv"]
 
-#: Feature clipping range: ``log10(EPS)`` and a bound above every sensor's full scale.
-FEATURE_LOW = float(np.log10(EPS))
-FEATURE_HIGH = 12.0
-#: The arm whose channels give the features (every info action records it).
-FEATURE_ARM = "right"
-DEFAULT_INPUTS = ("E3", "D1", "D2")
+#: Where the probes come from (``FoodProbeEnv(mode=...)``).
+MODES = ("live", "bank")
 
 
 def _names(value, what: str, known: Sequence[str]) -> tuple[str, ...]:
@@ -107,7 +127,7 @@ class FoodProbeEnv(gym.Env):
     categories : sequence of str, optional
         Food categories to draw the object from, uniformly per episode. Default: the
         training categories (an agent trained here learns nothing of tofu, the unseen one;
-        name it to evaluate on it).
+        name it to evaluate on it); in bank mode those the bank's split holds.
     rewards : str, path or RewardTable
         The reward table (default ``"expert"``).
     models : FittedModels, optional
@@ -121,8 +141,9 @@ class FoodProbeEnv(gym.Env):
         ``categories``).
     cache_dir : path, optional
         Cache of the data set and models.
-    max_steps : int
-        Steps per episode before truncation (>= 2; default 6, as the salad task).
+    max_steps : int, optional
+        Steps per episode before truncation (>= 2; default 6, as the salad task; in bank
+        mode the bank's ``steps``, and at most that).
     rule : {"bayes", "paper"}
         Belief update rule.
     prior : {"uniform", "counts"}
@@ -146,6 +167,17 @@ class FoodProbeEnv(gym.Env):
         The robot and the difficulty axis, as :func:`~beliefplan.run_task`: the models are
         fitted on recordings of that robot (given ``models`` must have been) and the
         kitchen senses with it; without them, the kitchen senses with the models' robot.
+    mode : {"live", "bank"}
+        Probes simulated now, or served from ``bank`` (see the module docstring).
+    bank : ProbeBank or path, optional
+        Bank mode's bank (:class:`~beliefplan.experiment.bank.ProbeBank` or the path it was
+        saved to, without suffix); refused when built for another catalog, robot or
+        perceiver. Default: the default bank of these models, from the cache or built
+        (:func:`~beliefplan.experiment.bank.load_or_build_bank`, about 25 minutes).
+    split : {"train", "test"}
+        The bank's instances an episode draws from.
+    observation : {"moments", "features", "mixture"}
+        What the observation holds (:mod:`beliefplan.envs.layout`).
 
     Attributes
     ----------
@@ -166,11 +198,13 @@ class FoodProbeEnv(gym.Env):
 
     def __init__(self, subgoal=None, categories=None, rewards="expert", models=None, *,
                  dataset=None, perception: Mapping | None = None,
-                 category_settings: Mapping | None = None, cache_dir=None, max_steps: int = 6,
+                 category_settings: Mapping | None = None, cache_dir=None,
+                 max_steps: int | None = None,
                  rule: str = "bayes", prior: str = "uniform", info_reward="table",
                  failure_penalty: float = -1.0, feature_inputs: Sequence[str] = DEFAULT_INPUTS,
                  faults=None, workers: int | None = None, catalog=None, robot=None,
-                 sensor_noise=None, variability=None, difficulty=None):
+                 sensor_noise=None, variability=None, difficulty=None, mode: str = "live",
+                 bank=None, split: str = "train", observation: str = "moments"):
         from beliefplan.experiment.models import FittedModels, fit_models
         from beliefplan.planning.setup import DecisionSetup, hidden_categories
         from beliefplan.rewards import RewardTable
@@ -179,10 +213,15 @@ class FoodProbeEnv(gym.Env):
         from beliefplan.sim.food.catalogs import Catalog
 
         self._kitchen = None  # close() works whatever fails below
-        if (not isinstance(max_steps, numbers.Integral) or isinstance(max_steps, bool)
-                or max_steps < 2):
+        self._bank = None
+        if mode not in MODES:
+            raise UnknownNameError("mode", mode, MODES)
+        if observation not in OBSERVATIONS:
+            raise UnknownNameError("observation", observation, OBSERVATIONS)
+        self.mode, self.observation = mode, observation
+        if max_steps is not None and (not isinstance(max_steps, numbers.Integral)
+                                      or isinstance(max_steps, bool) or max_steps < 2):
             raise InvalidInputError(f"max_steps must be an integer >= 2; got {max_steps!r}")
-        self.max_steps = int(max_steps)
         if isinstance(info_reward, str):
             if info_reward != "table":
                 raise UnknownNameError("info_reward", info_reward, ("table",))
@@ -214,9 +253,10 @@ class FoodProbeEnv(gym.Env):
         self.categories = _names(catalog.names(include_unseen=False) if categories is None
                                  else categories, "food category", catalog.names())
         inputs = _names(feature_inputs, "Table I input", tuple(INPUTS))
-        self._channels = tuple(f"{FEATURE_ARM}.{code}.{comp}" for code in inputs
-                               for comp in INPUTS[code])
+        self._channels = default_channels(inputs)
         fault_cfg = Faults.coerce(faults)
+        if mode == "bank" and fault_cfg.active:
+            raise InvalidInputError("faults need mode='live': the bank holds fault-free probes")
         if models is None:
             models = fit_models(dataset, perception=perception, categories=category_settings,
                                 cache_dir=cache_dir, workers=workers, progress=False,
@@ -228,6 +268,17 @@ class FoodProbeEnv(gym.Env):
         if asked:  # the perceiver must have learned this robot's sensors
             check_models_robot(models, dataset.robot or "panda")
         self.models = models
+        if mode == "bank":
+            self._bank = self._open_bank(bank, models, catalog, cache_dir, workers, table)
+            self._bank_split(split, named=categories is not None)
+            max_steps = self._bank.meta["steps"] if max_steps is None else max_steps
+            if max_steps > self._bank.meta["steps"]:
+                raise InvalidInputError(
+                    f"max_steps={max_steps} exceeds the bank's {self._bank.meta['steps']} "
+                    "steps: build a bank with more steps (beliefplan bank --steps)")
+        elif bank is not None:
+            raise InvalidInputError("bank is used with mode='bank'; this is mode='live'")
+        self.max_steps = 6 if max_steps is None else int(max_steps)
         # the loop's parts, as the runner and the Agent build them: no column of a category
         # the models never learned, only the info actions the perceiver observes
         self._setup = DecisionSetup.build(table, models.perceiver, models.categories,
@@ -241,24 +292,70 @@ class FoodProbeEnv(gym.Env):
                      if self.table.action_subgoals[self.table.action_index(a)] in self.subgoals)
         self.actions = info + task
         self._n_info = len(info)
-        k = self._setup.prior.n_components
-        sizes = {"features": len(self._channels) * FEATURES_PER_INPUT, "last_probe": len(info),
-                 "weights": k, "mean": N_PROPERTIES, "std": N_PROPERTIES,
-                 "subgoal": len(self.subgoals), "progress": 1}
-        self.observation_layout, start = {}, 0
-        for name, n in sizes.items():
-            self.observation_layout[name] = slice(start, start + n)
-            start += n
-        low = np.zeros(start, dtype=np.float32)
-        high = np.ones(start, dtype=np.float32)
-        low[self.observation_layout["features"]] = FEATURE_LOW
-        high[self.observation_layout["features"]] = FEATURE_HIGH
+        self.observation_layout, low, high = _layout(
+            observation, len(self._channels), len(info), self._setup.prior.n_components,
+            N_PROPERTIES, len(self.subgoals))
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Discrete(len(self.actions))
         self._low, self._high = low, high
-        self._kitchen = Kitchen(seed=models.kitchen_seed, faults=fault_cfg, catalog=catalog,
-                                robot=getattr(models, "robot", None))
+        if mode == "live":
+            self._kitchen = Kitchen(seed=models.kitchen_seed, faults=fault_cfg,
+                                    catalog=catalog, robot=getattr(models, "robot", None))
         self._episode = None
+
+    # -- the bank -----------------------------------------------------------------------
+    def _open_bank(self, bank, models, catalog, cache_dir, workers, table):
+        from beliefplan.experiment.bank import ProbeBank, check_bank, load_or_build_bank
+
+        if bank is None:
+            bank = load_or_build_bank(models, cache_dir=cache_dir, workers=workers,
+                                      catalog=None if catalog.is_builtin else catalog)
+        elif isinstance(bank, (str, bytes)) or hasattr(bank, "__fspath__"):
+            bank = ProbeBank.load(bank)
+        check_bank(bank, models, catalog)
+        if tuple(bank.meta["channels"]) != self._channels:
+            raise InvalidInputError(
+                f"the bank holds the features of {', '.join(bank.meta['channels'])}; "
+                f"feature_inputs asks for {', '.join(self._channels)}")
+        info = tuple(a for a in table.info_actions if a in models.perceiver.actions_)
+        if info != tuple(bank.meta["info_actions"]):
+            raise InvalidInputError(
+                f"the bank holds the info actions {', '.join(bank.meta['info_actions'])}; "
+                f"this table's are {', '.join(info)}")
+        missing = [a for a in table.task_actions if a not in bank.meta["task_actions"]]
+        if missing:
+            raise InvalidInputError(f"the bank holds no outcomes of {', '.join(missing)}")
+        return bank
+
+    def _bank_split(self, split, named: bool) -> None:
+        bank = self._bank
+        pos = bank.indices(split)
+        self.split = split
+        self._pools = {}
+        if not named:  # the default: the categories the split holds
+            held = set(bank.categories[pos].tolist())
+            self.categories = tuple(c for c in self.categories if c in held)
+        for cat in self.categories:
+            here = pos[bank.categories[pos] == cat]
+            if len(here) == 0:
+                raise InvalidInputError(
+                    f"the bank's {split!r} split holds no instance of {cat!r} (it holds "
+                    f"{len(pos)} instances of {', '.join(sorted(set(bank.categories[pos])))})")
+            self._pools[cat] = here
+        self._split_positions = pos
+        self._bank_info = {a: i for i, a in enumerate(bank.meta["info_actions"])}
+        self._bank_task = {a: i for i, a in enumerate(bank.meta["task_actions"])}
+
+    @property
+    def decision_setup(self):
+        """The :class:`~beliefplan.planning.setup.DecisionSetup` of the episodes' loop (its
+        ``planner(strategy, max_steps=...)`` builds a planner on :attr:`table`)."""
+        return self._setup
+
+    @property
+    def bank(self):
+        """The probe bank of ``mode="bank"`` (None live)."""
+        return self._bank
 
     # -- the episode ------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -270,28 +367,43 @@ class FoodProbeEnv(gym.Env):
             Seeds the environment's generator (then every episode after it follows).
         options : dict, optional
             ``{"subgoal": name}`` and / or ``{"category": name}`` fix this episode's draw
-            (the draws are made anyway, so the rest of the episode does not change).
+            (the draws are made anyway, so the rest of the episode does not change). In
+            bank mode ``{"instance": i}`` takes the split's ``i``-th instance (its category
+            with it).
 
         Returns
         -------
         observation : numpy.ndarray, shape (d,), float32
         info : dict
             ``category``, ``subgoal``, ``properties`` (the object's true properties, for
-            evaluation only), ``action_mask``.
+            evaluation only), ``action_mask``; in bank mode ``instance`` (its place in the
+            split).
         """
         # options are checked before anything is drawn, so a rejected reset neither moves
         # the generator on nor leaves a half-reset episode behind
         opts = {} if options is None else options
         if not isinstance(opts, Mapping):
             raise InvalidInputError(f"options must be a dict; got {type(opts).__name__}")
+        allowed = ("subgoal", "category") + (("instance",) if self.mode == "bank" else ())
         for key in opts:
-            if key not in ("subgoal", "category"):
-                raise UnknownNameError("reset option", key, ("subgoal", "category"))
+            if key not in allowed:
+                raise UnknownNameError("reset option", key, allowed)
         for key, known in (("subgoal", self.subgoals), ("category", self.categories)):
             if key in opts and (not isinstance(opts[key], str) or opts[key] not in known):
                 raise UnknownNameError(f"reset option {key!r} (one name)", opts[key], known)
+        if "instance" in opts:
+            i, n = opts["instance"], len(self._split_positions)
+            if (not isinstance(i, numbers.Integral) or isinstance(i, bool)
+                    or not 0 <= i < n):
+                raise InvalidInputError(f"the bank's {self.split!r} split holds {n} "
+                                        f"instances (0 to {n - 1}); got instance {i!r}")
+            if self._bank.categories[self._split_positions[i]] not in self.categories:
+                raise InvalidInputError(
+                    f"instance {i} of the {self.split!r} split is a "
+                    f"{self._bank.categories[self._split_positions[i]]}, not one of this "
+                    f"environment's categories")
         super().reset(seed=seed)
-        if self._kitchen is None:
+        if self._kitchen is None and self._bank is None:
             raise InvalidInputError("the environment is closed")
         rng = self.np_random
         cat = self.categories[int(rng.integers(len(self.categories)))]
@@ -300,13 +412,25 @@ class FoodProbeEnv(gym.Env):
         sub = opts.get("subgoal", sub)
         cat = opts.get("category", cat)
         object_seq, probe_seq = episode_seq.spawn(2)
-        obj = self._kitchen.sample_object(cat, rng=np.random.default_rng(object_seq))
-        obj.instance_id = 0  # the kitchen's draw counter would differ between instances
+        extra = {}
+        if self._bank is None:
+            obj = self._kitchen.sample_object(cat, rng=np.random.default_rng(object_seq))
+            obj.instance_id = 0  # the kitchen's draw counter would differ between instances
+            props = np.array(obj.properties)
+        else:
+            pool = self._pools[cat]
+            row = int(pool[np.random.default_rng(object_seq).integers(len(pool))])
+            if "instance" in opts:
+                row = int(self._split_positions[opts["instance"]])
+                cat = str(self._bank.categories[row])
+            obj, props = row, self._bank.properties[row].copy()
+            extra["instance"] = int(np.searchsorted(self._split_positions, row))
         served = self.table.actions_for(sub)
         mask = np.array([i < self._n_info or a in served for i, a in enumerate(self.actions)],
                         dtype=np.int8)
         self._episode = {
-            "object": obj, "subgoal": sub, "steps": 0, "done": False,
+            "object": obj, "category": cat, "properties": props, "subgoal": sub, "steps": 0,
+            "done": False, "sequence": (),
             # the caller chooses the actions; the loop folds the probes into the belief
             # (every one, as the runner's trials do)
             "loop": self._setup.loop(None, sub, self.max_steps, None, out_of_distribution="use"),
@@ -315,8 +439,8 @@ class FoodProbeEnv(gym.Env):
             "last": None, "mask": mask,
         }
         return self._observation(), {"category": cat, "subgoal": sub,
-                                     "properties": np.array(obj.properties),
-                                     "action_mask": mask.copy()}
+                                     "properties": props.copy(), "action_mask": mask.copy(),
+                                     **extra}
 
     def step(self, action):
         """Perform one action.
@@ -326,7 +450,8 @@ class FoodProbeEnv(gym.Env):
         observation, reward, terminated, truncated, info
             ``info``: ``action`` (its name), ``kind`` (``"info"`` or ``"task"``),
             ``subgoal``, ``category``, ``action_mask``; for a task action also ``success``
-            and ``reason`` (the kitchen's, or why it was not executed).
+            and ``reason`` (the kitchen's, or why it was not executed); in bank mode, for
+            a probe, ``banked`` and ``repeat`` (the noise repeat served, -1 unbanked).
         """
         ep = self._episode
         if ep is None:
@@ -337,17 +462,20 @@ class FoodProbeEnv(gym.Env):
             raise InvalidInputError(f"action must be an integer in [0, {len(self.actions)}); "
                                     f"got {action!r}")
         name = self.actions[int(action)]
-        obj, sub = ep["object"], ep["subgoal"]
+        sub = ep["subgoal"]
         step = ep["steps"]
         ep["steps"] = step + 1
-        info = {"action": name, "subgoal": sub, "category": obj.category,
+        info = {"action": name, "subgoal": sub, "category": ep["category"],
                 "action_mask": ep["mask"].copy()}
         if int(action) < self._n_info:
-            rec = self._kitchen.probe(obj, name, rng=ep["probe_rngs"][step])
-            ep["loop"].observe(rec)
-            ep["features"] = recording_features(rec, self._channels).reshape(-1)
-            ep["last"] = int(action)
-            reward = (float(self._rewards.reward(name, obj.properties))
+            if self._bank is None:
+                rec = self._kitchen.probe(ep["object"], name, rng=ep["probe_rngs"][step])
+                ep["loop"].observe(rec)
+                ep["features"] = recording_features(rec, self._channels).reshape(-1)
+                ep["last"] = int(action)
+            else:
+                info["banked"], info["repeat"] = self._serve_probe(ep, name, step)
+            reward = (float(self._rewards.reward(name, ep["properties"]))
                       if self.info_reward == "table" else self.info_reward)
             terminated = False
             info["kind"] = "info"
@@ -359,14 +487,56 @@ class FoodProbeEnv(gym.Env):
                 reward, success = self.failure_penalty, False
                 reason = f"{name!r} serves the subgoal {served!r}, not {sub!r}; not executed"
             else:
-                outcome = self._kitchen.execute(obj, name)
-                success, reason = bool(outcome.success), str(outcome.reason)
-                reward = (float(self._rewards.reward(name, obj.properties)) if success
+                if self._bank is None:
+                    outcome = self._kitchen.execute(ep["object"], name)
+                    success, reason = bool(outcome.success), str(outcome.reason)
+                else:
+                    success, reason = self._banked_outcome(ep, name)
+                reward = (float(self._rewards.reward(name, ep["properties"])) if success
                           else self.failure_penalty)
             info["success"], info["reason"] = success, reason
         truncated = not terminated and ep["steps"] >= self.max_steps
         ep["done"] = terminated or truncated
         return self._observation(), reward, terminated, truncated, info
+
+    def _serve_probe(self, ep, name: str, step: int) -> tuple[bool, int]:
+        """Fold the banked probe of the episode's sequence in: (banked, its noise repeat);
+        (False, -1) where it is not banked (an int still: vector envs stack the infos)."""
+        bank, row = self._bank, ep["object"]
+        seq = (*ep["sequence"], self._bank_info[name])
+        if len(seq) > bank.depth:  # the last step's probe: no action can follow it
+            return False, -1
+        ep["sequence"] = seq
+        j = bank.node(seq)
+        r = int(ep["probe_rngs"][step].integers(bank.repeats))
+        dist = float(bank.obs_distance[row, j, r])
+        obs = Observation(name, bank.obs_mean[row, j, r], bank.obs_cov[row, j, r],
+                          meta=None if np.isnan(dist) else {"feature_distance": dist})
+        ep["loop"].take(obs)
+        ep["features"] = bank.features[row, j, r]
+        ep["last"] = self.actions.index(name)
+        return True, r
+
+    def _banked_outcome(self, ep, name: str) -> tuple[bool, str]:
+        bank, row = self._bank, ep["object"]
+        state = 0 if not ep["sequence"] else bank.node(ep["sequence"]) + 1
+        t = self._bank_task[name]
+        return (bool(bank.success[row, state, t]),
+                bank.reasons[int(bank.reason[row, state, t])])
+
+    @property
+    def belief(self):
+        """The current episode's belief (MixtureBelief)."""
+        if self._episode is None:
+            raise InvalidInputError("call reset() first")
+        return self._episode["loop"].belief
+
+    @property
+    def history(self) -> list:
+        """The current episode's probes: (action, Observation) pairs, as planners take them."""
+        if self._episode is None:
+            raise InvalidInputError("call reset() first")
+        return list(self._episode["loop"].history)
 
     def action_masks(self) -> np.ndarray:
         """Which actions serve the current episode's subgoal, shape (n,), bool."""
@@ -376,17 +546,10 @@ class FoodProbeEnv(gym.Env):
 
     def _observation(self) -> np.ndarray:
         ep = self._episode
-        lay = self.observation_layout
         out = np.zeros(self.observation_space.shape, dtype=np.float64)
-        out[lay["features"]] = np.clip(ep["features"], FEATURE_LOW, FEATURE_HIGH)
-        if ep["last"] is not None:
-            out[lay["last_probe"].start + ep["last"]] = 1.0
-        belief = ep["loop"].belief
-        out[lay["weights"]] = belief.weights
-        out[lay["mean"]] = belief.mean()
-        out[lay["std"]] = np.sqrt(np.clip(np.diag(belief.cov()), 0.0, None))
-        out[lay["subgoal"].start + self.subgoals.index(ep["subgoal"])] = 1.0
-        out[lay["progress"]] = ep["steps"] / self.max_steps
+        fill_observation(out, self.observation_layout, ep["features"], ep["last"],
+                         ep["loop"].belief, self.subgoals.index(ep["subgoal"]),
+                         ep["steps"] / self.max_steps)
         # the belief is finite by construction; clipping keeps float32 rounding in the box
         return np.clip(out.astype(np.float32), self._low, self._high)
 
@@ -395,4 +558,5 @@ class FoodProbeEnv(gym.Env):
         if self._kitchen is not None:
             self._kitchen.close()
         self._kitchen = None
+        self._bank = None
         self._episode = None
