@@ -32,6 +32,7 @@ from figure_axes import (
     transfer_labs,
     transfer_real,
 )
+from figure_rl import env_speed, rl_curve, rl_table
 from figure_tables import (
     NAMES,  # noqa: F401  (doc_images.py reads the names here)
     by_perception,
@@ -123,6 +124,8 @@ RESULTS = {
     "pr2-perception": "beliefplan perception --robot pr2 --json",
     "pr2-salad": "beliefplan run salad --robot pr2 --seeds 1-10 --json",
     "pr2-food": "beliefplan run food --robot pr2 --seeds 1-3 --json",
+    "bench-env": "beliefplan bank && python benchmarks/bench_env.py --json",
+    "rl-baselines": "pip install 'beliefplan[rl]' && python benchmarks/rl_baselines.py --json",
 }
 BLOCK = re.compile(r"(<!-- figures: (?P<name>[\w./-]+) -->\n)(?P<body>.*?)(<!-- /figures -->)",
                    re.S)
@@ -191,6 +194,9 @@ RENDER = {
     "pr2-salad/paired": lambda: paired(load("pr2-salad")),
     "pr2-food/outcomes": lambda: outcomes(load("pr2-food")),
     "pr2-food/paired": lambda: paired(load("pr2-food")),
+    "speed/env": lambda: env_speed(load("bench-env")),
+    "rl/table": lambda: rl_table(load("rl-baselines")),
+    "rl/curve": lambda: rl_curve(load("rl-baselines")),
     "latent/salad": lambda: by_perception([("svr (the default nu-SVR)", load("salad-expert")),
                                            ("group-vae", load("salad-group-vae")),
                                            ("latent-filter", load("salad-latent-filter"))]),
