@@ -9,7 +9,9 @@ bank (built first if it is not cached: about 25 minutes on 2 cores). Measured in
 - ``bank``: ``mode="bank"``, one process held to one BLAS thread (one core);
 - ``bank_vec2``: two bank environments in a ``gymnasium.vector.AsyncVectorEnv`` (two worker
   processes), counting both environments' steps (the steps that reset an ended episode are
-  not counted).
+  not counted);
+- ``bank_sync2``: the same two in a ``SyncVectorEnv`` (one process, one core): what the
+  vector's bookkeeping costs without the worker processes.
 
 Targets (issue 27): ``bank`` at least 1,000 steps/s, ``bank_vec2`` above ``bank``. A
 profile of the bank mode's steps says where the time goes (``profile``: the share of the
@@ -18,7 +20,8 @@ observation vector and the rest).
 
     python benchmarks/bench_env.py [--live-steps 60] [--bank-steps 20000] [--json]
 
-``--json`` prints ``{"steps_per_s": {"live": ..., "bank": ..., "bank_vec2": ...},
+``--json`` prints ``{"steps_per_s": {"live": ..., "bank": ..., "bank_sync2": ...,
+"bank_vec2": ...},
 "ratios": {"bank_over_live": ..., "vec2_over_bank": ...}, "profile": {...},
 "bank": {"key": ..., "bytes": ..., "instances": ...}}``.
 """
@@ -57,11 +60,13 @@ def _play(env, n_steps: int, seed: int) -> float:
     return n_steps / (time.perf_counter() - t0)
 
 
-def _play_vec(make, n_steps: int, seed: int) -> float:
-    """Counted steps per second of two envs in an AsyncVectorEnv."""
+def _play_vec(make, n_steps: int, seed: int, sync: bool = False) -> float:
+    """Counted steps per second of two envs in an AsyncVectorEnv (a SyncVectorEnv: one
+    process, so the vector's own bookkeeping without the worker processes)."""
     import gymnasium as gym
 
-    vec = gym.vector.AsyncVectorEnv([make, make])
+    kind = gym.vector.SyncVectorEnv if sync else gym.vector.AsyncVectorEnv
+    vec = kind([make, make])
     try:
         rng = np.random.default_rng(seed)
         _, info = vec.reset(seed=[seed, seed + 1])
@@ -119,6 +124,7 @@ def main(argv=None) -> int:
         _play(env, 500, 2)  # warm up
         rates["bank"] = _play(env, args.bank_steps, 0)
         profile = _profile(env, min(args.bank_steps, 5000))
+        rates["bank_sync2"] = _play_vec(make, args.bank_steps, 0, sync=True)
     rates["bank_vec2"] = _play_vec(make, args.bank_steps, 0)
     out = {"steps_per_s": {k: round(v, 1) for k, v in rates.items()},
            "ratios": {"bank_over_live": round(rates["bank"] / rates["live"], 1),

@@ -15,6 +15,8 @@ def env_speed(d: dict) -> str:
     rows = ["| mode | steps per second |", "|---|---|",
             f"| live (PyBullet, one process) | {s['live']:,.1f} |",
             f"| bank (one core) | {s['bank']:,.0f} |",
+            *([f"| bank, 2 envs in one process (SyncVectorEnv) | {s['bank_sync2']:,.0f} |"]
+              if "bank_sync2" in s else []),
             f"| bank, 2 workers (AsyncVectorEnv) | {s['bank_vec2']:,.0f} |",
             "", f"Bank over live: {r['bank_over_live']:,.0f} x; two workers over one: "
             f"{r['vec2_over_bank']:.2f} x. Where a bank step's time goes: belief update "
