@@ -69,7 +69,12 @@ def main(argv=None) -> int:
     from sb3_contrib import MaskablePPO
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from beliefplan.envs.evaluate import evaluation_episodes, oracle_episode, planner_policy
+    from beliefplan.envs.evaluate import (
+        evaluation_episodes,
+        oracle_episode,
+        planner_policy,
+        summarize,
+    )
     from beliefplan.experiment.bank import load_or_build_bank
     from beliefplan.experiment.models import fit_models
 
@@ -92,8 +97,6 @@ def main(argv=None) -> int:
         planner = test.decision_setup.planner(name, max_steps=3)
         planners[name] = _evaluate(test, planner_policy(planner, np.random.default_rng(k)),
                                    episodes)
-    from beliefplan.envs.evaluate import summarize
-
     oracle = summarize([oracle_episode(test, s, o) for s, o in episodes])
 
     class Evaluate(BaseCallback):

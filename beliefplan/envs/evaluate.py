@@ -44,11 +44,11 @@ def evaluation_episodes(env, seeds: Sequence[int]) -> list[tuple[int, dict]]:
     if env.bank is None:
         raise InvalidInputError("evaluation episodes list a bank split's instances; this "
                                 "environment is mode='live'")
-    n = len(env.bank.indices(env.split))
+    cats = env.bank.categories[env.bank.indices(env.split)]
     out = []
     for seed in seeds:
-        for i in range(n):
-            if str(env.bank.categories[env.bank.indices(env.split)[i]]) not in env.categories:
+        for i, cat in enumerate(cats.tolist()):
+            if cat not in env.categories:
                 continue
             for k, sub in enumerate(env.subgoals):
                 # one stream per episode, whatever the order the episodes are played in

@@ -474,7 +474,7 @@ class FoodProbeEnv(gym.Env):
                 ep["features"] = recording_features(rec, self._channels).reshape(-1)
                 ep["last"] = int(action)
             else:
-                info["banked"], info["repeat"] = self._serve_probe(ep, name, step)
+                info["banked"], info["repeat"] = self._serve_probe(ep, int(action), step)
             reward = (float(self._rewards.reward(name, ep["properties"]))
                       if self.info_reward == "table" else self.info_reward)
             terminated = False
@@ -499,10 +499,10 @@ class FoodProbeEnv(gym.Env):
         ep["done"] = terminated or truncated
         return self._observation(), reward, terminated, truncated, info
 
-    def _serve_probe(self, ep, name: str, step: int) -> tuple[bool, int]:
+    def _serve_probe(self, ep, action: int, step: int) -> tuple[bool, int]:
         """Fold the banked probe of the episode's sequence in: (banked, its noise repeat);
         (False, -1) where it is not banked (an int still: vector envs stack the infos)."""
-        bank, row = self._bank, ep["object"]
+        bank, row, name = self._bank, ep["object"], self.actions[action]
         seq = (*ep["sequence"], self._bank_info[name])
         if len(seq) > bank.depth:  # the last step's probe: no action can follow it
             return False, -1
@@ -514,7 +514,7 @@ class FoodProbeEnv(gym.Env):
                           meta=None if np.isnan(dist) else {"feature_distance": dist})
         ep["loop"].take(obs)
         ep["features"] = bank.features[row, j, r]
-        ep["last"] = self.actions.index(name)
+        ep["last"] = action
         return True, r
 
     def _banked_outcome(self, ep, name: str) -> tuple[bool, str]:

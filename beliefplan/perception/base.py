@@ -278,6 +278,19 @@ def integrate(perceiver: Perceiver, recording: HapticRecording, belief, prior,
     """
     if getattr(perceiver, "sequential", False):
         obs = perceiver.observe(recording, context=last)
-        return obs, prior.update(obs)
-    obs = perceiver.observe(recording)
-    return obs, belief.update(obs)
+    else:
+        obs = perceiver.observe(recording)
+    return obs, fold(perceiver, obs, belief, prior)
+
+
+def fold(perceiver: Perceiver, obs: Observation, belief, prior):
+    """Fold an observation of ``perceiver`` into a belief (the second half of
+    :func:`integrate`, for an observation already made, e.g. a banked probe's): a plain
+    perceiver's updates ``belief``; a sequential one's, which holds the object's earlier
+    probes, updates ``prior``.
+
+    Returns
+    -------
+    MixtureBelief
+    """
+    return (prior if getattr(perceiver, "sequential", False) else belief).update(obs)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.perception.base import Observation, integrate
+from beliefplan.perception.base import Observation, fold, integrate
 from beliefplan.planning.base import expected_rewards
 from beliefplan.recording import HapticRecording
 
@@ -197,8 +197,7 @@ class DecisionLoop:
         if obs.action not in self.perceiver.actions_:
             raise UnknownNameError("probe action of the perceiver", obs.action,
                                    self.perceiver.actions_)
-        start = self.prior if getattr(self.perceiver, "sequential", False) else self.belief
-        return self._fold(obs, start.update(obs))
+        return self._fold(obs, fold(self.perceiver, obs, self.belief, self.prior))
 
     def _fold(self, obs: Observation, belief) -> Observation:
         if self._pending is None:
