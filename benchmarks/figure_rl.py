@@ -12,14 +12,25 @@ from figure_tables import NAMES, _ci, _pct
 def env_speed(d: dict) -> str:
     """Steps per second per mode, the ratios and where a bank step's time goes."""
     s, r, prof, bank = d["steps_per_s"], d["ratios"], d["profile"], d["bank"]
+    sync_k = next((k for k in s if k.startswith("bank_sync") and k != "bank_sync2"), None)
+    k = sync_k[len("bank_sync"):] if sync_k else None
     rows = ["| mode | steps per second |", "|---|---|",
             f"| live (PyBullet, one process) | {s['live']:,.1f} |",
+            *([f"| live, 2 workers (AsyncVectorEnv) | {s['live_vec2']:,.1f} |"]
+              if "live_vec2" in s else []),
             f"| bank (one core) | {s['bank']:,.0f} |",
             *([f"| bank, 2 envs in one process (SyncVectorEnv) | {s['bank_sync2']:,.0f} |"]
               if "bank_sync2" in s else []),
-            f"| bank, 2 workers (AsyncVectorEnv) | {s['bank_vec2']:,.0f} |",
-            "", f"Bank over live: {r['bank_over_live']:,.0f} x; two workers over one: "
-            f"{r['vec2_over_bank']:.2f} x. Where a bank step's time goes: belief update "
+            f"| bank, 2 workers, one env each (AsyncVectorEnv) | {s['bank_vec2']:,.0f} |",
+            *([f"| bank, {k} envs in one process (SyncVectorEnv) | {s[sync_k]:,.0f} |",
+               f"| bank, 2 workers, {int(k) // 2} envs each (BatchedAsyncVectorEnv) | "
+               f"{s['bank_batched2']:,.0f} |"] if sync_k else []),
+            "", f"Bank over live: {r['bank_over_live']:,.0f} x; two AsyncVectorEnv workers "
+            f"over one env: {r['vec2_over_bank']:.2f} x"
+            + (f"; two batched workers over one env: {r['batched2_over_bank']:.2f} x, over "
+               f"the same {k} envs in one process: {r[f'batched2_over_sync{k}']:.2f} x; two "
+               f"live workers over one: {r['live_vec2_over_live']:.2f} x" if sync_k else "")
+            + f". Where a bank step's time goes: belief update "
             f"{_pct(prof['belief_update'])}, the observation's checks "
             f"{_pct(prof['observation_checks'])}, the observation vector "
             f"{_pct(prof['observation_vector'])}, the rest (Gymnasium, the policy, "

@@ -116,7 +116,8 @@ def held_small(small, cache, monkeypatch, tmp_path):
 def test_every_snippet_runs(page, blocks, small, held_small, tmp_path):
     # the pages read the lab folder shipped under docs/examples/, from the checkout root
     shutil.copytree(ROOT / "docs" / "examples", tmp_path / "docs" / "examples")
-    namespace = {"rng": np.random.default_rng(0), **small}
+    # run as a script is run, so a snippet's ``if __name__ == "__main__":`` block runs too
+    namespace = {"__name__": "__main__", "rng": np.random.default_rng(0), **small}
     for i, code in enumerate(blocks):
         try:
             exec(compile(code, f"{page.name} snippet {i + 1}", "exec"), namespace)

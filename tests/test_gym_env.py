@@ -337,6 +337,75 @@ def test_the_vector_envs_step_bank_envs_as_one_env_does(banked):
             vec.close()
 
 
+def _same_infos(a, b):
+    assert a.keys() == b.keys()
+    for key in a:
+        if isinstance(a[key], dict):
+            _same_infos(a[key], b[key])
+        else:
+            assert a[key].dtype == b[key].dtype, key
+            assert np.array_equal(a[key], b[key]), key
+
+
+def test_batched_workers_step_as_a_sync_vector_env_does(banked):
+    # three environments over two workers (two and one), through three episodes each with
+    # next-step autoresets: every array bit for bit what gymnasium's SyncVectorEnv returns
+    from beliefplan.envs import BatchedAsyncVectorEnv
+
+    def make():
+        return _bank_env(banked)
+
+    batched = BatchedAsyncVectorEnv([make] * 3, workers=2)
+    sync = gym.vector.SyncVectorEnv([make] * 3)
+    try:
+        assert [c.tolist() for c in batched.chunks] == [[0, 1], [2]]
+        assert batched.observation_space == sync.observation_space
+        assert batched.action_space == sync.action_space
+        (o1, i1), (o2, i2) = batched.reset(seed=7), sync.reset(seed=7)
+        assert np.array_equal(o1, o2)
+        _same_infos(i1, i2)
+        rng = np.random.default_rng(0)
+        for _ in range(9):
+            acts = np.array([rng.choice(np.flatnonzero(m)) for m in i2["action_mask"]])
+            a, b = batched.step(acts), sync.step(acts)
+            for x, y in zip(a[:4], b[:4], strict=True):
+                assert x.dtype == y.dtype and np.array_equal(x, y)
+            _same_infos(a[4], b[4])
+            i2 = b[4]
+        assert np.array_equal(np.stack(batched.call("action_masks")),
+                              np.stack(sync.call("action_masks")))
+        assert batched.get_attr("mode") == ("bank",) * 3
+    finally:
+        batched.close()
+        sync.close()
+    assert batched.closed
+
+
+def test_batched_workers_refuse_bad_input_and_name_a_failing_worker(banked):
+    from beliefplan.envs import BatchedAsyncVectorEnv
+
+    def make():
+        return _bank_env(banked)
+
+    for workers in (0, 3, 1.5):
+        with pytest.raises(InvalidInputError, match="workers"):
+            BatchedAsyncVectorEnv([make] * 2, workers=workers)
+    with pytest.raises(InvalidInputError, match="at least one"):
+        BatchedAsyncVectorEnv([], workers=1)
+    vec = BatchedAsyncVectorEnv([make] * 2, workers=2)
+    try:
+        with pytest.raises(InvalidInputError, match="one seed per environment"):
+            vec.reset(seed=[1, 2, 3])
+        vec.reset(seed=0)
+        with pytest.raises(InvalidInputError, match=r"action must be an integer") as err:
+            vec.step(np.array([0, 99]))
+        assert err.value.__notes__ == ["in BatchedAsyncVectorEnv worker 1 (environments 1-1)"]
+        obs, *_ = vec.reset(seed=0)  # nothing was left in a pipe: the vector still works
+        assert obs.shape == (2, *vec.single_observation_space.shape)
+    finally:
+        vec.close()
+
+
 def test_planners_and_the_oracle_play_the_evaluation_episodes(banked):
     from beliefplan.envs.evaluate import (
         evaluation_episodes,

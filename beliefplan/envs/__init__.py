@@ -21,7 +21,8 @@ import importlib.abc
 import importlib.util
 import sys
 
-__all__ = ["ENTRY_POINT", "ENV_ID", "FoodProbeEnv", "register_envs", "register_on_import"]
+__all__ = ["ENTRY_POINT", "ENV_ID", "BatchedAsyncVectorEnv", "FoodProbeEnv", "register_envs",
+           "register_on_import"]
 
 #: The registered id.
 ENV_ID = "beliefplan/FoodProbe-v0"
@@ -73,4 +74,8 @@ def __getattr__(name: str):
         from beliefplan.envs.food_probe import FoodProbeEnv
 
         return FoodProbeEnv
+    if name == "BatchedAsyncVectorEnv":
+        from beliefplan.envs.vector import BatchedAsyncVectorEnv
+
+        return BatchedAsyncVectorEnv
     raise AttributeError(f"module 'beliefplan.envs' has no attribute {name!r}")
