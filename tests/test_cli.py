@@ -10,16 +10,20 @@ from beliefplan.cli import main
 
 
 @pytest.mark.slow
-def test_perception_json_keys(tmp_path, capsys, monkeypatch):
+def test_perception_json_keys(small_cache, capsys, monkeypatch):
     # the linear rows only: the RBF rows cost minutes (tests/perception covers them); one
-    # grid point each (the JSON's layout is what is tested: the search, in tests/perception)
+    # grid point each (the JSON's layout is what is tested: the search, in tests/perception);
+    # the data set is conftest's small one, which the session has recorded already
+    from small_kitchen import SMALL
+
     from beliefplan.perception import evaluate
 
     real = evaluate.perception_table
     monkeypatch.setattr(evaluate, "perception_table",
                         lambda *a, **kw: real(*a, nu_grid=(0.5,), C_grid=(0.1,), **kw))
-    code = main(["perception", "--json", "--probes", "60", "--instances", "30", "--workers",
-                 "2", "--cache-dir", str(tmp_path), "--kernels", "linear"])
+    code = main(["perception", "--json", "--probes", str(SMALL["n_probes"]), "--instances",
+                 str(SMALL["n_instances"]), "--seed", str(SMALL["seed"]), "--workers", "2",
+                 "--cache-dir", str(small_cache), "--kernels", "linear"])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert {"n_train", "n_test", "actions", "mean_predictor", "best_set", "coverage",
@@ -28,7 +32,7 @@ def test_perception_json_keys(tmp_path, capsys, monkeypatch):
     for sets in out["actions"].values():
         assert set(sets) == {"C", "E", "D", "C+E", "C+D", "E+D", "C+E+D"}
     assert set(out["coverage"]) == {"C", "E", "D", "C+E", "C+D", "E+D", "C+E+D"}
-    assert out["n_train"] + out["n_test"] == 60
+    assert out["n_train"] + out["n_test"] == SMALL["n_probes"]
 
 
 def test_perception_kernel_names_are_checked(capsys):

@@ -14,7 +14,6 @@ gym = pytest.importorskip("gymnasium")
 import beliefplan  # noqa: E402,F401  (registers the environment)
 from beliefplan.envs import ENV_ID, FoodProbeEnv  # noqa: E402
 from beliefplan.errors import InvalidInputError, UnknownNameError  # noqa: E402
-from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR  # noqa: E402
 from beliefplan.sim.faults import Faults  # noqa: E402
 
 
@@ -219,12 +218,12 @@ def test_bad_options_are_typed_errors(models, env):
 
 
 @pytest.mark.slow
-def test_models_fitted_from_a_data_set_config(tmp_path):
-    from beliefplan.data.dataset import DatasetConfig
+def test_models_fitted_from_a_data_set_config(small_cache):
+    # conftest's small configuration: the session records and fits it once for every module
+    from small_kitchen import small_config, small_fit
 
-    env = FoodProbeEnv(dataset=DatasetConfig(n_probes=60, n_instances=30, seed=2),
-                       perception={**LINEAR, "nu_grid": [0.5], "C_grid": [0.01, 0.1]},
-                       cache_dir=tmp_path, workers=2, subgoal="split")
+    env = FoodProbeEnv(dataset=small_config(), perception=small_fit(), cache_dir=small_cache,
+                       workers=2, subgoal="split")
     try:
         assert env.actions[:4] == ("pierce", "split", "bend", "cut")
         env.reset(seed=0)

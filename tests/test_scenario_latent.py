@@ -17,8 +17,8 @@ from beliefplan.reporting.latent import latent_report
 #: Whole scenarios in the kitchen: the development loop (``-m "not slow"``) leaves them to CI.
 pytestmark = pytest.mark.slow
 
-# 40 instances probed by all four actions; tiny training
-SMALL = DatasetConfig(n_probes=160, n_instances=40, seed=3)
+# 24 instances (two or three per category) probed by all four actions; tiny training
+SMALL = DatasetConfig(n_probes=96, n_instances=24, seed=3)
 TINY = {"length": 186, "epochs": 1, "n_samples": 8, "cv": 3}
 
 

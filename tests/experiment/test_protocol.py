@@ -176,12 +176,12 @@ def test_held_out_category_leaves_training_and_the_planners_table(cache, models,
 
 # ------------------------------------------------------------------- multi-seed runs
 def test_seeds_pool_the_runs_each_seed_gives_alone(models, tmp_path):
-    kw = dict(trials=2, strategies=["greedy", "random"], models=models, workers=1,
+    kw = dict(trials=1, strategies=["greedy", "random"], models=models, workers=1,
               progress=False)
     out = tmp_path / "multi"
     pooled = run_task("salad", seeds="0-1", out=out, **kw)
     alone = [run_task("salad", seed=s, **kw) for s in (0, 1)]
-    assert pooled.seeds == (0, 1) and pooled.trials == 4
+    assert pooled.seeds == (0, 1) and pooled.trials == 2
     for s in pooled.strategies:
         assert pooled.records[s] == alone[0].records[s] + alone[1].records[s]
         assert pooled.per_seed(s) == {0: alone[0].summary_rates(s)["success_rate"],

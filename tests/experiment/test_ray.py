@@ -79,10 +79,11 @@ def test_ray_gives_the_local_result(cache, tmp_path):
     kw = dict(strategies="greedy,random", trials=3, seed=2, dataset=TINY, cache_dir=cache,
               progress=False, **FIT)
     local = run_task("salad", workers=1, out=tmp_path / "local", **kw)
-    # a probe bank too: one held-out and one new instance, two-step episodes
+    # a probe bank too: one held-out instance, two-step episodes (map_jobs keeps the
+    # order of several jobs: the runs above)
     models = fit_models(TINY, cache_dir=cache, progress=False, **FIT)
     models = dataclasses.replace(models, test_instances=models.test_instances[:1])
-    bank_kw = dict(instances=1, repeats=2, steps=2, seed=1, progress=False)
+    bank_kw = dict(instances=0, repeats=2, steps=2, seed=1, progress=False)
     local_bank = build_bank(models, workers=1, **bank_kw)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:

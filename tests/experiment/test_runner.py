@@ -6,6 +6,7 @@ best one for the object's true category); the scenario tests use the real ones.
 
 import dataclasses
 import json
+import shutil
 import warnings
 
 import numpy as np
@@ -320,8 +321,22 @@ TINY = DatasetConfig(n_probes=24, n_instances=12, categories=("apple", "bread", 
 TINY_FIT = {"perception": {**LINEAR, "nu_grid": [0.5], "C_grid": [0.1], "cv": 2}}
 
 
+@pytest.fixture
+def tiny_cache(shared_tmp, tmp_path):
+    """A fresh cache holding only TINY's haptic data set, recorded once per session in the
+    cache the run-directory modules share (the tests below fit their own models)."""
+    shared = shared_tmp / "tiny-models"
+    shared.mkdir(exist_ok=True)
+    load_or_generate(TINY, cache_dir=shared, workers=1, progress=False)
+    for f in shared.glob("haptic-*"):
+        if f.suffix != ".lock":
+            shutil.copy(f, tmp_path)
+    return tmp_path
+
+
 @pytest.mark.slow
-def test_model_cache_round_trip_damage_and_test_instances(tmp_path):
+def test_model_cache_round_trip_damage_and_test_instances(tiny_cache):
+    tmp_path = tiny_cache
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a first fit warns about nothing
         first = fit_models(TINY, cache_dir=tmp_path, workers=1, progress=False, **TINY_FIT)
@@ -358,7 +373,8 @@ def test_model_cache_round_trip_damage_and_test_instances(tmp_path):
 
 
 @pytest.mark.slow
-def test_instance_labels_train_on_each_instance_s_own_properties(tmp_path):
+def test_instance_labels_train_on_each_instance_s_own_properties(tiny_cache):
+    tmp_path = tiny_cache
     from beliefplan.experiment.models import perception_settings
 
     assert "labels" not in perception_settings(None)  # the default's cache keys stay

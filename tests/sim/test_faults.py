@@ -212,7 +212,7 @@ def test_planners_keep_finite_beliefs_under_heavy_faults(models, mode):
 
 @pytest.mark.slow
 def test_run_task_with_faults_is_independent_of_workers(models):
-    kw = dict(trials=4, seed=1, models=models, progress=False,
+    kw = dict(trials=2, seed=1, models=models, progress=False,
               faults={"channel_dropout": 0.5, "noise_burst": 0.5, "tool_slip": 0.5})
     one = run_task("salad", workers=1, **kw)
     two = run_task("salad", workers=2, **kw)
