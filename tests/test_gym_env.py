@@ -403,6 +403,15 @@ def test_batched_workers_refuse_bad_input_and_name_a_failing_worker(banked):
         assert obs.shape == (2, *vec.single_observation_space.shape)
     finally:
         vec.close()
+    # one that is never closed ends its workers when it is collected: each worker closed
+    # its inherited copy of the parent's pipe end, so it reads the end of the file
+    import gc
+
+    procs = BatchedAsyncVectorEnv([make] * 2, workers=2)._procs
+    gc.collect()
+    for proc in procs:
+        proc.join(timeout=10)
+        assert not proc.is_alive()
 
 
 def test_planners_and_the_oracle_play_the_evaluation_episodes(banked):
