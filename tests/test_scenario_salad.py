@@ -101,11 +101,15 @@ PINNED_MC = ['cut cut_saw +', 'pierce move_gripper +', 'bend split split_hands +
              'pierce bend split cut cut_knife_fork +']
 
 
-def test_small_salad_run_of_mc_makes_the_pinned_decisions(models):
-    res = run_task("salad", trials=TRIALS, seed=0, strategies=["mc"], models=models,
-                   workers=2, progress=False, oracle=False)
+@pytest.fixture(scope="module")
+def mc_salad(models):
+    return run_task("salad", trials=TRIALS, seed=0, strategies=["mc"], models=models,
+                    workers=2, progress=False, oracle=False)
+
+
+def test_small_salad_run_of_mc_makes_the_pinned_decisions(mc_salad):
     assert [" ".join(r.actions) + (" +" if r.result == "success" else " -")
-            for r in res.records["mc"]] == PINNED_MC
+            for r in mc_salad.records["mc"]] == PINNED_MC
 
 
 def test_small_salad_run_completes_for_every_strategy(salad):
@@ -137,14 +141,14 @@ def test_greedy_is_not_worse_than_the_baselines(salad):
     assert salad.steps("greedy")[0]["info"] == 1.0
 
 
-def test_a_user_reward_table_changes_the_decisions(models, tmp_path):
+def test_a_user_reward_table_changes_the_decisions(models, salad, tmp_path):
     expert = RewardTable.load("expert")
     # a user who trusts the gripper-held knife above everything for cutting
     mine = expert.with_rewards("cut_knife_gripper", np.ones(len(expert.categories)))
     path = mine.save(tmp_path / "mine.json")
     kw = dict(strategies="greedy", trials=6, seed=0, models=models, workers=1, progress=False,
               oracle=False)
-    base = run_task("salad", **kw).records["greedy"]
+    base = salad.records["greedy"][:6]  # the expert table's first six trials
     user = run_task("salad", rewards=str(path), **kw).records["greedy"]
     cut = [i for i, r in enumerate(base) if r.subgoal == "cut"]
     assert cut
@@ -247,7 +251,8 @@ def test_monte_carlo_planner_probes_on_a_cost_only_table(models, tmp_path):
 
 
 @pytest.mark.parametrize("strategy", ["greedy", "mc"])
-def test_an_agent_driven_by_recordings_makes_the_runs_decisions(models, salad, strategy):
+def test_an_agent_driven_by_recordings_makes_the_runs_decisions(models, salad, mc_salad,
+                                                                strategy):
     # the robot loop without the runner: the same models, table, planner settings, decision
     # stream and recordings give the actions each trial of the run took
     from beliefplan import Agent
@@ -256,9 +261,9 @@ def test_an_agent_driven_by_recordings_makes_the_runs_decisions(models, salad, s
     from beliefplan.tasks import load_task
 
     spec = load_task("salad")
-    records = (salad.records["greedy"] if strategy == "greedy" else run_task(
-        "salad", trials=6, seed=0, strategies=["mc"], models=models, workers=1,
-        progress=False, oracle=False).records["mc"])
+    # every greedy trial; mc's first six (a trial's draws depend on its index alone)
+    records = (salad.records["greedy"] if strategy == "greedy"
+               else mc_salad.records["mc"][:6])
     trials = make_trials(spec, len(records), 0, models.test_instances)
     probes = 0
     with Kitchen(seed=models.kitchen_seed) as kitchen:
