@@ -6,7 +6,7 @@ gives)."""
 from __future__ import annotations
 
 from figure_axes import _COLOURS
-from figure_tables import NAMES, _ci, _pct
+from figure_tables import NAMES, _ci, _p, _pct
 
 
 def env_speed(d: dict) -> str:
@@ -59,6 +59,19 @@ def rl_table(d: dict) -> str:
     for run in d["ppo"]:
         rows.append(_row(f"MaskablePPO, seed {run['seed']}, {run['curve'][-1]['steps']:,} "
                          "steps", run["curve"][-1]))
+    if d.get("paired"):
+        rows += ["", "Paired on the same episodes (exact McNemar; the episodes where only "
+                 "PPO, or only the planner, succeeded or failed):", "",
+                 "| MaskablePPO against | success: PPO only / planner only (p) | failure: "
+                 "PPO only / planner only (p) |", "|---|---|---|"]
+        by = {}
+        for t in d["paired"]:
+            by.setdefault((t["a"], t["b"]), {})[t["metric"]] = t
+        for (a, b), m in by.items():
+            cells = [f"{m[k]['a_only']} / {m[k]['b_only']} ({_p(m[k]['p'])})"
+                     for k in ("success", "failure")]
+            rows.append(f"| {a.replace('ppo ', '')}, {NAMES.get(b, b)} | {cells[0]} | "
+                        f"{cells[1]} |")
     return "\n".join(rows)
 
 

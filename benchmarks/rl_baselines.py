@@ -13,7 +13,9 @@ every subgoal, once per evaluation seed (the seed draws each probe's noise repea
 greedy planner, SVR-NN and Random (built on the env's table, as the runner builds them) and
 the clairvoyant oracle (some task action of the subgoal works on the fresh object) play the
 same episodes. Reported: success, failure (a task action that failed within the 3 steps)
-and undecided counts with 95 % Wilson intervals, and the learning curve.
+and undecided counts with 95 % Wilson intervals, the learning curve, and each final PPO
+policy paired with greedy and SVR-NN on the same episodes (exact McNemar tests of success
+and of failure: ``paired``).
 
     pip install 'beliefplan[rl]'
     python benchmarks/rl_baselines.py [--steps 100000] [--eval-every 10000]
@@ -29,6 +31,8 @@ import time
 import numpy as np
 
 PLANNERS = ("greedy", "svr-nn", "random")
+#: The planners each final PPO policy is paired with (McNemar on the same episodes).
+PAIRED_WITH = ("greedy", "svr-nn")
 
 
 def _seeds(text: str) -> list[int]:
@@ -53,10 +57,31 @@ def _policy(model):
     return act
 
 
-def _evaluate(env, policy, episodes):
-    from beliefplan.envs.evaluate import run_episode, summarize
+def _play(env, policy, episodes) -> list:
+    from beliefplan.envs.evaluate import run_episode
 
-    return summarize([run_episode(env, policy, s, o) for s, o in episodes])
+    return [run_episode(env, policy, s, o) for s, o in episodes]
+
+
+def _evaluate(env, policy, episodes):
+    from beliefplan.envs.evaluate import summarize
+
+    return summarize(_play(env, policy, episodes))
+
+
+def _paired(name_a: str, a: list, name_b: str, b: list) -> list[dict]:
+    """Exact McNemar tests of two strategies' results on the same episodes, for success
+    and for failure: the discordant episodes each way and the two-sided p."""
+    from beliefplan.experiment.statistics import mcnemar_p
+
+    out = []
+    for metric in ("success", "failure"):
+        ya = np.array([e.result == metric for e in a])
+        yb = np.array([e.result == metric for e in b])
+        a_only, b_only = int((ya & ~yb).sum()), int((~ya & yb).sum())
+        out.append({"a": name_a, "b": name_b, "metric": metric, "a_only": a_only,
+                    "b_only": b_only, "p": mcnemar_p(a_only, b_only)})
+    return out
 
 
 def _curve_point(steps, summary):
@@ -92,11 +117,12 @@ def main(argv=None) -> int:
     test = _env(models, bank, "test", args.probe_cost)
     episodes = evaluation_episodes(test, _seeds(args.eval_seeds))
 
-    planners = {}
+    planners, played = {}, {}
     for k, name in enumerate(PLANNERS):
         planner = test.decision_setup.planner(name, max_steps=3)
-        planners[name] = _evaluate(test, planner_policy(planner, np.random.default_rng(k)),
-                                   episodes)
+        played[name] = _play(test, planner_policy(planner, np.random.default_rng(k)),
+                             episodes)
+        planners[name] = summarize(played[name])
     oracle = summarize([oracle_episode(test, s, o) for s, o in episodes])
 
     class Evaluate(BaseCallback):
@@ -104,15 +130,15 @@ def main(argv=None) -> int:
 
         def __init__(self, curve):
             super().__init__()
-            self.curve = curve
+            self.curve, self.last = curve, None
 
         def _on_step(self) -> bool:
             if self.num_timesteps % args.eval_every == 0:
-                self.curve.append(_curve_point(self.num_timesteps,
-                                               _evaluate(test, _policy(self.model), episodes)))
+                self.last = _play(test, _policy(self.model), episodes)
+                self.curve.append(_curve_point(self.num_timesteps, summarize(self.last)))
             return True
 
-    runs = []
+    runs, paired = [], []
     for seed in _seeds(args.train_seeds):
         curve = []
 
@@ -121,9 +147,13 @@ def main(argv=None) -> int:
         model = MaskablePPO("MlpPolicy", train, seed=seed, verbose=0, device="cpu")
         curve.append(_curve_point(0, _evaluate(test, _policy(model), episodes)))
         t0 = time.perf_counter()
-        model.learn(total_timesteps=args.steps, callback=Evaluate(curve))
+        callback = Evaluate(curve)
+        model.learn(total_timesteps=args.steps, callback=callback)
         runs.append({"seed": seed, "train_s": round(time.perf_counter() - t0, 1),
                      "curve": curve})
+        last = callback.last or _play(test, _policy(model), episodes)
+        for name in PAIRED_WITH:
+            paired += _paired(f"ppo seed {seed}", last, name, played[name])
         train.close()
     final = [r["curve"][-1] for r in runs]
     out = {
@@ -134,7 +164,7 @@ def main(argv=None) -> int:
                      "(MlpPolicy, default hyperparameters)",
                      "bank": {"key": bank.meta["key"], "train": len(bank.indices("train")),
                               "test": len(bank.indices("test")), "repeats": bank.repeats}},
-        "planners": planners, "oracle": oracle, "ppo": runs,
+        "planners": planners, "oracle": oracle, "ppo": runs, "paired": paired,
         "ppo_final_success_rate": [f["success"]["rate"] for f in final],
         "ppo_final_failure_rate": [f["failure"]["rate"] for f in final],
         "total_s": round(time.perf_counter() - t_start, 1)}
