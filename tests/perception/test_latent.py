@@ -306,12 +306,27 @@ def test_kalman_variance_falls_with_probes(fitted, synthetic):
     assert np.all(obs[1].latent[1] < obs[0].latent[1])
 
 
+@pytest.fixture(scope="module")
+def default_fit(synthetic):
+    """``cls(**TINY)`` fitted on the first 24 probes, once per class and module (each
+    test that needs a second model fits its own)."""
+    recs, y, groups = synthetic
+    fits = {}
+
+    def fit(cls):
+        if cls not in fits:
+            fits[cls] = cls(**TINY).fit(recs[:24], y[:24], groups[:24])
+        return fits[cls]
+
+    return fit
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("cls", [GroupVAEPerceiver, LatentFilterPerceiver])
-def test_the_same_seed_gives_bit_identical_models(synthetic, cls):
+def test_the_same_seed_gives_bit_identical_models(synthetic, default_fit, cls):
     recs, y, groups = synthetic
     a = cls(**TINY).fit(recs[:24], y[:24], groups[:24])
-    b = cls(**TINY).fit(recs[:24], y[:24], groups[:24])
+    b = default_fit(cls)  # another fit of the same settings and seed
     assert a.loss_history_ == b.loss_history_
     oa, ob = a.observe(recs[0]), b.observe(recs[0])
     np.testing.assert_array_equal(oa.mean, ob.mean)
@@ -320,17 +335,17 @@ def test_the_same_seed_gives_bit_identical_models(synthetic, cls):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("cls", [GroupVAEPerceiver, LatentFilterPerceiver])
-def test_auto_device_trains_where_torch_says_and_the_cpu_model_is_the_same(synthetic, cls):
+def test_auto_device_trains_where_torch_says_and_the_cpu_model_is_the_same(synthetic,
+                                                                          default_fit, cls):
     import torch
 
     recs, y, groups = synthetic
-    auto = cls(**TINY).fit(recs[:24], y[:24], groups[:24])
+    auto = default_fit(cls)  # device "auto", the default
     assert auto.device == "auto"
     assert auto.device_ == ("cuda" if torch.cuda.is_available() else "cpu")
     assert all(p.device.type == "cpu" for p in auto.model_.parameters())  # observes there
     cpu = cls(device="cpu", **TINY).fit(recs[:24], y[:24], groups[:24])
-    assert cpu.device_ == "cpu" and cpu._token() == cls(**TINY).fit(
-        recs[:24], y[:24], groups[:24])._token()
+    assert cpu.device_ == "cpu" and cpu._token() == auto._token()
     if auto.device_ == "cpu":
         assert auto.loss_history_ == cpu.loss_history_
         np.testing.assert_array_equal(auto.observe(recs[0]).mean, cpu.observe(recs[0]).mean)
