@@ -20,13 +20,21 @@ signed-rank p of the paired squared errors.
 
 ``--kitchen`` adds the kitchen's before and after: Table II's held-out NRMSE per action on
 the development seed 0, of the default (spectra, RBF) and of a search among the families.
+
+``--speed`` prints only the fit time of the default on a lab's 60 probes (target: under
+20 s on 2 cores): the IMU taps of the foreign-robot scenario test (six channels, the
+paper's six properties, four classes of 15 objects, ``tests/foreign_data.py``), with
+``n_jobs`` 1 and 2 in the same run (their ratio, and whether the two fits agree bit for
+bit), and each synthetic lab's 60-probe draw with ``n_jobs=2``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -193,6 +201,44 @@ def _summary(rows: list[dict]) -> dict:
     return out
 
 
+def _imu_taps(n_per_class: int, seed: int = 5):
+    """The foreign-robot scenario's IMU taps: recordings, labels, groups."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    from foreign_data import IMU_CHANNELS, IMU_CLASSES, tap
+
+    rng = np.random.default_rng(seed)
+    recs, y, groups = [], [], []
+    for c, (name, *_, vector) in enumerate(IMU_CLASSES):
+        for i in range(n_per_class):
+            t, data = tap(c, rng)
+            recs.append(HapticRecording.from_samples(t, data, IMU_CHANNELS, "tap"))
+            y.append(vector)
+            groups.append(f"{name}-{i}")
+    return recs, np.array(y), np.array(groups)
+
+
+def run_speed() -> dict:
+    """Fit seconds of the default on 60 probes: six properties (n_jobs 1, 2), and each lab."""
+    recs, y, groups = _imu_taps(15)
+    fit_s, models = {}, {}
+    for jobs in (1, 2):
+        t0 = time.perf_counter()
+        models[jobs] = SVRPerceiver(n_jobs=jobs).fit(recs, y, groups)
+        fit_s[str(jobs)] = time.perf_counter() - t0
+    same = all(np.array_equal(models[1].oof_[a], models[2].oof_[a]) for a in models[1].actions_)
+    labs = {}
+    for lab in LABS:
+        train = make_lab(lab, 60, seed=0)
+        t0 = time.perf_counter()
+        SVRPerceiver(properties=train.properties, n_jobs=2).fit(train.recordings, train.y,
+                                                                 train.groups)
+        labs[lab] = time.perf_counter() - t0
+    return {"six_properties": {"probes": len(recs), "properties": y.shape[1],
+                               "fit_s": fit_s, "ratio_2_to_1": fit_s["2"] / fit_s["1"],
+                               "identical": bool(same), "target_s": 20.0},
+            "labs_fit_s": labs}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--labs", default=",".join(LABS))
@@ -205,8 +251,23 @@ def main(argv=None) -> int:
                          "search among these comma-separated families")
     ap.add_argument("--kitchen-seed", type=int, default=0,
                     help="the kitchen data set's seed for --kitchen (default 0, development)")
+    ap.add_argument("--speed", action="store_true",
+                    help="only the fit time of the default on a lab's 60 probes")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    if args.speed:
+        speed = run_speed()
+        if args.json:
+            print(json.dumps(speed))
+            return 0
+        six = speed["six_properties"]
+        print(f"{six['probes']} probes, {six['properties']} properties: fit "
+              f"{six['fit_s']['1']:.1f} s (n_jobs=1), {six['fit_s']['2']:.1f} s (n_jobs=2, "
+              f"{six['ratio_2_to_1']:.2f} x); {'identical' if six['identical'] else 'DIFFER'}"
+              f"; target under {six['target_s']:.0f} s")
+        for lab, sec in speed["labs_fit_s"].items():
+            print(f"{lab:<9} 60 probes, n_jobs=2: {sec:.1f} s")
+        return 0
     rows = [run_lab(lab, int(s), args.train, args.test)
             for lab in args.labs.split(",") for s in args.seeds.split(",")]
     result = {"labs": rows, "summary": _summary(rows)}

@@ -19,16 +19,17 @@ standard error is the folds' spread over the square root of their number.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from joblib import Parallel, delayed
 from sklearn.base import BaseEstimator, RegressorMixin, TransformerMixin
 from sklearn.ensemble import ExtraTreesRegressor
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import FunctionTransformer, StandardScaler
 from sklearn.svm import NuSVR
+from sklearn.utils.parallel import Parallel, delayed
 
 from beliefplan.perception.families import FAMILIES, family_name
 
@@ -186,6 +187,7 @@ class Search:
         self.blocks, self.Y, self.folds, self.grid = blocks, Y, folds, grid
         self.n_trees, self.random_state, self.n_jobs = n_trees, random_state, n_jobs
         self._folds: dict = {}
+        self._lock, self._locks = threading.Lock(), {}
 
     def _fold_data(self, families: tuple) -> list:
         if families not in self._folds:
@@ -197,8 +199,12 @@ class Search:
                 ranking = FeatureRanking(self.n_trees, self.random_state)
                 return Ztr, Zte, ranking.fit(Ztr, self.Y[train]).order_
 
-            self._folds[families] = Parallel(n_jobs=self.n_jobs)(
-                delayed(one)(tr, te) for tr, te in self.folds)
+            # one thread ranks a family set; a thread that needs it too waits for it
+            with self._lock:
+                lock = self._locks.setdefault(families, threading.Lock())
+            with lock:
+                if families not in self._folds:
+                    self._folds[families] = [one(tr, te) for tr, te in self.folds]
         return self._folds[families]
 
     def score(self, families: tuple, kernel: str, p: int) -> Candidate:
@@ -214,6 +220,7 @@ class Search:
         ks = sorted({min(k, n_cols) for k in SEARCH_N_FEATURES})
         g = _grid(kernel, self.grid)
         points = [(k, float(c), float(v)) for k in ks for c in g["C"] for v in g["nu"]]
+
         scores = np.empty((len(points), len(self.folds)))
         for j, ((train, test), (Ztr, Zte, order)) in enumerate(zip(self.folds, data,
                                                                    strict=True)):
@@ -296,12 +303,34 @@ class Search:
                      key=lambda c: (c.params["n_features"], order.index(c.kernel)))
         return chosen, scored
 
+    def choose_all(self, kernels: Sequence[str], families: Sequence[str],
+                   search_families: bool) -> list[tuple[Candidate, list]]:
+        """:meth:`choose` for every property, in ``n_jobs`` threads; in property order.
+
+        Threads, not processes: libsvm releases the GIL (its fits are most of a search's
+        time, up to tens of ms each), the properties share the folds' rankings, and a
+        process pool would pickle them for every call. scikit-learn's ``Parallel`` carries
+        its configuration (the skipped checks) into the threads.
+        """
+        props = range(self.Y.shape[1])
+        if self.n_jobs in (None, 1):
+            return [self.choose(p, kernels, families, search_families) for p in props]
+        parallel = Parallel(n_jobs=self.n_jobs, prefer="threads")
+        # every property starts with the same rankings: made in parallel, not in turn
+        fams = tuple(f for f in FAMILIES if f in families and f in self.blocks)
+        parallel(delayed(self._fold_data)(c) for c in (
+            [(f,) for f in fams] if search_families else [fams]))
+        return parallel(delayed(self.choose)(p, kernels, families, search_families)
+                        for p in props)
+
 
 def final_pipeline(cand: Candidate, cols: np.ndarray, output: int, n_trees: int,
-                   random_state: int) -> Pipeline:
+                   random_state: int, memory=None) -> Pipeline:
     """The chosen candidate's model of property ``output``, reading columns ``cols``.
 
-    It is fitted on the whole label matrix (the ranking reads every property).
+    It is fitted on the whole label matrix (the ranking reads every property), so the
+    properties of one family set share their scaling and ranking: with a ``memory`` (a
+    joblib ``Memory``) the pipelines of a fit compute each once.
     """
     if cand.kernel == NULL_KERNEL:
         return Pipeline([("mean", _Mean(output))])
@@ -309,4 +338,4 @@ def final_pipeline(cand: Candidate, cols: np.ndarray, output: int, n_trees: int,
     model = ranked_pipeline(cand.kernel, n_trees, random_state, output).set_params(
         first__k=cand.params["n_features"], svr__C=cand.params["C"],
         svr__nu=cand.params["nu"])
-    return Pipeline([("take", take), *model.steps])
+    return Pipeline([("take", take), *model.steps], memory=memory)

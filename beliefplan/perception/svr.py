@@ -145,7 +145,8 @@ class SVRPerceiver(SVRParams, SVRFits, Perceiver):
     n_jobs : int, optional
         Parallel jobs of the grid search and the out-of-fold predictions (joblib convention);
         a linear-kernel action with fewer than :data:`PARALLEL_MIN_ROWS` training rows fits
-        in this process. The result does not depend on it.
+        in this process, and a search among families and kernels runs its properties in
+        threads. The result does not depend on it.
     properties : PropertySpace, optional
         What ``y`` holds; default the paper's six properties on [0, 1]. The regressors are
         fitted on the labels normalized to [0, 1] per property, so the search, ``nu`` and the

@@ -153,7 +153,6 @@ class SVRFits:
     def _fit_searched(self, action, recs, ya, ga, all_channels, candidates, fixed, kernels,
                       fams, search, oof_folds):
         """One action's models chosen per property among families and kernels."""
-        d = ya.shape[1]
         folds = grouped_folds(self.cv, ya, ga)
         grid = {"C": self.C_grid, "nu": self.nu_grid}
         scores, results = {}, {}
@@ -186,8 +185,7 @@ class SVRFits:
             searcher = Search(blocks, ya, folds, grid, self.n_trees, self.random_state,
                               self._fit_jobs)
             chosen, lists = [], []
-            for p in range(d):
-                c, scored = searcher.choose(p, kernels, usable, search)
+            for c, scored in searcher.choose_all(kernels, usable, search):
                 chosen.append(c)
                 lists.append([k.to_dict() for k in scored])
             scores[name] = float(np.sqrt(np.mean([c.cv_rmse**2 for c in chosen])))
@@ -204,18 +202,21 @@ class SVRFits:
         offsets = np.cumsum([0, *(blocks[f].shape[1] for f in read)])
         start = {f: int(offsets[i]) for i, f in enumerate(read)}
         models, oof, params, selected = [], np.empty_like(ya), [], []
-        for p, c in enumerate(chosen):
-            cols = np.concatenate([np.arange(start[f], start[f] + blocks[f].shape[1])
-                                   for f in c.families] or [np.zeros(0, dtype=int)])
-            pipe = final_pipeline(c, cols, p, self.n_trees, self.random_state)
-            oof[:, p] = cross_val_predict(pipe, X, ya, groups=ga, cv=oof_folds,
-                                          n_jobs=self._fit_jobs)
-            models.append(pipe.fit(X, ya))
-            if "rank" in pipe.named_steps:
-                order = pipe.named_steps["rank"].order_[: c.params["n_features"]]
-                selected += [names[i] for i in cols[order]]
-            params.append({"feature_family": family_name(c.families) or "none",
-                           "kernel": c.kernel, **c.params})
+        with tempfile.TemporaryDirectory(prefix="beliefplan-search-") as tmp:
+            memory = Memory(tmp, verbose=0)
+            for p, c in enumerate(chosen):
+                cols = np.concatenate([np.arange(start[f], start[f] + blocks[f].shape[1])
+                                       for f in c.families] or [np.zeros(0, dtype=int)])
+                pipe = final_pipeline(c, cols, p, self.n_trees, self.random_state, memory)
+                oof[:, p] = cross_val_predict(pipe, X, ya, groups=ga, cv=oof_folds,
+                                              n_jobs=self._fit_jobs)
+                # the fitted model keeps no reference to the cache, which goes with tmp
+                models.append(pipe.fit(X, ya).set_params(memory=None))
+                if "rank" in pipe.named_steps:
+                    order = pipe.named_steps["rank"].order_[: c.params["n_features"]]
+                    selected += [names[i] for i in cols[order]]
+                params.append({"feature_family": family_name(c.families) or "none",
+                               "kernel": c.kernel, **c.params})
         selected = tuple(dict.fromkeys(selected))
         return (best, set_channels, read, X, oof, tuple(models), tuple(params), selected,
                 scores, tuple(lists))

@@ -94,6 +94,31 @@ def test_forward_selection_does_not_add_a_family_of_noise():
     assert any(c.families == ("time", "catch22") for c in scored)  # tried, not kept
 
 
+
+def test_threads_search_the_properties_as_one_thread_does():
+    # n_jobs runs the properties' searches in threads that share the folds' rankings: the
+    # choices and every candidate's score are those of one thread, in property order
+    rng = np.random.default_rng(4)
+    n = 36
+    signal = rng.normal(size=(n, 3))
+    y = np.column_stack([0.5 + 0.2 * signal[:, 0], 0.5 + 0.1 * np.tanh(signal[:, 1]),
+                         rng.uniform(size=n)])
+    blocks = {"time": np.hstack([signal, rng.normal(size=(n, 5))]),
+              "catch22": rng.normal(size=(n, 12))}
+    folds = grouped_folds(3, y, np.arange(n))
+
+    def search(n_jobs):
+        return Search(blocks, y, folds, {"C": None, "nu": None}, 10, 0, n_jobs).choose_all(
+            ("linear", "rbf"), ("time", "catch22"), True)
+
+    one, two = search(None), search(2)
+    assert [c for c, _ in one] == [c for c, _ in two]
+    assert [[c.to_dict() for c in s] for _, s in one] == [[c.to_dict() for c in s]
+                                                          for _, s in two]
+    # the first two properties read the signal's family; the third has none to read
+    assert [c.families for c, _ in one[:2]] == [("time",), ("time",)]
+    assert one[2][0].kernel == NULL_KERNEL
+
 def test_the_kitchen_recordings_keep_table_ii_models():
     rng = np.random.default_rng(1)
     channels = arm_channels("right")
