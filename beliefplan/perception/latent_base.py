@@ -285,7 +285,10 @@ class LatentPerceiver(LatentCheckpoints, Perceiver):
             if len(r) >= _MIN_ROWS or not covs:
                 covs.append(r.T @ r / max(len(r), 1) + eye)
                 scales.append(float(spread[k == s].mean()) if len(r) else 0.0)
-                calib.append(fit_distance_scale(r, delta[k == s]) if len(r) >= 2
+                # the lower level, as their published figures were measured (their fits
+                # take minutes to hours); the upper one where short is the SVR's rule
+                calib.append(fit_distance_scale(r, delta[k == s], when_short="lower")
+                             if len(r) >= 2
                              else (float(np.trace(covs[-1])) / len(eye), 0.0))
             else:
                 covs.append(covs[-1])

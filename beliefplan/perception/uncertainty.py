@@ -29,6 +29,9 @@ UNCERTAINTIES = ("calibrated", "residual")
 LEVELS = (0.5, 0.9)
 #: Smallest variance the calibrated covariance reaches (a standard deviation of 0.01).
 MIN_VARIANCE = 1e-4
+#: How far (a factor) the best ratio of the two levels' quantiles may fall short of the
+#: nominal one before the upper level, not the lower, is matched.
+RATIO_TOLERANCE = 1.05
 #: ``rho = c0 / c1`` candidates of the scan, in squared property units.
 _RHO_GRID = np.geomspace(1e-7, 10.0, 241)
 
@@ -52,7 +55,8 @@ def nearest_distance(estimates, prototypes) -> np.ndarray:
     return np.sqrt(d2.min(axis=1))
 
 
-def fit_distance_scale(residuals, delta, levels=LEVELS) -> tuple[float, float]:
+def fit_distance_scale(residuals, delta, levels=LEVELS,
+                       when_short: str = "upper") -> tuple[float, float]:
     """The ``(c0, c1)`` of :mod:`this module <beliefplan.perception.uncertainty>`.
 
     Parameters
@@ -63,11 +67,18 @@ def fit_distance_scale(residuals, delta, levels=LEVELS) -> tuple[float, float]:
         Distance of each estimate to its nearest training label.
     levels : pair of float
         The two ellipsoid levels to match, lower first.
+    when_short : {"upper", "lower"}
+        The level matched where no ``c0 / c1`` reaches the nominal ratio of the two
+        levels' quantiles (by more than :data:`RATIO_TOLERANCE`) because the residuals'
+        tail is heavier than the model can follow.
 
     Returns
     -------
     c0, c1 : float
-        The variance is ``c0 + c1 * delta**2`` on every axis; ``c0 >= MIN_VARIANCE``.
+        The variance is ``c0 + c1 * delta**2`` on every axis; ``c0 >= MIN_VARIANCE``. The
+        lower level is matched, and the upper one through ``c0 / c1``; where no ratio
+        reaches the upper one, ``when_short="upper"`` matches the upper level instead and
+        the lower holds more than its share.
 
     Raises
     ------
@@ -82,6 +93,8 @@ def fit_distance_scale(residuals, delta, levels=LEVELS) -> tuple[float, float]:
             f"{r.shape} and {dl.shape}")
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(dl))):
         raise InvalidInputError("residuals or delta contain NaN or inf")
+    if when_short not in ("upper", "lower"):
+        raise InvalidInputError(f"when_short must be 'upper' or 'lower', got {when_short!r}")
     lo, hi = (float(v) for v in levels)
     d = r.shape[1]
     q_lo, q_hi = chi2.ppf(lo, d), chi2.ppf(hi, d)
@@ -93,12 +106,20 @@ def fit_distance_scale(residuals, delta, levels=LEVELS) -> tuple[float, float]:
     if not ok.any():  # every residual is zero: the smallest covariance is already too wide
         return MIN_VARIANCE, 0.0
     ratio = np.where(ok, top / np.where(ok, med, 1.0), np.inf)
-    j = int(np.argmin(np.abs(np.log(ratio) - np.log(q_hi / q_lo))))
-    c1 = float(med[j] / q_lo)
+    miss = np.log(ratio) - np.log(q_hi / q_lo)
+    j = int(np.argmin(np.abs(miss)))
+    # Where no rho reaches the nominal ratio because the residuals' tail is heavier than
+    # the model can follow (continuous labels make delta near zero for every estimate, and
+    # many exact estimates make the median small), matching the median would leave the
+    # upper ellipsoid short: an overconfident observation, which a belief cannot undo.
+    # There the upper level is matched, and the lower one holds more than its share.
+    upper = when_short == "upper" and miss[j] > np.log(RATIO_TOLERANCE)
+    level, q, at = (hi, q_hi, top) if upper else (lo, q_lo, med)
+    c1 = float(at[j] / q)
     c0 = float(_RHO_GRID[j] * c1)
-    if c0 < MIN_VARIANCE:  # keep the floor; the median still sets c1 beside it
+    if c0 < MIN_VARIANCE:  # keep the floor; the matched level still sets c1 beside it
         c0 = MIN_VARIANCE
-        c1 = _refit_slope(sq, dl, c0, lo, q_lo)
+        c1 = _refit_slope(sq, dl, c0, level, q)
     return c0, c1
 
 

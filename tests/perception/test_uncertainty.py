@@ -55,6 +55,23 @@ def test_heavy_tails_get_a_distance_term_a_single_scale_cannot_match():
     assert coverage_shares((r**2).sum(1) / scale, 6)["0.9"] < 0.8  # measured 0.72
 
 
+
+def test_a_tail_no_distance_explains_gets_its_upper_level():
+    # continuous labels: every estimate lies next to some training label (delta near zero),
+    # and 40 % of the estimates are exact (a label at a bound, the estimate clipped to it).
+    # No c0 / c1 matches both levels; the median alone would put 64 % inside the 90 %
+    # ellipsoid, so the upper level is matched and the lower holds more than half
+    rng = np.random.default_rng(5)
+    n = 4000
+    delta = rng.uniform(0.0, 0.01, size=n)
+    r = np.where(rng.uniform(size=n) < 0.4, 0.0, rng.normal(0.0, 0.1, size=n))[:, None]
+    c0, c1 = fit_distance_scale(r, delta)
+    shares = coverage_shares((r**2).sum(1) / (c0 + c1 * delta**2), 1)
+    assert shares["0.9"] == pytest.approx(0.9, abs=0.005)
+    assert shares["0.5"] == pytest.approx(0.656, abs=0.01)  # measured .656
+    scale = np.median((r**2).sum(1)) / chi2.ppf(0.5, 1)
+    assert coverage_shares((r**2).sum(1) / scale, 1)["0.9"] < 0.7  # measured .639
+
 def test_floor_and_degenerate_inputs():
     c0, c1 = fit_distance_scale(np.zeros((10, 6)), np.zeros(10))
     assert (c0, c1) == (MIN_VARIANCE, 0.0)
