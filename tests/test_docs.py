@@ -2,10 +2,10 @@
 
 A page's snippets run in order in one namespace, as a reader would type them. The names a
 snippet takes from the text around it (``model``, ``models``, ``rng``, ``recordings``...)
-are given small real objects, and ``run_task``, ``build_bank`` and the latent perceivers are
-held to small settings (a couple of trials on a tiny data set, one held-out instance, a tiny
-network): what is checked is that
-each line runs with the package as it is, not the figures.
+are given small real objects, and ``run_task``, ``build_bank``, the SVR and the latent
+perceivers are held to small settings (a couple of trials on a tiny data set, one held-out
+instance, fewer ranking trees, a tiny network): what is checked is that each line runs with
+the package as it is, not the figures.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from beliefplan.experiment import bank as bank_module
 from beliefplan.experiment import runner
 from beliefplan.experiment.models import LINEAR_SVR_SETTINGS, fit_models
 from beliefplan.perception import latent as latent_module
+from beliefplan.perception.svr import SVRPerceiver
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
@@ -36,6 +37,7 @@ TINY = DatasetConfig(n_probes=48, n_instances=12, categories=("apple", "bread", 
                      seed=5)
 FIT = {**LINEAR_SVR_SETTINGS, "nu_grid": [0.5], "C_grid": [0.1], "cv": 2}
 TINY_LATENT = {"length": 186, "epochs": 1, "n_samples": 8, "cv": 2, "batch_size": 8}
+SMALL_SVR = {"n_trees": 20, "cv_oof": 5}
 
 
 def _pages_with_snippets():
@@ -108,6 +110,11 @@ def held_small(small, cache, monkeypatch, tmp_path):
     for name in ("GroupVAEPerceiver", "LatentFilterPerceiver"):
         monkeypatch.setattr(beliefplan.perception, name,
                             tiny(getattr(latent_module, name)), raising=False)
+
+    def small_svr(**kw):  # fewer ranking trees and folds; a page's own keywords win
+        return SVRPerceiver(**{**SMALL_SVR, **kw})
+
+    monkeypatch.setattr(beliefplan.perception, "SVRPerceiver", small_svr, raising=False)
     monkeypatch.chdir(tmp_path)
 
 
