@@ -12,7 +12,7 @@ import tempfile
 from collections.abc import Sequence
 
 import numpy as np
-from joblib import Memory
+from joblib import Memory, parallel_config
 from sklearn.base import clone
 from sklearn.model_selection import (
     GridSearchCV,
@@ -208,8 +208,11 @@ class SVRFits:
                 cols = np.concatenate([np.arange(start[f], start[f] + blocks[f].shape[1])
                                        for f in c.families] or [np.zeros(0, dtype=int)])
                 pipe = final_pipeline(c, cols, p, self.n_trees, self.random_state, memory)
-                oof[:, p] = cross_val_predict(pipe, X, ya, groups=ga, cv=oof_folds,
-                                              n_jobs=self._fit_jobs)
+                # in threads, as the search: at a lab's size a process pool's start and
+                # pickling cost more than the folds' fits
+                with parallel_config(backend="threading"):
+                    oof[:, p] = cross_val_predict(pipe, X, ya, groups=ga, cv=oof_folds,
+                                                  n_jobs=self._fit_jobs)
                 # the fitted model keeps no reference to the cache, which goes with tmp
                 models.append(pipe.fit(X, ya).set_params(memory=None))
                 if "rank" in pipe.named_steps:

@@ -119,6 +119,18 @@ def test_threads_search_the_properties_as_one_thread_does():
     assert [c.families for c, _ in one[:2]] == [("time",), ("time",)]
     assert one[2][0].kernel == NULL_KERNEL
 
+
+def test_a_perceiver_fits_the_same_in_two_threads():
+    # the properties' searches and the out-of-fold fits run in threads with n_jobs
+    train = make_lab("squeeze", 30, seed=3)
+    y = np.column_stack([train.y[:, 0], train.y[:, 0] ** 2 / 4.0])
+    space = PropertySpace(["stiffness", "square"], low=[0.0, 0.0], high=[5.0, 7.0])
+    one, two = (SVRPerceiver(properties=space, n_jobs=n, **FAST).fit(
+        train.recordings, y, train.groups) for n in (None, 2))
+    assert one.best_params_ == two.best_params_ and one.search_ == two.search_
+    np.testing.assert_array_equal(one.oof_["squeeze"], two.oof_["squeeze"])
+    np.testing.assert_array_equal(one.predict(train.recordings), two.predict(train.recordings))
+
 def test_the_kitchen_recordings_keep_table_ii_models():
     rng = np.random.default_rng(1)
     channels = arm_channels("right")
