@@ -24,8 +24,9 @@ the development seed 0, of the default (spectra, RBF) and of a search among the 
 ``--speed`` prints only the fit time of the default on a lab's 60 probes (target: under
 20 s on 2 cores): the IMU taps of the foreign-robot scenario test (six channels, the
 paper's six properties, four classes of 15 objects, ``tests/foreign_data.py``), with
-``n_jobs`` 1 and 2 in the same run (their ratio, and whether the two fits agree bit for
-bit), and each synthetic lab's 60-probe draw with ``n_jobs=2``.
+``n_jobs`` 1 and 2 in turn in the same run (``--rounds``, default 3: medians and the ratio's
+median, and whether the two fits agree bit for bit), and each synthetic lab's 60-probe draw
+with ``n_jobs=2``.
 """
 
 from __future__ import annotations
@@ -217,15 +218,20 @@ def _imu_taps(n_per_class: int, seed: int = 5):
     return recs, np.array(y), np.array(groups)
 
 
-def run_speed() -> dict:
-    """Fit seconds of the default on 60 probes: six properties (n_jobs 1, 2), and each lab."""
+def run_speed(rounds: int = 1) -> dict:
+    """Fit seconds of the default on 60 probes: six properties (n_jobs 1, 2, in turn, the
+    median of ``rounds``), and each lab (n_jobs 2, once)."""
     recs, y, groups = _imu_taps(15)
-    fit_s, models = {}, {}
-    for jobs in (1, 2):
-        t0 = time.perf_counter()
-        models[jobs] = SVRPerceiver(n_jobs=jobs).fit(recs, y, groups)
-        fit_s[str(jobs)] = time.perf_counter() - t0
-    same = all(np.array_equal(models[1].oof_[a], models[2].oof_[a]) for a in models[1].actions_)
+    times, same = {"1": [], "2": []}, True
+    for _ in range(rounds):
+        models = {}
+        for jobs in (1, 2):
+            t0 = time.perf_counter()
+            models[jobs] = SVRPerceiver(n_jobs=jobs).fit(recs, y, groups)
+            times[str(jobs)].append(time.perf_counter() - t0)
+        same &= all(np.array_equal(models[1].oof_[a], models[2].oof_[a])
+                    for a in models[1].actions_)
+    fit_s = {k: float(np.median(v)) for k, v in times.items()}
     labs = {}
     for lab in LABS:
         train = make_lab(lab, 60, seed=0)
@@ -234,7 +240,9 @@ def run_speed() -> dict:
                                                                  train.groups)
         labs[lab] = time.perf_counter() - t0
     return {"six_properties": {"probes": len(recs), "properties": y.shape[1],
-                               "fit_s": fit_s, "ratio_2_to_1": fit_s["2"] / fit_s["1"],
+                               "fit_s": fit_s, "rounds": times,
+                               "ratio_2_to_1": float(np.median(np.divide(times["2"],
+                                                                         times["1"]))),
                                "identical": bool(same), "target_s": 20.0},
             "labs_fit_s": labs}
 
@@ -253,15 +261,18 @@ def main(argv=None) -> int:
                     help="the kitchen data set's seed for --kitchen (default 0, development)")
     ap.add_argument("--speed", action="store_true",
                     help="only the fit time of the default on a lab's 60 probes")
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="with --speed: rounds of the six-property fits (medians)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     if args.speed:
-        speed = run_speed()
+        speed = run_speed(args.rounds)
         if args.json:
             print(json.dumps(speed))
             return 0
         six = speed["six_properties"]
-        print(f"{six['probes']} probes, {six['properties']} properties: fit "
+        print(f"{six['probes']} probes, {six['properties']} properties, medians of "
+              f"{len(six['rounds']['1'])}: fit "
               f"{six['fit_s']['1']:.1f} s (n_jobs=1), {six['fit_s']['2']:.1f} s (n_jobs=2, "
               f"{six['ratio_2_to_1']:.2f} x); {'identical' if six['identical'] else 'DIFFER'}"
               f"; target under {six['target_s']:.0f} s")

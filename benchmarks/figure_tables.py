@@ -372,6 +372,21 @@ def fit_speed(p: dict, lat: dict) -> str:
     return "\n".join(out)
 
 
+
+def lab_fit_speed(d: dict) -> str:
+    """Fit time of the default on a lab's 60 probes, one thread against two."""
+    six = d["six_properties"]
+    rounds = ", ".join(f"{a:.1f} / {b:.1f}" for a, b in zip(six["rounds"]["1"],
+                                                           six["rounds"]["2"], strict=True))
+    out = ["| lab, 60 probes | fit, n_jobs=1 (s) | fit, n_jobs=2 (s) | 2 / 1 | rounds (1 / 2) |",
+           "|---|---|---|---|---|",
+           f"| IMU taps, 6 properties (target < {six['target_s']:.0f} s) | "
+           f"{six['fit_s']['1']:.1f} | {six['fit_s']['2']:.1f} | {six['ratio_2_to_1']:.2f} | "
+           f"{rounds} |"]
+    for lab, t in d["labs_fit_s"].items():
+        out.append(f"| {lab}, 1 property | | {t:.1f} | | |")
+    return "\n".join(out)
+
 def _food(c: str) -> str:
     return c.replace("_", " ")
 

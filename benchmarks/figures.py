@@ -42,6 +42,7 @@ from figure_tables import (
     fit_speed,
     headline,
     horizon,
+    lab_fit_speed,
     latent_report,
     latent_summary,
     outcome_failures,
@@ -115,6 +116,7 @@ RESULTS = {
     "difficulty-instance-pairs": "python benchmarks/bench_difficulty.py pair --runs "
                                  "sweep/panda-d80-food,sweep/panda-d80-food-instance --json",
     "transfer": "pip install aeon && python benchmarks/bench_transfer.py --real --json",
+    "transfer-speed": "python benchmarks/bench_transfer.py --speed --json",
     "transfer-kitchen": "python benchmarks/bench_transfer.py --labs squeeze --seeds 0 "
                         "--kitchen spectra,time,frequency --json",
     "transfer-kitchen-seed1": "python benchmarks/bench_transfer.py --labs squeeze --seeds 0 "
@@ -175,6 +177,7 @@ RENDER = {
     "speed/planner": lambda: planner_speed(load("bench-planner")),
     "speed/tiger": lambda: tiger_speed(load("bench-tiger")),
     "speed/fit": lambda: fit_speed(load("bench-perception"), load("bench-latent")),
+    "speed/lab-fit": lambda: lab_fit_speed(load("transfer-speed")),
     "pr2-calibration/distance": lambda: pr2_calibration(load("pr2-calibration")),
     "difficulty/perception": lambda: difficulty_perception(load("difficulty-levels")),
     "difficulty/levels": lambda: difficulty_levels(load("difficulty-levels")),
