@@ -180,6 +180,10 @@ class Search:
     folds : list of (train, test) index arrays
     grid : mapping
         ``{"C": ..., "nu": ...}`` given by the user (None: :data:`SEARCH_GRIDS`).
+    n_trees, random_state : int
+        The rankings' trees and seed.
+    n_jobs : int, optional
+        Threads of :meth:`choose_all` (joblib convention); the result does not depend on it.
     """
 
     def __init__(self, blocks: Mapping, Y: np.ndarray, folds: list, grid: Mapping,
