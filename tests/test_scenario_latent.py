@@ -2,6 +2,7 @@
 through ``fit_models``, used by a seeded salad run (the belief takes each accumulated
 observation once), and reported by ``beliefplan perception --perception``."""
 
+import itertools
 import json
 
 import numpy as np
@@ -86,8 +87,18 @@ def test_the_latent_report(cache):
         for key in ("content_mse", "style_mse", "plain_vae_mse", "content_std", "style_std",
                     "kalman_content_mse"):
             assert np.isfinite(row[key]) and row[key] >= 0
+        assert row["sequences"] == 22  # two per held-out object
+    # the held-out split of the data set, and every probe of its objects
+    assert (rep["n_train_objects"], rep["n_test_objects"], rep["n_test_probes"],
+            rep["dataset_probes"]) == (13, 11, 44, 96)
+    # the filter's posterior narrows with every probe it folds (measured .71, .58, .50, .45)
+    stds = [row["kalman_content_std"] for row in rep["iterations"]]
+    assert all(b < a for a, b in itertools.pairwise(stds)) and stds[-1] < 0.7 * stds[0]
+    # a one-epoch network reads next to nothing, but the nu-SVR beside it reads the
+    # properties (measured NRMSE .214 on 13 training objects)
+    assert rep["svr_nrmse"] == pytest.approx(0.214, abs=0.02)
     assert 0.0 <= rep["classification_accuracy"] <= 1.0
-    assert -1.0 <= rep["silhouette"] <= 1.0 and rep["svr_nrmse"] > 0
+    assert -1.0 <= rep["silhouette"] <= 1.0
     json.dumps(rep)
 
 
