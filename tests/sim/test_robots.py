@@ -120,7 +120,8 @@ def test_the_pr2_fingertip_array_is_read_at_24_hz_in_int16_counts(recordings):
     # the 3 x 5 front array carries the squeeze (1600 counts/N); the back and sides do not
     left = d3[:, :23]
     front, edge = left[:, 7:22].mean(), left[:, :7].mean()
-    assert front > 10 * edge and front == pytest.approx(20.0 / 15 * 1600, rel=0.3)
+    # measured 2,189 counts against the 2,133 of 20 N spread evenly over 15 elements
+    assert front > 10 * edge and front == pytest.approx(20.0 / 15 * 1600, rel=0.05)
     assert len(PR2_COUNTS_PER_N) == 22
 
 
