@@ -205,17 +205,9 @@ def _summary(rows: list[dict]) -> dict:
 def _imu_taps(n_per_class: int, seed: int = 5):
     """The foreign-robot scenario's IMU taps: recordings, labels, groups."""
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-    from foreign_data import IMU_CHANNELS, IMU_CLASSES, tap
+    from foreign_data import imu_taps
 
-    rng = np.random.default_rng(seed)
-    recs, y, groups = [], [], []
-    for c, (name, *_, vector) in enumerate(IMU_CLASSES):
-        for i in range(n_per_class):
-            t, data = tap(c, rng)
-            recs.append(HapticRecording.from_samples(t, data, IMU_CHANNELS, "tap"))
-            y.append(vector)
-            groups.append(f"{name}-{i}")
-    return recs, np.array(y), np.array(groups)
+    return imu_taps(n_per_class, np.random.default_rng(seed))[:3]
 
 
 def run_speed(rounds: int = 1) -> dict:

@@ -79,6 +79,28 @@ def tap(klass: int, rng: np.random.Generator, rate: float = 200.0):
     return t, data
 
 
+def imu_taps(per_class: int, rng: np.random.Generator):
+    """``per_class`` taps of each IMU class, in class order.
+
+    Returns
+    -------
+    recordings : list of HapticRecording
+    y : numpy.ndarray, shape (4 per_class, 6)
+    groups, classes : numpy.ndarray, shape (4 per_class,)
+    """
+    from beliefplan.recording import HapticRecording
+
+    recs, y, groups, klass = [], [], [], []
+    for c, (name, *_, vector) in enumerate(IMU_CLASSES):
+        for i in range(per_class):
+            t, data = tap(c, rng)
+            recs.append(HapticRecording.from_samples(t, data, IMU_CHANNELS, "tap"))
+            y.append(vector)
+            groups.append(f"{name}-{i}")
+            klass.append(c)
+    return recs, np.array(y), np.array(groups), np.array(klass)
+
+
 def write_squeeze_folder(root: Path, n_objects: int, probes: int, seed: int) -> np.ndarray:
     """A recordings folder (:func:`beliefplan.io.load_recordings` layout) of squeezes.
 

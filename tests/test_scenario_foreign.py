@@ -10,7 +10,7 @@ decides whether to probe or to act.
 
 import numpy as np
 import pytest
-from foreign_data import IMU_CHANNELS, IMU_CLASSES, tap, write_squeeze_folder
+from foreign_data import IMU_CLASSES, imu_taps, write_squeeze_folder
 
 from beliefplan import Agent, HapticRecording, PropertySpace
 from beliefplan.belief import discover_categories
@@ -100,19 +100,7 @@ def test_an_agent_decides_how_to_lift_from_one_squeeze(squeezes):
 @pytest.fixture(scope="module")
 def taps():
     rng = np.random.default_rng(5)
-
-    def make(per_class):
-        recs, y, groups, klass = [], [], [], []
-        for c, (name, *_, vector) in enumerate(IMU_CLASSES):
-            for i in range(per_class):
-                t, data = tap(c, rng)
-                recs.append(HapticRecording.from_samples(t, data, IMU_CHANNELS, "tap"))
-                y.append(vector)
-                groups.append(f"{name}-{i}")
-                klass.append(c)
-        return recs, np.array(y), np.array(groups), np.array(klass)
-
-    train, test = make(15), make(5)
+    train, test = imu_taps(15, rng), imu_taps(5, rng)
     perceiver = SVRPerceiver(cv=3, cv_oof=5).fit(*train[:3])
     return train, test, perceiver
 
