@@ -319,13 +319,8 @@ class Search:
         props = range(self.Y.shape[1])
         if self.n_jobs in (None, 1):
             return [self.choose(p, kernels, families, search_families) for p in props]
-        parallel = Parallel(n_jobs=self.n_jobs, prefer="threads")
-        # every property starts with the same rankings: made in parallel, not in turn
-        fams = tuple(f for f in FAMILIES if f in families and f in self.blocks)
-        parallel(delayed(self._fold_data)(c) for c in (
-            [(f,) for f in fams] if search_families else [fams]))
-        return parallel(delayed(self.choose)(p, kernels, families, search_families)
-                        for p in props)
+        return Parallel(n_jobs=self.n_jobs, prefer="threads")(
+            delayed(self.choose)(p, kernels, families, search_families) for p in props)
 
 
 def final_pipeline(cand: Candidate, cols: np.ndarray, output: int, n_trees: int,

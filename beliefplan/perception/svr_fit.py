@@ -202,17 +202,17 @@ class SVRFits:
         offsets = np.cumsum([0, *(blocks[f].shape[1] for f in read)])
         start = {f: int(offsets[i]) for i, f in enumerate(read)}
         models, oof, params, selected = [], np.empty_like(ya), [], []
-        with tempfile.TemporaryDirectory(prefix="beliefplan-search-") as tmp:
+        # the out-of-fold fits in threads, as the search: at a lab's size a process pool's
+        # start and pickling cost more than the folds' fits
+        with (tempfile.TemporaryDirectory(prefix="beliefplan-search-") as tmp,
+              parallel_config(backend="threading")):
             memory = Memory(tmp, verbose=0)
             for p, c in enumerate(chosen):
                 cols = np.concatenate([np.arange(start[f], start[f] + blocks[f].shape[1])
                                        for f in c.families] or [np.zeros(0, dtype=int)])
                 pipe = final_pipeline(c, cols, p, self.n_trees, self.random_state, memory)
-                # in threads, as the search: at a lab's size a process pool's start and
-                # pickling cost more than the folds' fits
-                with parallel_config(backend="threading"):
-                    oof[:, p] = cross_val_predict(pipe, X, ya, groups=ga, cv=oof_folds,
-                                                  n_jobs=self._fit_jobs)
+                oof[:, p] = cross_val_predict(pipe, X, ya, groups=ga, cv=oof_folds,
+                                              n_jobs=self._fit_jobs)
                 # the fitted model keeps no reference to the cache, which goes with tmp
                 models.append(pipe.fit(X, ya).set_params(memory=None))
                 if "rank" in pipe.named_steps:
