@@ -320,6 +320,20 @@ def probe_speed(d: dict) -> str:
     return "\n".join(out)
 
 
+def probe_profiles(d: dict) -> str:
+    """Each robot profile's probe cost per physics step against bare stepping, measured
+    interleaved in one run, and its median over the actions against the Panda's."""
+    robots = list(d["by_robot"])
+    out = ["| action | " + " | ".join(f"{r}: probe / bare" for r in robots) + " |",
+           "|---|" + "---|" * len(robots)]
+    for a in d["by_robot"][robots[0]]:
+        out.append(f"| {a} | " + " | ".join(f"{d['by_robot'][r][a]:.2f}" for r in robots)
+                   + " |")
+    out.append("| median, as a multiple of the Panda's (target ≤ 1.05) | "
+               + " | ".join(f"{d['profile_cost'][r]:.3f}" for r in robots) + " |")
+    return "\n".join(out)
+
+
 def planner_speed(d: dict) -> str:
     """Lookahead decisions against the recursion they replaced, in the same run."""
     out = ["| mc decision (20 components, 8 observations per probe) | median ms | "

@@ -51,6 +51,7 @@ from figure_tables import (
     outcomes,
     paired,
     planner_speed,
+    probe_profiles,
     probe_speed,
     readme_summary,
     strategies,
@@ -91,6 +92,8 @@ RESULTS = {
                            "oracle=False, planner_options={\"greedy\": {\"max_info_uses\": 1, "
                            "\"max_steps\": 3, \"no_act_value\": 0.0}}).to_dict()))'",
     "bench-probe": "python benchmarks/bench_probe.py --dataset --json",
+    "bench-probe-robots": "python benchmarks/bench_probe.py --robots panda,pr2 --repeats 15 "
+                          "--json",
     "bench-planner": "python benchmarks/bench_planner.py --json",
     "bench-tiger": "PYTHONHASHSEED=0 python benchmarks/bench_tiger.py --episodes 100 --json",
     "bench-perception": "python benchmarks/bench_perception.py --speed --json",
@@ -174,6 +177,7 @@ RENDER = {
     "latent-filter/report": lambda: latent_report(load("latent-filter")),
     "latent/summary": lambda: latent_summary([load("group-vae"), load("latent-filter")]),
     "speed/probe": lambda: probe_speed(load("bench-probe")),
+    "speed/probe-robots": lambda: probe_profiles(load("bench-probe-robots")),
     "speed/planner": lambda: planner_speed(load("bench-planner")),
     "speed/tiger": lambda: tiger_speed(load("bench-tiger")),
     "speed/fit": lambda: fit_speed(load("bench-perception"), load("bench-latent")),
