@@ -41,6 +41,13 @@ both ran, its successes and failures under each and the exact McNemar test of ea
     python benchmarks/bench_difficulty.py pair --runs sweep/panda-d80-food,\
         sweep/panda-d80-food-instance [--json]
 
+``failures`` reads finished run directories and counts each strategy's failures by the
+kitchen's reason (its figures left out: "too wide for the gripper") and the object's
+category, which is how the robots page explains what a planner still gets wrong.
+
+    python benchmarks/bench_difficulty.py failures --runs sweep/panda-d80-food-instance \
+        [--strategies mc-safe] [--json]
+
 ``pr2`` is the calibration of the PR2 profile's one unknown number, the error of its
 current-based effort estimates (:data:`beliefplan.sim.robots.PR2_EFFORT_ERROR`): for each
 candidate, Table II (``beliefplan perception``'s rows, the linear nu-SVR by default) on the
@@ -69,6 +76,8 @@ from beliefplan.sim.food.catalogs import Catalog
 INSTANCE_FAMILIES = ("spectra", "time", "frequency")
 #: Training instances per category the instance outcome models are fitted on.
 INSTANCE_PER_CATEGORY = 20
+#: ``planners``' strategies unless ``--strategies`` names others.
+SWEEP_STRATEGIES = "greedy,greedy-1probe,greedy-safe,svr-nn,random,mc,mc-safe"
 
 
 def _saved(path) -> dict:
@@ -271,6 +280,30 @@ def pair_runs(a_dir, b_dir) -> list[dict]:
     return rows
 
 
+def failure_reasons(run_dir, strategies=None) -> dict:
+    """Per strategy of a finished run directory: its failures counted by the kitchen's
+    reason without its figures, each with the categories it struck, commonest first."""
+    import re
+    from collections import Counter
+    from pathlib import Path
+
+    _, records = _from_run_dirs(Path(run_dir))
+    out = {}
+    for s, recs in records.items():
+        if strategies and s not in strategies:
+            continue
+        failed = [r for r in recs if r.result == "failure"]
+        by_reason: dict = {}
+        for r in failed:
+            reason = re.sub(r"\s*\(.*\)\s*$", "", r.reason).strip() or "(no reason)"
+            by_reason.setdefault(reason, Counter())[r.category] += 1
+        rows = [{"reason": k, "failures": sum(c.values()), "categories": dict(c.most_common())}
+                for k, c in by_reason.items()]
+        rows.sort(key=lambda row: (-row["failures"], row["reason"]))
+        out[s] = {"trials": len(recs), "failures": len(failed), "reasons": rows}
+    return out
+
+
 def _settings(text: str) -> list[tuple[float, float]]:
     out = []
     for item in text.split(","):
@@ -321,13 +354,15 @@ def _find(robot: str, targets: list[float], args, cache: dict) -> list[dict]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("mode", choices=("perception", "find", "pr2", "planners", "pair"))
-    ap.add_argument("--runs", default=None, help="pair: two run directories, A,B")
+    ap.add_argument("mode", choices=("perception", "find", "pr2", "planners", "pair",
+                                     "failures"))
+    ap.add_argument("--runs", default=None,
+                    help="pair: two run directories, A,B; failures: one or more")
     ap.add_argument("--levels", default="d1,d90,d80,d70")
     ap.add_argument("--tasks", default="salad,food")
     ap.add_argument("--seeds", default="1-10")
-    ap.add_argument("--strategies",
-                    default="greedy,greedy-1probe,greedy-safe,svr-nn,random,mc,mc-safe")
+    ap.add_argument("--strategies", default=None,
+                    help=f"planners: default {SWEEP_STRATEGIES}; failures: default all")
     ap.add_argument("--out", default=None, help="planners: keep (and resume) run directories")
     ap.add_argument("--append", default=None,
                     help="planners: a stored --json output whose runs come first (a run of "
@@ -388,7 +423,22 @@ def main() -> None:
                   f"{r['trials']}; discordant {r['a_only']} / {r['b_only']}, "
                   f"p = {r['p_value']:.2g}")
         return
+    if args.mode == "failures":
+        wanted = args.strategies.split(",") if args.strategies else None
+        out = {d: failure_reasons(d, wanted) for d in args.runs.split(",")}
+        if args.json:
+            print(json.dumps(out))
+            return
+        for d, per in out.items():
+            print(d)
+            for s, g in per.items():
+                print(f"  {s}: {g['failures']} failures of {g['trials']} trials")
+                for row in g["reasons"]:
+                    cats = ", ".join(f"{c} {n}" for c, n in row["categories"].items())
+                    print(f"    {row['failures']:4d}  {row['reason']} ({cats})")
+        return
     if args.mode == "planners":
+        args.strategies = args.strategies or SWEEP_STRATEGIES
         runs = [planners_at(r, lv, t, args) for r in robots for lv in args.levels.split(",")
                 for t in args.tasks.split(",")]
         if args.append:  # an earlier sweep's runs first, each replaced by a rerun of its own
