@@ -115,6 +115,23 @@ def difficulty_instance_pairs(d: dict) -> str:
     return "\n".join(rows)
 
 
+def difficulty_failures(d: dict) -> str:
+    """A run's failures per strategy by the kitchen's reason, with the categories struck."""
+    rows = ["| run | strategy | the kitchen's reason | failures (of the trials) | categories |",
+            "|---|---|---|---|---|"]
+    for run, per in d.items():
+        name = run.rsplit("/", 1)[-1]
+        for s, g in per.items():
+            for i, r in enumerate(g["reasons"]):
+                cats = ", ".join(f"{c.replace('_', ' ')} {n}" for c, n in r["categories"].items())
+                head = (f"| {name} | {NAMES.get(s, s)} ({g['failures']} of {g['trials']}) "
+                        if i == 0 else "| | ")
+                name = ""
+                rows.append(f"{head}| {r['reason']} | {r['failures']} "
+                            f"({_pct(r['failures'] / g['trials'])}) | {cats} |")
+    return "\n".join(rows)
+
+
 #: Line colours of the axis figure, by strategy (the order of first appearance otherwise).
 _COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
             "#7f7f7f", "#bcbd22", "#17becf")
@@ -128,7 +145,8 @@ def difficulty_figure(d: dict, task: str = "salad", robot: str = "panda") -> str
     Written as SVG text here, not through matplotlib: the pages are checked against
     their results as text, and matplotlib's SVG output changes between its releases.
     """
-    runs = sorted((r for r in d["runs"] if r["task"] == task and r["robot"] == robot),
+    runs = sorted((r for r in d["runs"] if r["task"] == task and r["robot"] == robot
+                   and r.get("outcomes", "category") == "category"),  # one line per level
                   key=lambda r: _LEVEL_ORDER.index(r["level"]))
     if not runs:
         return f"(no {robot} {task} runs stored)"

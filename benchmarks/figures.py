@@ -21,6 +21,7 @@ from pathlib import Path
 # the renderers live beside this script (benchmarks/ is not a package)
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from figure_axes import (
+    difficulty_failures,
     difficulty_figure,
     difficulty_instance_pairs,
     difficulty_levels,
@@ -108,7 +109,7 @@ RESULTS = {
                            "greedy,greedy-safe,svr-nn,random,mc-safe --out sweep "
                            "--append salad.json --json > axis.json && python "
                            "benchmarks/bench_difficulty.py planners --robots panda --levels "
-                           "d80 --tasks food --seeds 1-3 --outcomes instance --strategies "
+                           "d80 --tasks food --seeds 1-10 --outcomes instance --strategies "
                            "mc-safe,greedy-safe,svr-nn,random,greedy --planner-options "
                            "'{\"mc-safe\": {\"no_act_value\": 0.3}, \"greedy-safe\": "
                            "{\"max_steps\": 3, \"no_act_value\": 0.3}}' --out sweep "
@@ -116,6 +117,9 @@ RESULTS = {
     "difficulty-pouct": "python benchmarks/bench_difficulty.py planners --robots panda "
                         "--levels d80 --tasks salad --seeds 1-10 --strategies "
                         "pouct-safe,greedy-safe,mc-safe --out sweep-pouct --json",
+    "difficulty-failures": "python benchmarks/bench_difficulty.py failures --runs "
+                           "sweep/panda-d80-food-instance --strategies mc-safe,greedy-safe "
+                           "--json",
     "difficulty-instance-pairs": "python benchmarks/bench_difficulty.py pair --runs "
                                  "sweep/panda-d80-food,sweep/panda-d80-food-instance --json",
     "transfer": "pip install aeon && python benchmarks/bench_transfer.py --real --json",
@@ -190,6 +194,7 @@ RENDER = {
     "difficulty/figure": lambda: difficulty_figure(load("difficulty-planners")),
     "difficulty-pouct/planners": lambda: difficulty_planners(load("difficulty-pouct")),
     "difficulty-pouct/paired": lambda: difficulty_paired(load("difficulty-pouct")),
+    "difficulty-failures/reasons": lambda: difficulty_failures(load("difficulty-failures")),
     "difficulty/instance-pairs": lambda: difficulty_instance_pairs(
         load("difficulty-instance-pairs")),
     "transfer/labs": lambda: transfer_labs(load("transfer")),
