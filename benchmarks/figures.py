@@ -113,7 +113,12 @@ RESULTS = {
                            "mc-safe,greedy-safe,svr-nn,random,greedy --planner-options "
                            "'{\"mc-safe\": {\"no_act_value\": 0.3}, \"greedy-safe\": "
                            "{\"max_steps\": 3, \"no_act_value\": 0.3}}' --out sweep "
-                           "--append axis.json --json",
+                           "--append axis.json --json > food.json && python "
+                           "benchmarks/bench_difficulty.py planners --robots panda --levels "
+                           "d80 --tasks salad --seeds 1-10 --outcomes instance --strategies "
+                           "mc-safe,greedy-safe,greedy,svr-nn --planner-options "
+                           "'{\"greedy-safe\": {\"max_steps\": 6}}' --out sweep "
+                           "--append food.json --json",
     "difficulty-pouct": "python benchmarks/bench_difficulty.py planners --robots panda "
                         "--levels d80 --tasks salad --seeds 1-10 --strategies "
                         "pouct-safe,greedy-safe,mc-safe --out sweep-pouct --json",
