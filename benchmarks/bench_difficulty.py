@@ -412,6 +412,8 @@ def main() -> None:
             print(f"effort error {r['effort_error']:g}: RMS to the paper {d['rms']:.3f}; "
                   + ", ".join(f"{k} {v:+.3f}" for k, v in d["rows"].items()))
         return
+    if args.mode in ("pair", "failures") and not args.runs:
+        ap.error(f"{args.mode} needs --runs (finished run directories)")
     if args.mode == "pair":
         a_dir, b_dir = args.runs.split(",")
         rows = pair_runs(a_dir, b_dir)
