@@ -131,6 +131,7 @@ def test_a_perceiver_fits_the_same_in_two_threads():
     np.testing.assert_array_equal(one.oof_["squeeze"], two.oof_["squeeze"])
     np.testing.assert_array_equal(one.predict(train.recordings), two.predict(train.recordings))
 
+
 def test_the_kitchen_recordings_keep_table_ii_models():
     rng = np.random.default_rng(1)
     channels = arm_channels("right")
