@@ -75,12 +75,32 @@ def small(cache):
             "groups": train.groups}
 
 
+@pytest.fixture(scope="module")
+def plain_runs():
+    """The results of the pages' plain ``run_task`` calls: four pages open with the same
+    salad run, which runs once (the same arguments give the same result, as
+    ``tests/experiment/test_runner.py`` checks) and is handed to each."""
+    return {}
+
+
+#: The keywords of a call whose result depends on nothing but its arguments (no file).
+PLAIN = {"strategies", "seed", "trials"}
+
+
 @pytest.fixture
-def held_small(small, cache, monkeypatch, tmp_path):
+def held_small(small, cache, plain_runs, monkeypatch, tmp_path):
     """``run_task`` and the latent perceivers at small settings; files go to tmp_path."""
     real_run = runner.run_task
 
     def run_task(name, **kw):
+        if set(kw) <= PLAIN:
+            key = (name, repr(sorted(kw.items())))
+            if key not in plain_runs:
+                plain_runs[key] = held_run(name, **kw)
+            return plain_runs[key]
+        return held_run(name, **kw)
+
+    def held_run(name, **kw):
         kw.setdefault("trials", 2)
         kw.setdefault("oracle", False)  # the clairvoyant bound's executions test nothing here
         kw.setdefault("workers", 1)
