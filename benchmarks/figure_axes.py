@@ -85,6 +85,7 @@ def _axis_task(run: dict) -> str:
 _AXIS_PAIRS = {frozenset(p) for p in (
     ("greedy", "svr-nn"), ("greedy", "greedy-1probe"), ("greedy", "mc"),
     ("greedy-safe", "greedy"), ("greedy-safe", "greedy-1probe"), ("greedy-safe", "svr-nn"),
+    ("greedy-safe", "greedy-safe-1probe"), ("greedy-1probe", "greedy-safe-1probe"),
     ("mc-safe", "greedy"), ("mc-safe", "greedy-safe"), ("mc-safe", "mc"),
     ("mc-safe", "svr-nn"), ("pouct-safe", "greedy-safe"), ("pouct-safe", "mc-safe"))}
 

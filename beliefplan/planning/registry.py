@@ -11,7 +11,8 @@ one probe per object: ``max_probes=1``), ``"random"`` (:class:`RandomPlanner`),
 ``"svr-nn"`` (:class:`SVRNNPlanner`), ``"mc"`` (:class:`~beliefplan.planning.mc.MCPlanner`),
 ``"pouct"`` (:class:`~beliefplan.planning.tree.TreePlanner`); the damage-aware
 ``"greedy-safe"``, ``"mc-safe"`` and ``"pouct-safe"`` (the same classes, to which
-``run_task`` gives the kitchen's probe damage under ``probe_damage="spoils"``).
+``run_task`` gives the kitchen's probe damage under ``probe_damage="spoils"``), and
+``"greedy-safe-1probe"`` (``"greedy-safe"`` held to one probe per object).
 
 Planners from other packages: an installed distribution's entry point in the group
 :data:`PLANNER_GROUP` (``"beliefplan.planners"``) is a planner too, named by the entry
@@ -375,5 +376,7 @@ register("pouct", "beliefplan.planning.tree:TreePlanner")
 register("greedy-1probe", "beliefplan.planning.greedy:GreedyPlanner", max_probes=1)
 # damage-aware: run_task gives them the kitchen's probe damage under probe_damage="spoils"
 register("greedy-safe", "beliefplan.planning.greedy:GreedyPlanner")
+# the damage-aware greedy held to one probe: paired with greedy-safe, what its later probes add
+register("greedy-safe-1probe", "beliefplan.planning.greedy:GreedyPlanner", max_probes=1)
 register("mc-safe", "beliefplan.planning.mc:MCPlanner")
 register("pouct-safe", "beliefplan.planning.tree:TreePlanner")

@@ -36,7 +36,7 @@ DEFAULT_PLANNER_OPTIONS = {"greedy": {"max_info_uses": 1}}
 SIMULATING = ("mc", "pouct", "mc-safe", "pouct-safe")
 #: The damage-aware planners: under the task rule ``probe_damage="spoils"`` they get the
 #: kitchen's measured probe damage (:func:`~beliefplan.experiment.outcomes.collect_probe_damage`).
-DAMAGE_AWARE = ("greedy-safe", "mc-safe", "pouct-safe")
+DAMAGE_AWARE = ("greedy-safe", "greedy-safe-1probe", "mc-safe", "pouct-safe")
 
 
 def hidden_categories(catalog, unseen: Sequence[str] = ()) -> tuple[str, ...]:

@@ -66,6 +66,14 @@ def test_greedy_safe_avoids_the_probe_that_tears_the_object(expert, belief_over)
                  probe_damage=_damage(expert, first, 1.0, expert.categories))
     second = aware.choose(belief, "cut", np.random.default_rng(0))
     assert second != first and expert.kinds[expert.action_index(second)] == "info"
+    # held to one probe, it chooses that probe as well, and then must act
+    one = make("greedy-safe-1probe", expert,
+               probe_damage=_damage(expert, first, 1.0, expert.categories))
+    assert one.choose(belief, "cut", np.random.default_rng(0)) == second
+    assert aware.choose(belief, "cut", np.random.default_rng(0), [second]) in (
+        expert.info_actions)
+    assert one.choose(belief, "cut", np.random.default_rng(0), [second]) in (
+        expert.actions_for("cut"))
 
 
 def test_mc_spoil_values_agree_level_by_level_and_by_recursion(expert):
