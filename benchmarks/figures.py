@@ -122,6 +122,10 @@ RESULTS = {
     "difficulty-pouct": "python benchmarks/bench_difficulty.py planners --robots panda "
                         "--levels d80 --tasks salad --seeds 1-10 --strategies "
                         "pouct-safe,greedy-safe,mc-safe --out sweep-pouct --json",
+    "difficulty-1probe": "python benchmarks/bench_difficulty.py planners --robots panda "
+                         "--levels d80 --tasks salad --seeds 1-10 --strategies "
+                         "greedy-safe,greedy-safe-1probe,greedy,greedy-1probe --out sweep "
+                         "--json",
     "difficulty-failures": "python benchmarks/bench_difficulty.py failures --runs "
                            "sweep/panda-d80-food-instance --strategies mc-safe,greedy-safe "
                            "--json",
@@ -199,6 +203,8 @@ RENDER = {
     "difficulty/figure": lambda: difficulty_figure(load("difficulty-planners")),
     "difficulty-pouct/planners": lambda: difficulty_planners(load("difficulty-pouct")),
     "difficulty-pouct/paired": lambda: difficulty_paired(load("difficulty-pouct")),
+    "difficulty-1probe/planners": lambda: difficulty_planners(load("difficulty-1probe")),
+    "difficulty-1probe/paired": lambda: difficulty_paired(load("difficulty-1probe")),
     "difficulty-failures/reasons": lambda: difficulty_failures(load("difficulty-failures")),
     "difficulty/instance-pairs": lambda: difficulty_instance_pairs(
         load("difficulty-instance-pairs")),

@@ -21,6 +21,44 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
     threadpool_limits(1)  # the libraries a plugin loaded before this file
 
 
+#: The heaviest test modules, heaviest first (as ``--durations=0`` measured them): they run
+#: first and the light modules fill in at the end, so that the two workers finish together
+#: (pytest-xdist's own order, by the number of tests, left the heavy few for last). The
+#: order also keeps two modules that wait on one shared cache entry (:func:`small_models`,
+#: :func:`small_dataset`, the ``tiny-models`` cache) from starting at the same time.
+#: Only the time depends on it: a module missing here runs after these.
+HEAVY_FIRST = (
+    "tests/experiment/test_outcomes.py",  # builds SMALL's data set and fit
+    "tests/test_docs.py",
+    "tests/test_scenario_latent.py",
+    "tests/experiment/test_runner.py",  # builds small_dataset and the tiny-models data set
+    "tests/test_scenario_foreign.py",
+    "tests/test_scenario_salad.py",
+    "tests/experiment/test_resume.py",
+    "tests/experiment/test_protocol.py",
+    "tests/experiment/test_ray.py",
+    "tests/test_scenario_catalog.py",
+    "tests/reporting/test_report.py",
+    "tests/perception/test_latent.py",
+    "tests/test_gym_env.py",
+    "tests/test_scenario_robot.py",
+    "tests/planning/test_active.py",
+    "tests/experiment/test_bank.py",
+    "tests/perception/test_search.py",
+    "tests/sim/test_faults.py",
+    "tests/test_cli.py",
+    "tests/perception/test_lab_report.py",
+    "tests/data/test_dataset.py",
+    "tests/perception/test_svr.py",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    # a stable sort: each module's tests stay together and in their order
+    rank = {m: i for i, m in enumerate(HEAVY_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::")[0], len(rank)))
+
+
 @pytest.fixture(scope="session")
 def kitchen():
     k = Kitchen(seed=11)
