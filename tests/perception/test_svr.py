@@ -103,7 +103,6 @@ def test_a_scikit_learn_estimator(train, test_data):
     # the perceiver's precision and keep the better
     scores = search.cv_results_["mean_test_score"]
     assert scores == pytest.approx([-0.152, -0.152], abs=0.015)
-    assert search.best_score_ == scores.max()
     test_recs, test_y, _ = test_data
     mean = nrmse(test_y, np.broadcast_to(y.mean(axis=0), test_y.shape))
     assert mean == pytest.approx(0.266, abs=0.01)

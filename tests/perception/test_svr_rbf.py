@@ -25,8 +25,9 @@ def test_rbf_reads_the_informative_channels(fitted_rbf, train, test_data):
         # model: measured 0.68 of the baseline (the linear model: below 0.6)
         assert nrmse(y[m], pred[m]) < 0.75 * baseline
         assert fitted_rbf.feature_set_[a] == "C+E+D"  # "auto": the ranking chooses
+        # measured 40 on both actions, the larger of the grid's two (10, 40)
         k = fitted_rbf.best_params_[a][0]["n_features"]
-        assert k in (10, 40) and len(fitted_rbf.selected_features_[a]) == k
+        assert k == 40 and len(fitted_rbf.selected_features_[a]) == k
         # the C and E channels are noise: the ranking keeps (almost) only D features
         d_share = sum(v for code, v in usage[a]["inputs"].items() if code.startswith("D"))
         assert d_share >= 0.9
