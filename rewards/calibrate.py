@@ -25,7 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from beliefplan.errors import InvalidInputError, ParameterRangeError
+from beliefplan.errors import InvalidInputError
+from beliefplan.validation import check_scalar
 
 __all__ = ["Calibration", "calibrate", "calibration_targets", "check_unit"]
 
@@ -62,12 +63,7 @@ class Calibration:
 
 def check_unit(name: str, value, low: float, high: float) -> float:
     """``value`` as a float in ``[low, high]``; a typed error naming ``name`` otherwise."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"{name} must be a number; got {value!r}") from None
-    if not (np.isfinite(v) and low <= v <= high):
-        raise ParameterRangeError(name, value, low, high, "calibrate")
+    v = check_scalar(value, name, "real", low=low, high=high, context="calibrate")
     return v
 
 

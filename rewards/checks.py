@@ -11,13 +11,12 @@ own structure is checked in :mod:`beliefplan.rewards.fileformat`.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from beliefplan.errors import InvalidInputError
 from beliefplan.properties import DEFAULT_SPACE, PropertySpace, as_space
 from beliefplan.rewards.fileformat import _EXACT_ATOL, KINDS, _check_values, _readonly
+from beliefplan.validation import check_scalar
 
 
 def _check_contents(name, cats: tuple, protos: np.ndarray, acts: tuple, kinds: tuple,
@@ -65,11 +64,8 @@ def _check_contents(name, cats: tuple, protos: np.ndarray, acts: tuple, kinds: t
     if len(i):
         raise InvalidInputError(f"categories {cats[i[0]]!r} and {cats[j[0]]!r} have the "
                                 "same prototype")
-    if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
-        raise InvalidInputError(f"k must be an integer >= 1; got {k!r}")
-    power = float(power)
-    if not (math.isfinite(power) and power > 0):
-        raise InvalidInputError(f"power must be a finite number > 0; got {power}")
+    check_scalar(k, "k", low=1)
+    power = check_scalar(power, "power", "real", low=0.0, low_open=True)
     return space, unit, power
 
 

@@ -37,16 +37,15 @@ the kitchen behaves bit for bit as it does without this module.
 from __future__ import annotations
 
 import hashlib
-import math
-import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 
 import numpy as np
 
-from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
+from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.recording import HapticRecording
 from beliefplan.sim import sensors
+from beliefplan.validation import check_scalar
 
 __all__ = ["DROPOUT_MODES", "Faults", "Slip", "apply_sensor_faults", "draw_slips",
            "fault_generator", "object_generator"]
@@ -64,12 +63,8 @@ _SPANS = {"dropout_span": (0.0, 1.0), "burst_duration": (0.0, 10.0),
 
 
 def _number(name: str, value, low: float, high: float, *, open_low: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InvalidInputError(f"Faults.{name} must be a number; got {value!r}")
-    v = float(value)
-    if not math.isfinite(v) or v < low or v > high or (open_low and v <= low):
-        raise ParameterRangeError(name, value, low, high, "Faults")
-    return v
+    return check_scalar(value, name, "real", low=low, high=high, low_open=open_low,
+                        context="Faults")
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ import numpy as np
 from beliefplan.errors import InvalidInputError, ParameterRangeError
 from beliefplan.sim._bullet import p
 from beliefplan.sim.food.catalog import FoodObject
+from beliefplan.validation import check_scalar
 
 __all__ = ["FOOD_COLOURS", "camera_image", "knife_press_snapshot"]
 
@@ -45,11 +46,7 @@ _MAX_PIXELS = 4096  # per side; TinyRenderer's cost grows with the pixel count
 def _check_size(width, height) -> tuple[int, int]:
     out = []
     for name, v in (("width", width), ("height", height)):
-        if not isinstance(v, (int, np.integer)) or isinstance(v, bool):
-            raise InvalidInputError(f"{name} must be an integer number of pixels; got {v!r}")
-        if not 16 <= v <= _MAX_PIXELS:
-            raise ParameterRangeError(name, int(v), 16, _MAX_PIXELS, "the snapshot")
-        out.append(int(v))
+        out.append(check_scalar(v, name, low=16, high=_MAX_PIXELS, context="the snapshot"))
     return out[0], out[1]
 
 

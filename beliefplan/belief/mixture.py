@@ -51,7 +51,7 @@ from beliefplan.belief.gaussians import (
     _component_loglik,
     _paper_step,
 )
-from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
+from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.properties import PropertySpace
 from beliefplan.validation import check_scalar
 
@@ -128,12 +128,8 @@ class MixtureBelief:
     def __post_init__(self):
         if self.rule not in RULES:
             raise UnknownNameError("update rule", self.rule, RULES)
-        try:
-            decay = float(self.decay)
-        except (TypeError, ValueError):
-            raise InvalidInputError(f"decay must be a number; got {self.decay!r}") from None
-        if not (np.isfinite(decay) and 0.0 < decay <= 1.0):
-            raise ParameterRangeError("decay", self.decay, 0.0, 1.0, "MixtureBelief")
+        decay = check_scalar(self.decay, "decay", "real", low=0.0, high=1.0, low_open=True,
+                             context="MixtureBelief")
         weights, means, covs = _check_components(self.weights, self.means, self.covs, "")
         k, d = means.shape
         if self.prior_weights is None and self.prior_means is None and self.prior_covs is None:

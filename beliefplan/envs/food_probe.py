@@ -97,6 +97,7 @@ from beliefplan.perception.base import Observation
 from beliefplan.perception.features import FEATURES_PER_INPUT, recording_features
 from beliefplan.properties import N_PROPERTIES
 from beliefplan.recording import INPUTS
+from beliefplan.validation import check_scalar
 
 __all__ = ["FEATURE_ARM", "FEATURE_HIGH", "FEATURE_LOW", "MODES", "FoodProbeEnv"]
 
@@ -219,22 +220,14 @@ class FoodProbeEnv(gym.Env):
         if observation not in OBSERVATIONS:
             raise UnknownNameError("observation", observation, OBSERVATIONS)
         self.mode, self.observation = mode, observation
-        if max_steps is not None and (not isinstance(max_steps, numbers.Integral)
-                                      or isinstance(max_steps, bool) or max_steps < 2):
-            raise InvalidInputError(f"max_steps must be an integer >= 2; got {max_steps!r}")
+        check_scalar(max_steps, "max_steps", low=2, optional=True)
         if isinstance(info_reward, str):
             if info_reward != "table":
                 raise UnknownNameError("info_reward", info_reward, ("table",))
-        elif (isinstance(info_reward, bool) or not isinstance(info_reward, numbers.Real)
-              or not np.isfinite(info_reward)):
-            raise InvalidInputError(f"info_reward must be 'table' or a finite number; got "
-                                    f"{info_reward!r}")
-        self.info_reward = info_reward if isinstance(info_reward, str) else float(info_reward)
-        if (isinstance(failure_penalty, bool) or not isinstance(failure_penalty, numbers.Real)
-                or not np.isfinite(failure_penalty)):
-            raise InvalidInputError(f"failure_penalty must be a finite number; got "
-                                    f"{failure_penalty!r}")
-        self.failure_penalty = float(failure_penalty)
+            self.info_reward = info_reward
+        else:  # a number, or the string "table" (above)
+            self.info_reward = check_scalar(info_reward, "info_reward", "real")
+        self.failure_penalty = check_scalar(failure_penalty, "failure_penalty", "real")
         table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
         self.subgoals = _names(table.subgoals if subgoal is None else subgoal, "subgoal",
                                table.subgoals)

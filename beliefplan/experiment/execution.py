@@ -15,7 +15,7 @@ from beliefplan.experiment.trials import close_context, init_context, init_worke
 
 __all__ = ["EXECUTION_BACKENDS", "check_backend", "map_jobs"]
 
-#: Where ``run_task``'s trials run (``backend=``; ``beliefplan run --executor``).
+#: Where ``run_task``'s trials run (``executor=``; ``beliefplan run --executor``).
 EXECUTION_BACKENDS = ("local", "ray")
 
 
@@ -26,7 +26,7 @@ def check_backend(backend) -> None:
         import importlib.util
 
         if importlib.util.find_spec("ray") is None:
-            raise InvalidInputError("backend 'ray' needs the ray package: "
+            raise InvalidInputError("executor 'ray' needs the ray package: "
                                     "pip install 'beliefplan[ray]'")
 
 

@@ -32,6 +32,7 @@ from tqdm.auto import tqdm
 
 from beliefplan import __version__
 from beliefplan.errors import CacheError, InvalidInputError
+from beliefplan.validation import check_scalar
 
 __all__ = ["DEFAULT_PER_CATEGORY", "Outcomes", "ProbeDamage", "collect_outcomes",
            "collect_probe_damage", "learn_rewards"]
@@ -230,8 +231,7 @@ def _cache_entry(dataset, per_category, catalog, cache_dir, prefix: str) -> tupl
     from beliefplan.data.dataset import DatasetConfig, cache_dir_of
     from beliefplan.experiment.models import with_catalog
 
-    if isinstance(per_category, bool) or not isinstance(per_category, int) or per_category < 1:
-        raise InvalidInputError(f"per_category must be an integer >= 1; got {per_category!r}")
+    check_scalar(per_category, "per_category", low=1)
     cfg = with_catalog(dataset or DatasetConfig(), catalog).resolved()
     return cfg, cache_dir_of(cache_dir) / f"{prefix}-{_key(cfg, per_category)}.json"
 

@@ -17,6 +17,7 @@ from sklearn.model_selection import GroupKFold
 from beliefplan.errors import InvalidInputError
 from beliefplan.perception.svr import SVRPerceiver
 from beliefplan.perception.uncertainty import coverage_shares, mahalanobis_sq
+from beliefplan.validation import check_scalar
 
 __all__ = ["OUTER_FOLDS", "format_lab_report", "lab_report"]
 
@@ -76,10 +77,11 @@ def lab_report(train, test=None, outer_folds: int = OUTER_FOLDS, **svr_kwargs) -
             raise InvalidInputError(f"test labels are in {test.properties!r}, training labels "
                                     f"in {space!r}; give both folders the same properties")
     n_groups = len(np.unique(train.groups))
-    if test is None and (not isinstance(outer_folds, (int, np.integer))
-                         or isinstance(outer_folds, bool) or not 2 <= outer_folds <= n_groups):
-        raise InvalidInputError(f"outer_folds must be an integer in [2, {n_groups}] (the "
-                                f"objects); got {outer_folds!r}")
+    if test is None:
+        check_scalar(outer_folds, "outer_folds", low=2)
+        if outer_folds > n_groups:  # at most one fold per object
+            raise InvalidInputError(f"outer_folds must be an integer in [2, {n_groups}] (the "
+                                    f"objects); got {outer_folds!r}")
     final = SVRPerceiver(**kw).fit(train.recordings, train.y, train.groups)
     train_actions = np.array([r.action for r in train.recordings])
     if test is not None:

@@ -16,6 +16,7 @@ from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNam
 from beliefplan.perception.families import FAMILIES, parse_families
 from beliefplan.perception.features import FEATURE_SETS, is_pattern_sets
 from beliefplan.perception.uncertainty import UNCERTAINTIES
+from beliefplan.validation import check_scalar
 
 #: The kernels of :class:`SVRPerceiver`.
 KERNELS = ("rbf", "linear")
@@ -64,15 +65,8 @@ class SVRParams:
             parse_families(self.feature_family)
         if self.uncertainty not in UNCERTAINTIES:
             raise UnknownNameError("uncertainty", self.uncertainty, UNCERTAINTIES)
-        for name in ("cv", "cv_oof"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 2:
-                raise InvalidInputError(f"{name} must be an integer >= 2; got {v!r}")
-        for name, v in (("n_trees", self.n_trees), ("random_state", self.random_state)):
-            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 0 or (
-                    name == "n_trees" and v < 1):
-                raise InvalidInputError(f"{name} must be an integer >= "
-                                        f"{1 if name == 'n_trees' else 0}; got {v!r}")
+        for name, low in (("cv", 2), ("cv_oof", 2), ("n_trees", 1), ("random_state", 0)):
+            check_scalar(getattr(self, name), name, low=low)
         kernel = "rbf" if self.kernel == "auto" else self.kernel
         for name, grid, low, high in (
             ("nu_grid", self._grid("nu", kernel), 0.0, 1.0),

@@ -14,13 +14,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from beliefplan.errors import InvalidInputError, ParameterRangeError
+from beliefplan.errors import InvalidInputError
 from beliefplan.planning.base import (
     Planner,
     _table_space,
     check_generator,
     normalize_history,
 )
+from beliefplan.validation import check_scalar
 
 __all__ = ["SVRNNPlanner"]
 
@@ -65,16 +66,8 @@ class SVRNNPlanner(Planner):
 
     def __init__(self, table, threshold_factor: float = 0.5, prefer_new_info: bool = True):
         super().__init__(table)
-        try:
-            f = float(threshold_factor)
-        except (TypeError, ValueError):
-            raise InvalidInputError(
-                f"threshold_factor must be a number > 0; got {threshold_factor!r}"
-            ) from None
-        if not (np.isfinite(f) and f > 0.0):
-            raise ParameterRangeError("threshold_factor", threshold_factor, 0.0, np.inf,
-                                      "SVRNNPlanner")
-        self.threshold_factor = f
+        self.threshold_factor = check_scalar(threshold_factor, "threshold_factor", "real",
+                                             low=0.0, low_open=True, context="SVRNNPlanner")
         if not isinstance(prefer_new_info, bool | np.bool_):
             raise InvalidInputError(f"prefer_new_info must be True or False; "
                                     f"got {prefer_new_info!r}")
@@ -88,7 +81,7 @@ class SVRNNPlanner(Planner):
         if k > 1:
             d = np.linalg.norm(protos[:, None, :] - protos[None, :, :], axis=-1)
             mean_pairwise = float(d[np.triu_indices(k, 1)].mean())
-            self.threshold = f * mean_pairwise
+            self.threshold = self.threshold_factor * mean_pairwise
         else:
             self.threshold = np.inf
         self._info = self.info_indices()

@@ -18,9 +18,10 @@ from importlib import resources
 
 import numpy as np
 
-from beliefplan.errors import InvalidInputError, ParameterRangeError
+from beliefplan.errors import InvalidInputError
 from beliefplan.properties import PROPERTIES
 from beliefplan.sim.food.catalog import _labels, category_names, label_matrix
+from beliefplan.validation import check_scalar
 
 __all__ = ["ConsensusLabels", "consensus_labels", "expert_orderings"]
 
@@ -84,12 +85,8 @@ def consensus_labels(orderings: dict | None = None, margin: float = 0.02) -> Con
     """
     import cvxpy as cp
 
-    try:
-        margin = float(margin)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"margin must be a number; got {margin!r}") from None
-    if not (np.isfinite(margin) and 0.0 <= margin <= 1.0):
-        raise ParameterRangeError("margin", margin, 0.0, 1.0, "consensus_labels")
+    margin = check_scalar(margin, "margin", "real", low=0.0, high=1.0,
+                          context="consensus_labels")
     orderings = expert_orderings() if orderings is None else orderings
     if not isinstance(orderings, dict) or not orderings:
         raise InvalidInputError("orderings must map expert names to their orderings")

@@ -280,6 +280,10 @@ def test_svrnn_threshold_is_half_the_mean_prototype_distance(table):
     assert SVRNNPlanner(table).threshold == pytest.approx(0.5 * np.mean(d))
     with pytest.raises(ParameterRangeError, match="threshold_factor"):
         SVRNNPlanner(table, threshold_factor=0)
+    # a string is not a number, as for every other numeric parameter (check_scalar)
+    with pytest.raises(InvalidInputError, match=r"^threshold_factor must be a number > 0.0; "
+                                                r"got '0.5'"):
+        make("svr-nn", table, threshold_factor="0.5")
 
 
 # -- shared contract --------------------------------------------------------------------------
