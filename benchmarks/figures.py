@@ -125,7 +125,12 @@ RESULTS = {
     "difficulty-1probe": "python benchmarks/bench_difficulty.py planners --robots panda "
                          "--levels d80 --tasks salad --seeds 1-10 --strategies "
                          "greedy-safe,greedy-safe-1probe,greedy,greedy-1probe --out sweep "
-                         "--json",
+                         "--json > category.json && python benchmarks/bench_difficulty.py "
+                         "planners --robots panda --levels d80 --tasks salad --seeds 1-10 "
+                         "--outcomes instance --strategies greedy-safe,greedy-safe-1probe "
+                         "--planner-options '{\"greedy-safe\": {\"max_steps\": 6}, "
+                         "\"greedy-safe-1probe\": {\"max_steps\": 6}}' --out sweep "
+                         "--append category.json --json",
     "difficulty-failures": "python benchmarks/bench_difficulty.py failures --runs "
                            "sweep/panda-d80-food-instance --strategies mc-safe,greedy-safe "
                            "--json",
