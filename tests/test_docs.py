@@ -5,7 +5,8 @@ snippet takes from the text around it (``model``, ``models``, ``rng``, ``recordi
 are given small real objects, and ``run_task``, ``build_bank``, the SVR and the latent
 perceivers are held to small settings (a couple of trials on a tiny data set, one held-out
 instance, fewer ranking trees, a tiny network): what is checked is that each line runs with
-the package as it is, not the figures.
+the package as it is, not the figures. Every ``beliefplan`` command of the pages' shell
+blocks is parsed by the command line's parser.
 """
 
 from __future__ import annotations
@@ -161,3 +162,42 @@ def test_the_shipped_lab_folder_is_what_its_generator_writes(tmp_path):
     assert names == sorted(p.name for p in shipped.iterdir()) and len(names) == 38
     for name in names:
         assert (shipped / name).read_bytes() == (tmp_path / name).read_bytes(), name
+
+
+BASH = re.compile(r"```bash\n(.*?)```", re.S)
+
+
+def _commands():
+    """Every ``beliefplan ...`` command of the pages' shell blocks, as ``(page, argv)``."""
+    import shlex
+
+    out = []
+    for page in PAGES:
+        for block in BASH.findall(page.read_text(encoding="utf-8")):
+            for line in block.replace("\\\n", " ").splitlines():
+                for part in re.split(r"&&|;|\|", line):
+                    argv = shlex.split(part, comments=True)
+                    if argv[:1] == ["beliefplan"]:
+                        out.append((page.relative_to(ROOT).as_posix(), argv[1:]))
+    return out
+
+
+def test_every_command_on_the_pages_parses(plugin_site):
+    # the shell blocks are not run (they take minutes); each command's flags and values
+    # must still be ones the command line accepts, so a renamed flag fails here
+    from beliefplan.cli import build_parser
+
+    # the guide's plugin package, installed as its page installs it (its entry points only:
+    # parsing looks names up, building would import them)
+    plugin_site.install("beliefplan-cautious", "0.1", {
+        "beliefplan.planners": {"cautious": "docs_cautious:make"},
+        "beliefplan.perceivers": {"marked-svr": "docs_cautious:make"}},
+        {"docs_cautious": "def make(*args, **kwargs):\n    raise NotImplementedError\n"})
+    commands = _commands()
+    assert len(commands) >= 40 and {p for p, _ in commands} >= {"README.md",
+                                                                 "docs/tutorial.md"}
+    for page, argv in commands:
+        try:
+            build_parser().parse_args(argv)
+        except SystemExit as exc:
+            raise AssertionError(f"{page}: beliefplan {' '.join(argv)} does not parse") from exc
