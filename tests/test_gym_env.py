@@ -139,6 +139,7 @@ def test_the_env_folds_a_probe_as_the_agent_and_the_runner_do(models):
     # one decision loop: the env's belief after a probe is the Agent's on the same
     # recording (and the Agent's decisions are the runner's: tests/test_scenario_salad.py)
     from beliefplan import Agent
+    from beliefplan.planning import make
 
     env, twin = (FoodProbeEnv(models=models, categories=("tomato", "bread")) for _ in range(2))
     try:
@@ -147,7 +148,7 @@ def test_the_env_folds_a_probe_as_the_agent_and_the_runner_do(models):
         ep = twin._episode  # the same object and probe noise as env's episode
         lay = env.observation_layout
         agent = Agent(models, "expert", "greedy", subgoal="cut", unseen=("tofu",),
-                      out_of_distribution="use")
+                      out_of_distribution="use", rng=7)
         assert agent.table.to_dict() == env.table.to_dict()  # tofu's column hidden in both
         for step, action in enumerate(("split", "bend")):
             obs, *_ = env.step(env.actions.index(action))
@@ -155,6 +156,14 @@ def test_the_env_folds_a_probe_as_the_agent_and_the_runner_do(models):
             agent.observe(rec)
             np.testing.assert_allclose(obs[lay["weights"]], agent.belief.weights, atol=1e-6)
             np.testing.assert_allclose(obs[lay["mean"]], agent.belief.mean(), atol=1e-6)
+        # the env's loop holds the Agent's belief to the bit, and the Agent's planner on it
+        # (with the Agent's decision stream) decides as the Agent does
+        loop = env._episode["loop"]
+        assert np.array_equal(loop.belief.weights, agent.belief.weights)
+        assert np.array_equal(loop.belief.mean(), agent.belief.mean())
+        expect = make("greedy", env.table).choose(loop.belief, "cut", copy.deepcopy(agent.rng),
+                                                  loop.history)
+        assert agent.next_action() == expect and expect in env.table.actions_for("cut")
     finally:
         env.close()
         twin.close()
