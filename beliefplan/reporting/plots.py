@@ -139,7 +139,7 @@ def _fig_strategies(run: RunDirectory, path: Path) -> str:
     fig.tight_layout()
     _save(fig, path)
     head = summ.get("headline", "success")
-    return (f"Strategy comparison (cf. Fig. 11): success, failure"
+    return (f"Strategy comparison (cf. Table III): success, failure"
             f"{', undecided' if 'undecided' in shown else ''} per strategy with Wilson 95 % "
             f"intervals; the headline ({head} rate) bars are outlined.")
 
@@ -168,7 +168,7 @@ def _fig_action_shares(run: RunDirectory, path: Path) -> str:
                fontsize=7, loc="lower center", ncol=3, frameon=False)
     fig.tight_layout(rect=(0, 0.07, 1, 1))  # room for the legend below
     _save(fig, path)
-    return ("Action shares per step (cf. Fig. 10): the share of trials still gathering "
+    return ("Action shares per step (cf. Figs. 10 and 11): the share of trials still gathering "
             "information, done with the best task action for the object's true category, or "
             "done with another (cumulative).")
 

@@ -8,9 +8,9 @@ reads and checks one; :func:`write_report` renders, with matplotlib's Agg backen
 
 ==========================  =====================================================================
 ``strategies.png``          success / failure / undecided rate per strategy with Wilson 95 %
-                            intervals (the paper's Fig. 11)
+                            intervals (the paper's Table III as bars)
 ``action_shares.png``       per strategy and step, the share of trials gathering information,
-                            done with the best task action, done with another (Fig. 10)
+                            done with the best task action, done with another (Figs. 10, 11)
 ``belief_evolution.png``    the mixture belief of one or two trials after every probe, in two
                             property subspaces, each component's 1-sigma ellipse shaded by its
                             weight (Fig. 8)
