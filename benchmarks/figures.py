@@ -146,7 +146,7 @@ RESULTS = {
                               "--kitchen spectra,time,frequency --kitchen-seed 2 --json",
     "pr2-perception": "beliefplan perception --robot pr2 --json",
     "pr2-salad": "beliefplan run salad --robot pr2 --seeds 1-10 --json",
-    "pr2-food": "beliefplan run food --robot pr2 --seeds 1-3 --json",
+    "pr2-food": "beliefplan run food --robot pr2 --seeds 1-10 --json",
     "bench-env": "beliefplan bank && python benchmarks/bench_env.py --json",
     "rl-baselines": "pip install 'beliefplan[rl]' && python benchmarks/rl_baselines.py --json",
 }
