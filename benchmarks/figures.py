@@ -102,6 +102,8 @@ RESULTS = {
     "pr2-calibration": "python benchmarks/bench_difficulty.py pr2 --effort-errors "
                        "0.003,0.01,0.03 --json",
     "difficulty-levels": "python benchmarks/bench_difficulty.py find --robots panda --json",
+    "difficulty-levels-pr2": "python benchmarks/bench_difficulty.py find --robots pr2 --grid "
+                             "1.5,2,3 --json",
     "difficulty-planners": "python benchmarks/bench_difficulty.py planners --robots panda "
                            "--levels d1,d80,d70 --tasks salad --seeds 1-10 --out sweep --json "
                            "> salad.json && python benchmarks/bench_difficulty.py planners "
@@ -203,6 +205,8 @@ RENDER = {
     "pr2-calibration/distance": lambda: pr2_calibration(load("pr2-calibration")),
     "difficulty/perception": lambda: difficulty_perception(load("difficulty-levels")),
     "difficulty/levels": lambda: difficulty_levels(load("difficulty-levels")),
+    "difficulty-pr2/perception": lambda: difficulty_perception(load("difficulty-levels-pr2")),
+    "difficulty-pr2/levels": lambda: difficulty_levels(load("difficulty-levels-pr2")),
     "difficulty/planners": lambda: difficulty_planners(load("difficulty-planners")),
     "difficulty/paired": lambda: difficulty_paired(load("difficulty-planners")),
     "difficulty/figure": lambda: difficulty_figure(load("difficulty-planners")),

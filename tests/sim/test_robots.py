@@ -65,8 +65,16 @@ def test_an_unknown_robot_is_refused_with_the_known_ones():
     with pytest.raises(UnknownNameError, match="difficulty level"):
         difficulty_level("d50")
     assert difficulty_level("d80") == 1.74 and difficulty_level("d90", "panda") == 1.0
+    # the PR2 names 85.0 % at x1 (seed 0): its d90 is x1, the axis's lowest point
+    assert [difficulty_level(d, "pr2") for d in ("d90", "d80", "d70")] == [1.0, 1.5, 2.28]
+
+
+def test_a_robot_without_levels_is_named(monkeypatch):
+    from beliefplan.sim import robots
+
+    monkeypatch.setattr(robots, "difficulty_levels", lambda: {"panda": {"d80": 1.74}})
     with pytest.raises(InvalidInputError, match="robot 'pr2' has no difficulty levels yet"):
-        difficulty_level("d80", "pr2")
+        robots.difficulty_level("d80", "pr2")
 
 
 def test_a_named_default_robot_records_bit_identically(recordings):
