@@ -133,6 +133,9 @@ RESULTS = {
                          "--planner-options '{\"greedy-safe\": {\"max_steps\": 6}, "
                          "\"greedy-safe-1probe\": {\"max_steps\": 6}}' --out sweep "
                          "--append category.json --json",
+    "difficulty-pr2": "python benchmarks/bench_difficulty.py planners --robots pr2 --levels d80 "
+                      "--tasks salad --seeds 1-10 --strategies greedy,greedy-1probe,"
+                      "greedy-safe,greedy-safe-1probe,svr-nn,random,mc-safe --out sweep --json",
     "difficulty-failures": "python benchmarks/bench_difficulty.py failures --runs "
                            "sweep/panda-d80-food-instance --strategies mc-safe,greedy-safe "
                            "--json",
@@ -214,6 +217,8 @@ RENDER = {
     "difficulty-pouct/paired": lambda: difficulty_paired(load("difficulty-pouct")),
     "difficulty-1probe/planners": lambda: difficulty_planners(load("difficulty-1probe")),
     "difficulty-1probe/paired": lambda: difficulty_paired(load("difficulty-1probe")),
+    "difficulty-pr2/planners": lambda: difficulty_planners(load("difficulty-pr2")),
+    "difficulty-pr2/paired": lambda: difficulty_paired(load("difficulty-pr2")),
     "difficulty-failures/reasons": lambda: difficulty_failures(load("difficulty-failures")),
     "difficulty/instance-pairs": lambda: difficulty_instance_pairs(
         load("difficulty-instance-pairs")),
