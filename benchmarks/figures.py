@@ -135,7 +135,12 @@ RESULTS = {
                          "--append category.json --json",
     "difficulty-pr2": "python benchmarks/bench_difficulty.py planners --robots pr2 --levels d80 "
                       "--tasks salad --seeds 1-10 --strategies greedy,greedy-1probe,"
-                      "greedy-safe,greedy-safe-1probe,svr-nn,random,mc-safe --out sweep --json",
+                      "greedy-safe,greedy-safe-1probe,svr-nn,random,mc-safe --out sweep --json "
+                      "> category.json && python benchmarks/bench_difficulty.py planners "
+                      "--robots pr2 --levels d80 --tasks salad --seeds 1-10 --outcomes "
+                      "instance --strategies mc-safe,greedy-safe,greedy,svr-nn "
+                      "--planner-options '{\"greedy-safe\": {\"max_steps\": 6}}' --out sweep "
+                      "--append category.json --json",
     "difficulty-failures": "python benchmarks/bench_difficulty.py failures --runs "
                            "sweep/panda-d80-food-instance --strategies mc-safe,greedy-safe "
                            "--json",
