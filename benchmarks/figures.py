@@ -126,12 +126,12 @@ RESULTS = {
                         "pouct-safe,greedy-safe,mc-safe --out sweep-pouct --json",
     "difficulty-1probe": "python benchmarks/bench_difficulty.py planners --robots panda "
                          "--levels d80 --tasks salad --seeds 1-10 --strategies "
-                         "greedy-safe,greedy-safe-1probe,greedy,greedy-1probe --out sweep "
+                         "greedy-safe,greedy-safe-1probe,greedy,greedy-1probe --out sweep-1probe "
                          "--json > category.json && python benchmarks/bench_difficulty.py "
                          "planners --robots panda --levels d80 --tasks salad --seeds 1-10 "
                          "--outcomes instance --strategies greedy-safe,greedy-safe-1probe "
                          "--planner-options '{\"greedy-safe\": {\"max_steps\": 6}, "
-                         "\"greedy-safe-1probe\": {\"max_steps\": 6}}' --out sweep "
+                         "\"greedy-safe-1probe\": {\"max_steps\": 6}}' --out sweep-1probe "
                          "--append category.json --json",
     "difficulty-pr2": "python benchmarks/bench_difficulty.py planners --robots pr2 --levels d80 "
                       "--tasks salad --seeds 1-10 --strategies greedy,greedy-1probe,"

@@ -63,8 +63,7 @@ class Calibration:
 
 def check_unit(name: str, value, low: float, high: float) -> float:
     """``value`` as a float in ``[low, high]``; a typed error naming ``name`` otherwise."""
-    v = check_scalar(value, name, "real", low=low, high=high, context="calibrate")
-    return v
+    return check_scalar(value, name, "real", low=low, high=high, context="calibrate")
 
 
 def calibration_targets(table, samples: Sequence[np.ndarray], threshold: float):

@@ -225,7 +225,7 @@ class FoodProbeEnv(gym.Env):
             if info_reward != "table":
                 raise UnknownNameError("info_reward", info_reward, ("table",))
             self.info_reward = info_reward
-        else:  # a number, or the string "table" (above)
+        else:
             self.info_reward = check_scalar(info_reward, "info_reward", "real")
         self.failure_penalty = check_scalar(failure_penalty, "failure_penalty", "real")
         table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
