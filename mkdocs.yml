@@ -15,7 +15,14 @@ theme:
 nav:
   - Home: index.md
   - Tutorial: tutorial.md
-  - How-to guides: guide.md
+  - How-to guides:
+      - Overview: guide.md
+      - Probe and perceive: how-to/perceive.md
+      - Run, compare, report: how-to/run.md
+      - Reward tables: how-to/rewards.md
+      - Change the kitchen: how-to/kitchen.md
+      - Gymnasium: how-to/gymnasium.md
+      - Your own planners and perceivers: how-to/extend.md
   - Reference (CLI, JSON, files): reference.md
   - Your robot, properties, foods: your-robot.md
   - Robots and difficulty: robots.md

@@ -30,7 +30,9 @@ if not (Path(__file__).resolve().parent / "sim").is_dir() and all(
 # stays light by importing it on first use.
 _LAZY = {"run_task": "beliefplan.experiment.runner", "TaskResult": "beliefplan.experiment.runner",
          "run_config": "beliefplan.experiment.runner", "RunConfig": "beliefplan.experiment.config",
-         "Agent": "beliefplan.agent", "PropertySpace": "beliefplan.properties"}
+         "Agent": "beliefplan.agent", "PropertySpace": "beliefplan.properties",
+         "register_perceiver": "beliefplan.experiment.perceivers",
+         "unregister_perceiver": "beliefplan.experiment.perceivers"}
 
 
 def __getattr__(name: str):
@@ -48,4 +50,5 @@ def __dir__():
 
 
 __all__ = ["PROPERTIES", "Agent", "HapticRecording", "PropertySpace", "RunConfig", "TaskResult",
-           "__version__", "run_config", "run_task"]
+           "__version__", "register_perceiver", "run_config", "run_task",
+           "unregister_perceiver"]

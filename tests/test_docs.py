@@ -30,7 +30,8 @@ from beliefplan.perception import latent as latent_module
 from beliefplan.perception.svr import SVRPerceiver
 
 ROOT = Path(__file__).resolve().parent.parent
-PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")),
+         *sorted((ROOT / "docs" / "how-to").glob("*.md"))]
 SNIPPET = re.compile(r"```python\n(.*?)```", re.S)
 
 # every info action: the guide probes with pierce and observes that probe
@@ -53,7 +54,8 @@ def _pages_with_snippets():
 def test_the_pages_have_snippets():
     # the test below must see the snippets it exists for (a changed fence would hide them)
     ids = {p.id for p in _pages_with_snippets()}
-    assert {"README.md", "docs/guide.md", "docs/index.md"} <= ids
+    assert {"README.md", "docs/index.md", "docs/tutorial.md", "docs/how-to/perceive.md",
+            "docs/how-to/run.md", "docs/how-to/gymnasium.md", "docs/how-to/extend.md"} <= ids
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +109,7 @@ def held_small(small, cache, plain_runs, monkeypatch, tmp_path):
         kw.setdefault("workers", 1)
         kw.setdefault("progress", False)
         kw.setdefault("cache_dir", cache)
-        if "perception" in kw:  # a named backend: its tiny configuration
+        if isinstance(kw.get("perception"), str):  # a named latent backend: a tiny one
             kw["perception"] = {"backend": kw["perception"], **TINY_LATENT}
         else:
             kw.setdefault("models", small["models"])

@@ -47,12 +47,12 @@ def models_key(cfg, perception: dict, categories: dict, held: list | None = None
     perception and category settings and held-out categories."""
     import sklearn
 
-    from beliefplan.experiment.perceivers import PERCEPTION_BACKENDS, _plugin_fingerprint
+    from beliefplan.experiment.perceivers import PERCEPTION_BACKENDS, backend_spec
 
     backend = perception.get("backend", "svr")
     versions = {"sklearn": sklearn.__version__}
-    if backend not in PERCEPTION_BACKENDS:  # a plugin's: named by its distribution
-        versions["plugin"] = _plugin_fingerprint(backend)
+    if backend not in PERCEPTION_BACKENDS:  # a plugin's or a registered one's: its origin
+        versions["plugin"] = backend_spec(backend).fingerprint()
     elif backend != "svr":
         import torch
 

@@ -6,6 +6,12 @@ an unfitted perceiver is built from them, and which of the package's files shape
 (the model cache's key). The built-ins are registered here like plugins, so that
 :func:`fit_perceiver` fits every backend through one code path and checks the fitted
 contract (:data:`~beliefplan.perception.base.FITTED_ATTRIBUTES`) for each.
+
+A perceiver of one's own joins without a package: :func:`register_perceiver` names a
+factory (``"module:attribute"`` or a callable) as the planners' ``register`` does, and
+:func:`unregister_perceiver` removes it. Lookup order: the built-ins, then the registered
+names, then the installed entry points (a registered name hides an entry point of the same
+name, with a warning).
 """
 
 from __future__ import annotations
@@ -34,6 +40,8 @@ __all__ = [
     "perceiver_origin",
     "perception_backends",
     "perception_settings",
+    "register_perceiver",
+    "unregister_perceiver",
 ]
 
 #: Perception backends: the paper's nu-SVR and the two latent models (issue-named).
@@ -134,18 +142,21 @@ def perception_settings(perception) -> dict:
 
 
 def perception_backends() -> tuple[str, ...]:
-    """The perception backends: :data:`PERCEPTION_BACKENDS`, then the installed entry
-    points of :data:`PERCEIVER_GROUP` (sorted) whose names are not built in.
+    """The perception backends: :data:`PERCEPTION_BACKENDS`, the names given to
+    :func:`register_perceiver` (in registration order), then the installed entry points of
+    :data:`PERCEIVER_GROUP` (sorted) whose names are neither.
 
-    An entry point named like a built-in backend is ignored, with a warning (once).
+    An entry point named like a built-in or registered backend is ignored, with a warning
+    (once).
     """
     from beliefplan.planning.registry import find_plugins, warn_shadowed
 
     plugins = find_plugins(PERCEIVER_GROUP)
-    for name in set(plugins) & set(PERCEPTION_BACKENDS):
+    named = (*PERCEPTION_BACKENDS, *_REGISTERED)
+    for name in set(plugins) & set(named):
         for origin in plugins[name]:
             warn_shadowed(origin, "perception backend")
-    return (*PERCEPTION_BACKENDS, *(n for n in plugins if n not in PERCEPTION_BACKENDS))
+    return (*named, *(n for n in plugins if n not in named))
 
 
 def perceiver_origin(backend: str):
@@ -219,17 +230,8 @@ def _plugin_fingerprint(backend: str) -> dict:
     """What of a plugin backend enters its models' cache key: its distribution, version,
     entry point and the source of the entry point's module (an editable install refits
     when that file changes; elsewhere in its package, a new version is needed)."""
-    import importlib
-
     origin = perceiver_origin(backend)
-    out = origin.to_dict()
-    try:
-        file = getattr(importlib.import_module(origin.value.partition(":")[0]), "__file__", None)
-        out["module_sha256"] = hashlib.sha256(Path(file).read_bytes()).hexdigest() if file \
-            else None
-    except (ImportError, OSError):
-        out["module_sha256"] = None
-    return out
+    return {**origin.to_dict(), "module_sha256": _module_sha256(origin.value.partition(":")[0])}
 
 
 def _latent_class(backend: str):
@@ -273,6 +275,8 @@ class PerceiverBackend:
         they enter the model cache's key.
     what : str
         How messages name it.
+    fingerprint : callable or None
+        See the attribute.
     """
 
     name: str
@@ -280,6 +284,9 @@ class PerceiverBackend:
     build: Callable[..., object]
     modules: tuple[str, ...]
     what: str
+    #: ``fingerprint() -> dict``: what of a backend from outside the package enters its
+    #: models' cache key and a run's record (None: a built-in, keyed by ``modules``).
+    fingerprint: Callable[[], dict] | None = None
 
 
 #: Files of every backend's models: the contract, the categories and this registry.
@@ -340,8 +347,9 @@ _BUILTINS = {
 }
 
 
-def _plugin_backend(backend: str) -> PerceiverBackend:
-    factory, what = _plugin_factory(backend)
+def _factory_backend(backend: str, factory, what: str, fingerprint) -> PerceiverBackend:
+    """A backend built by calling a factory (an entry point's or a registered one) as
+    ``factory(**settings)``, with its defaults as the settings' defaults."""
 
     def build(settings: dict, *, actions, progress: bool, n_jobs: int):
         params, _ = _factory_params(factory, what)
@@ -353,21 +361,136 @@ def _plugin_backend(backend: str) -> PerceiverBackend:
 
     return PerceiverBackend(backend, lambda given: _plugin_settings(backend, given, factory,
                                                                     what),
-                            build, _SHARED_MODULES, what)
+                            build, _SHARED_MODULES, what, fingerprint)
 
 
-def backend_spec(backend: str) -> PerceiverBackend:
-    """The registered backend of that name: a built-in one, else an installed entry point.
+def _plugin_backend(backend: str) -> PerceiverBackend:
+    factory, what = _plugin_factory(backend)
+    return _factory_backend(backend, factory, what, lambda: _plugin_fingerprint(backend))
+
+
+#: Backends given to :func:`register_perceiver`: name -> (entry point, its label).
+_REGISTERED: dict[str, object] = {}
+
+
+def _module_sha256(module_name: str | None):
+    """The digest of a module's source file (None where it has none, e.g. ``__main__``
+    run from a notebook)."""
+    import importlib
+
+    try:
+        file = getattr(importlib.import_module(module_name), "__file__", None) \
+            if module_name else None
+        return hashlib.sha256(Path(file).read_bytes()).hexdigest() if file else None
+    except (ImportError, OSError):
+        return None
+
+
+def _entry_label(entry_point) -> str:
+    """``"module:qualname"`` of a registered entry point."""
+    if isinstance(entry_point, str):
+        return entry_point
+    module = getattr(entry_point, "__module__", None) or "?"
+    name = getattr(entry_point, "__qualname__", None) or type(entry_point).__qualname__
+    return f"{module}:{name}"
+
+
+def _registered_backend(backend: str) -> PerceiverBackend:
+    from beliefplan.planning.registry import load_object
+
+    entry_point = _REGISTERED[backend]
+    label = _entry_label(entry_point)
+    what = f"perception backend {backend!r} (registered {label})"
+    factory = load_object(entry_point, what) if isinstance(entry_point, str) else entry_point
+
+    def fingerprint() -> dict:
+        # its module's source: a registered factory edited in place refits its models
+        return {"registered": label, "module_sha256": _module_sha256(label.partition(":")[0])}
+
+    return _factory_backend(backend, factory, what, fingerprint)
+
+
+def register_perceiver(name: str, entry_point, *, override: bool = False) -> None:
+    """Register a perception backend under a name, as ``beliefplan.planning.register``
+    does for planners: ``perception=name`` (or ``{"backend": name, ...}``, or
+    ``--perception name`` in a script that registers it) then fits it.
+
+    Parameters
+    ----------
+    name : str
+        The backend's name; not a built-in one (:data:`PERCEPTION_BACKENDS`).
+    entry_point : str or callable
+        ``"module:attribute"`` (imported when first used) or a callable
+        ``factory(**settings) -> Perceiver``. Every parameter needs a default
+        (``factory()`` is the default model); ``n_jobs`` and ``progress``, where it takes
+        them, are passed by the runner and are not settings.
+    override : bool
+        Replace an earlier registration of ``name`` (otherwise an error).
+
+    Raises
+    ------
+    InvalidInputError
+        For an empty or built-in name, a malformed entry point, or a name already
+        registered without ``override=True``.
+
+    Notes
+    -----
+    The models' cache key holds the entry point's name and its module's source, so editing
+    the factory's file refits. A run directory records the name and the entry point; a
+    resume needs the same registration first.
+    """
+    if not isinstance(name, str) or not name:
+        raise InvalidInputError(f"perception backend name must be a non-empty string; got "
+                                f"{name!r}")
+    if name in PERCEPTION_BACKENDS:
+        raise InvalidInputError(f"perception backend {name!r} is built in and cannot be "
+                                "replaced; register yours under another name")
+    ok = callable(entry_point) or (isinstance(entry_point, str) and all(
+        entry_point.partition(":")[::2]) and entry_point.count(":") == 1)
+    if not ok:
+        raise InvalidInputError(f"perception backend {name!r}: entry_point must be a "
+                                f"callable or a 'module:attribute' string; got "
+                                f"{entry_point!r}")
+    if name in _REGISTERED and not override:
+        raise InvalidInputError(
+            f"perception backend {name!r} is already registered (entry point "
+            f"{_entry_label(_REGISTERED[name])!r}); pass override=True to replace it")
+    _REGISTERED[name] = entry_point
+
+
+def unregister_perceiver(name: str) -> None:
+    """Remove a backend given to :func:`register_perceiver`.
 
     Raises
     ------
     UnknownNameError
-        For a name that is neither (lists the known ones).
+        For a name that is not registered (lists the registered ones; built-in backends
+        cannot be removed).
+    """
+    if name not in _REGISTERED:
+        raise UnknownNameError("registered perception backend", name, tuple(_REGISTERED))
+    del _REGISTERED[name]
+
+
+def backend_spec(backend: str) -> PerceiverBackend:
+    """The backend of that name: a built-in one, a registered one, else an installed entry
+    point.
+
+    Raises
+    ------
+    UnknownNameError
+        For a name that is none of these (lists the known ones).
     InvalidInputError
         For an entry point that several distributions declare.
     """
     if backend in _BUILTINS:  # the built-in names win over entry points
         return _BUILTINS[backend]
+    if isinstance(backend, str) and backend in _REGISTERED:
+        from beliefplan.planning.registry import find_plugins, warn_shadowed
+
+        for origin in find_plugins(PERCEIVER_GROUP).get(backend, ()):
+            warn_shadowed(origin, "perception backend")
+        return _registered_backend(backend)
     return _plugin_backend(backend)
 
 

@@ -29,9 +29,16 @@ def plugin_record(names, perception) -> dict:
     Returns
     -------
     dict
-        ``{"planners": {...}, "perceivers": {...}}``, each only where a plugin is used.
+        ``{"planners": {...}, "perceivers": {...}}``, each only where a plugin is used; a
+        perceiver given to :func:`~beliefplan.experiment.perceivers.register_perceiver` as
+        ``{"registered": "module:attribute"}``.
     """
-    from beliefplan.experiment.models import PERCEPTION_BACKENDS, perceiver_origin
+    from beliefplan.experiment.perceivers import (
+        _REGISTERED,
+        PERCEPTION_BACKENDS,
+        _entry_label,
+        perceiver_origin,
+    )
     from beliefplan.planning.registry import spec
 
     out = {}
@@ -39,7 +46,9 @@ def plugin_record(names, perception) -> dict:
     if planners:
         out["planners"] = planners
     backend = perception.get("backend") if isinstance(perception, Mapping) else None
-    if backend is not None and backend not in PERCEPTION_BACKENDS:
+    if backend in _REGISTERED:  # registered in the running process: its entry point
+        out["perceivers"] = {backend: {"registered": _entry_label(_REGISTERED[backend])}}
+    elif backend is not None and backend not in PERCEPTION_BACKENDS:
         out["perceivers"] = {backend: perceiver_origin(backend).to_dict()}
     return out
 
@@ -61,9 +70,11 @@ def check_plugins(cfg: dict, where: str, perceiver: bool) -> None:
         Whether the perceiver will be fitted (not given as models) and so must be found.
     """
     from beliefplan.errors import MissingPluginError
-    from beliefplan.experiment.models import (
+    from beliefplan.experiment.perceivers import (
+        _REGISTERED,
         PERCEIVER_GROUP,
         PERCEPTION_BACKENDS,
+        _entry_label,
         perceiver_origin,
         perception_backends,
     )
@@ -101,6 +112,18 @@ def check_plugins(cfg: dict, where: str, perceiver: bool) -> None:
     if not perceiver or not isinstance(backend, str) or backend in PERCEPTION_BACKENDS:
         return
     r = recorded("perceivers", backend)
+    if backend in _REGISTERED:
+        now = _entry_label(_REGISTERED[backend])
+        if r.get("registered") not in (None, now):
+            warnings.warn(f"{where}: perception backend {backend!r} was registered as "
+                          f"{r['registered']} in the run; now as {now}: the models are "
+                          "refitted if its code differs", stacklevel=3)
+        return
+    if "registered" in r:
+        raise MissingPluginError(
+            "perceiver", backend, PERCEIVER_GROUP, perception_backends(), where,
+            hint=f", or register it first (beliefplan.register_perceiver("
+            f"{backend!r}, {r['registered']!r}))")
     try:
         origin = perceiver_origin(backend)
     except UnknownNameError:

@@ -30,7 +30,7 @@ from beliefplan.planning.greedy import GreedyPlanner
 from beliefplan.planning.lookahead import BeliefProblem, Lookahead
 from beliefplan.planning.mc import MCPlanner
 from beliefplan.planning.random import RandomPlanner
-from beliefplan.planning.registry import make, planner_names, register
+from beliefplan.planning.registry import make, planner_names, register, unregister
 from beliefplan.planning.svrnn import SVRNNPlanner
 
 __all__ = [
@@ -46,4 +46,5 @@ __all__ = [
     "normalize_history",
     "planner_names",
     "register",
+    "unregister",
 ]

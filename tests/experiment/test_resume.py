@@ -444,3 +444,98 @@ def test_a_plugin_perceiver_is_fitted_cached_recorded_and_required(cache, tmp_pa
         main(["run", "salad", "--perception", "marked"])
     assert "unknown perception backend 'marked'; known: svr, group-vae, latent-filter" in \
         capsys.readouterr().err
+
+
+def make_registered(nu=0.5, C=0.1, cv=2, n_jobs=1):
+    """A perceiver factory of one's own, registered without a package."""
+    from beliefplan.perception import SVRPerceiver
+
+    return SVRPerceiver(kernel="linear", feature_sets="C+D", nu_grid=(nu,), C_grid=(C,),
+                        cv=cv, uncertainty="residual", n_jobs=n_jobs)
+
+
+def test_register_perceiver_refuses_what_it_cannot_take():
+    from beliefplan import register_perceiver, unregister_perceiver
+    from beliefplan.errors import InvalidInputError, UnknownNameError
+    from beliefplan.experiment.models import perception_backends, perception_settings
+
+    with pytest.raises(InvalidInputError, match="perception backend 'svr' is built in"):
+        register_perceiver("svr", make_registered)
+    with pytest.raises(InvalidInputError, match="must be a callable or a 'module:attribute'"):
+        register_perceiver("mine", "no_colon_here")
+    with pytest.raises(UnknownNameError, match="registered perception backend 'mine'"):
+        unregister_perceiver("mine")
+    register_perceiver("mine", make_registered)
+    try:
+        assert perception_backends() == ("svr", "group-vae", "latent-filter", "mine")
+        assert perception_settings("mine") == {"backend": "mine", "nu": 0.5, "C": 0.1,
+                                               "cv": 2}
+        with pytest.raises(InvalidInputError, match=r"'mine' is already registered .*"
+                                                    r"test_resume:make_registered"):
+            register_perceiver("mine", make_registered)
+        register_perceiver("mine", f"{__name__}:make_registered", override=True)
+        assert perception_settings({"backend": "mine", "nu": 0.3})["nu"] == 0.3
+    finally:
+        unregister_perceiver("mine")
+    assert perception_backends() == ("svr", "group-vae", "latent-filter")
+
+
+def test_a_registered_perceiver_hides_an_entry_point_of_its_name(plugin_site):
+    from beliefplan import register_perceiver, unregister_perceiver
+    from beliefplan.experiment.models import perception_backends, perception_settings
+
+    _install_marked(plugin_site, "1.0")
+    register_perceiver("marked", make_registered)
+    try:
+        with pytest.warns(UserWarning, match=r"'beliefplan.perceivers' entry point 'marked' "
+                                             r"of beliefplan-marked 1.0 is ignored"):
+            assert perception_backends() == ("svr", "group-vae", "latent-filter", "marked")
+        # the registered factory's settings, and its module is not the plugin's
+        assert perception_settings("marked") == {"backend": "marked", "nu": 0.5, "C": 0.1,
+                                                 "cv": 2}
+        assert "bp_marked" not in sys.modules
+    finally:
+        unregister_perceiver("marked")
+
+
+@pytest.mark.slow
+def test_a_registered_perceiver_is_fitted_cached_recorded_and_required(cache, tmp_path, capsys):
+    from beliefplan import register_perceiver, unregister_perceiver
+    from beliefplan.errors import MissingPluginError
+
+    perc = {"backend": "mine", "nu": 0.4}
+    out = tmp_path / "mine"
+    register_perceiver("mine", make_registered)
+    try:
+        res = run_task("salad", dataset=TINY, cache_dir=cache, workers=1, progress=False,
+                       out=out, strategies="greedy", trials=2, seed=0, perception=perc)
+        models = fit_models(TINY, cache_dir=cache, progress=False, perception=perc)  # cached
+        cfg = read_config(out)
+        assert cfg["options"]["perception"] == {"backend": "mine", "nu": 0.4, "C": 0.1,
+                                                "cv": 2}
+        assert cfg["options"]["plugins"] == {"perceivers": {"mine": {
+            "registered": f"{__name__}:make_registered"}}}
+        assert models.perceiver.nu_grid == (0.4,) and models.key == cfg["options"]["models_key"]
+        # the same model under the built-in name: the same fit, but not the same cache entry
+        builtin = fit_models(TINY, cache_dir=cache, workers=1, progress=False, perception={
+            "kernel": "linear", "feature_sets": "C+D", "nu_grid": [0.4], "C_grid": [0.1],
+            "cv": 2, "uncertainty": "residual"})
+        assert builtin.key != models.key
+        assert builtin.perceiver.oof_.keys() == models.perceiver.oof_.keys() == {"bend",
+                                                                                "split"}
+        for a in builtin.perceiver.oof_:
+            np.testing.assert_array_equal(builtin.perceiver.oof_[a], models.perceiver.oof_[a])
+    finally:
+        unregister_perceiver("mine")
+    (out / SUMMARY_FILE).unlink()
+    with pytest.raises(MissingPluginError, match=r"perceiver 'mine' recorded in .* is not "
+                       r"registered: .*or register it first \(beliefplan.register_perceiver\("
+                       rf"'mine', '{__name__}:make_registered'\)\)"):
+        resume_run(out, cache_dir=cache, progress=False)
+    assert not (out / SUMMARY_FILE).exists()  # refused before anything was done
+    register_perceiver("mine", make_registered)
+    try:
+        again = resume_run(out, cache_dir=cache, progress=False, workers=1)
+    finally:
+        unregister_perceiver("mine")
+    assert again.records == res.records
