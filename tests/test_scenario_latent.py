@@ -71,6 +71,30 @@ def test_a_salad_run_with_a_latent_backend(vae_models):
             o is not None for o in r.observations)
 
 
+def test_a_flat_probe_stays_out_of_the_latent_belief_and_its_context(vae_models, cache):
+    from beliefplan import Agent, HapticRecording
+    from beliefplan.errors import OutOfDistributionWarning
+
+    ds = load_or_generate(SMALL.resolved(), cache_dir=cache, progress=False)
+    rec = next(r for r in ds.recordings if r.action == "pierce")
+    # a stuck sensor: every channel flat at its mean
+    flat = HapticRecording(np.broadcast_to(rec.data.mean(axis=0), rec.data.shape),
+                           rec.channels, rec.rate, rec.action, rec.params)
+    agent = Agent(vae_models, "expert", "greedy", subgoal="cut")
+    with pytest.warns(OutOfDistributionWarning, match="'pierce' lies far outside"):
+        obs = agent.observe(flat)
+    assert obs.meta["out_of_distribution"] and agent.skipped == [0]
+    assert agent.belief is agent.prior
+    assert "not folded into the belief" in agent.explain()
+    # the next probe is perceived as the object's first: the flat one left no latent trace
+    real = agent.observe(rec)
+    alone = vae_models.perceiver.observe(rec)
+    np.testing.assert_array_equal(real.mean, alone.mean)
+    np.testing.assert_array_equal(real.cov, alone.cov)
+    assert agent.skipped == [0] and agent.belief.n_observations == 1
+    assert real.meta["out_of_distribution"] is False
+
+
 def test_latent_filter_run_task_by_name(cache):
     res = run_task("salad", trials=3, seed=1, strategies=["greedy"], dataset=SMALL,
                    perception={"backend": "latent-filter", **TINY}, cache_dir=cache,

@@ -300,7 +300,8 @@ _LATENT_MODULES = ("perception/latent.py", "perception/latent_base.py",
                    "perception/latent_filter.py", "perception/nets.py",
                    "perception/heads.py", "perception/kalman.py", "perception/signals.py",
                    "perception/sequences.py", "perception/training.py",
-                   "perception/uncertainty.py", "recording.py")
+                   "perception/uncertainty.py", "perception/feature_spread.py",
+                   "perception/rbf.py", "recording.py")
 
 
 def _svr_settings(given: dict) -> dict:

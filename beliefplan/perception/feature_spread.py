@@ -3,12 +3,19 @@
 A regressor gives a confident estimate even for a recording unlike every training recording
 (a dead sensor, noise, another robot), so :class:`~beliefplan.perception.svr.SVRPerceiver`
 measures the distance of its features from the training features, in units of what held-out
-training recordings reach, and warns beyond :data:`OOD_MARGIN`.
+training recordings reach, and warns beyond :data:`OOD_MARGIN`. The latent perceivers do
+the same on a summary of the signals their networks read (:func:`signal_summary`), so an
+observation of any backend says in ``meta`` whether it extrapolates (:func:`flag`), and
+the decision loop keeps a flagged one out of the belief.
 """
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
+
+from beliefplan.errors import OutOfDistributionWarning
 
 #: :meth:`SVRPerceiver.observe` warns when a recording's feature distance
 #: (:meth:`SVRPerceiver.feature_distance`) exceeds this; 1 is the farthest a training
@@ -70,3 +77,61 @@ def feature_spread(X: np.ndarray, folds: list) -> dict:
 def spread_distance(X: np.ndarray, spread: dict) -> np.ndarray:
     """The larger of the level and structure distances in units of ``spread["scale"]``."""
     return (_raw_distances(X, spread) / spread["scale"]).max(axis=1)
+
+
+def flag(x: np.ndarray, spread: dict | None, action: str, stacklevel: int = 3) -> dict:
+    """An observation's ``meta`` on its distance from the training features; warns when
+    the recording lies beyond ``spread["limit"]``.
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (F,)
+        The recording's features.
+    spread : dict or None
+        :func:`feature_spread` of the action's training features (None: a model fitted
+        before it, which flags nothing).
+    action : str
+    stacklevel : int
+        Of the warning: 3 names the line that called the perceiver's ``observe``.
+
+    Returns
+    -------
+    dict
+        ``feature_distance``, ``feature_distance_limit`` and ``out_of_distribution`` (the
+        first above the second); empty without ``spread``.
+    """
+    if spread is None:
+        return {}
+    dist = float(spread_distance(x[None], spread)[0])
+    far = dist > spread["limit"]
+    if far:
+        # one text per action, so that the warning filters say it once, not once per
+        # probe; the distance of each probe is in the observation's meta
+        warnings.warn(
+            f"a recording of action {action!r} lies far outside the training data "
+            f"(feature distance above {spread['limit']:.3g}, where 1 is the farthest "
+            "held-out training recording; Observation.meta['feature_distance'] has "
+            "each probe's): its estimate extrapolates",
+            OutOfDistributionWarning, stacklevel=stacklevel)
+    return {"feature_distance": dist, "feature_distance_limit": spread["limit"],
+            "out_of_distribution": far}
+
+
+def signal_summary(x: np.ndarray) -> np.ndarray:
+    """Each channel's mean, standard deviation, minimum and maximum over time.
+
+    What a latent perceiver's distance is measured on: its networks read the standardized,
+    resampled signals, whose levels and swings a dead, flat, rescaled or noisy sensor
+    changes.
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (n, T, C)
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 4 C)
+    """
+    x = np.asarray(x, dtype=float)
+    return np.concatenate([x.mean(axis=1), x.std(axis=1), x.min(axis=1), x.max(axis=1)],
+                          axis=1)

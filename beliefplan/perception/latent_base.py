@@ -41,9 +41,11 @@ from beliefplan.perception.base import (
     check_fit_inputs,
     check_is_fitted,
 )
+from beliefplan.perception.feature_spread import feature_spread, flag, signal_summary
 from beliefplan.perception.heads import PropertyHead, out_of_fold
 from beliefplan.perception.latent_checkpoint import LatentCheckpoints
 from beliefplan.perception.nets import conv_lengths, flush_denormals, seeded
+from beliefplan.perception.rbf import grouped_folds
 from beliefplan.perception.sequences import evaluation_sequences
 from beliefplan.perception.signals import SignalShaper
 from beliefplan.perception.training import resolve_device, train_sequences
@@ -246,6 +248,7 @@ class LatentPerceiver(LatentCheckpoints, Perceiver):
         finally:
             self.model_.to("cpu")
         self._fit_head(x, a, y, groups, acts)
+        self.feature_spread_ = self._fit_spread(x, y, groups, acts)
         self.properties_ = space
         self.cv_rmse_ = {k: v * space.span for k, v in self.cv_nrmse_per_property_.items()}
         # the planners read these in the space's units
@@ -307,6 +310,20 @@ class LatentPerceiver(LatentCheckpoints, Perceiver):
         # per property, normalized: the head's out-of-fold error over every row of the action
         self.cv_nrmse_per_property_ = {k: np.sqrt(np.mean(resid[v] ** 2, axis=0))
                                        for k, v in self.oof_index_.items()}
+
+    def _fit_spread(self, x, y, groups, acts) -> dict:
+        """Per action, how far held-out training recordings' signal summaries lie from the
+        other folds' (:func:`~beliefplan.perception.feature_spread.feature_spread`); an
+        action probed on fewer than two objects gets none and flags nothing."""
+        summary = signal_summary(x)
+        out = {}
+        for act in self.actions_:
+            sel = np.flatnonzero(acts == act)
+            n_groups = len(np.unique(groups[sel]))
+            if n_groups >= 2:
+                folds = grouped_folds(min(self.cv, n_groups), y[sel], groups[sel])
+                out[act] = feature_spread(summary[sel], folds)
+        return out
 
     def _draws(self, mean: np.ndarray, var: np.ndarray) -> np.ndarray:
         """The head at the latent draws ``mean + sqrt(var) * eps_``, clipped to [0, 1]:
@@ -389,7 +406,10 @@ class LatentPerceiver(LatentCheckpoints, Perceiver):
             ``cov`` the residual covariance after as many probes, widened where the
             head's spread over latent draws exceeds its training average (see the
             module notes); ``latent`` the content mean and variance, shape (2, d);
-            ``state`` the context for the next probe.
+            ``state`` the context for the next probe; ``meta`` as the nu-SVR's
+            (``feature_distance``, ``feature_distance_limit``, ``out_of_distribution``),
+            measured on the recording's :func:`~beliefplan.perception.feature_spread.
+            signal_summary`.
 
         Raises
         ------
@@ -399,6 +419,12 @@ class LatentPerceiver(LatentCheckpoints, Perceiver):
             For an action that was not fitted.
         InvalidInputError
             For a context that is not one of this backend's observations.
+
+        Warns
+        -----
+        OutOfDistributionWarning
+            When the recording's signals lie farther from the training signals than
+            ``feature_spread_[action]["limit"]`` (a flat, dead or rescaled sensor).
         """
         check_is_fitted(self, ["head_"])
         if context is None:
@@ -412,7 +438,12 @@ class LatentPerceiver(LatentCheckpoints, Perceiver):
                     f"perceiver (same fitted model and accumulation); got "
                     f"{type(context).__name__}"
                     + ("" if not isinstance(state, LatentState) else f" of {state.backend}"))
-        x = torch.as_tensor(self.shaper_.signals([recording]))
+        signals = self.shaper_.signals([recording])
+        # absent from checkpoints written before it, which flag nothing
+        meta = flag(signal_summary(signals)[0],
+                    getattr(self, "feature_spread_", {}).get(recording.action),
+                    recording.action)
+        x = torch.as_tensor(signals)
         a = torch.as_tensor(self.shaper_.action_codes([recording]))
         self.model_.eval()
         with torch.no_grad(), flush_denormals():
@@ -423,7 +454,8 @@ class LatentPerceiver(LatentCheckpoints, Perceiver):
         space = self._space()
         return Observation(recording.action, space.denormalize(est), space.denormalize_cov(cov),
                            latent=np.stack([mean, var]),
-                           state=LatentState(self.backend, steps, arrays, state.token))
+                           state=LatentState(self.backend, steps, arrays, state.token),
+                           meta=meta)
 
     def observe_sequence(self, recordings: Sequence[HapticRecording]) -> list[Observation]:
         """Observations after each probe of one object's probes, in order."""

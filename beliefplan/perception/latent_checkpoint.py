@@ -68,6 +68,8 @@ class LatentCheckpoints:
                        "cv_nrmse_per_property": {k: t(v) for k, v in
                                                  self.cv_nrmse_per_property_.items()},
                        "oof_index": {k: torch.as_tensor(v) for k, v in self.oof_index_.items()}},
+            "feature_spread": {act: {k: (v if k == "limit" else t(v)) for k, v in sp.items()}
+                               for act, sp in getattr(self, "feature_spread_", {}).items()},
         }
 
     def _restore(self, ck: dict, source: str) -> None:
@@ -124,6 +126,10 @@ class LatentCheckpoints:
             self.cv_rmse_ = {k: v * self.properties_.span
                              for k, v in self.cv_nrmse_per_property_.items()}
         self.oof_index_ = {k: v.numpy() for k, v in arr["oof_index"].items()}
+        # absent from checkpoints written before it: such a model flags nothing
+        self.feature_spread_ = {act: {k: (float(v) if k == "limit" else v.numpy())
+                                      for k, v in sp.items()}
+                                for act, sp in ck.get("feature_spread", {}).items()}
 
     @classmethod
     def _from_checkpoint(cls, ck, source: str) -> LatentCheckpoints:

@@ -26,7 +26,6 @@ The estimator is here; the checks and candidate lists of its parameters are in
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Mapping, Sequence
 from typing import ClassVar
 
@@ -34,11 +33,7 @@ import numpy as np
 from sklearn import config_context
 from sklearn.pipeline import Pipeline
 
-from beliefplan.errors import (
-    InvalidInputError,
-    OutOfDistributionWarning,
-    UnknownNameError,
-)
+from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.perception.base import (
     Observation,
     Perceiver,
@@ -49,6 +44,7 @@ from beliefplan.perception.families import features_of
 from beliefplan.perception.feature_spread import (  # noqa: F401 (public names kept here)
     OOD_MARGIN,
     feature_spread,
+    flag,
     spread_distance,
 )
 from beliefplan.perception.features import FEATURE_NAMES, recording_features
@@ -561,20 +557,6 @@ class SVRPerceiver(SVRParams, SVRFits, Perceiver):
         # what predict returns
         mean = self._space().denormalize(np.clip(self._estimate(action, x), 0.0, 1.0))[0]
         cov = self.observation_covs([action], mean[None])[0]
-        meta = {}
-        spread = getattr(self, "feature_spread_", {}).get(action)  # absent from older pickles
-        if spread is not None:
-            dist = float(spread_distance(x, spread)[0])
-            far = dist > spread["limit"]
-            meta = {"feature_distance": dist, "feature_distance_limit": spread["limit"],
-                    "out_of_distribution": far}
-            if far:
-                # one text per action, so that the warning filters say it once, not once per
-                # probe; the distance of each probe is in the observation's meta
-                warnings.warn(
-                    f"a recording of action {action!r} lies far outside the training data "
-                    f"(feature distance above {spread['limit']:.3g}, where 1 is the farthest "
-                    "held-out training recording; Observation.meta['feature_distance'] has "
-                    "each probe's): its estimate extrapolates",
-                    OutOfDistributionWarning, stacklevel=2)
+        # absent from older pickles, which flag nothing
+        meta = flag(x[0], getattr(self, "feature_spread_", {}).get(action), action)
         return Observation(action, mean, cov, meta=meta)

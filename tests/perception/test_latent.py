@@ -392,6 +392,8 @@ def test_checkpoint_and_pickle_round_trips(fitted, synthetic, kind, tmp_path):
         for r in synthetic[0][:2]:
             np.testing.assert_array_equal(other.observe(r).mean, model.observe(r).mean)
             np.testing.assert_array_equal(other.observe(r).cov, model.observe(r).cov)
+            # the out-of-distribution check travels with the model
+            assert other.observe(r).meta == model.observe(r).meta != {}
 
 
 @pytest.mark.slow
@@ -527,3 +529,46 @@ def test_a_property_space_of_its_own_in_its_units(fitted, synthetic, cls, tmp_pa
     np.testing.assert_array_equal(back.observe(recs[1]).mean, model.observe(recs[1]).mean)
     np.testing.assert_array_equal(pickle.loads(pickle.dumps(model)).observe(recs[1]).cov,
                                   model.observe(recs[1]).cov)
+
+
+def _held_out_objects(n, seed):
+    """``n`` more objects of the synthetic classes, never trained on."""
+    rng = np.random.default_rng(seed)
+    protos = np.array([[0.2, 0.5, 0.8, 0.4, 0.3, 0.1], [0.8, 0.2, 0.3, 0.6, 0.7, 0.2],
+                       [0.5, 0.7, 0.5, 0.2, 0.1, 0.9]])
+    return [_recording(rng, np.clip(protos[i % 3] + 0.03 * rng.standard_normal(6), 0, 1), a)
+            for i in range(n) for a in ("press", "slide")]
+
+
+@pytest.mark.parametrize("kind", ["group-vae", "latent-filter"])
+def test_recordings_unlike_the_training_data_are_flagged(fitted, kind):
+    import warnings
+
+    from beliefplan.errors import OutOfDistributionWarning
+    from beliefplan.perception.feature_spread import OOD_MARGIN
+
+    model = fitted[kind]
+    assert set(model.feature_spread_) == {"press", "slide"}
+    # 100 objects never trained on (200 probes): the distances are the signals', the same
+    # for both backends; measured median 0.74, one probe of 200 at 1.51 (the largest of a
+    # training fold, which sets 1, is one of 30 objects)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", OutOfDistributionWarning)
+        held = [model.observe(r).meta for r in _held_out_objects(100, seed=11)]
+    dist = np.array([m["feature_distance"] for m in held])
+    assert np.median(dist) < 0.85
+    assert sum(m["out_of_distribution"] for m in held) <= 2
+    n = 250
+    rng = np.random.default_rng(3)
+    for a in ("press", "slide"):
+        unlike = {"all-zero": np.zeros((n, len(CHANNELS))),
+                  "white noise": rng.normal(size=(n, len(CHANNELS)))}
+        for what, data in unlike.items():
+            rec = HapticRecording(data, CHANNELS, 100.0, a, {"speed": 0.02})
+            with pytest.warns(OutOfDistributionWarning, match=rf"^a recording of action "
+                                                              rf"'{a}' lies far outside"):
+                first = model.observe(rec)
+            # measured: all zeros 3.7-6.3, white noise 209-546
+            assert first.meta["feature_distance"] > 2 * OOD_MARGIN, what
+            assert first.meta["out_of_distribution"] is True, what
+            assert first.meta["feature_distance_limit"] == OOD_MARGIN
