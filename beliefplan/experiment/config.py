@@ -6,9 +6,11 @@ run's trials (the task, the strategies, the seeds, the reward table, the models'
 the kitchen's conditions); where and how fast they run (workers, executor, cache, progress,
 run directory) are arguments of the run, not settings.
 
-A run directory's ``config.json`` records the settings resolved (the task spec, the trial
-count, the table's content) with what the fitted models gave;
-:mod:`beliefplan.experiment.recorded` reads it back.
+A run directory's ``config.json`` records the configuration as the run resolved it (the
+task as its spec, the trial count and steps it used, the table's content: ``settings``,
+:meth:`RunConfig.to_dict`, and its :meth:`RunConfig.digest`) with what the fitted models
+gave; :mod:`beliefplan.experiment.recorded` reads it back, and a resume rebuilds the
+:class:`RunConfig` from ``settings``.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.validation import check_scalar
 
 __all__ = ["DEFAULT_STRATEGIES", "EVALUATION_SEEDS", "MAX_TRIALS", "RunConfig",
-           "check_strategies", "parse_seeds"]
+           "check_strategies", "parse_seeds", "settings_digest"]
 
 #: Strategies compared when none are given: the paper's planner and its two baselines.
 DEFAULT_STRATEGIES = ("greedy", "svr-nn", "random")
@@ -121,6 +123,16 @@ def parse_seeds(seeds) -> list[int]:
         dup = next(s for s in out if out.count(s) > 1)
         raise InvalidInputError(f"seeds names seed {dup} twice")
     return out
+
+
+def settings_digest(settings: Mapping) -> str:
+    """The SHA-256 (hex) of plain run settings (:meth:`RunConfig.to_dict`), as canonical
+    JSON (sorted keys, no spaces)."""
+    import hashlib
+
+    from beliefplan.experiment.rundir_format import canonical
+
+    return hashlib.sha256(canonical(settings).encode()).hexdigest()
 
 
 def rewards_label(rewards) -> str:
@@ -382,18 +394,36 @@ class RunConfig:
         out = {}
         for f in fields(self):
             v = getattr(self, f.name)
+            # a spec's, table's, catalog's or robot's own plain form is kept in its order
+            # (a table's subgoals, a spec's trials and a catalog's foods are ordered);
+            # the rest is made plain with sorted keys
             if f.name == "task" and not isinstance(v, str | os.PathLike):
-                v = {"spec": spec_dict(v)}
+                out[f.name] = {"spec": spec_dict(v)}
             elif f.name == "rewards" and isinstance(v, RewardTable):
-                v = {"table": v.to_dict()}
+                out[f.name] = {"table": v.to_dict()}
             elif f.name == "dataset" and v is not None:
-                v = {g.name: _plain_setting(getattr(v, g.name)) for g in fields(v)}
+                out[f.name] = {g.name: _plain_setting(getattr(v, g.name)) if g.name in (
+                    "catalog", "robot") else _jsonable(_plain_setting(getattr(v, g.name)),
+                                                       f"dataset.{g.name}")
+                    for g in fields(v)}
             elif f.name == "faults":
-                v = v.to_dict()
+                out[f.name] = v.to_dict()
+            elif f.name in ("catalog", "robot"):
+                out[f.name] = _plain_setting(v)
             else:
-                v = _plain_setting(v)
-            out[f.name] = _jsonable(v, f.name)
+                out[f.name] = _jsonable(_plain_setting(v), f.name)
         return out
+
+    def digest(self) -> str:
+        """The SHA-256 of :meth:`to_dict`'s canonical JSON: what a resumed run compares with
+        the ``settings_sha256`` its ``config.json`` recorded.
+
+        Raises
+        ------
+        InvalidInputError
+            As :meth:`to_dict`.
+        """
+        return settings_digest(self.to_dict())
 
     @classmethod
     def from_dict(cls, data: Mapping, source: str = "<dict>") -> RunConfig:

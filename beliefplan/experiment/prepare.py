@@ -14,7 +14,13 @@ from dataclasses import dataclass
 
 from beliefplan import __version__
 from beliefplan.errors import InvalidInputError, UnknownNameError
-from beliefplan.experiment.config import RunConfig, rewards_label, spec_dict, task_source
+from beliefplan.experiment.config import (
+    RunConfig,
+    rewards_label,
+    settings_digest,
+    spec_dict,
+    task_source,
+)
 from beliefplan.experiment.models import (
     _CATEGORY_KEYS,
     _DEFAULT_CATEGORIES,
@@ -232,6 +238,13 @@ def prepare_run(config: RunConfig, seed: int, *, workers, progress, cache_dir, m
         config_error = None
     except InvalidInputError as exc:  # only a run directory needs them as JSON
         plain_opts, config_error = None, exc
+    # the configuration as this seed's run resolved it: what a resume rebuilds and compares
+    recorded = dataclasses.replace(config, task=spec, seed=seed, seeds=None, trials=n,
+                                   max_steps=steps, rewards=given_table, unseen=tuple(unseen))
+    try:
+        settings = recorded.to_dict()
+    except InvalidInputError as exc:
+        settings, config_error = None, config_error or exc
     record = {
         "format": 1,
         "task": spec.name,
@@ -265,6 +278,8 @@ def prepare_run(config: RunConfig, seed: int, *, workers, progress, cache_dir, m
             **({"plugins": plugins} if (plugins := plugin_record(
                 names, fit_settings["perception"])) else {}),
         },
+        "settings": settings,
+        "settings_sha256": None if settings is None else settings_digest(settings),
         "versions": versions(),
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "properties": list(PROPERTIES),

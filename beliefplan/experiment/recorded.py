@@ -32,7 +32,8 @@ __all__ = ["RESUME_KEYS", "config_from_record", "decisive", "read_record"]
 RESUME_KEYS = ("task", "seed", "trials", "strategies", "max_steps", "reward_table",
                "components", "options.task_spec", "options.rule", "options.prior",
                "options.planner_options", "options.kitchen_seed", "options.models_key",
-               "options.derived_planner_options", "options.catalog", "options.robot")
+               "options.derived_planner_options", "options.catalog", "options.robot",
+               "settings_sha256")
 
 
 _COMPONENT_KEYS = ("means", "covs", "weights", "actions")
@@ -159,7 +160,8 @@ def decisive(config: Mapping) -> dict:
 def config_from_record(config: Mapping, where: str) -> RunConfig:
     """The settings a run directory's ``config.json`` recorded (resolved: the task as
     its spec, the reward table as its content, the trial count and the steps as the
-    run used them).
+    run used them): :meth:`RunConfig.from_dict` of its ``settings``, or, for a record
+    written before it, the same rebuilt from the fields that decide the trials.
 
     Parameters
     ----------
@@ -178,6 +180,18 @@ def config_from_record(config: Mapping, where: str) -> RunConfig:
     from beliefplan.sim.food.catalogs import Catalog
     from beliefplan.tasks import TaskSpec
 
+    if config.get("settings") is not None:  # the RunConfig itself (runs since its record)
+        settings = config["settings"]
+        try:
+            rebuilt = RunConfig.from_dict(settings, source=f"{where} settings")
+        except (InvalidInputError, UnknownNameError) as exc:
+            raise RunDirError(where, "settings", f"cannot rebuild the run's settings: {exc}"
+                              ) from exc
+        except (TypeError, ValueError, AttributeError, KeyError) as exc:  # a hand-edited file
+            raise RunDirError(where, "settings", f"the recorded run's settings are malformed "
+                              f"({exc})") from exc
+        return rebuilt
+    # an older record: the settings from the fields that decide the trials
     opts = config["options"]
     try:
         # the run's own catalog, from its recorded content (the user's file may have

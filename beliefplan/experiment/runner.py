@@ -453,7 +453,8 @@ def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, t
                           "resume_run(path, models=...)")
     check_plugins(cfg, where, perceiver=models is None)
     config = config_from_record(cfg, where)
-    if models is not None:  # given models: the recorded data set is not refitted
+    if models is not None and cfg.get("settings") is None:
+        # an older record's data set is the fitted one: given models, it is not refitted
         config = dataclasses.replace(config, dataset=None)
     try:
         run = prepare_run(config, config.seed, workers=workers, progress=progress,
@@ -469,9 +470,14 @@ def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, t
     # what decides the trials must be what the run recorded
     now, then = decisive(run.config), decisive(cfg)
     for key in RESUME_KEYS:
+        if key == "settings_sha256" and then[key] is None:
+            continue  # a record written before the settings were (rebuilt from its fields)
         if now[key] != then[key]:
             hint = (" (the models differ from the run's: another cache, data set or "
                     "package version)" if key in ("components", "options.models_key") else "")
+            if key == "settings_sha256":
+                hint = (" (its settings, rebuilt and resolved again, differ from those "
+                        "recorded: a hand-edited file or another package version)")
             raise RunDirError(where, key, f"the resumed run would use a different {key}{hint}")
     now_versions = versions()
     if now_versions != cfg.get("versions"):

@@ -277,6 +277,57 @@ def test_an_edited_config_is_refused_by_name(full, cache, tmp_path, capsys, fiel
     assert len((out / TRIALS_FILE).read_bytes().splitlines()) == N_JOBS  # nothing lost
 
 
+def _rewrite(out, edit):
+    """Edit config.json and give it its digest again, as a user bypassing the edit check
+    (or another package version writing it) would."""
+    from beliefplan.experiment.rundir_format import DIGEST_KEY, config_digest
+
+    path = out / CONFIG_FILE
+    cfg = json.loads(path.read_text())
+    edit(cfg)
+    cfg[DIGEST_KEY] = config_digest(cfg)
+    path.write_text(json.dumps(cfg, indent=2))
+
+
+@pytest.mark.slow
+def test_the_record_holds_the_run_config_and_a_resume_rebuilds_it(full, cache, tmp_path):
+    from beliefplan import RunConfig
+    from beliefplan.rewards import RewardTable
+
+    out, res = full
+    cfg = read_config(out)
+    config = RunConfig.from_dict(cfg["settings"])
+    # the configuration as the run resolved it: the task as its spec, the trial count, the
+    # seed and the steps it used, the table as its content; and its digest
+    assert config.digest() == cfg["settings_sha256"]
+    assert (config.task.name, config.trials, config.seed, config.max_steps) == ("salad", 6,
+                                                                               0, 6)
+    assert config.seeds is None and config.strategies == ("greedy", "random")
+    assert isinstance(config.rewards, RewardTable) and \
+        config.rewards.to_dict() == cfg["reward_table"]
+    assert config.dataset == TINY.resolved() and config.perception == FIT["perception"]
+
+    # settings edited (and the file's digest redone): the rebuilt run is refused by name
+    edited = _copy(full, tmp_path, "edited")
+    _rewrite(edited, lambda c: c["settings"].update(oracle=False))
+    with pytest.raises(RunDirError, match=r"field 'settings_sha256': the resumed run would use "
+                                          r"a different settings_sha256 \(its settings"):
+        resume_run(edited, cache_dir=cache, progress=False)
+
+    # a record written before the settings were: rebuilt from its fields, as before
+    older = _copy(full, tmp_path, "older")
+    log = older / TRIALS_FILE
+    log.write_text("".join(log.read_text().splitlines(keepends=True)[:3]))
+
+    def strip(c):
+        del c["settings"], c["settings_sha256"]
+
+    _rewrite(older, strip)
+    again = resume_run(older, cache_dir=cache, progress=False, workers=1)
+    assert (older / SUMMARY_FILE).read_bytes() == (out / SUMMARY_FILE).read_bytes()
+    assert again.to_dict() == res.to_dict()
+
+
 @pytest.mark.slow
 def test_a_run_with_given_models_needs_them_again(cache, tmp_path):
     models = fit_models(TINY, cache_dir=cache, workers=2, progress=False, **FIT)
