@@ -540,6 +540,7 @@ def _held_out_objects(n, seed):
             for i in range(n) for a in ("press", "slide")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["group-vae", "latent-filter"])
 def test_recordings_unlike_the_training_data_are_flagged(fitted, kind):
     import warnings
