@@ -53,7 +53,8 @@ def _unit(text: str) -> float:
 
 
 def _perception_name(text: str) -> str:
-    """``run --perception``: a built-in backend or an installed entry point's name."""
+    """``run --perception``: a built-in backend, one a script registered before calling
+    :func:`main`, or an installed entry point's name."""
     from beliefplan.experiment.models import perception_backends
 
     known = perception_backends()
@@ -249,7 +250,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--perception", type=_perception_name, default=None, metavar="NAME",
                      help=f"perception backend (default: svr, the paper's nu-SVR): "
                           f"{', '.join(PERCEPTION_BACKENDS)}, or a 'beliefplan.perceivers' "
-                          "entry point of an installed package")
+                          "entry point of an installed package (or a name that a script "
+                          "calling beliefplan.cli.main registered)")
     run.add_argument("--executor", "--backend", dest="executor", choices=EXECUTION_BACKENDS,
                      default="local", action=_Renamed,
                      help="trials on local processes or on Ray (extra: beliefplan[ray]); "

@@ -3,9 +3,10 @@
 What :meth:`~beliefplan.perception.latent_base.LatentPerceiver.observe` flags depends on the
 signals alone (each channel's level and swing, :func:`~beliefplan.perception.feature_spread.
 signal_summary`), not on the trained network, so no model is trained here. The training
-split of the latent backends' default data set gives the spread (folds grouped by object,
-as the fit makes them). The held-out test probes, an all-zero recording and white noise at
-three scales are then measured against the limit.
+split of the latent backends' default data set gives the spread
+(:func:`~beliefplan.perception.feature_spread.action_spreads`, as the fit makes it). The
+held-out test probes, an all-zero recording and white noise at three scales are then
+measured against the limit.
 
     python benchmarks/bench_latent_ood.py [--json] [--length 256] [--workers 2]
 
@@ -24,12 +25,11 @@ from beliefplan.data.dataset import load_or_generate
 from beliefplan.experiment.perceivers import default_dataset
 from beliefplan.perception.feature_spread import (
     OOD_MARGIN,
-    feature_spread,
+    action_spreads,
     signal_summary,
     spread_distance,
 )
 from beliefplan.perception.latent_base import LatentPerceiver
-from beliefplan.perception.rbf import grouped_folds
 from beliefplan.perception.signals import SignalShaper
 from beliefplan.recording import HapticRecording
 
@@ -45,12 +45,11 @@ def measure(length: int, workers: int) -> dict:
     x_test = signal_summary(shaper.signals(test.recordings))
     a_test = np.array([r.action for r in test.recordings])
     cv = inspect.signature(LatentPerceiver).parameters["cv"].default  # the fit's folds
+    spreads = action_spreads(x_train, train.y, train.groups, a_train, cv)
     rng = np.random.default_rng(0)
     out = {}
     for action in shaper.actions_:
-        sel = a_train == action
-        spread = feature_spread(x_train[sel], grouped_folds(cv, train.y[sel],
-                                                            train.groups[sel]))
+        spread = spreads[action]
         held = spread_distance(x_test[a_test == action], spread)
         first = next(r for r in test.recordings if r.action == action)
         unlike = [HapticRecording(np.zeros_like(first.data), first.channels, first.rate,

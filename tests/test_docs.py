@@ -40,6 +40,7 @@ TINY = DatasetConfig(n_probes=48, n_instances=12, categories=("apple", "bread", 
 FIT = {**LINEAR_SVR_SETTINGS, "nu_grid": [0.5], "C_grid": [0.1], "cv": 2}
 TINY_LATENT = {"length": 186, "epochs": 1, "n_samples": 8, "cv": 2, "batch_size": 8}
 SMALL_SVR = {"n_trees": 20, "cv_oof": 5}
+LATENT = ("group-vae", "latent-filter")
 
 
 def _pages_with_snippets():
@@ -109,10 +110,14 @@ def held_small(small, cache, plain_runs, monkeypatch, tmp_path):
         kw.setdefault("workers", 1)
         kw.setdefault("progress", False)
         kw.setdefault("cache_dir", cache)
-        if isinstance(kw.get("perception"), str):  # a named latent backend: a tiny one
-            kw["perception"] = {"backend": kw["perception"], **TINY_LATENT}
-        else:
+        perception = kw.get("perception")
+        if isinstance(perception, str):
+            perception = {"backend": perception}
+        if perception is None:
             kw.setdefault("models", small["models"])
+        elif perception.get("backend") in LATENT:  # a latent backend: a tiny one
+            kw["perception"] = {**perception, **TINY_LATENT}
+        # any other (a registered or plugin backend) is fitted on the tiny data set
         kw.setdefault("dataset", TINY)
         return real_run(name, **kw)
 

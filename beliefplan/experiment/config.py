@@ -126,13 +126,13 @@ def parse_seeds(seeds) -> list[int]:
 
 
 def settings_digest(settings: Mapping) -> str:
-    """The SHA-256 (hex) of plain run settings (:meth:`RunConfig.to_dict`), as canonical
-    JSON (sorted keys, no spaces)."""
+    """The SHA-256 (hex) of plain run settings (:meth:`RunConfig.to_dict`) as compact JSON
+    in their own key order: a table's subgoals and a spec's trials are ordered, and
+    :meth:`RunConfig.to_dict` writes every other mapping with sorted keys."""
     import hashlib
+    import json
 
-    from beliefplan.experiment.rundir_format import canonical
-
-    return hashlib.sha256(canonical(settings).encode()).hexdigest()
+    return hashlib.sha256(json.dumps(settings, separators=(",", ":")).encode()).hexdigest()
 
 
 def rewards_label(rewards) -> str:

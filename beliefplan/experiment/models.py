@@ -192,8 +192,9 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
         :data:`DEFAULT_SVR_SETTINGS` (:data:`LINEAR_SVR_SETTINGS`: the paper's); for
         ``"group-vae"`` and ``"latent-filter"`` the
         constructor parameters of :class:`~beliefplan.perception.GroupVAEPerceiver` and
-        :class:`~beliefplan.perception.LatentFilterPerceiver`; for a plugin backend (an
-        entry point of :data:`PERCEIVER_GROUP`), the keyword parameters of its entry point.
+        :class:`~beliefplan.perception.LatentFilterPerceiver`; for a registered backend
+        (:func:`~beliefplan.experiment.perceivers.register_perceiver`) or a plugin one (an
+        entry point of :data:`PERCEIVER_GROUP`), the keyword parameters of its factory.
     categories : mapping, optional
         :func:`~beliefplan.belief.discover_categories` settings (``concentration``,
         ``max_components``, ``reg_covar``, ``random_state``).
@@ -221,7 +222,8 @@ def fit_models(dataset=None, *, perception: Mapping | None = None,
     The models are cached as ``models-<key>.pkl`` in ``cache_dir``; the key hashes the data
     set's key (its configuration, the simulator's code), these settings, the package and
     scikit-learn versions and the code of the perception and category modules; for a plugin
-    backend, also its distribution's name and version and its entry point's module. A damaged
+    backend, also its distribution's name and version and its entry point's module; for a
+    registered one, its factory's name, module source and own source. A damaged
     file is reported with a warning and rebuilt. With the models cached, the data set is not
     loaded at all.
     """

@@ -110,8 +110,9 @@ def perception_settings(perception) -> dict:
     ----------
     perception : None, str or mapping
         None: the nu-SVR; a backend name (:func:`perception_backends`: the built-in
-        :data:`PERCEPTION_BACKENDS` and the installed :data:`PERCEIVER_GROUP` entry points);
-        or a mapping of settings, with ``"backend"`` naming a latent or plugin backend
+        :data:`PERCEPTION_BACKENDS`, the names given to :func:`register_perceiver` and the
+        installed :data:`PERCEIVER_GROUP` entry points); or a mapping of settings, with
+        ``"backend"`` naming a latent, registered or plugin backend
         (without it: nu-SVR settings, any :class:`~beliefplan.perception.SVRPerceiver`
         parameter but ``n_jobs``; :data:`LINEAR_SVR_SETTINGS` is the paper's linear
         configuration).
@@ -370,8 +371,11 @@ def _plugin_backend(backend: str) -> PerceiverBackend:
     return _factory_backend(backend, factory, what, lambda: _plugin_fingerprint(backend))
 
 
-#: Backends given to :func:`register_perceiver`: name -> (entry point, its label).
+#: Backends given to :func:`register_perceiver`: name -> entry point.
 _REGISTERED: dict[str, object] = {}
+#: Stands for the code of a registered factory that has no source to hash (a lambda typed
+#: into an interpreter): its models are never reused by another process.
+_PROCESS_TOKEN = os.urandom(8).hex()
 
 
 def _module_sha256(module_name: str | None):
@@ -387,28 +391,57 @@ def _module_sha256(module_name: str | None):
         return None
 
 
+def _unwrapped(factory):
+    """The function under ``functools.partial`` layers."""
+    import functools
+
+    while isinstance(factory, functools.partial):
+        factory = factory.func
+    return factory
+
+
 def _entry_label(entry_point) -> str:
-    """``"module:qualname"`` of a registered entry point."""
+    """``"module:qualname"`` of a registered entry point (of the function a
+    ``functools.partial`` wraps)."""
     if isinstance(entry_point, str):
         return entry_point
-    module = getattr(entry_point, "__module__", None) or "?"
-    name = getattr(entry_point, "__qualname__", None) or type(entry_point).__qualname__
+    base = _unwrapped(entry_point)
+    module = getattr(base, "__module__", None) or "?"
+    name = getattr(base, "__qualname__", None) or type(base).__qualname__
     return f"{module}:{name}"
+
+
+def _registered_fingerprint(entry_point, factory) -> dict:
+    """What identifies a registered factory's code: its label, its module's source and its
+    own source (a partial's bound arguments too). Where neither source can be read, a token
+    of this process stands for the code."""
+    import functools
+    import inspect
+
+    label = _entry_label(entry_point)
+    base = _unwrapped(factory)
+    try:
+        source = inspect.getsource(base)
+    except (OSError, TypeError):
+        source = None
+    out = {"registered": label, "module_sha256": _module_sha256(label.partition(":")[0]),
+           "source_sha256": hashlib.sha256(source.encode()).hexdigest() if source else None}
+    if isinstance(factory, functools.partial):
+        out["partial"] = repr(factory)
+    if out["module_sha256"] is None and out["source_sha256"] is None:
+        out["process"] = _PROCESS_TOKEN
+    return out
 
 
 def _registered_backend(backend: str) -> PerceiverBackend:
     from beliefplan.planning.registry import load_object
 
     entry_point = _REGISTERED[backend]
-    label = _entry_label(entry_point)
-    what = f"perception backend {backend!r} (registered {label})"
+    what = f"perception backend {backend!r} (registered {_entry_label(entry_point)})"
     factory = load_object(entry_point, what) if isinstance(entry_point, str) else entry_point
-
-    def fingerprint() -> dict:
-        # its module's source: a registered factory edited in place refits its models
-        return {"registered": label, "module_sha256": _module_sha256(label.partition(":")[0])}
-
-    return _factory_backend(backend, factory, what, fingerprint)
+    # its code enters the cache key: a registered factory edited in place refits its models
+    return _factory_backend(backend, factory, what,
+                            lambda: _registered_fingerprint(entry_point, factory))
 
 
 def register_perceiver(name: str, entry_point, *, override: bool = False) -> None:
@@ -436,9 +469,10 @@ def register_perceiver(name: str, entry_point, *, override: bool = False) -> Non
 
     Notes
     -----
-    The models' cache key holds the entry point's name and its module's source, so editing
-    the factory's file refits. A run directory records the name and the entry point; a
-    resume needs the same registration first.
+    The models' cache key holds the entry point's name, its module's source and its own, so
+    a new run after an edit refits. A run directory records them
+    (``options.plugins.perceivers``); a resume needs the same factory registered again, and
+    one whose code differs is refused before anything is fitted.
     """
     if not isinstance(name, str) or not name:
         raise InvalidInputError(f"perception backend name must be a non-empty string; got "
@@ -446,12 +480,9 @@ def register_perceiver(name: str, entry_point, *, override: bool = False) -> Non
     if name in PERCEPTION_BACKENDS:
         raise InvalidInputError(f"perception backend {name!r} is built in and cannot be "
                                 "replaced; register yours under another name")
-    ok = callable(entry_point) or (isinstance(entry_point, str) and all(
-        entry_point.partition(":")[::2]) and entry_point.count(":") == 1)
-    if not ok:
-        raise InvalidInputError(f"perception backend {name!r}: entry_point must be a "
-                                f"callable or a 'module:attribute' string; got "
-                                f"{entry_point!r}")
+    from beliefplan.planning.registry import check_entry_point
+
+    check_entry_point(f"perception backend {name!r}", entry_point)
     if name in _REGISTERED and not override:
         raise InvalidInputError(
             f"perception backend {name!r} is already registered (entry point "

@@ -1,8 +1,9 @@
-"""Planners and perceivers of other packages in a run's record: what ``config.json`` keeps
-of them (``options.plugins``) and the check a resume makes before anything is fitted.
+"""Planners and perceivers of other packages, or registered in the running process, in a
+run's record: what ``config.json`` keeps of them (``options.plugins``) and the check a
+resume makes before anything is fitted.
 
-The entry points themselves are found by :mod:`beliefplan.planning.registry` (planners) and
-:mod:`beliefplan.experiment.models` (perceivers).
+The planners are found by :mod:`beliefplan.planning.registry`, the perceivers by
+:mod:`beliefplan.experiment.perceivers`.
 """
 
 from __future__ import annotations
@@ -31,12 +32,12 @@ def plugin_record(names, perception) -> dict:
     dict
         ``{"planners": {...}, "perceivers": {...}}``, each only where a plugin is used; a
         perceiver given to :func:`~beliefplan.experiment.perceivers.register_perceiver` as
-        ``{"registered": "module:attribute"}``.
+        its code's fingerprint (``{"registered": "module:attribute", ...}``).
     """
     from beliefplan.experiment.perceivers import (
         _REGISTERED,
         PERCEPTION_BACKENDS,
-        _entry_label,
+        backend_spec,
         perceiver_origin,
     )
     from beliefplan.planning.registry import spec
@@ -46,8 +47,8 @@ def plugin_record(names, perception) -> dict:
     if planners:
         out["planners"] = planners
     backend = perception.get("backend") if isinstance(perception, Mapping) else None
-    if backend in _REGISTERED:  # registered in the running process: its entry point
-        out["perceivers"] = {backend: {"registered": _entry_label(_REGISTERED[backend])}}
+    if backend in _REGISTERED:  # registered in the running process: its code's fingerprint
+        out["perceivers"] = {backend: backend_spec(backend).fingerprint()}
     elif backend is not None and backend not in PERCEPTION_BACKENDS:
         out["perceivers"] = {backend: perceiver_origin(backend).to_dict()}
     return out
@@ -74,7 +75,7 @@ def check_plugins(cfg: dict, where: str, perceiver: bool) -> None:
         _REGISTERED,
         PERCEIVER_GROUP,
         PERCEPTION_BACKENDS,
-        _entry_label,
+        backend_spec,
         perceiver_origin,
         perception_backends,
     )
@@ -112,18 +113,29 @@ def check_plugins(cfg: dict, where: str, perceiver: bool) -> None:
     if not perceiver or not isinstance(backend, str) or backend in PERCEPTION_BACKENDS:
         return
     r = recorded("perceivers", backend)
-    if backend in _REGISTERED:
-        now = _entry_label(_REGISTERED[backend])
-        if r.get("registered") not in (None, now):
-            warnings.warn(f"{where}: perception backend {backend!r} was registered as "
-                          f"{r['registered']} in the run; now as {now}: the models are "
-                          "refitted if its code differs", stacklevel=3)
+    field = f"options.plugins.perceivers.{backend}"
+    if backend in _REGISTERED:  # its models would differ if its code did: refused now
+        now = backend_spec(backend).fingerprint()
+        if "registered" not in r:
+            raise RunDirError(where, field, f"the run's perceiver {backend!r} came from "
+                              f"{r.get('distribution') or 'an entry point'}; a perceiver "
+                              f"registered under that name ({now['registered']}) hides it "
+                              "now: unregister it to resume")
+        if r != now:
+            raise RunDirError(where, field, f"perceiver {backend!r} is registered as "
+                              f"{now['registered']}, whose code differs from the factory the "
+                              f"run registered ({r['registered']}): its models would differ; "
+                              "register the run's factory to resume")
         return
     if "registered" in r:
-        raise MissingPluginError(
-            "perceiver", backend, PERCEIVER_GROUP, perception_backends(), where,
-            hint=f", or register it first (beliefplan.register_perceiver("
-            f"{backend!r}, {r['registered']!r}))")
+        label = r["registered"]
+        module = label.partition(":")[0]
+        how = (f"beliefplan.register_perceiver({backend!r}, {label!r})"
+               if module not in ("__main__", "?") and "<" not in label
+               else f"beliefplan.register_perceiver({backend!r}, factory) with the "
+                    f"factory it used ({label})")
+        raise RunDirError(where, field, f"the run used perceiver {backend!r} registered in "
+                          f"its process, which is not registered now: {how}, then resume")
     try:
         origin = perceiver_origin(backend)
     except UnknownNameError:

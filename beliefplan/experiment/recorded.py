@@ -25,15 +25,14 @@ from beliefplan.experiment.config import RunConfig
 from beliefplan.experiment.rundir import CONFIG_FILE, RunDirError, canonical, read_config
 from beliefplan.properties import PROPERTIES
 
-__all__ = ["RESUME_KEYS", "config_from_record", "decisive", "read_record"]
+__all__ = ["RESUME_KEYS", "config_from_record", "decisive", "read_record", "same_settings"]
 
 #: The fields of ``config.json`` that decide a run's trials: a resumed run must rebuild
 #: each as the run recorded it (top-level keys, then ``options.<key>``).
 RESUME_KEYS = ("task", "seed", "trials", "strategies", "max_steps", "reward_table",
                "components", "options.task_spec", "options.rule", "options.prior",
                "options.planner_options", "options.kitchen_seed", "options.models_key",
-               "options.derived_planner_options", "options.catalog", "options.robot",
-               "settings_sha256")
+               "options.derived_planner_options", "options.catalog", "options.robot")
 
 
 _COMPONENT_KEYS = ("means", "covs", "weights", "actions")
@@ -155,6 +154,31 @@ def decisive(config: Mapping) -> dict:
     out["sha256"] = hashlib.sha256(canonical(out).encode()).hexdigest()
     return out
 
+
+
+def same_settings(now: Mapping, config: Mapping) -> bool:
+    """Whether a resumed run's settings (:meth:`RunConfig.to_dict`) are those a
+    ``config.json`` recorded: the recorded ones equal, by their ``settings_sha256``, and any
+    setting the record lacks (one added to :class:`RunConfig` since) at its default.
+
+    Parameters
+    ----------
+    now : mapping
+        The resumed run's settings.
+    config : mapping
+        The run directory's configuration, with ``settings`` and ``settings_sha256``.
+    """
+    from beliefplan.experiment.config import settings_digest
+
+    then = config["settings"]
+    if now is None:  # settings with no JSON form cannot be those recorded
+        return False
+    added = [k for k in now if k not in then]
+    if added and any(now[k] != RunConfig().to_dict()[k] for k in added):
+        return False
+    if any(k not in now for k in then):
+        return False
+    return settings_digest({k: now[k] for k in then}) == config.get("settings_sha256")
 
 
 def config_from_record(config: Mapping, where: str) -> RunConfig:

@@ -64,6 +64,7 @@ from beliefplan.experiment.recorded import (
     config_from_record,
     decisive,
     read_record,
+    same_settings,
 )
 from beliefplan.experiment.results import (
     BeliefSummary,
@@ -151,10 +152,11 @@ def run_task(name, *, strategies=None, trials: int | None = None, seed: int | No
         backend: the paper-sized one for the nu-SVR; the same instances with four probes
         each for the latent backends).
     perception : str or mapping, optional
-        The perception backend, ``"svr"`` (default), ``"group-vae"``, ``"latent-filter"``
-        or a ``"beliefplan.perceivers"`` entry point of an installed package
+        The perception backend, ``"svr"`` (default), ``"group-vae"``, ``"latent-filter"``,
+        a name given to :func:`~beliefplan.experiment.perceivers.register_perceiver` or a
+        ``"beliefplan.perceivers"`` entry point of an installed package
         (:func:`~beliefplan.experiment.models.perception_backends`), or a mapping of its
-        settings (with ``"backend"`` for a latent or plugin
+        settings (with ``"backend"`` for a latent, registered or plugin
         one; see :func:`~beliefplan.experiment.models.fit_models`). A latent backend accumulates an
         object's probes itself, so the belief is the prior updated with its newest
         observation.
@@ -470,15 +472,15 @@ def _prepare_resume(path, *, workers, progress, cache_dir, models, task, seed, t
     # what decides the trials must be what the run recorded
     now, then = decisive(run.config), decisive(cfg)
     for key in RESUME_KEYS:
-        if key == "settings_sha256" and then[key] is None:
-            continue  # a record written before the settings were (rebuilt from its fields)
         if now[key] != then[key]:
             hint = (" (the models differ from the run's: another cache, data set or "
                     "package version)" if key in ("components", "options.models_key") else "")
-            if key == "settings_sha256":
-                hint = (" (its settings, rebuilt and resolved again, differ from those "
-                        "recorded: a hand-edited file or another package version)")
             raise RunDirError(where, key, f"the resumed run would use a different {key}{hint}")
+    # a record written before the settings were is rebuilt from its fields (checked above)
+    if cfg.get("settings") is not None and not same_settings(run.config["settings"], cfg):
+        raise RunDirError(where, "settings", "the resumed run's settings, rebuilt from the "
+                          "record and prepared again, differ from those it recorded "
+                          "(settings_sha256): another package version reads them otherwise")
     now_versions = versions()
     if now_versions != cfg.get("versions"):
         warnings.warn(f"{where}: the run was made with other package versions "

@@ -135,3 +135,35 @@ def signal_summary(x: np.ndarray) -> np.ndarray:
     x = np.asarray(x, dtype=float)
     return np.concatenate([x.mean(axis=1), x.std(axis=1), x.min(axis=1), x.max(axis=1)],
                           axis=1)
+
+
+def action_spreads(X: np.ndarray, y: np.ndarray, groups: np.ndarray, actions: np.ndarray,
+                   cv: int) -> dict:
+    """:func:`feature_spread` of each action's rows, with folds grouped by object.
+
+    Parameters
+    ----------
+    X : numpy.ndarray, shape (n, F)
+        The recordings' features.
+    y : numpy.ndarray, shape (n, d)
+        Their labels (the folds are stratified by them where they are categories).
+    groups, actions : numpy.ndarray, shape (n,)
+        Object id and action of each row.
+    cv : int
+        Folds (at most the action's objects).
+
+    Returns
+    -------
+    dict of str to dict
+        Per action; an action probed on fewer than two objects has none (flags nothing).
+    """
+    from beliefplan.perception.rbf import grouped_folds
+
+    out = {}
+    for act in dict.fromkeys(actions.tolist()):
+        sel = np.flatnonzero(actions == act)
+        n_groups = len(np.unique(groups[sel]))
+        if n_groups >= 2:
+            folds = grouped_folds(min(int(cv), n_groups), y[sel], groups[sel])
+            out[act] = feature_spread(X[sel], folds)
+    return out

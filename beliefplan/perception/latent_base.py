@@ -41,11 +41,10 @@ from beliefplan.perception.base import (
     check_fit_inputs,
     check_is_fitted,
 )
-from beliefplan.perception.feature_spread import feature_spread, flag, signal_summary
+from beliefplan.perception.feature_spread import action_spreads, flag, signal_summary
 from beliefplan.perception.heads import PropertyHead, out_of_fold
 from beliefplan.perception.latent_checkpoint import LatentCheckpoints
 from beliefplan.perception.nets import conv_lengths, flush_denormals, seeded
-from beliefplan.perception.rbf import grouped_folds
 from beliefplan.perception.sequences import evaluation_sequences
 from beliefplan.perception.signals import SignalShaper
 from beliefplan.perception.training import resolve_device, train_sequences
@@ -248,7 +247,8 @@ class LatentPerceiver(LatentCheckpoints, Perceiver):
         finally:
             self.model_.to("cpu")
         self._fit_head(x, a, y, groups, acts)
-        self.feature_spread_ = self._fit_spread(x, y, groups, acts)
+        # how far a probe's signals may lie from the training ones before it is flagged
+        self.feature_spread_ = action_spreads(signal_summary(x), y, groups, acts, self.cv)
         self.properties_ = space
         self.cv_rmse_ = {k: v * space.span for k, v in self.cv_nrmse_per_property_.items()}
         # the planners read these in the space's units
@@ -310,20 +310,6 @@ class LatentPerceiver(LatentCheckpoints, Perceiver):
         # per property, normalized: the head's out-of-fold error over every row of the action
         self.cv_nrmse_per_property_ = {k: np.sqrt(np.mean(resid[v] ** 2, axis=0))
                                        for k, v in self.oof_index_.items()}
-
-    def _fit_spread(self, x, y, groups, acts) -> dict:
-        """Per action, how far held-out training recordings' signal summaries lie from the
-        other folds' (:func:`~beliefplan.perception.feature_spread.feature_spread`); an
-        action probed on fewer than two objects gets none and flags nothing."""
-        summary = signal_summary(x)
-        out = {}
-        for act in self.actions_:
-            sel = np.flatnonzero(acts == act)
-            n_groups = len(np.unique(groups[sel]))
-            if n_groups >= 2:
-                folds = grouped_folds(min(self.cv, n_groups), y[sel], groups[sel])
-                out[act] = feature_spread(summary[sel], folds)
-        return out
 
     def _draws(self, mean: np.ndarray, var: np.ndarray) -> np.ndarray:
         """The head at the latent draws ``mean + sqrt(var) * eps_``, clipped to [0, 1]:

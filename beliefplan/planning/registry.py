@@ -42,9 +42,9 @@ from beliefplan.planning.base import Planner
 if TYPE_CHECKING:
     from beliefplan.rewards import RewardTable
 
-__all__ = ["PLANNER_GROUP", "PlannerSpec", "PluginOrigin", "clash_error", "find_plugins",
-           "load_object", "make", "planner_names", "register", "spec", "unregister",
-           "warn_shadowed"]
+__all__ = ["PLANNER_GROUP", "PlannerSpec", "PluginOrigin", "check_entry_point", "clash_error",
+           "find_plugins", "load_object", "make", "planner_names", "register", "spec",
+           "unregister", "warn_shadowed"]
 
 #: The entry-point group of planners from other packages.
 PLANNER_GROUP = "beliefplan.planners"
@@ -220,7 +220,9 @@ def load_object(value: str, what: str) -> Callable:
 _REGISTRY: dict[str, PlannerSpec] = {}
 
 
-def _check_entry_point(name: str, entry_point) -> None:
+def check_entry_point(what: str, entry_point) -> None:
+    """A callable or a ``"module:attribute"`` string, else an error starting with ``what``
+    (e.g. ``"planner 'greedy'"``)."""
     if callable(entry_point):
         return
     if isinstance(entry_point, str):
@@ -228,7 +230,7 @@ def _check_entry_point(name: str, entry_point) -> None:
         if sep and module_name and attr and ":" not in attr:
             return
     raise InvalidInputError(
-        f"planner {name!r}: entry_point must be a callable or a 'module:attribute' string; "
+        f"{what}: entry_point must be a callable or a 'module:attribute' string; "
         f"got {entry_point!r}"
     )
 
@@ -257,7 +259,7 @@ def register(name: str, entry_point: str | Callable[..., Planner], *,
     """
     if not isinstance(name, str) or not name:
         raise InvalidInputError(f"planner name must be a non-empty string; got {name!r}")
-    _check_entry_point(name, entry_point)
+    check_entry_point(f"planner {name!r}", entry_point)
     if name in _REGISTRY and not override:
         raise InvalidInputError(
             f"planner {name!r} is already registered (entry point "

@@ -103,6 +103,30 @@ def test_decisive_names_what_a_resume_compares():
     assert decisive(deeper)["sha256"] != got["sha256"]
 
 
+def test_the_digest_keeps_order_and_a_setting_added_later_at_its_default_matches():
+    from beliefplan.experiment.config import settings_digest
+    from beliefplan.experiment.recorded import same_settings
+
+    table = RewardTable.load("expert")
+    cfg = RunConfig("salad", rewards=table, strategies="greedy", seed=2)
+    data = cfg.to_dict()
+    # the table's content keeps its order (its subgoals are ordered), so the digest reads it
+    assert data["rewards"]["table"] == table.to_dict()
+    assert list(json.loads(json.dumps(data))["rewards"]["table"]) == list(table.to_dict())
+    assert cfg.digest() == settings_digest(json.loads(json.dumps(data)))
+    shuffled = {**data, "rewards": {"table": dict(reversed(list(table.to_dict().items())))}}
+    assert settings_digest(shuffled) != cfg.digest()
+    # a record made before a setting existed still matches while that setting is at its
+    # default, not once it is set
+    record = {k: v for k, v in data.items() if k != "oracle"}
+    config = {"settings": record, "settings_sha256": settings_digest(record)}
+    assert same_settings(data, config)
+    assert not same_settings({**data, "oracle": False}, config)
+    assert not same_settings({**data, "seed": 3}, config)
+    assert not same_settings({k: v for k, v in data.items() if k != "seed"}, config)
+    assert not same_settings(None, config)
+
+
 def test_resolved_settings_and_data_sets_round_trip_through_json(tmp_path):
     import dataclasses
 

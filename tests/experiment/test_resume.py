@@ -310,8 +310,8 @@ def test_the_record_holds_the_run_config_and_a_resume_rebuilds_it(full, cache, t
     # settings edited (and the file's digest redone): the rebuilt run is refused by name
     edited = _copy(full, tmp_path, "edited")
     _rewrite(edited, lambda c: c["settings"].update(oracle=False))
-    with pytest.raises(RunDirError, match=r"field 'settings_sha256': the resumed run would use "
-                                          r"a different settings_sha256 \(its settings"):
+    with pytest.raises(RunDirError, match=r"field 'settings': the resumed run's settings, "
+                                          r"rebuilt from the record and prepared again, differ"):
         resume_run(edited, cache_dir=cache, progress=False)
 
     # a record written before the settings were: rebuilt from its fields, as before
@@ -531,6 +531,28 @@ def test_register_perceiver_refuses_what_it_cannot_take():
     assert perception_backends() == ("svr", "group-vae", "latent-filter")
 
 
+def test_a_registered_factorys_fingerprint_follows_its_code():
+    import functools
+
+    from beliefplan.experiment.perceivers import _PROCESS_TOKEN, _registered_fingerprint
+
+    def fp(factory):
+        return _registered_fingerprint(factory, factory)
+
+    plain = fp(make_registered)
+    assert plain["registered"] == f"{__name__}:make_registered" and "process" not in plain
+    # a partial is named by the function it wraps, and its bound arguments count
+    half = fp(functools.partial(make_registered, nu=0.3))
+    assert half["registered"] == plain["registered"] and half["source_sha256"] == \
+        plain["source_sha256"]
+    assert half != fp(functools.partial(make_registered, nu=0.4)) != plain
+    # no source to read (made by exec, as in an interpreter): never another process's models
+    space = {}
+    exec("def typed(nu=0.5):\n    return nu\n", space)
+    typed = fp(space["typed"])
+    assert typed["source_sha256"] is None and typed["process"] == _PROCESS_TOKEN
+
+
 def test_a_registered_perceiver_hides_an_entry_point_of_its_name(plugin_site):
     from beliefplan import register_perceiver, unregister_perceiver
     from beliefplan.experiment.models import perception_backends, perception_settings
@@ -551,8 +573,12 @@ def test_a_registered_perceiver_hides_an_entry_point_of_its_name(plugin_site):
 
 @pytest.mark.slow
 def test_a_registered_perceiver_is_fitted_cached_recorded_and_required(cache, tmp_path, capsys):
+    import functools
+    import hashlib
+    import inspect
+    from pathlib import Path
+
     from beliefplan import register_perceiver, unregister_perceiver
-    from beliefplan.errors import MissingPluginError
 
     perc = {"backend": "mine", "nu": 0.4}
     out = tmp_path / "mine"
@@ -564,8 +590,12 @@ def test_a_registered_perceiver_is_fitted_cached_recorded_and_required(cache, tm
         cfg = read_config(out)
         assert cfg["options"]["perception"] == {"backend": "mine", "nu": 0.4, "C": 0.1,
                                                 "cv": 2}
-        assert cfg["options"]["plugins"] == {"perceivers": {"mine": {
-            "registered": f"{__name__}:make_registered"}}}
+        rec = cfg["options"]["plugins"]["perceivers"]["mine"]
+        assert rec["registered"] == f"{__name__}:make_registered"
+        # its module's source and its own: an edit of either is another model
+        source = inspect.getsource(make_registered).encode()
+        assert rec["source_sha256"] == hashlib.sha256(source).hexdigest()
+        assert rec["module_sha256"] == hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
         assert models.perceiver.nu_grid == (0.4,) and models.key == cfg["options"]["models_key"]
         # the same model under the built-in name: the same fit, but not the same cache entry
         builtin = fit_models(TINY, cache_dir=cache, workers=1, progress=False, perception={
@@ -579,10 +609,19 @@ def test_a_registered_perceiver_is_fitted_cached_recorded_and_required(cache, tm
     finally:
         unregister_perceiver("mine")
     (out / SUMMARY_FILE).unlink()
-    with pytest.raises(MissingPluginError, match=r"perceiver 'mine' recorded in .* is not "
-                       r"registered: .*or register it first \(beliefplan.register_perceiver\("
-                       rf"'mine', '{__name__}:make_registered'\)\)"):
+    with pytest.raises(RunDirError, match=r"options.plugins.perceivers.mine'?: the run used "
+                       r"perceiver 'mine' registered in its process, which is not registered "
+                       r"now: beliefplan.register_perceiver\('mine', "
+                       rf"'{__name__}:make_registered'\), then resume"):
         resume_run(out, cache_dir=cache, progress=False)
+    # another factory under the name: its models would differ, so it is refused at once
+    register_perceiver("mine", functools.partial(make_registered, C=0.1))
+    try:
+        with pytest.raises(RunDirError, match=r"perceiver 'mine' is registered as "
+                           rf"{__name__}:make_registered, whose code differs"):
+            resume_run(out, cache_dir=cache, progress=False)
+    finally:
+        unregister_perceiver("mine")
     assert not (out / SUMMARY_FILE).exists()  # refused before anything was done
     register_perceiver("mine", make_registered)
     try:
