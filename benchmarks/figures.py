@@ -140,7 +140,13 @@ RESULTS = {
                       "--robots pr2 --levels d80 --tasks salad --seeds 1-10 --outcomes "
                       "instance --strategies mc-safe,greedy-safe,greedy,svr-nn "
                       "--planner-options '{\"greedy-safe\": {\"max_steps\": 6}}' --out sweep "
-                      "--append category.json --json",
+                      "--append category.json --json > salad.json && python "
+                      "benchmarks/bench_difficulty.py planners --robots pr2 --levels d80 "
+                      "--tasks food --seeds 1-3 --outcomes instance --strategies "
+                      "mc-safe,greedy-safe,svr-nn,random,greedy --planner-options "
+                      "'{\"mc-safe\": {\"no_act_value\": 0.3}, \"greedy-safe\": "
+                      "{\"max_steps\": 3, \"no_act_value\": 0.3}}' --out sweep "
+                      "--append salad.json --json",
     "difficulty-failures": "python benchmarks/bench_difficulty.py failures --runs "
                            "sweep/panda-d80-food-instance --strategies mc-safe,greedy-safe "
                            "--json",
