@@ -35,6 +35,7 @@ HEAVY_FIRST = (
     "tests/test_scenario_foreign.py",
     "tests/test_scenario_salad.py",
     "tests/experiment/test_resume.py",
+    "tests/experiment/test_plugins.py",
     "tests/experiment/test_protocol.py",
     "tests/experiment/test_ray.py",
     "tests/test_scenario_catalog.py",

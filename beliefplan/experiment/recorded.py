@@ -174,8 +174,10 @@ def same_settings(now: Mapping, config: Mapping) -> bool:
     if now is None:  # settings with no JSON form cannot be those recorded
         return False
     added = [k for k in now if k not in then]
-    if added and any(now[k] != RunConfig().to_dict()[k] for k in added):
-        return False
+    if added:
+        defaults = RunConfig().to_dict()
+        if any(now[k] != defaults[k] for k in added):
+            return False
     if any(k not in now for k in then):
         return False
     return settings_digest({k: now[k] for k in then}) == config.get("settings_sha256")

@@ -12,27 +12,13 @@ import sys
 
 import numpy as np
 import pytest
+from tiny_models import FIT, TINY
 
 from beliefplan.cli import main
-from beliefplan.data.dataset import DatasetConfig
 from beliefplan.errors import UnknownNameError
 from beliefplan.experiment.bank import ProbeBank, build_bank
-from beliefplan.experiment.models import LINEAR_SVR_SETTINGS as LINEAR
 from beliefplan.experiment.rundir import CONFIG_FILE, SUMMARY_FILE, TRIALS_FILE, read_trials
 from beliefplan.experiment.runner import fit_models, run_task
-
-TINY = DatasetConfig(n_probes=24, n_instances=12, categories=("apple", "bread", "tomato"),
-                     actions=("split", "bend"), seed=5)
-FIT = {"perception": {**LINEAR, "nu_grid": [0.5], "C_grid": [0.1], "cv": 2}}
-
-
-@pytest.fixture(scope="module")
-def cache(shared_tmp):
-    # one cache for the run-directory test modules of a session: the models are fitted once
-    path = shared_tmp / "tiny-models"
-    path.mkdir(exist_ok=True)
-    fit_models(TINY, cache_dir=path, workers=2, progress=False, **FIT)
-    return path
 
 
 @pytest.mark.slow
