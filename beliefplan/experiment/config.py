@@ -391,6 +391,10 @@ class RunConfig:
         from beliefplan.experiment.perceivers import _jsonable
         from beliefplan.rewards import RewardTable
 
+        def plain(name, value, where):
+            value = _plain_setting(value)
+            return value if name in ("catalog", "robot") else _jsonable(value, where)
+
         out = {}
         for f in fields(self):
             v = getattr(self, f.name)
@@ -402,16 +406,12 @@ class RunConfig:
             elif f.name == "rewards" and isinstance(v, RewardTable):
                 out[f.name] = {"table": v.to_dict()}
             elif f.name == "dataset" and v is not None:
-                out[f.name] = {g.name: _plain_setting(getattr(v, g.name)) if g.name in (
-                    "catalog", "robot") else _jsonable(_plain_setting(getattr(v, g.name)),
-                                                       f"dataset.{g.name}")
-                    for g in fields(v)}
+                out[f.name] = {g.name: plain(g.name, getattr(v, g.name), f"dataset.{g.name}")
+                               for g in fields(v)}
             elif f.name == "faults":
                 out[f.name] = v.to_dict()
-            elif f.name in ("catalog", "robot"):
-                out[f.name] = _plain_setting(v)
             else:
-                out[f.name] = _jsonable(_plain_setting(v), f.name)
+                out[f.name] = plain(f.name, v, f.name)
         return out
 
     def digest(self) -> str:
