@@ -20,7 +20,8 @@ measured): the axis levels ``d90``, ``d80``, ``d70``.
     python benchmarks/bench_difficulty.py planners [--robots panda,pr2]
         [--levels d1,d90,d80,d70] [--tasks salad,food] [--seeds 1-10]
         [--strategies greedy,greedy-1probe,greedy-safe,svr-nn,random,mc,mc-safe] [--out DIR]
-        [--append STORED.json] [--outcomes category|instance] [--planner-options JSON]
+        [--append STORED.json] [--outcomes category|instance|instance-extent]
+        [--planner-options JSON]
 
 ``planners`` runs the tasks at each robot and level (``d1``: both multipliers at 1) on the
 evaluation seeds under the task rule ``probe_damage="spoils"`` (a cut or split a probe
@@ -32,7 +33,11 @@ each instance rather than its category: the nu-SVR learns the instances' own pro
 (``labels="instance"``, with the feature families of :data:`INSTANCE_FAMILIES`) and the
 reward table is learned from the level's kitchen with its outcome models kept
 (``learn_rewards(per_category=INSTANCE_PER_CATEGORY, instance=True)``); its runs are stored
-beside the category runs, under ``"outcomes": "instance"``.
+beside the category runs, under ``"outcomes": "instance"``. ``--outcomes instance-extent``
+is the same with outcome models that also read what the camera measured of each object
+before the first probe (``learn_rewards(..., extent=True)``: its widths and height, which
+decide whether a grasp fits and which no property holds), stored under
+``"outcomes": "instance-extent"``.
 
 ``pair`` pairs two finished sweeps' run directories trial by trial (the same seeds and
 trials, e.g. the category and the instance runs of one level and task): for each strategy
@@ -215,8 +220,8 @@ def planners_at(robot: str, level: str, task: str, args) -> dict:
     from beliefplan.experiment.runner import resume_run, run_task
 
     kw = {} if level == "d1" else {"difficulty": level}
-    instance = args.outcomes == "instance"
-    name = f"{robot}-{level}-{task}" + ("-instance" if instance else "")
+    instance = args.outcomes != "category"
+    name = f"{robot}-{level}-{task}" + ("" if not instance else f"-{args.outcomes}")
     out = None if args.out is None else Path(args.out) / name
     common = dict(workers=args.workers, progress=False)
     if out is not None and (out / "summary.json").exists():
@@ -233,7 +238,7 @@ def planners_at(robot: str, level: str, task: str, args) -> dict:
                               **kw, **common)
         summary, records = result.to_dict(), result.records
     return {"robot": robot, "level": level, "task": task,
-            **({"outcomes": "instance"} if instance else {}), **_summary(summary, records)}
+            **({"outcomes": args.outcomes} if instance else {}), **_summary(summary, records)}
 
 
 def _instance_setting(robot: str, level: str, args) -> dict:
@@ -244,8 +249,10 @@ def _instance_setting(robot: str, level: str, args) -> dict:
 
     ds, _ = with_conditions(None, robot=robot,
                             difficulty=None if level == "d1" else level)
+    extent = args.outcomes == "instance-extent"
     table = learn_rewards(dataset=ds, per_category=INSTANCE_PER_CATEGORY, instance=True,
-                          workers=args.workers, progress=False, name="learned-instance")
+                          extent=extent, workers=args.workers, progress=False,
+                          name="learned-instance" + ("-extent" if extent else ""))
     return {"rewards": table,
             "perception": {"labels": "instance", "feature_family": list(INSTANCE_FAMILIES)}}
 
@@ -367,10 +374,12 @@ def main() -> None:
     ap.add_argument("--append", default=None,
                     help="planners: a stored --json output whose runs come first (a run of "
                          "the same robot, level and task is replaced)")
-    ap.add_argument("--outcomes", choices=("category", "instance"), default="category",
+    ap.add_argument("--outcomes", choices=("category", "instance", "instance-extent"),
+                    default="category",
                     help="planners: plan over the category (the expert table, default) or "
                          "the instance (instance labels, a learned table with its outcome "
-                         "models)")
+                         "models; instance-extent: models that also read the object's "
+                         "measured extent)")
     ap.add_argument("--planner-options", default=None, metavar="JSON",
                     help="planners: run_task's planner_options, e.g. '{\"mc-safe\": "
                          "{\"no_act_value\": 0.3}}'")

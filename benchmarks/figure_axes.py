@@ -78,7 +78,8 @@ def difficulty_planners(d: dict) -> str:
 
 def _axis_task(run: dict) -> str:
     """A run's task, marked where it planned over instances (``--outcomes instance``)."""
-    return run["task"] + (", instance" if run.get("outcomes") == "instance" else "")
+    kind = run.get("outcomes", "category")
+    return run["task"] + ("" if kind == "category" else ", " + kind.replace("-", " + "))
 
 
 #: The pairs the axis's targets are about (the stored results hold every pair).

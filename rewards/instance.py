@@ -10,6 +10,12 @@ predicted success probability there. With a perceiver trained on each instance's
 properties (``perception={"labels": "instance"}``) the belief's samples sit near the
 instance, not its category, so the planners see the ripeness that decides an outcome.
 
+Models fitted with ``extent`` also read what the robot's camera measured of the object
+(:func:`beliefplan.sim.vision.look`: its widths and height), which no property holds and
+which decides whether a grasp fits: :meth:`InstanceOutcomes.seeing` fixes one object's
+extent, and a table carrying the result (:meth:`~beliefplan.rewards.RewardTable.seeing`)
+rewards that object's task actions as the models predict for its size.
+
 The models travel as their training data and fitted kernel hyperparameters (the table's
 ``instance_outcomes`` section): rebuilding one refits the Laplace approximation with the
 kernel fixed (no optimizer), which is deterministic and takes milliseconds.
@@ -25,7 +31,7 @@ import numpy as np
 
 from beliefplan.errors import InvalidInputError
 
-__all__ = ["InstanceOutcomes"]
+__all__ = ["InstanceOutcomes", "SeenOutcomes"]
 
 #: The kernel's bounds and start, as :func:`beliefplan.rewards.learned.outcome_probabilities`.
 _CONSTANT_BOUNDS = (1e-2, 1e2)
@@ -59,16 +65,22 @@ class InstanceOutcomes:
         that always (or never) succeeded has no kernel: its probability is its
         Laplace-smoothed rate everywhere.
     random_state : int
+    extent : array_like, shape (n, c), optional
+        What the camera measured of each instance (:func:`beliefplan.sim.vision.look`, m):
+        the models then read it beside the properties, scaled to [0, 1] over its training
+        range, and every kernel has ``d + c`` length scales. None (default): properties
+        only.
 
     Attributes
     ----------
     actions : tuple of str
     kernels : dict
         As the parameter, after the fit.
+    extent : numpy.ndarray of shape (n, c), or None
     """
 
     def __init__(self, X, success: Mapping, kernels: Mapping | None = None,
-                 random_state: int = 0):
+                 random_state: int = 0, extent=None):
         from sklearn.exceptions import ConvergenceWarning
         from sklearn.gaussian_process import GaussianProcessClassifier
 
@@ -80,6 +92,19 @@ class InstanceOutcomes:
             raise InvalidInputError("instance outcomes: success must map task actions to "
                                     "their outcomes")
         self.X = X
+        self.extent = None
+        Z = X
+        if extent is not None:
+            extent = np.asarray(extent, dtype=float)
+            if (extent.ndim != 2 or extent.shape[0] != len(X) or extent.shape[1] == 0
+                    or not np.all(np.isfinite(extent))):
+                raise InvalidInputError(f"instance outcomes: extent must be a finite (n, c) "
+                                        f"array with n = {len(X)} (one row per instance); "
+                                        f"got shape {extent.shape}")
+            self.extent = extent
+            self._low = extent.min(axis=0)
+            self._span = np.maximum(extent.max(axis=0) - self._low, 1e-6)
+            Z = np.hstack([X, self._scale(extent)])
         self.actions = tuple(str(a) for a in success)
         self.success = {}
         self.kernels = {}
@@ -97,16 +122,16 @@ class InstanceOutcomes:
                 continue
             spec = given.get(a)
             if spec is None:
-                gpc = GaussianProcessClassifier(_kernel(X.shape[1]), n_restarts_optimizer=2,
+                gpc = GaussianProcessClassifier(_kernel(Z.shape[1]), n_restarts_optimizer=2,
                                                 random_state=random_state)
             else:
                 gpc = GaussianProcessClassifier(
-                    _kernel(X.shape[1], spec["constant"], spec["length_scales"], fixed=True),
+                    _kernel(Z.shape[1], spec["constant"], spec["length_scales"], fixed=True),
                     optimizer=None)
             with warnings.catch_warnings():
                 # a length scale at its bound means "this property does not matter here"
                 warnings.simplefilter("ignore", ConvergenceWarning)
-                gpc.fit(X, y)
+                gpc.fit(Z, y)
             self._models[a] = gpc
             k = gpc.kernel_
             self.kernels[a] = {"constant": float(k.k1.constant_value),
@@ -115,20 +140,67 @@ class InstanceOutcomes:
 
     @property
     def dim(self) -> int:
+        """The property space's dimension d (the extent is not part of it)."""
         return self.X.shape[1]
 
-    def probabilities(self, u) -> np.ndarray:
+    @property
+    def reads_extent(self) -> bool:
+        """Whether the models need an object's measured extent (:meth:`seeing`)."""
+        return self.extent is not None
+
+    def _scale(self, extent) -> np.ndarray:
+        return (np.asarray(extent, dtype=float) - self._low) / self._span
+
+    def seeing(self, extent) -> SeenOutcomes:
+        """The models read at one object's measured extent.
+
+        Parameters
+        ----------
+        extent : array_like, shape (c,)
+            As :func:`beliefplan.sim.vision.look` returns it, m.
+
+        Raises
+        ------
+        InvalidInputError
+            For models fitted without an extent, or an extent of another shape or not
+            finite.
+        """
+        if self.extent is None:
+            raise InvalidInputError("instance outcomes: these models were fitted without an "
+                                    "extent; they read the properties only")
+        e = np.asarray(extent, dtype=float)
+        c = self.extent.shape[1]
+        if e.shape != (c,) or not np.all(np.isfinite(e)):
+            raise InvalidInputError(f"instance outcomes: the object's extent must be {c} "
+                                    f"finite numbers (m); got {np.asarray(extent).tolist()!r}")
+        return SeenOutcomes(self, e)
+
+    def probabilities(self, u, extent=None) -> np.ndarray:
         """Success probabilities of every action at normalized points.
 
         Parameters
         ----------
         u : numpy.ndarray, shape (m, d)
+        extent : numpy.ndarray, shape (c,), optional
+            The object's measured extent: required by models fitted with one, ignored
+            otherwise.
 
         Returns
         -------
         numpy.ndarray, shape (m, len(actions))
+
+        Raises
+        ------
+        InvalidInputError
+            For models that read an extent, called without one.
         """
         u = np.asarray(u, dtype=float)
+        if self.extent is not None:
+            if extent is None:
+                raise InvalidInputError(
+                    "instance outcomes: these models read the object's measured extent; "
+                    "read them through table.seeing(kitchen.look(obj, rng))")
+            u = np.hstack([u, np.broadcast_to(self._scale(extent), (len(u), len(extent)))])
         out = np.empty((len(u), len(self.actions)))
         for j, a in enumerate(self.actions):
             gpc = self._models.get(a)
@@ -161,11 +233,15 @@ class InstanceOutcomes:
         return tuple(cols)
 
     def to_dict(self) -> dict:
-        """Plain JSON: ``{"X", "success", "kernels"}`` (round-trips through :meth:`from_dict`)."""
-        return {"X": self.X.tolist(),
-                "success": {a: self.success[a].tolist() for a in self.actions},
-                "kernels": {a: dict(self.kernels[a]) for a in self.actions
-                            if a in self.kernels}}
+        """Plain JSON: ``{"X", "success", "kernels"}`` and, for models that read one,
+        ``"extent"`` (round-trips through :meth:`from_dict`)."""
+        out = {"X": self.X.tolist(),
+               "success": {a: self.success[a].tolist() for a in self.actions},
+               "kernels": {a: dict(self.kernels[a]) for a in self.actions
+                           if a in self.kernels}}
+        if self.extent is not None:
+            out["extent"] = self.extent.tolist()
+        return out
 
     @classmethod
     def from_dict(cls, data, where: str = "instance_outcomes") -> InstanceOutcomes:
@@ -182,8 +258,9 @@ class InstanceOutcomes:
         if not isinstance(data, Mapping):
             raise InvalidInputError(f"{where}: expected an object, got {json.dumps(data)[:60]}")
         for key in data:
-            if key not in ("X", "success", "kernels") and not str(key).startswith("_"):
-                fail(key, "unknown key; expected X, success and kernels")
+            if (key not in ("X", "success", "kernels", "extent")
+                    and not str(key).startswith("_")):
+                fail(key, "unknown key; expected X, success, kernels and extent")
         for key in ("X", "success"):
             if key not in data:
                 fail(key, "missing")
@@ -194,6 +271,17 @@ class InstanceOutcomes:
         if X.ndim != 2 or not np.all(np.isfinite(X)):
             fail("X", f"expected a list of equal-length lists of finite numbers; got an array "
                       f"of shape {X.shape}")
+        extent = None
+        if "extent" in data:
+            try:
+                extent = np.array(data["extent"], dtype=float)
+            except (TypeError, ValueError):
+                fail("extent", "expected a list of equal-length lists of numbers")
+            if (extent.ndim != 2 or len(extent) != len(X) or extent.shape[1] == 0
+                    or not np.all(np.isfinite(extent))):
+                fail("extent", f"expected {len(X)} equal-length lists of finite numbers (one "
+                               f"per row of X); got an array of shape {extent.shape}")
+        n_scales = X.shape[1] + (0 if extent is None else extent.shape[1])
         succ = data["success"]
         if not isinstance(succ, Mapping) or not succ:
             fail("success", "expected an object mapping task actions to lists of booleans")
@@ -211,9 +299,9 @@ class InstanceOutcomes:
                 fail(f"kernels.{a}", "an action without outcomes")
             if (not isinstance(spec, Mapping) or set(spec) != {"constant", "length_scales"}
                     or not isinstance(spec["length_scales"], list)
-                    or len(spec["length_scales"]) != X.shape[1]):
+                    or len(spec["length_scales"]) != n_scales):
                 fail(f"kernels.{a}", f"expected {{\"constant\": c, \"length_scales\": "
-                                     f"[{X.shape[1]} numbers]}}")
+                                     f"[{n_scales} numbers]}}")
             values = [spec["constant"], *spec["length_scales"]]
             if not all(isinstance(v, int | float) and not isinstance(v, bool)
                        and np.isfinite(v) and v > 0 for v in values):
@@ -222,4 +310,31 @@ class InstanceOutcomes:
                    if y.any() and not y.all() and a not in kernels]
         if missing:
             fail("kernels", f"missing the fitted kernel of {', '.join(missing)}")
-        return cls(X, outcomes, kernels)
+        return cls(X, outcomes, kernels, extent=extent)
+
+
+class SeenOutcomes:
+    """:class:`InstanceOutcomes` read at one object's measured extent
+    (:meth:`InstanceOutcomes.seeing`): the same actions, dimension and columns, and
+    :meth:`probabilities` over the properties alone."""
+
+    def __init__(self, models: InstanceOutcomes, extent: np.ndarray):
+        self.models, self.extent = models, extent
+        self.actions = models.actions
+
+    @property
+    def dim(self) -> int:
+        return self.models.dim
+
+    reads_extent = False  # already read: the table needs nothing more
+
+    def probabilities(self, u) -> np.ndarray:
+        """As :meth:`InstanceOutcomes.probabilities` at this object's extent."""
+        return self.models.probabilities(u, self.extent)
+
+    def columns(self, table) -> tuple[int, ...]:
+        return self.models.columns(table)
+
+    def to_dict(self) -> dict:
+        """The models' (the extent of one object is not part of a table)."""
+        return self.models.to_dict()

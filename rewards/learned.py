@@ -57,7 +57,7 @@ def outcome_probabilities(X, success, at, *, random_state: int = 0) -> np.ndarra
 def learn_table(X, success, actions, subgoals, info_actions, prototypes, categories, *,
                 name: str = "learned", margin: float = 0.05, notes: str | None = None,
                 learned_from=None, random_state: int = 0, properties=None,
-                instance: bool = False) -> RewardTable:
+                instance: bool = False, extent=None) -> RewardTable:
     """A reward table from task outcomes.
 
     Parameters
@@ -89,6 +89,12 @@ def learn_table(X, success, actions, subgoals, info_actions, prototypes, categor
         Also keep the outcome models in the table (:mod:`beliefplan.rewards.instance`), so
         that task rewards are read at each belief sample, not interpolated from the
         prototypes (default False: the table of prototype rewards only).
+    extent : array_like, shape (n, c), optional
+        With ``instance``: what the camera measured of each instance
+        (:func:`beliefplan.sim.vision.look`); the kept models read it beside the properties
+        (the table's :meth:`~beliefplan.rewards.RewardTable.seeing`). The prototypes'
+        rewards come from models over the properties alone either way, so the table's
+        columns do not depend on it.
 
     Returns
     -------
@@ -129,5 +135,11 @@ def learn_table(X, success, actions, subgoals, info_actions, prototypes, categor
                               "rewards": {c: round(float(r), 4)
                                           for c, r in zip(categories, task[j], strict=True)}}
     if instance:
+        if extent is not None:
+            models = InstanceOutcomes(fit_x, {a: success[:, j] for j, a in enumerate(actions)},
+                                      random_state=random_state, extent=extent)
         data["instance_outcomes"] = models.to_dict()
+    elif extent is not None:
+        raise InvalidInputError("extent is read by the outcome models an instance table "
+                                "keeps: pass instance=True with it")
     return RewardTable.from_dict(data, source=f"learned table {name!r}")

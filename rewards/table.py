@@ -470,6 +470,34 @@ class RewardTable:
             out[:, list(self._out_cols)] = self._instance_rewards(y)
         return out[0] if single else out
 
+    @property
+    def reads_extent(self) -> bool:
+        """Whether the table's outcome models need the object's measured extent
+        (:meth:`seeing`) before they can reward a task action."""
+        return bool(getattr(self.outcomes, "reads_extent", False))
+
+    def seeing(self, extent) -> RewardTable:
+        """A copy whose outcome models read one object's measured extent.
+
+        Parameters
+        ----------
+        extent : array_like, shape (c,)
+            What the camera measured of the object before any probe
+            (:meth:`beliefplan.sim.Kitchen.look`), m.
+
+        Returns
+        -------
+        RewardTable
+            ``self`` when the table's rewards do not read an extent.
+        """
+        if not self.reads_extent:
+            return self
+        return RewardTable(self.name, self.categories, self.prototypes, self.actions,
+                           self.kinds, self.action_subgoals, self.rewards, k=self.k,
+                           power=self.power, notes=self.notes, table_notes=self.table_notes,
+                           learned_from=self.learned_from, source=self.source,
+                           properties=self.properties, outcomes=self.outcomes.seeing(extent))
+
     def _instance_rewards(self, y) -> np.ndarray:
         """``2 p - 1`` of the outcome models' actions at y (already checked), (n, m)."""
         u = self.properties.normalize(np.asarray(y, dtype=float).reshape(-1, self.properties.dim))

@@ -481,7 +481,8 @@ def _load(path: Path, cls=Outcomes, what: str = "outcomes"):
 def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_CATEGORY,
                   out: str | os.PathLike | None = None, name: str = "learned",
                   workers: int | None = None, cache_dir: str | os.PathLike | None = None,
-                  progress: bool = True, catalog=None, instance: bool = False):
+                  progress: bool = True, catalog=None, instance: bool = False,
+                  extent: bool = False):
     """A reward table learned from the kitchen's outcomes on training instances.
 
     Parameters
@@ -503,6 +504,12 @@ def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_
         planners read each task action's success probability at the belief's samples: an
         instance's own properties, where the perceiver learned them
         (``perception={"labels": "instance"}``).
+    extent : bool
+        With ``instance``: the outcome models also read what the camera measured of each
+        object before any probe (:meth:`beliefplan.sim.Kitchen.look`: widths and height,
+        which no property holds and which decide whether a grasp fits). The runner then
+        measures each trial's object and hands the planners
+        :meth:`RewardTable.seeing(extent) <beliefplan.rewards.RewardTable.seeing>`.
 
     Returns
     -------
@@ -523,13 +530,17 @@ def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_
         target = Path(out)
         if target.is_dir() or not target.parent.is_dir():
             raise InvalidInputError(f"out {target}: need a file path in an existing directory")
+    if extent and not instance:
+        raise InvalidInputError("extent=True needs instance=True: the extent is read by the "
+                                "outcome models an instance table keeps")
     outcomes = collect_outcomes(dataset, per_category=per_category, workers=workers,
                                 cache_dir=cache_dir, progress=progress).without(held)
     cats = tuple(dict.fromkeys(outcomes.categories.tolist()))
+    seen = training_extents(dataset, outcomes, per_category) if extent else None
     table = learn_table(outcomes.properties, outcomes.success, outcomes.actions,
                         outcomes.subgoals, INFO_ACTIONS,
                         catalog.label_matrix(cats), cats, name=name,
-                        learned_from=cats, instance=instance,
+                        learned_from=cats, instance=instance, extent=seen,
                         notes=(f"Learned from the kitchen's outcomes: every task action "
                                f"executed on {per_category} training instances per category "
                                f"({len(outcomes.categories)} in all)"
@@ -539,7 +550,50 @@ def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_
                                   if not catalog.is_builtin else "")
                                + ("; task rewards read at each belief sample from the "
                                   "outcome models" if instance else "")
+                               + (", which also read the object's measured extent"
+                                  if extent else "")
                                + "; no expert judgement."))
     if out is not None:
         table.save(out)
     return table
+
+
+#: The stream id, under an instance's seed, of the camera's look at a training instance.
+EXTENT_STREAM = 7
+
+
+def training_extents(dataset, outcomes: Outcomes, per_category: int) -> np.ndarray:
+    """What the camera measured of each instance behind ``outcomes``.
+
+    Each instance is drawn again from its seed (as :func:`collect_outcomes` executed it)
+    and looked at once, with a noise stream of its own (:data:`EXTENT_STREAM` under its
+    seed), so the result does not depend on the order or the workers.
+
+    Parameters
+    ----------
+    dataset : DatasetConfig
+        As given to :func:`collect_outcomes`.
+    outcomes : Outcomes
+        Of that data set (some categories may be held out).
+    per_category : int
+        As given to :func:`collect_outcomes`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 3)
+        In the rows' order (:func:`beliefplan.sim.vision.look`, m).
+    """
+    from beliefplan.sim.food.catalogs import Catalog
+    from beliefplan.sim.robots import Robot
+    from beliefplan.sim.vision import look
+
+    cfg = dataset.resolved()
+    catalog, noise = Catalog.coerce(cfg.catalog), Robot.coerce(cfg.robot).sensor_noise
+    seeds = {iid: (cat, seed) for iid, cat, seed in _training_instances(cfg, per_category)}
+    rows = []
+    for iid in outcomes.instance_ids.tolist():
+        cat, seed = seeds[iid]
+        obj = catalog.sample_object(cat, np.random.default_rng(seed), iid)
+        rows.append(look(obj, np.random.default_rng(np.random.SeedSequence(
+            [seed, EXTENT_STREAM])), noise))
+    return np.array(rows)

@@ -29,8 +29,10 @@ __all__ = ["ORACLE", "Trial", "TrialContext", "best_task_actions", "close_contex
            "init_context", "init_worker", "make_trials", "oracle_row", "run_job", "run_job_line",
            "trial_streams"]
 
-# Stream ids under the run seed: object instances, per-trial noise and decisions.
-_OBJECT_STREAM, _TRIAL_STREAM = 1, 2
+# Stream ids under the run seed: object instances, per-trial noise and decisions, and the
+# camera's look at the object (drawn only for a table that reads it, so that no other
+# run's streams move).
+_OBJECT_STREAM, _TRIAL_STREAM, _VIEW_STREAM = 1, 2, 3
 
 
 @dataclass(frozen=True)
@@ -153,8 +155,13 @@ def run_job(job) -> TrialRecord | dict:
     probe_rngs, rng = trial_streams(seed, trial.index, max_steps)
     # the Agent's loop; the kitchen's probes are folded in as they come (out of the
     # training data or not: the published figures were made so)
+    extent = None
+    if ctx.table.reads_extent:  # the same look for every strategy (common random numbers)
+        extent = kitchen.look(obj, np.random.default_rng(
+            np.random.SeedSequence([seed, _VIEW_STREAM, trial.index])))
     loop = DecisionLoop(ctx.perceiver, ctx.table, ctx.planners[strategy], prior,
-                        trial.subgoal, max_steps, rng, out_of_distribution="use")
+                        trial.subgoal, max_steps, rng, out_of_distribution="use",
+                        extent=extent)
     kinds, observations, beliefs = [], [], [BeliefSummary.of(prior)]
     outcome = None
     try:

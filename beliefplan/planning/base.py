@@ -33,6 +33,7 @@ mismatch is an :class:`~beliefplan.errors.InvalidInputError` naming both dimensi
 
 from __future__ import annotations
 
+import copy
 import inspect
 import numbers
 from abc import ABC, abstractmethod
@@ -383,6 +384,24 @@ class Planner(ABC):
 
     def reset(self) -> None:  # noqa: B027 (an optional hook, not abstract on purpose)
         """Forget per-object state before a new object; a no-op for stateless planners."""
+
+    def seeing(self, table) -> Planner:
+        """This planner on one object's view of its table (the same table, its outcome
+        models read at the object's measured extent: :meth:`RewardTable.seeing`).
+
+        A shallow copy: what the planner derived from its table at construction (actions,
+        kinds, columns, probe damage) holds for the view, which differs only in rewards.
+
+        Returns
+        -------
+        Planner
+            ``self`` when ``table`` is its table.
+        """
+        if table is self.table:
+            return self
+        out = copy.copy(self)
+        out.table = table
+        return out
 
     # -- shared helpers -------------------------------------------------------------------
 

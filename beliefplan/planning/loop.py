@@ -49,6 +49,11 @@ class DecisionLoop:
     out_of_distribution : {"skip", "use"}
         A probe flagged ``meta["out_of_distribution"]``: kept out of the belief and of the
         history the planner is told (``"skip"``), or folded in like any other (``"use"``).
+    extent : array_like, shape (c,), optional
+        What the camera measured of the object before any probe
+        (:meth:`beliefplan.sim.Kitchen.look`): required by a table whose outcome models read
+        it (:attr:`RewardTable.reads_extent`), which the loop and its planner then read at
+        this object's extent; ignored otherwise.
 
     Attributes
     ----------
@@ -64,10 +69,17 @@ class DecisionLoop:
     """
 
     def __init__(self, perceiver, table, planner, prior, subgoal: str, max_steps: int, rng,
-                 out_of_distribution: str = "skip"):
+                 out_of_distribution: str = "skip", extent=None):
         if out_of_distribution not in OUT_OF_DISTRIBUTION:
             raise UnknownNameError("out_of_distribution", out_of_distribution,
                                    OUT_OF_DISTRIBUTION)
+        if getattr(table, "reads_extent", False):
+            if extent is None:
+                raise InvalidInputError(
+                    f"reward table {table.name!r} reads the object's measured extent: pass "
+                    "extent= (kitchen.look(obj, rng), or your camera's widths and height in m)")
+            table = table.seeing(extent)
+            planner = planner.seeing(table) if hasattr(planner, "seeing") else planner
         self.perceiver, self.table, self.planner = perceiver, table, planner
         self.prior, self.subgoal, self.max_steps, self.rng = prior, subgoal, max_steps, rng
         self.out_of_distribution = out_of_distribution
