@@ -67,6 +67,10 @@ class Agent(DecisionLoop):
         belief and out of what the planner is told of the history, so that the planner
         probes again or, when the steps run out, does not act;
         ``"use"`` folds it in like any other (``run_task``'s trials do, in the kitchen).
+    extent : array_like, shape (3,), optional
+        The object's narrow width, wide width and height as a camera measured them, m
+        (:func:`beliefplan.sim.vision.look`): required by a table whose outcome models
+        read it (``learn_rewards(instance=True, extent=True)``), ignored otherwise.
 
     Attributes
     ----------
@@ -97,7 +101,7 @@ class Agent(DecisionLoop):
     def __init__(self, models, table, planner="greedy", subgoal: str | None = None, *,
                  max_steps: int = 3, rng=None, prior: str = "uniform", rule: str = "bayes",
                  planner_options: Mapping | None = None, no_task_action: str = "undecided",
-                 unseen=(), out_of_distribution: str = "skip"):
+                 unseen=(), out_of_distribution: str = "skip", extent=None):
         from beliefplan.planning.setup import DecisionSetup
         from beliefplan.rewards import RewardTable
 
@@ -141,7 +145,7 @@ class Agent(DecisionLoop):
             raise InvalidInputError(f"rng must be a numpy Generator or an int seed; got "
                                     f"{type(rng).__name__}")
         super().__init__(self.perceiver, self.table, self.planner, setup.prior, subgoal,
-                         self.max_steps, rng, out_of_distribution)
+                         self.max_steps, rng, out_of_distribution, extent)
 
     def explain(self) -> str:
         """What the agent believes and why it acts: a few lines of text.

@@ -199,7 +199,7 @@ class InstanceOutcomes:
             if extent is None:
                 raise InvalidInputError(
                     "instance outcomes: these models read the object's measured extent; "
-                    "read them through table.seeing(kitchen.look(obj, rng))")
+                    "read them through table.seeing(look(obj, rng))")
             u = np.hstack([u, np.broadcast_to(self._scale(extent), (len(u), len(extent)))])
         out = np.empty((len(u), len(self.actions)))
         for j, a in enumerate(self.actions):

@@ -483,7 +483,7 @@ class RewardTable:
         ----------
         extent : array_like, shape (c,)
             What the camera measured of the object before any probe
-            (:meth:`beliefplan.sim.Kitchen.look`), m.
+            (:func:`beliefplan.sim.vision.look`), m.
 
         Returns
         -------

@@ -330,27 +330,6 @@ class Kitchen:
             meta["robot"] = self.robot.to_dict()
         return raw_rec, prm, meta, slips
 
-    # -- seeing ----------------------------------------------------------------------
-    def look(self, obj: FoodObject, rng: np.random.Generator) -> np.ndarray:
-        """The object's extent as the robot's camera measures it before touching it.
-
-        Parameters
-        ----------
-        obj : FoodObject
-        rng : numpy.random.Generator
-            The measurement's noise stream (the noise is scaled by the robot's
-            ``sensor_noise``, as every haptic channel's).
-
-        Returns
-        -------
-        numpy.ndarray, shape (3,)
-            Narrow width, wide width and height, m (:func:`beliefplan.sim.vision.look`).
-        """
-        from beliefplan.sim.vision import look
-
-        manipulation.check_object(obj, "look")
-        return look(obj, rng, self.robot.sensor_noise)
-
     # -- task actions ----------------------------------------------------------------
     def execute(self, obj: FoodObject, action: str) -> Outcome:
         """Run a task action (cut, split, flip or move) on an object as it is now.

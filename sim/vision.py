@@ -6,6 +6,9 @@ difficulty axis) is geometry, not material. A robot sees that geometry before it
 a depth camera over the board and a box fitted to the object's points. :func:`look`
 models that measurement as the object's oriented box plus the camera's error, so outcome
 models can read it beside the belief (:meth:`beliefplan.rewards.RewardTable.seeing`).
+The runner's trials look at each object once, before its first probe, with the noise
+scaled by the robot's ``sensor_noise`` like every haptic channel's; no probe records it,
+so it is not part of a data set's cache key.
 
 The box is the simulated body's own (:meth:`Kitchen._place` builds the collision box from
 ``half_extents``); its yaw is the box fit's to find, so the widths come sorted, not in
@@ -40,13 +43,20 @@ def look(obj: FoodObject, rng: np.random.Generator, noise_scale: float = 1.0) ->
     noise_scale : float
         Multiplier on :data:`EXTENT_NOISE_M` (the robot's sensor-noise multiplier).
 
+    Raises
+    ------
+    InvalidInputError
+        For something that is not a food object with physical numbers.
+
     Returns
     -------
     numpy.ndarray, shape (3,)
         Narrow and wide horizontal width and height, m (:data:`EXTENT_NAMES`), each at
         least a millimetre.
     """
-    hx, hy, hz = obj.half_extents
+    from beliefplan.sim.manipulation import check_object
+
+    hx, hy, hz = check_object(obj, "look").half_extents
     true = np.array([2.0 * min(hx, hy), 2.0 * max(hx, hy), 2.0 * hz])
     measured = true + rng.normal(0.0, EXTENT_NOISE_M * float(noise_scale), 3)
     return np.maximum(measured, 1e-3)

@@ -168,9 +168,10 @@ _APART = frozenset({"catalog", "robot", "sensor_noise", "variability"})
 #: Simulator files that never touch a probe (task actions, rendering, the consensus labels
 #: the catalog does not use), kept out of the cache key; the reader of users' catalog
 #: files, whose result (the merged catalog's content) enters the key of a data set that
-#: uses one; and the difficulty levels, which only pick multipliers the key holds.
+#: uses one; the difficulty levels, which only pick multipliers the key holds; and the
+#: camera's look at an object, which no probe records.
 _NOT_RECORDING = frozenset({"manipulation.py", "render.py", "consensus.py", "experts.json",
-                            "catalogs.py", "difficulty.json"})
+                            "catalogs.py", "difficulty.json", "vision.py"})
 
 
 def _sim_fingerprint() -> str:

@@ -506,7 +506,7 @@ def learn_rewards(*, unseen=None, dataset=None, per_category: int = DEFAULT_PER_
         (``perception={"labels": "instance"}``).
     extent : bool
         With ``instance``: the outcome models also read what the camera measured of each
-        object before any probe (:meth:`beliefplan.sim.Kitchen.look`: widths and height,
+        object before any probe (:func:`beliefplan.sim.vision.look`: widths and height,
         which no property holds and which decide whether a grasp fits). The runner then
         measures each trial's object and hands the planners
         :meth:`RewardTable.seeing(extent) <beliefplan.rewards.RewardTable.seeing>`.

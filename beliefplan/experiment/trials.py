@@ -157,8 +157,11 @@ def run_job(job) -> TrialRecord | dict:
     # training data or not: the published figures were made so)
     extent = None
     if ctx.table.reads_extent:  # the same look for every strategy (common random numbers)
-        extent = kitchen.look(obj, np.random.default_rng(
-            np.random.SeedSequence([seed, _VIEW_STREAM, trial.index])))
+        from beliefplan.sim.vision import look
+
+        extent = look(obj, np.random.default_rng(
+            np.random.SeedSequence([seed, _VIEW_STREAM, trial.index])),
+            kitchen.robot.sensor_noise)
     loop = DecisionLoop(ctx.perceiver, ctx.table, ctx.planners[strategy], prior,
                         trial.subgoal, max_steps, rng, out_of_distribution="use",
                         extent=extent)

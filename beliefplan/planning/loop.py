@@ -51,7 +51,7 @@ class DecisionLoop:
         history the planner is told (``"skip"``), or folded in like any other (``"use"``).
     extent : array_like, shape (c,), optional
         What the camera measured of the object before any probe
-        (:meth:`beliefplan.sim.Kitchen.look`): required by a table whose outcome models read
+        (:func:`beliefplan.sim.vision.look`): required by a table whose outcome models read
         it (:attr:`RewardTable.reads_extent`), which the loop and its planner then read at
         this object's extent; ignored otherwise.
 
@@ -77,7 +77,7 @@ class DecisionLoop:
             if extent is None:
                 raise InvalidInputError(
                     f"reward table {table.name!r} reads the object's measured extent: pass "
-                    "extent= (kitchen.look(obj, rng), or your camera's widths and height in m)")
+                    "extent= (look(obj, rng), or your camera's widths and height in m)")
             table = table.seeing(extent)
             planner = planner.seeing(table) if hasattr(planner, "seeing") else planner
         self.perceiver, self.table, self.planner = perceiver, table, planner

@@ -6,9 +6,16 @@ import numpy as np
 import pytest
 from small_kitchen import small_config, small_fit
 
+from beliefplan import Agent
 from beliefplan.cli import main
 from beliefplan.errors import InvalidInputError
-from beliefplan.experiment.outcomes import collect_outcomes, collect_probe_damage, learn_rewards
+from beliefplan.experiment.models import fit_models
+from beliefplan.experiment.outcomes import (
+    collect_outcomes,
+    collect_probe_damage,
+    learn_rewards,
+    training_extents,
+)
 from beliefplan.experiment.runner import resume_run, run_task
 from beliefplan.experiment.trials import SPOILED_REASON
 from beliefplan.planning import make
@@ -125,6 +132,42 @@ def test_an_instance_table_runs_records_its_models_and_resumes(outcomes, cache, 
         return {s: [(r.actions, r.result) for r in recs] for s, recs in result.records.items()}
 
     assert decisions(again) == decisions(res) and len(decisions(res)["mc"]) == 4
+
+
+def test_an_extent_table_sees_each_object_and_resumes(outcomes, cache, tmp_path):
+    # learn_rewards(extent=True): the models also read the camera's look at each object
+    table = learn_rewards(dataset=SMALL, per_category=2, cache_dir=cache, progress=False,
+                          instance=True, extent=True)
+    plain = learn_rewards(dataset=SMALL, per_category=2, cache_dir=cache, progress=False,
+                          instance=True)
+    assert table.reads_extent and np.array_equal(table.rewards, plain.rewards)
+    seen = training_extents(SMALL, collect_outcomes(SMALL, per_category=2, cache_dir=cache,
+                                                    progress=False), 2)
+    assert np.array_equal(np.array(table.outcomes.extent), seen)
+    # the widths and height of the kitchen's foods: 1 to 25 cm, the narrow width first
+    assert seen.shape == (len(seen), 3) and np.all((seen > 0.01) & (seen < 0.25))
+    assert np.all(seen[:, 0] <= seen[:, 1] + 0.01)
+    with pytest.raises(InvalidInputError, match="extent=True needs instance=True"):
+        learn_rewards(dataset=SMALL, per_category=2, cache_dir=cache, progress=False,
+                      extent=True)
+    out = tmp_path / "run"
+    res = run_task("food", trials=4, strategies=["mc-safe", "greedy"], rewards=table,
+                   dataset=SMALL, perception={**FIT, "labels": "instance"}, cache_dir=cache,
+                   workers=2, progress=False, out=out, oracle=False)
+    config = json.loads((out / "config.json").read_text())
+    assert RewardTable.from_dict(config["reward_table"]).reads_extent
+    again = resume_run(out, workers=1, cache_dir=cache, progress=False)
+    assert ({s: [(r.actions, r.result) for r in recs] for s, recs in again.records.items()}
+            == {s: [(r.actions, r.result) for r in recs] for s, recs in res.records.items()})
+    # an Agent on a robot of one's own is told the object's extent by its camera
+    models = fit_models(SMALL, perception={**FIT, "labels": "instance"}, cache_dir=cache,
+                        progress=False)
+    with pytest.raises(InvalidInputError, match=r"reads the object's measured extent: pass "
+                                                r"extent="):
+        Agent(models, table, "greedy", "cut")
+    agent = Agent(models, table, "greedy", "cut", extent=[0.07, 0.08, 0.07])
+    assert not agent.table.reads_extent and agent.planner.table is agent.table
+    assert agent.next_action() in agent.table.actions
 
 
 @pytest.fixture(scope="module")

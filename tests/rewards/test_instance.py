@@ -85,3 +85,68 @@ def test_instance_outcomes_refuse_bad_input(tmp_path):
         RewardTable.from_dict(data)
     with pytest.raises(InvalidInputError, match="finite"):
         InstanceOutcomes(np.full((3, 6), np.nan), {"cut_a": np.ones(3, bool)})
+
+
+def _wide(n=40, seed=0):
+    """One category; a grasp (cut_a) fails on the instances wider than 8 cm, which no
+    property tells apart."""
+    rng = np.random.default_rng(seed)
+    X = np.clip(0.5 + 0.05 * rng.standard_normal((n, 6)), 0, 1)
+    width = rng.uniform(0.05, 0.11, n)
+    extent = np.stack([width, 1.2 * width, 0.8 * width], axis=1)
+    fits = width < 0.08
+    success = np.stack([fits, np.ones(n, bool), rng.random(n) < 0.5], axis=1)
+    return np.array([[0.5] * 6]), X, extent, success
+
+
+def test_outcome_models_read_the_measured_extent(tmp_path):
+    protos, X, extent, success = _wide()
+    t = learn_table(X, success, ACTIONS, SUBGOALS, ("pierce",), protos, ("a",),
+                    instance=True, extent=extent)
+    plain = learn_table(X, success, ACTIONS, SUBGOALS, ("pierce",), protos, ("a",),
+                        instance=True)
+    # the columns come from the models over the properties alone: the same table
+    assert np.array_equal(t.rewards, plain.rewards) and t.reads_extent
+    assert not plain.reads_extent and plain.seeing([0.06, 0.07, 0.05]) is plain
+    y = np.full((5, 6), 0.5)
+    with pytest.raises(InvalidInputError, match=r"read the object's measured extent.*seeing"):
+        t.rewards_all(y)
+    narrow, wide = t.seeing([0.06, 0.072, 0.048]), t.seeing([0.10, 0.12, 0.08])
+    assert not narrow.reads_extent
+    j = t.action_index("cut_a")
+    # the properties cannot tell (40 % of the instances fit: the plain models give both
+    # objects one reward, -0.48); the extent does, on either side of 8 cm
+    blind, fits, too_wide = (tab.reward("cut_a", y[0]) for tab in (plain, narrow, wide))
+    assert fits > 0.6 and too_wide < -0.6
+    assert fits - blind > 1.0 and blind - too_wide > 0.3
+    assert np.allclose(narrow.rewards_all(y)[:, j], narrow.reward("cut_a", y[0]))
+    # the extent travels with the models: saved, loaded and pickled, bit for bit
+    again = RewardTable.load(t.save(tmp_path / "t.json"))
+    assert again.reads_extent
+    assert np.array_equal(again.seeing([0.1, 0.12, 0.08]).rewards_all(y), wide.rewards_all(y))
+    assert np.array_equal(pickle.loads(pickle.dumps(t)).seeing([0.1, 0.12, 0.08])
+                          .rewards_all(y), wide.rewards_all(y))
+
+
+def test_extent_models_refuse_bad_input():
+    protos, X, extent, success = _wide()
+    outcomes = {a: success[:, j] for j, a in enumerate(ACTIONS)}
+    with pytest.raises(InvalidInputError, match=r"extent must be a finite \(n, c\) array "
+                                                r"with n = 40"):
+        InstanceOutcomes(X, outcomes, extent=extent[:3])
+    with pytest.raises(InvalidInputError, match="pass instance=True"):
+        learn_table(X, success, ACTIONS, SUBGOALS, ("pierce",), protos, ("a",),
+                    extent=extent)
+    models = InstanceOutcomes(X, outcomes, extent=extent)
+    with pytest.raises(InvalidInputError, match=r"extent must be 3 finite numbers"):
+        models.seeing([0.1, 0.2])
+    with pytest.raises(InvalidInputError, match="fitted without an extent"):
+        InstanceOutcomes(X, outcomes).seeing([0.1, 0.1, 0.1])
+    data = models.to_dict()
+    data["extent"] = data["extent"][:5]
+    with pytest.raises(InvalidInputError, match=r"instance_outcomes\.extent: expected 40"):
+        InstanceOutcomes.from_dict(data)
+    data = models.to_dict()
+    del data["extent"]  # the kernels then have three length scales too many
+    with pytest.raises(InvalidInputError, match=r"kernels\.cut_a.*\[6 numbers\]"):
+        InstanceOutcomes.from_dict(data)
