@@ -310,6 +310,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="keep the outcome models in the table: task rewards are read at "
                             "each belief sample (an instance's own properties with "
                             "--labels instance), not interpolated from the categories")
+    learn.add_argument("--extent", action="store_true",
+                       help="with --instance: the outcome models also read the object's "
+                            "extent as a camera measures it before the first probe (widths "
+                            "and height, which decide whether a grasp fits)")
     learn.add_argument("--json", action="store_true", help="print what was written as JSON")
     learn.add_argument("--workers", type=_positive_int, default=None)
     learn.add_argument("--cache-dir", default=None)

@@ -262,7 +262,8 @@ def learn_rewards(args: argparse.Namespace) -> int:
     dataset, catalog = _conditions(args, None, catalog)
     table = learn_rewards(unseen=unseen, per_category=per, out=args.out, dataset=dataset,
                           workers=args.workers, cache_dir=args.cache_dir,
-                          progress=not args.json, catalog=catalog, instance=args.instance)
+                          progress=not args.json, catalog=catalog, instance=args.instance,
+                          extent=args.extent)
     info = {"out": str(Path(args.out)), "categories": list(table.categories),
             "unseen": unseen or [],
             **({"catalog": args.catalog} if catalog is not None else {})}

@@ -152,8 +152,18 @@ def test_labels_and_instance_tables_parse():
     assert parser.parse_args(["run", "food", "--labels", "instance"]).labels == "instance"
     assert parser.parse_args(["run", "food"]).labels is None
     assert parser.parse_args(["learn-rewards", "--out", "t.json", "--instance"]).instance
+    assert parser.parse_args(["learn-rewards", "--out", "t.json", "--instance",
+                              "--extent"]).extent
     with pytest.raises(SystemExit):
         parser.parse_args(["run", "food", "--labels", "ripeness"])
+
+
+def test_learn_rewards_refuses_an_extent_without_instance_models(capsys, tmp_path):
+    assert main(["learn-rewards", "--out", str(tmp_path / "t.json"), "--extent",
+                 "--cache-dir", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "extent=True needs instance=True" in err
+    assert list(tmp_path.iterdir()) == []  # nothing collected or written
 
 
 def test_bank_refuses_bad_steps_in_one_line_before_any_work(capsys, tmp_path):
