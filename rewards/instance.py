@@ -33,6 +33,8 @@ from beliefplan.errors import InvalidInputError
 
 __all__ = ["InstanceOutcomes", "SeenOutcomes"]
 
+#: The largest extent accepted, m (a food on a cutting board; catches millimetres).
+MAX_EXTENT_M = 2.0
 #: The kernel's bounds and start, as :func:`beliefplan.rewards.learned.outcome_probabilities`.
 _CONSTANT_BOUNDS = (1e-2, 1e2)
 _SCALE_BOUNDS = (0.03, 10.0)
@@ -95,7 +97,11 @@ class InstanceOutcomes:
         self.extent = None
         Z = X
         if extent is not None:
-            extent = np.asarray(extent, dtype=float)
+            try:
+                extent = np.asarray(extent, dtype=float)
+            except (TypeError, ValueError):
+                raise InvalidInputError("instance outcomes: extent must be an (n, c) array "
+                                        "of lengths in metres") from None
             if (extent.ndim != 2 or extent.shape[0] != len(X) or extent.shape[1] == 0
                     or not np.all(np.isfinite(extent))):
                 raise InvalidInputError(f"instance outcomes: extent must be a finite (n, c) "
@@ -168,11 +174,16 @@ class InstanceOutcomes:
         if self.extent is None:
             raise InvalidInputError("instance outcomes: these models were fitted without an "
                                     "extent; they read the properties only")
-        e = np.asarray(extent, dtype=float)
         c = self.extent.shape[1]
-        if e.shape != (c,) or not np.all(np.isfinite(e)):
+        try:
+            e = np.asarray(extent, dtype=float)
+        except (TypeError, ValueError):
+            e = None
+        if e is None or e.shape != (c,) or not np.all(np.isfinite(e)) or np.any(e <= 0) \
+                or np.any(e > MAX_EXTENT_M):
             raise InvalidInputError(f"instance outcomes: the object's extent must be {c} "
-                                    f"finite numbers (m); got {np.asarray(extent).tolist()!r}")
+                                    f"lengths in metres, in (0, {MAX_EXTENT_M:g}]; got "
+                                    f"{extent!r}")
         return SeenOutcomes(self, e)
 
     def probabilities(self, u, extent=None) -> np.ndarray:
@@ -319,7 +330,7 @@ class SeenOutcomes:
     :meth:`probabilities` over the properties alone."""
 
     def __init__(self, models: InstanceOutcomes, extent: np.ndarray):
-        self.models, self.extent = models, extent
+        self.models, self.seen_extent = models, extent
         self.actions = models.actions
 
     @property
@@ -330,11 +341,12 @@ class SeenOutcomes:
 
     def probabilities(self, u) -> np.ndarray:
         """As :meth:`InstanceOutcomes.probabilities` at this object's extent."""
-        return self.models.probabilities(u, self.extent)
+        return self.models.probabilities(u, self.seen_extent)
 
     def columns(self, table) -> tuple[int, ...]:
         return self.models.columns(table)
 
     def to_dict(self) -> dict:
-        """The models' (the extent of one object is not part of a table)."""
+        """The models' (the extent of one object is not part of a table's file; a pickled
+        table keeps it)."""
         return self.models.to_dict()

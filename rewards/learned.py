@@ -100,6 +100,9 @@ def learn_table(X, success, actions, subgoals, info_actions, prototypes, categor
     -------
     RewardTable
     """
+    if extent is not None and not instance:
+        raise InvalidInputError("extent is read by the outcome models an instance table "
+                                "keeps: pass instance=True with it")
     learned_from = tuple(categories if learned_from is None else learned_from)
     success = np.asarray(success, dtype=bool)
     protos = np.asarray(prototypes, dtype=float)
@@ -139,7 +142,4 @@ def learn_table(X, success, actions, subgoals, info_actions, prototypes, categor
             models = InstanceOutcomes(fit_x, {a: success[:, j] for j, a in enumerate(actions)},
                                       random_state=random_state, extent=extent)
         data["instance_outcomes"] = models.to_dict()
-    elif extent is not None:
-        raise InvalidInputError("extent is read by the outcome models an instance table "
-                                "keeps: pass instance=True with it")
     return RewardTable.from_dict(data, source=f"learned table {name!r}")

@@ -226,7 +226,14 @@ class RewardTable:
         raise AttributeError(f"RewardTable is immutable; cannot delete {key!r}")
 
     def __reduce__(self):  # pickling (e.g. to worker processes) rebuilds through the checks
-        return (_rebuild, (self.to_dict(), self.source))
+        seen = getattr(self.outcomes, "seen_extent", None)
+        return (_rebuild, (self.to_dict(), self.source, None if seen is None else seen.tolist()))
+
+    @property
+    def seen_extent(self):
+        """The object's extent this table's outcome models are read at
+        (:meth:`seeing`), or None."""
+        return getattr(self.outcomes, "seen_extent", None)
 
     @property
     def label(self) -> str:
@@ -489,7 +496,16 @@ class RewardTable:
         -------
         RewardTable
             ``self`` when the table's rewards do not read an extent.
+
+        Raises
+        ------
+        InvalidInputError
+            For a table already read at an extent, or an extent that is not its models'
+            number of lengths in metres.
         """
+        if getattr(self.outcomes, "seen_extent", None) is not None:
+            raise InvalidInputError(f"reward table {self.label} is already read at one "
+                                    "object's extent; call seeing on the table itself")
         if not self.reads_extent:
             return self
         return RewardTable(self.name, self.categories, self.prototypes, self.actions,
@@ -574,9 +590,10 @@ class RewardTable:
                            properties=self.properties, outcomes=self.outcomes)
 
 
-def _rebuild(data: dict, source: str | None = None) -> RewardTable:
+def _rebuild(data: dict, source: str | None = None, extent=None) -> RewardTable:
     args = _parse(data, "<pickle>" if source is None else source)
-    return RewardTable(args.pop("name"), **args, source=source)
+    table = RewardTable(args.pop("name"), **args, source=source)
+    return table if extent is None else table.seeing(extent)
 
 
 #: Load a table by built-in name or path (same as :meth:`RewardTable.load`).

@@ -46,7 +46,8 @@ def look(obj: FoodObject, rng: np.random.Generator, noise_scale: float = 1.0) ->
     Raises
     ------
     InvalidInputError
-        For something that is not a food object with physical numbers.
+        For something that is not a food object with physical numbers, an rng that is
+        not a Generator, or a negative or non-numeric ``noise_scale``.
 
     Returns
     -------
@@ -54,9 +55,15 @@ def look(obj: FoodObject, rng: np.random.Generator, noise_scale: float = 1.0) ->
         Narrow and wide horizontal width and height, m (:data:`EXTENT_NAMES`), each at
         least a millimetre.
     """
+    from beliefplan.errors import InvalidInputError
     from beliefplan.sim.manipulation import check_object
+    from beliefplan.validation import check_scalar
 
     hx, hy, hz = check_object(obj, "look").half_extents
+    if not isinstance(rng, np.random.Generator):
+        raise InvalidInputError(f"look: rng must be a numpy Generator; got "
+                                f"{type(rng).__name__}")
+    noise_scale = check_scalar(noise_scale, "noise_scale", "real", low=0.0)
     true = np.array([2.0 * min(hx, hy), 2.0 * max(hx, hy), 2.0 * hz])
     measured = true + rng.normal(0.0, EXTENT_NOISE_M * float(noise_scale), 3)
     return np.maximum(measured, 1e-3)

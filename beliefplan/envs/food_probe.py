@@ -229,6 +229,10 @@ class FoodProbeEnv(gym.Env):
             self.info_reward = check_scalar(info_reward, "info_reward", "real")
         self.failure_penalty = check_scalar(failure_penalty, "failure_penalty", "real")
         table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
+        if table.reads_extent or table.seen_extent is not None:
+            raise InvalidInputError(f"rewards: reward table {table.label} reads each object's "
+                                    "measured extent, which the environment does not observe; "
+                                    "learn one without extent=True")
         self.subgoals = _names(table.subgoals if subgoal is None else subgoal, "subgoal",
                                table.subgoals)
         from beliefplan.experiment.models import (

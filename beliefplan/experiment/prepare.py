@@ -139,6 +139,10 @@ def prepare_run(config: RunConfig, seed: int, *, workers, progress, cache_dir, m
     steps = spec.max_steps if config.max_steps is None else config.max_steps
     rewards = config.rewards
     given_table = rewards if isinstance(rewards, RewardTable) else RewardTable.load(rewards)
+    if given_table.seen_extent is not None:  # its file would not hold the one extent
+        raise InvalidInputError(f"rewards: reward table {given_table.label} is read at one "
+                                "object's extent (table.seeing); pass the table itself, and "
+                                "the runner looks at each trial's object")
     if label is None:  # a resumed run keeps the label it recorded
         label = rewards_label(rewards)
     from beliefplan.sim.manipulation import TASK_ACTIONS

@@ -27,7 +27,7 @@ from beliefplan.planning.loop import DecisionLoop
 
 __all__ = ["ORACLE", "Trial", "TrialContext", "best_task_actions", "close_context",
            "init_context", "init_worker", "make_trials", "oracle_row", "run_job", "run_job_line",
-           "trial_streams"]
+           "trial_extent", "trial_streams"]
 
 # Stream ids under the run seed: object instances, per-trial noise and decisions, and the
 # camera's look at the object (drawn only for a table that reads it, so that no other
@@ -151,17 +151,14 @@ def run_job(job) -> TrialRecord | dict:
     obj = kitchen.sample_object(trial.category, rng=np.random.default_rng(trial.object_seed))
     if trial.instance_id is not None:
         obj.instance_id = trial.instance_id
-    best = best_task_actions(best_table, trial.subgoal, obj.category, obj.properties)
+    extent = None
+    if ctx.table.reads_extent or best_table.reads_extent:
+        extent = trial_extent(kitchen, obj, seed, trial.index)
+    best = best_task_actions(best_table.seeing(extent) if best_table.reads_extent
+                             else best_table, trial.subgoal, obj.category, obj.properties)
     probe_rngs, rng = trial_streams(seed, trial.index, max_steps)
     # the Agent's loop; the kitchen's probes are folded in as they come (out of the
     # training data or not: the published figures were made so)
-    extent = None
-    if ctx.table.reads_extent:  # the same look for every strategy (common random numbers)
-        from beliefplan.sim.vision import look
-
-        extent = look(obj, np.random.default_rng(
-            np.random.SeedSequence([seed, _VIEW_STREAM, trial.index])),
-            kitchen.robot.sensor_noise)
     loop = DecisionLoop(ctx.perceiver, ctx.table, ctx.planners[strategy], prior,
                         trial.subgoal, max_steps, rng, out_of_distribution="use",
                         extent=extent)
@@ -201,6 +198,26 @@ def run_job(job) -> TrialRecord | dict:
     return TrialRecord(strategy, trial.index, trial.category, trial.subgoal, trial.instance_id,
                        tuple(actions), tuple(kinds), result, reason, best, details,
                        tuple(observations), tuple(beliefs))
+
+
+def trial_extent(kitchen, obj, seed: int | None, index: int) -> np.ndarray:
+    """What the camera measures of trial ``index``'s object before its first probe.
+
+    Drawn from a stream of its own under the run seed, so every strategy (and the oracle)
+    sees the same measurement and no other stream moves; without a run seed, the
+    noise-free extent.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        :func:`beliefplan.sim.vision.look`.
+    """
+    from beliefplan.sim.vision import look
+
+    if seed is None:
+        return look(obj, np.random.default_rng(0), 0.0)
+    return look(obj, np.random.default_rng(np.random.SeedSequence(
+        [seed, _VIEW_STREAM, index])), kitchen.robot.sensor_noise)
 
 
 def run_job_line(job) -> tuple[TrialRecord | dict, bytes | None]:
@@ -262,7 +279,9 @@ def oracle_row(kitchen, table, trial, seed: int | None = None) -> dict:
         return obj
 
     obj = fresh()
-    best = best_task_actions(table, trial.subgoal, obj.category, obj.properties)
+    seen = (table.seeing(trial_extent(kitchen, obj, seed, trial.index))
+            if table.reads_extent else table)
+    best = best_task_actions(seen, trial.subgoal, obj.category, obj.properties)
     works = tuple(a for a in table.actions_for(trial.subgoal)
                   if kitchen.execute(fresh(), a).success)
     row = {"trial": trial.index, "category": trial.category, "subgoal": trial.subgoal,

@@ -386,11 +386,18 @@ class Planner(ABC):
         """Forget per-object state before a new object; a no-op for stateless planners."""
 
     def seeing(self, table) -> Planner:
-        """This planner on one object's view of its table (the same table, its outcome
-        models read at the object's measured extent: :meth:`RewardTable.seeing`).
+        """This planner on one object's view of its own table (``self.table.seeing(extent)``:
+        the same table, its outcome models read at the object's measured extent).
 
         A shallow copy: what the planner derived from its table at construction (actions,
         kinds, columns, probe damage) holds for the view, which differs only in rewards.
+        A planner of one's own that caches rewards in a mutable attribute shares that
+        cache with the copy, so it should key it by the table or not cache rewards.
+
+        Parameters
+        ----------
+        table : RewardTable
+            ``self.table.seeing(extent)``.
 
         Returns
         -------

@@ -79,7 +79,9 @@ class DecisionLoop:
                     f"reward table {table.name!r} reads the object's measured extent: pass "
                     "extent= (look(obj, rng), or your camera's widths and height in m)")
             table = table.seeing(extent)
-            planner = planner.seeing(table) if hasattr(planner, "seeing") else planner
+            # the planner's own table (it may hide columns the loop's shows) at the same look
+            if planner is not None and hasattr(planner, "seeing"):
+                planner = planner.seeing(planner.table.seeing(extent))
         self.perceiver, self.table, self.planner = perceiver, table, planner
         self.prior, self.subgoal, self.max_steps, self.rng = prior, subgoal, max_steps, rng
         self.out_of_distribution = out_of_distribution

@@ -8,6 +8,7 @@ from small_kitchen import small_config, small_fit
 
 from beliefplan import Agent
 from beliefplan.cli import main
+from beliefplan.envs.food_probe import FoodProbeEnv
 from beliefplan.errors import InvalidInputError
 from beliefplan.experiment.models import fit_models
 from beliefplan.experiment.outcomes import (
@@ -17,7 +18,7 @@ from beliefplan.experiment.outcomes import (
     training_extents,
 )
 from beliefplan.experiment.runner import resume_run, run_task
-from beliefplan.experiment.trials import SPOILED_REASON
+from beliefplan.experiment.trials import SPOILED_REASON, Trial, oracle_row
 from beliefplan.planning import make
 from beliefplan.rewards import RewardTable
 from beliefplan.sim.food.catalog import category_names
@@ -134,7 +135,7 @@ def test_an_instance_table_runs_records_its_models_and_resumes(outcomes, cache, 
     assert decisions(again) == decisions(res) and len(decisions(res)["mc"]) == 4
 
 
-def test_an_extent_table_sees_each_object_and_resumes(outcomes, cache, tmp_path):
+def test_an_extent_table_sees_each_object_and_resumes(outcomes, cache, kitchen, tmp_path):
     # learn_rewards(extent=True): the models also read the camera's look at each object
     table = learn_rewards(dataset=SMALL, per_category=2, cache_dir=cache, progress=False,
                           instance=True, extent=True)
@@ -166,8 +167,20 @@ def test_an_extent_table_sees_each_object_and_resumes(outcomes, cache, tmp_path)
                                                 r"extent="):
         Agent(models, table, "greedy", "cut")
     agent = Agent(models, table, "greedy", "cut", extent=[0.07, 0.08, 0.07])
-    assert not agent.table.reads_extent and agent.planner.table is agent.table
+    assert np.array_equal(agent.table.seen_extent, [0.07, 0.08, 0.07])
+    assert np.array_equal(agent.planner.table.seen_extent, [0.07, 0.08, 0.07])
     assert agent.next_action() in agent.table.actions
+    # the oracle reads the table at a category it has no column for (tofu) at the look
+    row = oracle_row(kitchen, table, Trial(0, "tofu", "cut", 5, None), seed=1)
+    assert row["best"] and set(row["works"]) <= set(table.actions_for("cut"))
+    # a table read at one object's extent is that object's alone
+    with pytest.raises(InvalidInputError, match=r"rewards: .* read at one object's extent"):
+        run_task("food", trials=1, strategies=["greedy"], rewards=table.seeing(
+            [0.07, 0.08, 0.07]), dataset=SMALL, perception={**FIT, "labels": "instance"},
+            cache_dir=cache, progress=False, oracle=False)
+    with pytest.raises(InvalidInputError, match=r"rewards: .* which the environment does "
+                                                r"not observe"):
+        FoodProbeEnv(rewards=table)
 
 
 @pytest.fixture(scope="module")

@@ -126,6 +126,15 @@ def test_outcome_models_read_the_measured_extent(tmp_path):
     assert np.array_equal(again.seeing([0.1, 0.12, 0.08]).rewards_all(y), wide.rewards_all(y))
     assert np.array_equal(pickle.loads(pickle.dumps(t)).seeing([0.1, 0.12, 0.08])
                           .rewards_all(y), wide.rewards_all(y))
+    # a seen table pickles with its extent (as a worker process gets it)
+    again = pickle.loads(pickle.dumps(wide))
+    assert np.array_equal(again.seen_extent, [0.1, 0.12, 0.08])
+    assert np.array_equal(again.rewards_all(y), wide.rewards_all(y))
+    with pytest.raises(InvalidInputError, match="already read at one object's extent"):
+        wide.seeing([0.06, 0.07, 0.05])
+    for bad in ("abc", [60, 72, 48], [0.1, -0.1, 0.1], [0.1, 0.2]):  # millimetres, negative
+        with pytest.raises(InvalidInputError, match=r"extent must be 3 lengths in metres"):
+            t.seeing(bad)
 
 
 def test_extent_models_refuse_bad_input():
@@ -138,8 +147,8 @@ def test_extent_models_refuse_bad_input():
         learn_table(X, success, ACTIONS, SUBGOALS, ("pierce",), protos, ("a",),
                     extent=extent)
     models = InstanceOutcomes(X, outcomes, extent=extent)
-    with pytest.raises(InvalidInputError, match=r"extent must be 3 finite numbers"):
-        models.seeing([0.1, 0.2])
+    with pytest.raises(InvalidInputError, match=r"extent must be an \(n, c\) array"):
+        InstanceOutcomes(X, outcomes, extent=[["a"] * 3] * 40)
     with pytest.raises(InvalidInputError, match="fitted without an extent"):
         InstanceOutcomes(X, outcomes).seeing([0.1, 0.1, 0.1])
     data = models.to_dict()

@@ -26,3 +26,8 @@ def test_look_measures_the_objects_box(kitchen):
 def test_look_refuses_what_is_not_an_object(kitchen):
     with pytest.raises(InvalidInputError, match="look needs a FoodObject"):
         look("apple", np.random.default_rng(0))
+    apple = kitchen.sample_object("apple", rng=np.random.default_rng(3))
+    with pytest.raises(InvalidInputError, match="rng must be a numpy Generator"):
+        look(apple, 0)
+    with pytest.raises(InvalidInputError, match="noise_scale"):
+        look(apple, np.random.default_rng(0), -1.0)
