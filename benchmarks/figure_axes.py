@@ -105,11 +105,13 @@ def difficulty_paired(d: dict) -> str:
     return "\n".join(rows)
 
 
-def difficulty_instance_pairs(d: dict) -> str:
-    """Each strategy's food outcomes over the category (a) and over the instance (b), the
-    same trials paired."""
-    rows = ["| strategy | outcome | over the category | over the instance | discordant "
-            "(category only / instance only) | exact McNemar p |", "|---|---|---|---|---|---|"]
+def difficulty_instance_pairs(d: dict, a: str = "over the category",
+                              b: str = "over the instance") -> str:
+    """Each strategy's outcomes in two runs of the same trials (``a`` and ``b``, named by
+    the columns' headings: the category and the instance by default), paired."""
+    short = (a.split()[-1], b.split()[-1])
+    rows = [f"| strategy | outcome | {a} | {b} | discordant ({short[0]} only / {short[1]} "
+            "only) | exact McNemar p |", "|---|---|---|---|---|---|"]
     for r in d["pairs"]:
         rows.append(f"| {NAMES.get(r['strategy'], r['strategy'])} | {r['outcome']} | "
                     f"{r['a']} / {r['trials']} | {r['b']} / {r['trials']} | {r['a_only']} / "

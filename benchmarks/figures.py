@@ -120,7 +120,13 @@ RESULTS = {
                            "d80 --tasks salad --seeds 1-10 --outcomes instance --strategies "
                            "mc-safe,greedy-safe,greedy,svr-nn --planner-options "
                            "'{\"greedy-safe\": {\"max_steps\": 6}}' --out sweep "
-                           "--append food.json --json",
+                           "--append food.json --json > salad-instance.json && python "
+                           "benchmarks/bench_difficulty.py planners --robots panda --levels "
+                           "d80 --tasks food --seeds 1-10 --outcomes instance-extent "
+                           "--strategies mc-safe,greedy-safe,svr-nn --planner-options "
+                           "'{\"mc-safe\": {\"no_act_value\": 0.3}, \"greedy-safe\": "
+                           "{\"max_steps\": 3, \"no_act_value\": 0.3}}' --out sweep "
+                           "--append salad-instance.json --json",
     "difficulty-pouct": "python benchmarks/bench_difficulty.py planners --robots panda "
                         "--levels d80 --tasks salad --seeds 1-10 --strategies "
                         "pouct-safe,greedy-safe,mc-safe --out sweep-pouct --json",
@@ -148,8 +154,11 @@ RESULTS = {
                       "{\"max_steps\": 3, \"no_act_value\": 0.3}}' --out sweep "
                       "--append salad.json --json",
     "difficulty-failures": "python benchmarks/bench_difficulty.py failures --runs "
-                           "sweep/panda-d80-food-instance --strategies mc-safe,greedy-safe "
-                           "--json",
+                           "sweep/panda-d80-food-instance,sweep/panda-d80-food-instance-extent "
+                           "--strategies mc-safe,greedy-safe --json",
+    "difficulty-extent-pairs": "python benchmarks/bench_difficulty.py pair --runs "
+                               "sweep/panda-d80-food-instance,"
+                               "sweep/panda-d80-food-instance-extent --json",
     "difficulty-instance-pairs": "python benchmarks/bench_difficulty.py pair --runs "
                                  "sweep/panda-d80-food,sweep/panda-d80-food-instance --json",
     "transfer": "pip install aeon && python benchmarks/bench_transfer.py --real --json",
@@ -233,6 +242,8 @@ RENDER = {
     "difficulty-failures/reasons": lambda: difficulty_failures(load("difficulty-failures")),
     "difficulty/instance-pairs": lambda: difficulty_instance_pairs(
         load("difficulty-instance-pairs")),
+    "difficulty/extent-pairs": lambda: difficulty_instance_pairs(
+        load("difficulty-extent-pairs"), "over the instance", "instance + extent"),
     "transfer/labs": lambda: transfer_labs(load("transfer")),
     "transfer/real": lambda: transfer_real(load("transfer")),
     "transfer/kitchen": lambda: transfer_kitchen([load(f"transfer-kitchen{s}")
