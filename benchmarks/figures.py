@@ -152,7 +152,11 @@ RESULTS = {
                       "mc-safe,greedy-safe,svr-nn,random,greedy --planner-options "
                       "'{\"mc-safe\": {\"no_act_value\": 0.3}, \"greedy-safe\": "
                       "{\"max_steps\": 3, \"no_act_value\": 0.3}}' --out sweep "
-                      "--append salad.json --json",
+                      "--append salad.json --json > food.json && python "
+                      "benchmarks/bench_difficulty.py planners --robots pr2 --levels d80 "
+                      "--tasks food --seeds 1-10 --outcomes instance-extent --strategies "
+                      "mc-safe --planner-options '{\"mc-safe\": {\"no_act_value\": 0.3}}' "
+                      "--out sweep --append food.json --json",
     "difficulty-failures": "python benchmarks/bench_difficulty.py failures --runs "
                            "sweep/panda-d80-food-instance,sweep/panda-d80-food-instance-extent "
                            "--strategies mc-safe,greedy-safe --json",
