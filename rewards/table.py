@@ -508,11 +508,17 @@ class RewardTable:
                                     "object's extent; call seeing on the table itself")
         if not self.reads_extent:
             return self
-        return RewardTable(self.name, self.categories, self.prototypes, self.actions,
-                           self.kinds, self.action_subgoals, self.rewards, k=self.k,
-                           power=self.power, notes=self.notes, table_notes=self.table_notes,
-                           learned_from=self.learned_from, source=self.source,
-                           properties=self.properties, outcomes=self.outcomes.seeing(extent))
+        return self._replaced(outcomes=self.outcomes.seeing(extent))
+
+    def _replaced(self, categories=None, prototypes=None, rewards=None, outcomes=None):
+        """A copy with some parts replaced, rebuilt through the constructor's checks."""
+        return RewardTable(
+            self.name, self.categories if categories is None else categories,
+            self.prototypes if prototypes is None else prototypes, self.actions, self.kinds,
+            self.action_subgoals, self.rewards if rewards is None else rewards, k=self.k,
+            power=self.power, notes=self.notes, table_notes=self.table_notes,
+            learned_from=self.learned_from, source=self.source, properties=self.properties,
+            outcomes=self.outcomes if outcomes is None else outcomes)
 
     def _instance_rewards(self, y) -> np.ndarray:
         """``2 p - 1`` of the outcome models' actions at y (already checked), (n, m)."""
@@ -550,11 +556,7 @@ class RewardTable:
             new[i] = row
         if not np.all(np.isfinite(new[i])):
             raise InvalidInputError(f"rewards for {action!r} must be finite")
-        return RewardTable(self.name, self.categories, self.prototypes, self.actions,
-                           self.kinds, self.action_subgoals, new, k=self.k, power=self.power,
-                           notes=self.notes, table_notes=self.table_notes,
-                           learned_from=self.learned_from, source=self.source,
-                           properties=self.properties, outcomes=self.outcomes)
+        return self._replaced(rewards=new)
 
     def without_categories(self, names) -> RewardTable:
         """A copy without some categories' prototypes and reward columns.
@@ -582,12 +584,8 @@ class RewardTable:
         if not keep:
             raise InvalidInputError(f"reward table {self.name!r}: dropping "
                                     f"{', '.join(sorted(drop))} leaves no category")
-        return RewardTable(self.name, tuple(self.categories[j] for j in keep),
-                           self.prototypes[keep], self.actions, self.kinds,
-                           self.action_subgoals, self.rewards[:, keep], k=self.k,
-                           power=self.power, notes=self.notes, table_notes=self.table_notes,
-                           learned_from=self.learned_from, source=self.source,
-                           properties=self.properties, outcomes=self.outcomes)
+        return self._replaced(categories=tuple(self.categories[j] for j in keep),
+                              prototypes=self.prototypes[keep], rewards=self.rewards[:, keep])
 
 
 def _rebuild(data: dict, source: str | None = None, extent=None) -> RewardTable:

@@ -19,7 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from beliefplan.errors import InvalidInputError
 from beliefplan.sim.food.catalog import FoodObject
+from beliefplan.sim.manipulation import check_object
+from beliefplan.validation import check_scalar
 
 __all__ = ["EXTENT_NAMES", "EXTENT_NOISE_M", "look"]
 
@@ -55,10 +58,6 @@ def look(obj: FoodObject, rng: np.random.Generator, noise_scale: float = 1.0) ->
         Narrow and wide horizontal width and height, m (:data:`EXTENT_NAMES`), each at
         least a millimetre.
     """
-    from beliefplan.errors import InvalidInputError
-    from beliefplan.sim.manipulation import check_object
-    from beliefplan.validation import check_scalar
-
     hx, hy, hz = check_object(obj, "look").half_extents
     if not isinstance(rng, np.random.Generator):
         raise InvalidInputError(f"look: rng must be a numpy Generator; got "

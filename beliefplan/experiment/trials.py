@@ -154,8 +154,8 @@ def run_job(job) -> TrialRecord | dict:
     extent = None
     if ctx.table.reads_extent or best_table.reads_extent:
         extent = trial_extent(kitchen, obj, seed, trial.index)
-    best = best_task_actions(best_table.seeing(extent) if best_table.reads_extent
-                             else best_table, trial.subgoal, obj.category, obj.properties)
+    best = best_task_actions(best_table.seeing(extent), trial.subgoal, obj.category,
+                             obj.properties)
     probe_rngs, rng = trial_streams(seed, trial.index, max_steps)
     # the Agent's loop; the kitchen's probes are folded in as they come (out of the
     # training data or not: the published figures were made so)
