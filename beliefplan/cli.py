@@ -191,9 +191,9 @@ def build_parser() -> argparse.ArgumentParser:
     perc.add_argument("--outer-folds", type=_positive_int, default=None, metavar="K",
                       help="with --recordings and no --test: outer folds of the nested "
                            "cross-validation (default 5)")
-    perc.add_argument("--kernel", choices=("auto", "rbf", "linear"), default=None,
-                      help="with --recordings: the nu-SVR kernel (default auto: linear or "
-                           "RBF per property by grouped CV)")
+    perc.add_argument("--kernel", choices=("auto", "rbf", "linear", "ridge"), default=None,
+                      help="with --recordings: the model (default auto: a linear or RBF "
+                           "nu-SVR or a ridge per property by grouped CV)")
     perc.add_argument("--feature-family", type=_family, default=None, metavar="NAME",
                       help="with --recordings: spectra, time, frequency, cross, catch22 or a "
                            "'+'-joined combination (default auto: chosen per property by "

@@ -13,7 +13,10 @@ predictor's and within 20 % of the physical model's, on every lab (means over th
 ``pip install aeon``, which needs NumPy < 2.4) on their own train/test splits, against the
 training mean and a tuned linear baseline on the same features (ridge on the standardized
 features of every family, its penalty chosen by leave-one-out), with the two-sided Wilcoxon
-signed-rank p of the paired squared errors.
+signed-rank p of the paired squared errors (``paired_p``: whether one is closer on most
+series) and, on the RMSE itself, the paired t-test p of the squared errors
+(``paired_t_p``) and a paired bootstrap 95 % interval of the RMSE ratio (``ratio_ci95``,
+10,000 resamples of the test series, seed 0).
 
     python benchmarks/bench_transfer.py [--labs squeeze,rupture,tap,imu] [--seeds 0,1,2]
         [--train 48] [--test 40] [--real] [--kitchen spectra,time,frequency] [--json]
@@ -144,6 +147,9 @@ def run_real() -> list[dict]:
                      "ratio_to_mean": got["rmse"] / mean,
                      "ratio_to_ridge": got["rmse"] / ridge_rmse,
                      "paired_p": {b: _paired_p(sq["default"], sq[b]) for b in ("ridge", "mean")},
+                     "paired_t_p": {b: _paired_t_p(sq["default"], sq[b])
+                                    for b in ("ridge", "mean")},
+                     "ratio_ci95": {b: _ratio_ci(sq["default"], sq[b]) for b in ("ridge", "mean")},
                      "coverage": got["coverage"], "choice": _choice(model), "fit_s": fit_s})
     return rows
 
@@ -155,6 +161,23 @@ def _paired_p(a: np.ndarray, b: np.ndarray) -> float:
     if np.all(a == b):
         return 1.0
     return float(wilcoxon(a, b).pvalue)
+
+
+def _paired_t_p(a: np.ndarray, b: np.ndarray) -> float:
+    """Two-sided paired t-test p of two methods' squared errors: on their mean, the MSE."""
+    from scipy.stats import ttest_rel
+
+    if np.all(a == b):
+        return 1.0
+    return float(ttest_rel(a, b).pvalue)
+
+
+def _ratio_ci(a: np.ndarray, b: np.ndarray, n: int = 10_000) -> list[float]:
+    """Paired bootstrap 95 % interval of RMSE(a) / RMSE(b) over the series."""
+    rng = np.random.default_rng(0)
+    idx = rng.integers(0, len(a), (n, len(a)))
+    ratio = np.sqrt(a[idx].mean(axis=1) / np.maximum(b[idx].mean(axis=1), 1e-300))
+    return [float(q) for q in np.percentile(ratio, [2.5, 97.5])]
 
 
 def run_kitchen(families: tuple[str, ...], seed: int = 0) -> dict:
@@ -297,7 +320,9 @@ def main(argv=None) -> int:
     for r in result.get("real", []):
         print(f"{r['data']}: default {r['default_rmse']:.4g}, mean {r['mean_rmse']:.4g}, "
               f"ridge {r['ridge_rmse']:.4g} (/mean {r['ratio_to_mean']:.2f}, /ridge "
-              f"{r['ratio_to_ridge']:.2f}, paired p {r['paired_p']['ridge']:.2g}); "
+              f"{r['ratio_to_ridge']:.2f} [{r['ratio_ci95']['ridge'][0]:.2f}, "
+              f"{r['ratio_ci95']['ridge'][1]:.2f}], Wilcoxon p {r['paired_p']['ridge']:.2g}, "
+              f"t p {r['paired_t_p']['ridge']:.2g}); "
               f"coverage {r['coverage']['0.5']:.2f} / "
               f"{r['coverage']['0.9']:.2f}; {r['choice']['feature_family']} "
               f"{r['choice']['kernel']}")

@@ -226,13 +226,15 @@ def transfer_labs(d: dict) -> str:
 def transfer_real(d: dict) -> str:
     """The default on aeon's bundled regression series against the mean and a ridge."""
     rows = ["| data set (train / test series, channels x length) | default RMSE | training "
-            "mean | ridge on the same features | default / ridge (paired p) | 50 / 90 % "
-            "coverage | chosen |", "|---|---|---|---|---|---|---|"]
+            "mean | ridge on the same features | default / ridge [95 % CI] | paired p "
+            "(Wilcoxon; t) | 50 / 90 % coverage | chosen |", "|---|---|---|---|---|---|---|---|"]
     for r in d["real"]:
+        lo, hi = r["ratio_ci95"]["ridge"]
         rows.append(f"| {r['data']} ({r['n_train']} / {r['n_test']}, {r['channels']} x "
                     f"{r['length']}) | {r['default_rmse']:.4g} | {r['mean_rmse']:.4g} | "
-                    f"{r['ridge_rmse']:.4g} | {r['ratio_to_ridge']:.3f} "
-                    f"({_p(r['paired_p']['ridge'])}) | {_pct(r['coverage']['0.5'])} / "
+                    f"{r['ridge_rmse']:.4g} | {r['ratio_to_ridge']:.3f} [{lo:.2f}, {hi:.2f}] | "
+                    f"{_p(r['paired_p']['ridge'])}; {_p(r['paired_t_p']['ridge'])} | "
+                    f"{_pct(r['coverage']['0.5'])} / "
                     f"{_pct(r['coverage']['0.9'])} | {r['choice']['feature_family']} "
                     f"{r['choice']['kernel']} |")
     return "\n".join(rows)

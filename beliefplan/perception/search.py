@@ -15,6 +15,19 @@ RMSE by more than one standard error. Between the kernels' choices and the train
 (no feature at all, the null model), the one that reads the fewest features (then the
 mean, then the linear kernel) among those within one standard error of the best. The
 standard error is the folds' spread over the square root of their number.
+
+A nu-SVR's loss is absolute beyond its tube, so on skewed labels it fits nearer their
+median than their mean, which RMSE scores. The candidate ``"ridge"`` is the squared-loss
+linear model: every feature of every family searched (its penalty does the choosing that
+forward selection does for the SVRs), standardized and winsorized at :data:`WINSOR_Z`
+standard deviations (a linear model extrapolates a heavy-tailed feature without bound),
+its penalty chosen by leave-one-out inside every training fold (``RidgeCV``'s efficient
+form), so its fold scores are those of the whole procedure. It competes under the same
+rule; and where the rule gives the training mean, the ridge, which holds the mean as its
+limit of infinite penalty, replaces it when its out-of-fold squared error is lower than
+the mean's by more than one standard error of their paired difference (over objects).
+The paired error suits that comparison: it is between two fixed procedures on the same
+probes, not the best of many candidates, whose optimism the unpaired rule guards against.
 """
 
 from __future__ import annotations
@@ -26,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, TransformerMixin
 from sklearn.ensemble import ExtraTreesRegressor
+from sklearn.linear_model import RidgeCV
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import FunctionTransformer, StandardScaler
 from sklearn.svm import NuSVR
@@ -44,6 +58,13 @@ SEARCH_GRIDS = {"linear": {"C": (0.01, 0.1, 1.0), "nu": (0.5,)},
 SELECTION_RULE = "one-standard-error"
 #: The kernel name of the null candidate (the training mean, no feature).
 NULL_KERNEL = "mean"
+#: The kernel name of the squared-loss linear candidate (ridge on every feature).
+RIDGE_KERNEL = "ridge"
+#: The ridge's penalties, chosen by leave-one-out within every fit (on standardized
+#: features: 0.1 is nearly least squares, 1e5 nearly the mean).
+RIDGE_ALPHAS = tuple(np.logspace(-1, 5, 25))
+#: Standardized features are clipped to this many standard deviations for the ridge.
+WINSOR_Z = 5.0
 _TREE_MAX_FEATURES = 0.3
 
 
@@ -105,6 +126,30 @@ class PropertySVR(RegressorMixin, BaseEstimator):
 
     def predict(self, X):
         return self.svr_.predict(X)
+
+
+class PropertyRidge(RegressorMixin, BaseEstimator):
+    """Ridge regression of one column of a label matrix on winsorized standardized features.
+
+    The penalty is chosen among :data:`RIDGE_ALPHAS` by efficient leave-one-out at every
+    fit (``RidgeCV``), so a fold's fit chooses on that fold's training part alone.
+    """
+
+    def __init__(self, output: int = 0):
+        self.output = output
+
+    def fit(self, X, y):
+        y = np.asarray(y).reshape(len(X), -1)[:, self.output]
+        self.ridge_ = RidgeCV(alphas=RIDGE_ALPHAS).fit(winsorize(X), y)
+        return self
+
+    def predict(self, X):
+        return self.ridge_.predict(winsorize(X))
+
+
+def winsorize(Z: np.ndarray) -> np.ndarray:
+    """Standardized features clipped to +-:data:`WINSOR_Z`."""
+    return np.clip(Z, -WINSOR_Z, WINSOR_Z)
 
 
 class _Mean(RegressorMixin, BaseEstimator):
@@ -184,32 +229,51 @@ class Search:
         The rankings' trees and seed.
     n_jobs : int, optional
         Threads of :meth:`choose_all` (joblib convention); the result does not depend on it.
+    groups : numpy.ndarray, shape (n,), optional
+        The probes' objects, over which the ridge's paired comparison with the mean runs
+        (default: every probe its own).
     """
 
     def __init__(self, blocks: Mapping, Y: np.ndarray, folds: list, grid: Mapping,
-                 n_trees: int, random_state: int, n_jobs=None):
+                 n_trees: int, random_state: int, n_jobs=None, groups=None):
         self.blocks, self.Y, self.folds, self.grid = blocks, Y, folds, grid
         self.n_trees, self.random_state, self.n_jobs = n_trees, random_state, n_jobs
+        self.groups = np.arange(len(Y)) if groups is None else np.asarray(groups)
         self._folds: dict = {}
+        self._sq: dict = {}  # (kernel, property) -> out-of-fold squared errors, shape (n,)
         self._lock, self._locks = threading.Lock(), {}
 
-    def _fold_data(self, families: tuple) -> list:
-        if families not in self._folds:
-            X = np.hstack([self.blocks[f] for f in families])
-
-            def one(train, test):
-                scaler = StandardScaler().fit(X[train])
-                Ztr, Zte = scaler.transform(X[train]), scaler.transform(X[test])
-                ranking = FeatureRanking(self.n_trees, self.random_state)
-                return Ztr, Zte, ranking.fit(Ztr, self.Y[train]).order_
-
-            # one thread ranks a family set; a thread that needs it too waits for it
+    def _once(self, key: tuple, make):
+        """``make()`` cached under ``key``; a thread that needs it too waits for it."""
+        if key not in self._folds:
             with self._lock:
-                lock = self._locks.setdefault(families, threading.Lock())
+                lock = self._locks.setdefault(key, threading.Lock())
             with lock:
-                if families not in self._folds:
-                    self._folds[families] = [one(tr, te) for tr, te in self.folds]
-        return self._folds[families]
+                if key not in self._folds:
+                    self._folds[key] = make()
+        return self._folds[key]
+
+    def _scaled(self, families: tuple) -> list:
+        """Per fold, the standardized training and validation features of ``families``."""
+        def make():
+            X = np.hstack([self.blocks[f] for f in families])
+            out = []
+            for train, test in self.folds:
+                scaler = StandardScaler().fit(X[train])
+                out.append((scaler.transform(X[train]), scaler.transform(X[test])))
+            return out
+
+        return self._once(("scaled", families), make)
+
+    def _fold_data(self, families: tuple) -> list:
+        """Per fold, the scaled features and their extra-trees order (the SVRs' ranking)."""
+        def make():
+            return [(Ztr, Zte, FeatureRanking(self.n_trees, self.random_state).fit(
+                Ztr, self.Y[train]).order_)
+                for (train, _), (Ztr, Zte) in zip(self.folds, self._scaled(families),
+                                                  strict=True)]
+
+        return self._once(("ranked", families), make)
 
     def score(self, families: tuple, kernel: str, p: int) -> Candidate:
         """Grouped CV of one candidate for property ``p``, ``k``, ``C``, ``nu`` by the folds.
@@ -219,6 +283,8 @@ class Search:
         a grid search redoes per point (or, with a pipeline memory, hashes its input at
         every point: most of its time at lab sizes). The scores are the same.
         """
+        if kernel == RIDGE_KERNEL:  # reads every column: no ranking
+            return self._score_ridge(families, p)
         data = self._fold_data(families)
         n_cols = data[0][0].shape[1]
         ks = sorted({min(k, n_cols) for k in SEARCH_N_FEATURES})
@@ -239,6 +305,23 @@ class Search:
                          float(scores[i].std() / np.sqrt(len(self.folds))),
                          {"n_features": int(k), "C": c, "nu": v}, n_cols)
 
+    def _score_ridge(self, families: tuple, p: int) -> Candidate:
+        """Grouped CV of the ridge on every column of ``families``; keeps its errors."""
+        data = self._scaled(families)
+        n_cols = data[0][0].shape[1]
+        sq = np.empty(len(self.Y))
+        scores = []
+        for (train, test), (Ztr, Zte) in zip(self.folds, data, strict=True):
+            ridge = PropertyRidge().fit(Ztr, self.Y[train, p])
+            # unclipped, as the SVRs' scores
+            sq[test] = (ridge.predict(Zte) - self.Y[test, p]) ** 2
+            scores.append(np.sqrt(sq[test].mean()))
+        self._sq[(RIDGE_KERNEL, p)] = sq
+        scores = np.array(scores)
+        return Candidate(families, RIDGE_KERNEL, float(scores.mean()),
+                         float(scores.std() / np.sqrt(len(self.folds))),
+                         {"n_features": int(n_cols), "C": 0.0, "nu": 0.0}, n_cols)
+
     def null(self, p: int) -> Candidate:
         """The simplest model, the training folds' mean: what a feature must beat.
 
@@ -246,8 +329,11 @@ class Search:
         than its mean by more than a standard error gets the mean (data without signal).
         """
         y = self.Y[:, p]
-        scores = np.array([np.sqrt(np.mean((y[test] - y[train].mean()) ** 2))
-                           for train, test in self.folds])
+        sq = np.empty(len(y))
+        for train, test in self.folds:
+            sq[test] = (y[test] - y[train].mean()) ** 2
+        self._sq[(NULL_KERNEL, p)] = sq
+        scores = np.array([np.sqrt(sq[test].mean()) for _, test in self.folds])
         return Candidate((), NULL_KERNEL, float(scores.mean()),
                          float(scores.std() / np.sqrt(len(self.folds))),
                          {"n_features": 0, "C": 0.0, "nu": 0.0}, 0)
@@ -294,9 +380,9 @@ class Search:
         fams = tuple(f for f in FAMILIES if f in families and f in self.blocks)
         per_kernel = []
         for kernel in kernels:
-            if search_families:
+            if search_families and kernel != RIDGE_KERNEL:
                 per_kernel.append(self._forward(kernel, fams, p, scored))
-            else:
+            else:  # the ridge reads every family: its penalty chooses
                 per_kernel.append(self.score(fams, kernel, p))
                 scored.append(per_kernel[-1])
         null = self.null(p)
@@ -305,7 +391,30 @@ class Search:
         order = (NULL_KERNEL, *kernels)
         chosen = min((c for c in (null, *per_kernel) if c.cv_rmse <= best.cv_rmse + best.cv_se),
                      key=lambda c: (c.params["n_features"], order.index(c.kernel)))
+        if chosen is null and RIDGE_KERNEL in kernels and self.ridge_beats_mean(p):
+            chosen = per_kernel[list(kernels).index(RIDGE_KERNEL)]
         return chosen, scored
+
+    def paired_gain(self, p: int) -> tuple[float, float]:
+        """The mean's out-of-fold MSE minus the ridge's, and its standard error.
+
+        Objects, not probes, are the independent units: the standard error is the
+        cluster-robust one of a mean (per-object sums of the differences).
+        """
+        d = self._sq[(NULL_KERNEL, p)] - self._sq[(RIDGE_KERNEL, p)]
+        _, g = np.unique(self.groups, return_inverse=True)
+        sums, counts = np.bincount(g, weights=d), np.bincount(g)
+        gain = float(d.mean())
+        n_g = len(sums)
+        if n_g < 2:
+            return gain, float("inf")
+        se = np.sqrt(n_g / (n_g - 1) * np.sum((sums - counts * gain) ** 2)) / len(d)
+        return gain, float(se)
+
+    def ridge_beats_mean(self, p: int) -> bool:
+        """Whether the ridge's paired gain over the mean exceeds one standard error."""
+        gain, se = self.paired_gain(p)
+        return gain > se
 
     def choose_all(self, kernels: Sequence[str], families: Sequence[str],
                    search_families: bool) -> list[tuple[Candidate, list]]:
@@ -334,6 +443,9 @@ def final_pipeline(cand: Candidate, cols: np.ndarray, output: int, n_trees: int,
     if cand.kernel == NULL_KERNEL:
         return Pipeline([("mean", _Mean(output))])
     take = FunctionTransformer(np.take, kw_args={"indices": np.asarray(cols), "axis": 1})
+    if cand.kernel == RIDGE_KERNEL:
+        return Pipeline([("take", take), ("scale", StandardScaler()),
+                         ("ridge", PropertyRidge(output))], memory=memory)
     model = ranked_pipeline(cand.kernel, n_trees, random_state, output).set_params(
         first__k=cand.params["n_features"], svr__C=cand.params["C"],
         svr__nu=cand.params["nu"])

@@ -92,13 +92,15 @@ class SVRPerceiver(SVRParams, SVRFits, Perceiver):
         chosen as for ``"best"``. ``"auto"`` (default): ``"C+E+D"`` for the RBF kernel, whose
         feature ranking chooses among all channels, and ``"best"`` for the linear one; for
         recordings whose channels are not all Table I inputs, ``"all"``.
-    kernel : {"auto", "rbf", "linear"}
+    kernel : {"auto", "rbf", "linear", "ridge"}
         ``"rbf"``: the ``k`` features an extra-trees ranking puts first, then an RBF nu-SVR
         per property with shared ``k``, ``C`` and ``nu``. ``"linear"``: the paper's linear
-        nu-SVR on every feature of the set, ``C`` and ``nu`` per property. ``"auto"``
-        (default): ``"rbf"`` for the kitchen's recordings (every channel a Table I input);
-        for other recordings, linear against RBF per property by grouped CV
-        (:mod:`beliefplan.perception.search`).
+        nu-SVR on every feature of the set, ``C`` and ``nu`` per property. ``"ridge"``: a
+        ridge regression per property on every feature of the families, winsorized, its
+        penalty chosen by leave-one-out (the search's squared-loss model; never Table II's).
+        ``"auto"`` (default): ``"rbf"`` for the kitchen's recordings (every channel a
+        Table I input); for other recordings, linear and RBF nu-SVRs and the ridge per
+        property by grouped CV (:mod:`beliefplan.perception.search`).
     feature_family : "auto", str or sequence of str
         Which features describe a recording (:mod:`beliefplan.perception.families`):
         ``"spectra"`` (Table I's), ``"time"``, ``"frequency"``, ``"cross"``, ``"catch22"``, or a
@@ -334,7 +336,7 @@ class SVRPerceiver(SVRParams, SVRFits, Perceiver):
             # (measured) and change no number: the features are checked finite where they
             # are made, and the parameters by _check_params.
             with config_context(assume_finite=True, skip_parameter_validation=True):
-                if fams == ("spectra",) and len(kernels) == 1:
+                if fams == ("spectra",) and kernels in (("rbf",), ("linear",)):
                     fit = self._fit_table_ii(action, [recs[i] for i in idx], ya, ga,
                                              all_channels, candidates, fixed, kernels[0],
                                              oof_folds)

@@ -183,7 +183,7 @@ class SVRFits:
                 continue
             usable = tuple(blocks)
             searcher = Search(blocks, ya, folds, grid, self.n_trees, self.random_state,
-                              self._fit_jobs)
+                              self._fit_jobs, ga)
             chosen, lists = [], []
             for c, scored in searcher.choose_all(kernels, usable, search):
                 chosen.append(c)
@@ -218,6 +218,8 @@ class SVRFits:
                 if "rank" in pipe.named_steps:
                     order = pipe.named_steps["rank"].order_[: c.params["n_features"]]
                     selected += [names[i] for i in cols[order]]
+                elif "ridge" in pipe.named_steps:  # the ridge reads every column
+                    selected += [names[i] for i in cols]
                 params.append({"feature_family": family_name(c.families) or "none",
                                "kernel": c.kernel, **c.params})
         selected = tuple(dict.fromkeys(selected))

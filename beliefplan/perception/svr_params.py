@@ -15,13 +15,18 @@ import numpy as np
 from beliefplan.errors import InvalidInputError, ParameterRangeError, UnknownNameError
 from beliefplan.perception.families import FAMILIES, parse_families
 from beliefplan.perception.features import FEATURE_SETS, is_pattern_sets
+from beliefplan.perception.search import RIDGE_KERNEL
 from beliefplan.perception.uncertainty import UNCERTAINTIES
 from beliefplan.validation import check_scalar
 
-#: The kernels of :class:`SVRPerceiver`.
+#: The kernels of :class:`SVRPerceiver` (Table II's).
 KERNELS = ("rbf", "linear")
-#: What ``SVRPerceiver(kernel=)`` accepts: a kernel, or ``"auto"``.
-KERNEL_CHOICES = ("auto", *KERNELS)
+#: What ``SVRPerceiver(kernel=)`` accepts: a kernel, the search's squared-loss linear
+#: model (:data:`~beliefplan.perception.search.RIDGE_KERNEL`), or ``"auto"``.
+KERNEL_CHOICES = ("auto", *KERNELS, RIDGE_KERNEL)
+#: The candidates of ``kernel="auto"`` for recordings that are not the kitchen's, simplest
+#: first (the order breaks ties of the one-standard-error rule).
+AUTO_KERNELS = ("linear", "rbf", RIDGE_KERNEL)
 #: Grids used when ``nu_grid`` / ``C_grid`` are None, per kernel.
 _DEFAULT_GRIDS = {
     "linear": {"nu": (0.25, 0.5, 0.75), "C": (0.001, 0.01, 0.1)},
@@ -43,7 +48,7 @@ class SVRParams:
 
     def _search_plan(self, table_i: bool) -> tuple[tuple, tuple, bool]:
         """Kernels, families and whether the families are searched, for one action."""
-        kernels = ((("rbf",) if table_i else ("linear", "rbf")) if self.kernel == "auto"
+        kernels = ((("rbf",) if table_i else AUTO_KERNELS) if self.kernel == "auto"
                    else (self.kernel,))
         fam = self.feature_family
         if isinstance(fam, str) and fam == "auto":
@@ -67,7 +72,9 @@ class SVRParams:
             raise UnknownNameError("uncertainty", self.uncertainty, UNCERTAINTIES)
         for name, low in (("cv", 2), ("cv_oof", 2), ("n_trees", 1), ("random_state", 0)):
             check_scalar(getattr(self, name), name, low=low)
-        kernel = "rbf" if self.kernel == "auto" else self.kernel
+        # the ridge has no C or nu (its penalty is chosen by leave-one-out); given grids
+        # are checked as the RBF's
+        kernel = self.kernel if self.kernel in _DEFAULT_GRIDS else "rbf"
         for name, grid, low, high in (
             ("nu_grid", self._grid("nu", kernel), 0.0, 1.0),
             ("C_grid", self._grid("C", kernel), 0.0, np.inf),

@@ -89,3 +89,16 @@ def test_the_cli_names_a_missing_folder_in_one_line(tmp_path, capsys):
     assert "--test needs --recordings" in capsys.readouterr().err
     assert main(["perception", "--kernel", "linear"]) == 2
     assert "--kernel needs --recordings" in capsys.readouterr().err
+
+
+def test_the_cli_fixes_the_ridge(folders, capsys):
+    train, test, _ = folders
+    assert main(["perception", "--recordings", str(train), "--test", str(test), "--kernel",
+                 "ridge", "--json"]) == 0
+    prop = json.loads(capsys.readouterr().out)["actions"]["rupture"]["properties"][
+        "break_force"]
+    assert prop["kernel"] == "ridge" and prop["feature_family"] == (
+        "spectra+time+frequency+cross+catch22")
+    # measured: 3.52 N against the training mean's 13.6 N (the default's RBF/linear
+    # choice: 2.07 N)
+    assert prop["rmse"] < 0.3 * prop["mean_rmse"]

@@ -9,7 +9,13 @@ from beliefplan.data.labs import make_lab, physical_rmse
 from beliefplan.errors import InvalidInputError, UnknownNameError
 from beliefplan.perception.families import MAX_CROSS_CHANNELS
 from beliefplan.perception.rbf import grouped_folds
-from beliefplan.perception.search import NULL_KERNEL, SELECTION_RULE, Search
+from beliefplan.perception.search import (
+    NULL_KERNEL,
+    RIDGE_KERNEL,
+    SELECTION_RULE,
+    WINSOR_Z,
+    Search,
+)
 from beliefplan.perception.svr import SVRPerceiver
 from beliefplan.properties import PropertySpace
 from beliefplan.recording import HapticRecording, arm_channels
@@ -41,7 +47,7 @@ def test_the_default_reads_a_stiffness_from_the_force_position_slope(squeeze):
     assert rmse < 0.85 * physical_rmse(train, test)
     assert model.selection_rule_ == SELECTION_RULE
     scored = model.search_["squeeze"][0]
-    assert {c["kernel"] for c in scored} == {"linear", "rbf", NULL_KERNEL}
+    assert {c["kernel"] for c in scored} == {"linear", "rbf", RIDGE_KERNEL, NULL_KERNEL}
     assert {"feature_family", "cv_rmse", "cv_se", "n_features", "C", "nu"} <= set(scored[0])
 
 
@@ -78,6 +84,73 @@ def test_labels_without_signal_get_the_training_mean():
     assert model.kernel_ == {"noise": (NULL_KERNEL,)}
     np.testing.assert_allclose(model.predict(recs[:3]).ravel(), y.mean())
     assert model.selected_features_ == {"noise": ()}
+
+
+def _dense_weak_signal(seed, noise):
+    # a label spread over 60 features, each carrying little of it: what a ridge reads
+    rng = np.random.default_rng(seed)
+    X = rng.normal(size=(60, 60))
+    signal = X @ rng.normal(size=60)
+    y = (0.5 + 0.08 * signal / signal.std() + noise * rng.normal(size=60))[:, None]
+    return {"time": X}, y
+
+
+def test_the_ridge_replaces_the_mean_when_its_paired_gain_exceeds_a_standard_error():
+    blocks, y = _dense_weak_signal(4, 0.16)
+    folds = grouped_folds(3, y, np.arange(60))
+
+    def search(kernels):
+        s = Search(blocks, y, folds, {"C": None, "nu": None}, 20, 0)
+        return s, s.choose(0, kernels, ("time",), False)
+
+    # measured: no candidate beats the mean by an unpaired standard error (folds' spread)
+    # and the SVRs alone give the mean; the ridge's paired gain is 1.97 standard errors
+    _, (without, _) = search(("linear", "rbf"))
+    assert without.kernel == NULL_KERNEL
+    s, (chosen, scored) = search(("linear", "rbf", RIDGE_KERNEL))
+    best = min((c for c in scored if c.kernel != NULL_KERNEL), key=lambda c: c.cv_rmse)
+    assert s.null(0).cv_rmse <= best.cv_rmse + best.cv_se  # the rule alone: the mean
+    gain, se = s.paired_gain(0)
+    assert 1.5 * se < gain < 2.5 * se
+    assert chosen.kernel == RIDGE_KERNEL and chosen.params["n_features"] == 60
+
+
+def test_the_paired_gain_is_over_objects():
+    blocks, y = _dense_weak_signal(0, 0.1)
+    groups = np.repeat(np.arange(20), 3)  # three probes an object
+    folds = grouped_folds(4, y, groups)
+    s = Search(blocks, y, folds, {"C": None, "nu": None}, 10, 0, groups=groups)
+    s.score(("time",), RIDGE_KERNEL, 0)
+    s.null(0)
+    d = s._sq[(NULL_KERNEL, 0)] - s._sq[(RIDGE_KERNEL, 0)]
+    per_object = d.reshape(20, 3).sum(axis=1)
+    se = np.sqrt(20 / 19 * np.sum((per_object - 3 * d.mean()) ** 2)) / 60
+    assert s.paired_gain(0) == pytest.approx((d.mean(), se))
+    # objects' probes are alike here, so the clustered error exceeds the probes' own
+    assert se > d.std() / np.sqrt(60)
+
+
+def test_a_ridge_perceiver_reads_every_feature_winsorized():
+    train, test = make_lab("squeeze", 32, seed=0), make_lab("squeeze", 30, seed=1)
+    model = SVRPerceiver(properties=train.properties, kernel="ridge", **FAST).fit(
+        train.recordings, train.y, train.groups)
+    assert model.kernel_ == {"squeeze": (RIDGE_KERNEL,)}
+    assert model.feature_family_["squeeze"] == ("spectra+time+frequency+cross+catch22",)
+    n = model.best_params_["squeeze"][0]["n_features"]
+    assert len(model.selected_features_["squeeze"]) == n == model.models_["squeeze"][0][
+        "take"].kw_args["indices"].size
+    # measured: .280 N/mm against the mean's .798 and the physical model's .203
+    rmse = _rmse(model.predict(test.recordings), test.y)
+    assert rmse < 0.4 * _rmse(train.y.mean(), test.y)
+    assert rmse < 1.5 * physical_rmse(train, test)
+    # a feature 100 standard deviations out moves the estimate as one at WINSOR_Z does
+    pipe = model.models_["squeeze"][0]
+    Z = np.zeros((2, n))
+    Z[0, 0], Z[1, 0] = 100.0, WINSOR_Z
+    ridge = pipe.named_steps["ridge"]
+    assert ridge.predict(Z[:1]) == pytest.approx(ridge.predict(Z[1:]))
+    again = pickle.loads(pickle.dumps(model))
+    np.testing.assert_array_equal(again.predict(test.recordings), model.predict(test.recordings))
 
 
 def test_forward_selection_does_not_add_a_family_of_noise():
