@@ -167,8 +167,11 @@ def _paired_t_p(a: np.ndarray, b: np.ndarray) -> float:
     """Two-sided paired t-test p of two methods' squared errors: on their mean, the MSE."""
     from scipy.stats import ttest_rel
 
-    if np.all(a == b):
+    d = a - b
+    if np.all(d == 0):
         return 1.0
+    if np.all(d == d[0]):  # one method better by the same amount everywhere
+        return 0.0
     return float(ttest_rel(a, b).pvalue)
 
 

@@ -40,6 +40,13 @@ def test_perception_kernel_names_are_checked(capsys):
         main(["perception", "--kernels", "linear,poly"])
     assert exc.value.code == 2
     assert "unknown kernel 'poly'; known: rbf, linear" in capsys.readouterr().err
+    # --kernel (a lab's recordings) offers what SVRPerceiver(kernel=) accepts
+    from beliefplan.cli import build_parser
+    from beliefplan.perception.svr import KERNEL_CHOICES
+
+    perception = next(a for a in build_parser()._subparsers._group_actions[0].choices[
+        "perception"]._actions if "--kernel" in a.option_strings)
+    assert tuple(perception.choices) == KERNEL_CHOICES
 
 
 def test_bad_input_prints_one_line_and_fails(tmp_path):

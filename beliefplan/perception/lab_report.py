@@ -64,7 +64,8 @@ def lab_report(train, test=None, outer_folds: int = OUTER_FOLDS, **svr_kwargs) -
         "properties": {"names", "units"}, "selection_rule", "coverage": {"n", "0.5",
         "0.9"}, "actions": {action: {"n_test", "feature_set", "features": [...],
         "coverage": {...}, "properties": {name: {"rmse", "nrmse", "mean_rmse",
-        "mean_nrmse", "feature_family", "kernel", "n_features", "C", "nu"}}}}}``. The
+        "mean_nrmse", "feature_family", "kernel", "n_features", "C", "nu"}}}}}`` (a ridge's
+        ``C`` and ``nu`` None, with its penalty ``"alpha"``). The
         configuration is the one fitted on all of ``train``; ``rmse`` in the property's
         units, ``nrmse`` divided by its range.
     """
@@ -117,7 +118,8 @@ def lab_report(train, test=None, outer_folds: int = OUTER_FOLDS, **svr_kwargs) -
                            "mean_nrmse": float(base[p] / space.span[p]),
                            "feature_family": final.feature_family_[action][p],
                            "kernel": final.kernel_[action][p],
-                           **{k: chosen[k] for k in ("n_features", "C", "nu") if k in chosen}}
+                           **{k: chosen[k] for k in ("n_features", "C", "nu", "alpha")
+                              if k in chosen}}
         out[action] = {
             "n_test": int(m.sum()), "feature_set": final.feature_set_[action],
             "features": [f"{c}:{f}" for c, f in final.selected_features_[action][:_N_LISTED]],

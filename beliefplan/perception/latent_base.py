@@ -50,6 +50,7 @@ from beliefplan.perception.signals import SignalShaper
 from beliefplan.perception.training import resolve_device, train_sequences
 from beliefplan.perception.uncertainty import (
     UNCERTAINTIES,
+    category_labels,
     fit_distance_scale,
     nearest_distance,
 )
@@ -278,7 +279,7 @@ class LatentPerceiver(LatentCheckpoints, Perceiver):
         self.eps_ = np.random.default_rng(np.random.SeedSequence([self.seed, 13])) \
             .standard_normal((self.n_samples, z.shape[-1]))
         spread = self._spread_trace(z, z_var)
-        self.prototypes_ = np.unique(y, axis=0)
+        self.prototypes_ = category_labels(y, groups)
         delta = nearest_distance(np.clip(oof, 0.0, 1.0), self.prototypes_)
         covs, scales, calib = [], [], []
         for s in range(1, self.max_len + 1):

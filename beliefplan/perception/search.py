@@ -21,13 +21,14 @@ median than their mean, which RMSE scores. The candidate ``"ridge"`` is the squa
 linear model: every feature of every family searched (its penalty does the choosing that
 forward selection does for the SVRs), standardized and winsorized at :data:`WINSOR_Z`
 standard deviations (a linear model extrapolates a heavy-tailed feature without bound),
-its penalty chosen by leave-one-out inside every training fold (``RidgeCV``'s efficient
-form), so its fold scores are those of the whole procedure. It competes under the same
-rule; and where the rule gives the training mean, the ridge, which holds the mean as its
-limit of infinite penalty, replaces it when its out-of-fold squared error is lower than
-the mean's by more than one standard error of their paired difference (over objects).
-The paired error suits that comparison: it is between two fixed procedures on the same
-probes, not the best of many candidates, whose optimism the unpaired rule guards against.
+its penalty chosen by leave-one-object-out inside every training fold
+(:func:`grouped_loo_alpha`), so its fold scores are those of the whole procedure. It
+competes under the same rule; and where the rule gives the training mean, the ridge,
+which holds the mean as its limit of infinite penalty, replaces it when its out-of-fold
+squared error is lower than the mean's by more than one standard error of their paired
+difference (over objects) and its folds' RMSE is lower too. The paired error suits that
+comparison: it is between two fixed procedures on the same probes, not the best of many
+candidates, whose optimism the unpaired rule guards against.
 """
 
 from __future__ import annotations
@@ -39,12 +40,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, TransformerMixin
 from sklearn.ensemble import ExtraTreesRegressor
-from sklearn.linear_model import RidgeCV
+from sklearn.linear_model import Ridge
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import FunctionTransformer, StandardScaler
 from sklearn.svm import NuSVR
 from sklearn.utils.parallel import Parallel, delayed
 
+from beliefplan.errors import InvalidInputError
 from beliefplan.perception.families import FAMILIES, family_name
 
 #: Candidate numbers of kept features in the search (clipped to a candidate's size).
@@ -131,20 +133,67 @@ class PropertySVR(RegressorMixin, BaseEstimator):
 class PropertyRidge(RegressorMixin, BaseEstimator):
     """Ridge regression of one column of a label matrix on winsorized standardized features.
 
-    The penalty is chosen among :data:`RIDGE_ALPHAS` by efficient leave-one-out at every
-    fit (``RidgeCV``), so a fold's fit chooses on that fold's training part alone.
+    Its penalty ``alpha`` is the search's (:func:`grouped_loo_alpha` on the training
+    data), fixed here as the SVRs' ``C`` is.
     """
 
-    def __init__(self, output: int = 0):
+    def __init__(self, output: int = 0, alpha: float = 1.0):
         self.output = output
+        self.alpha = alpha
 
     def fit(self, X, y):
         y = np.asarray(y).reshape(len(X), -1)[:, self.output]
-        self.ridge_ = RidgeCV(alphas=RIDGE_ALPHAS).fit(winsorize(X), y)
+        self.ridge_ = Ridge(alpha=self.alpha).fit(winsorize(X), y)
         return self
 
     def predict(self, X):
         return self.ridge_.predict(winsorize(X))
+
+
+def grouped_loo_alpha(Z: np.ndarray, y: np.ndarray, groups: np.ndarray,
+                      alphas=RIDGE_ALPHAS) -> float:
+    """The penalty of :data:`RIDGE_ALPHAS` whose ridge (with an intercept) has the lowest
+    leave-one-object-out squared error on ``(Z, y)``.
+
+    Written out because ``RidgeCV``'s efficient leave-one-out leaves out probes: with
+    several probes of one object, the others stay in and reward a small penalty. A ridge
+    is a linear smoother ``y_hat = H y``, so leaving object ``g`` out gives the residuals
+    ``(I - H_gg)^-1 r_g`` exactly, from one SVD (``H = 11'/n + U diag(s^2 / (s^2 +
+    alpha)) U'`` on the centred features). Ties go to the larger penalty.
+
+    Parameters
+    ----------
+    Z : numpy.ndarray, shape (n, F)
+        Winsorized standardized features.
+    y : numpy.ndarray, shape (n,)
+    groups : numpy.ndarray, shape (n,)
+    alphas : sequence of float, ascending
+
+    Returns
+    -------
+    float
+    """
+    n = len(y)
+    U, sv, _ = np.linalg.svd(Z - Z.mean(axis=0), full_matrices=False)
+    yc = y - y.mean()
+    proj = U.T @ yc
+    _, g, sizes = np.unique(groups, return_inverse=True, return_counts=True)
+    g = g.reshape(-1)
+    single = np.flatnonzero(sizes[g] == 1)  # one probe: e_i = r_i / (1 - h_ii), at once
+    members = [np.flatnonzero(g == k) for k in np.flatnonzero(sizes > 1)]
+    errors = []
+    for alpha in alphas:
+        shrink = sv**2 / (sv**2 + alpha)
+        r = yc - U @ (shrink * proj)
+        h_single = (U[single] ** 2 * shrink).sum(axis=1) + 1.0 / n
+        sse = float(np.sum((r[single] / (1.0 - h_single)) ** 2))
+        for ix in members:
+            h = (U[ix] * shrink) @ U[ix].T + 1.0 / n
+            e = np.linalg.lstsq(np.eye(len(ix)) - h, r[ix], rcond=None)[0]
+            sse += float(e @ e)
+        errors.append(sse)
+    errors = np.array(errors)
+    return float(alphas[int(np.flatnonzero(errors <= errors.min() * (1 + 1e-12))[-1])])
 
 
 def winsorize(Z: np.ndarray) -> np.ndarray:
@@ -189,7 +238,8 @@ class Candidate:
     cv_se : float
         The folds' standard deviation over the square root of their number.
     params : dict
-        ``{"n_features", "C", "nu"}``.
+        ``{"n_features", "C", "nu"}``; the ridge's ``C`` and ``nu`` are None, and it adds
+        ``"alpha"``, its penalty.
     n_columns : int
         The candidate's features before ranking.
     """
@@ -306,21 +356,32 @@ class Search:
                          {"n_features": int(k), "C": c, "nu": v}, n_cols)
 
     def _score_ridge(self, families: tuple, p: int) -> Candidate:
-        """Grouped CV of the ridge on every column of ``families``; keeps its errors."""
+        """Grouped CV of the ridge on every column of ``families``; keeps its errors.
+
+        Every fold's penalty is chosen on its training part (so the score is that of the
+        whole procedure); the candidate's ``alpha`` is the one chosen on all the data.
+        """
         data = self._scaled(families)
         n_cols = data[0][0].shape[1]
-        sq = np.empty(len(self.Y))
+        y = self.Y[:, p]
+        sq = np.full(len(y), np.nan)
         scores = []
         for (train, test), (Ztr, Zte) in zip(self.folds, data, strict=True):
-            ridge = PropertyRidge().fit(Ztr, self.Y[train, p])
+            alpha = grouped_loo_alpha(winsorize(Ztr), y[train], self.groups[train])
+            ridge = PropertyRidge(alpha=alpha).fit(Ztr, y[train])
             # unclipped, as the SVRs' scores
-            sq[test] = (ridge.predict(Zte) - self.Y[test, p]) ** 2
+            sq[test] = (ridge.predict(Zte) - y[test]) ** 2
             scores.append(np.sqrt(sq[test].mean()))
+        if np.isnan(sq).any():
+            raise InvalidInputError("the search's folds do not hold out every probe once")
         self._sq[(RIDGE_KERNEL, p)] = sq
+        X = np.hstack([self.blocks[f] for f in families])
+        alpha = grouped_loo_alpha(winsorize(StandardScaler().fit_transform(X)), y, self.groups)
         scores = np.array(scores)
         return Candidate(families, RIDGE_KERNEL, float(scores.mean()),
                          float(scores.std() / np.sqrt(len(self.folds))),
-                         {"n_features": int(n_cols), "C": 0.0, "nu": 0.0}, n_cols)
+                         {"n_features": int(n_cols), "C": None, "nu": None, "alpha": alpha},
+                         n_cols)
 
     def null(self, p: int) -> Candidate:
         """The simplest model, the training folds' mean: what a feature must beat.
@@ -329,7 +390,7 @@ class Search:
         than its mean by more than a standard error gets the mean (data without signal).
         """
         y = self.Y[:, p]
-        sq = np.empty(len(y))
+        sq = np.full(len(y), np.nan)
         for train, test in self.folds:
             sq[test] = (y[test] - y[train].mean()) ** 2
         self._sq[(NULL_KERNEL, p)] = sq
@@ -391,8 +452,12 @@ class Search:
         order = (NULL_KERNEL, *kernels)
         chosen = min((c for c in (null, *per_kernel) if c.cv_rmse <= best.cv_rmse + best.cv_se),
                      key=lambda c: (c.params["n_features"], order.index(c.kernel)))
-        if chosen is null and RIDGE_KERNEL in kernels and self.ridge_beats_mean(p):
-            chosen = per_kernel[list(kernels).index(RIDGE_KERNEL)]
+        if chosen is null and RIDGE_KERNEL in kernels:
+            ridge = per_kernel[list(kernels).index(RIDGE_KERNEL)]
+            # both measures must favour it: the folds' RMSE the rule reads, and the pooled
+            # squared error the paired test reads
+            if ridge.cv_rmse < null.cv_rmse and self.ridge_beats_mean(p):
+                chosen = ridge
         return chosen, scored
 
     def paired_gain(self, p: int) -> tuple[float, float]:
@@ -445,7 +510,7 @@ def final_pipeline(cand: Candidate, cols: np.ndarray, output: int, n_trees: int,
     take = FunctionTransformer(np.take, kw_args={"indices": np.asarray(cols), "axis": 1})
     if cand.kernel == RIDGE_KERNEL:
         return Pipeline([("take", take), ("scale", StandardScaler()),
-                         ("ridge", PropertyRidge(output))], memory=memory)
+                         ("ridge", PropertyRidge(output, cand.params["alpha"]))], memory=memory)
     model = ranked_pipeline(cand.kernel, n_trees, random_state, output).set_params(
         first__k=cand.params["n_features"], svr__C=cand.params["C"],
         svr__nu=cand.params["nu"])

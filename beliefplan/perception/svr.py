@@ -62,6 +62,7 @@ from beliefplan.perception.svr_params import (  # noqa: F401 (public names kept 
     SVRParams,
 )
 from beliefplan.perception.uncertainty import (
+    category_labels,
     fit_distance_scale,
     nearest_distance,
 )
@@ -97,7 +98,8 @@ class SVRPerceiver(SVRParams, SVRFits, Perceiver):
         per property with shared ``k``, ``C`` and ``nu``. ``"linear"``: the paper's linear
         nu-SVR on every feature of the set, ``C`` and ``nu`` per property. ``"ridge"``: a
         ridge regression per property on every feature of the families, winsorized, its
-        penalty chosen by leave-one-out (the search's squared-loss model; never Table II's).
+        penalty chosen by leave-one-object-out (the search's squared-loss model; never
+        Table II's), the only candidate beside the training mean.
         ``"auto"`` (default): ``"rbf"`` for the kitchen's recordings (every channel a
         Table I input); for other recordings, linear and RBF nu-SVRs and the ridge per
         property by grouped CV (:mod:`beliefplan.perception.search`).
@@ -111,8 +113,9 @@ class SVRPerceiver(SVRParams, SVRFits, Perceiver):
         five families (:data:`~beliefplan.perception.families.FAMILIES`) for other
         recordings (``"cross"`` only for a set of at most
         :data:`~beliefplan.perception.families.MAX_CROSS_CHANNELS` channels). Outside
-        ``"spectra"`` with one kernel, a property's model is the search's: standardize,
-        rank by extra trees, keep ``k`` (5 to 50), nu-SVR.
+        ``"spectra"`` with one nu-SVR kernel, a property's model is the search's:
+        standardize, rank by extra trees, keep ``k`` (5 to 50), nu-SVR; or the ridge on
+        every feature; or the training mean, which competes with either.
     nu_grid : sequence of float, optional
         Candidate ``nu`` in (0, 1]; default (0.25, 0.5, 0.75) linear, (0.5,) RBF (the
         search's: :data:`~beliefplan.perception.search.SEARCH_GRIDS`).
@@ -176,8 +179,11 @@ class SVRPerceiver(SVRParams, SVRFits, Perceiver):
     cov_scale_ : dict of str to tuple of float
         Per action, the calibrated covariance's ``(c0, c1)``, in normalized units.
     prototypes_ : numpy.ndarray, shape (m, d)
-        The distinct training labels (in the space's units), which ``delta`` is measured
-        to (in normalized coordinates).
+        The training labels ``delta`` is measured to (in normalized coordinates): the
+        categories, labels that two or more objects share, where most objects hold one;
+        otherwise every distinct label
+        (:func:`~beliefplan.perception.uncertainty.category_labels`). In the space's
+        units.
     properties_ : PropertySpace
         The space fitted in.
     cv_nrmse_ : dict of str to float
@@ -305,7 +311,7 @@ class SVRPerceiver(SVRParams, SVRFits, Perceiver):
         d = space.dim
         rec_actions = np.array([r.action for r in recs])
         actions = tuple(sorted(set(rec_actions.tolist())))
-        prototypes = np.unique(y, axis=0)
+        prototypes = category_labels(y, groups)
 
         feature_set, channels, models, params, cov, cv_nrmse, set_scores = ({} for _ in range(7))
         oof_est, oof_idx, selected, scale, terms, spread = {}, {}, {}, {}, {}, {}

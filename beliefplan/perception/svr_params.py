@@ -72,8 +72,14 @@ class SVRParams:
             raise UnknownNameError("uncertainty", self.uncertainty, UNCERTAINTIES)
         for name, low in (("cv", 2), ("cv_oof", 2), ("n_trees", 1), ("random_state", 0)):
             check_scalar(getattr(self, name), name, low=low)
-        # the ridge has no C or nu (its penalty is chosen by leave-one-out); given grids
-        # are checked as the RBF's
+        if self.kernel == RIDGE_KERNEL:
+            # its penalty is chosen by leave-one-object-out; a grid would be ignored
+            for name in ("C_grid", "nu_grid"):
+                if getattr(self, name) is not None:
+                    raise InvalidInputError(
+                        f"{name} is a nu-SVR's; kernel='ridge' chooses its penalty by "
+                        f"leave-one-object-out (give {name}=None)")
+        # "auto" checks given grids as the RBF's (the kitchen's kernel)
         kernel = self.kernel if self.kernel in _DEFAULT_GRIDS else "rbf"
         for name, grid, low, high in (
             ("nu_grid", self._grid("nu", kernel), 0.0, 1.0),

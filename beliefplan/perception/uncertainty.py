@@ -7,6 +7,9 @@ distance ``delta**2`` from the estimate to the nearest training label (Spearman 
 action). One covariance per action, the residuals' second moment, is far too wide for those
 and too narrow for the confusions: 70-90 % of the test labels fell inside its 50 % ellipsoid.
 
+The labels ``delta`` is measured to are the categories where most objects share a label
+with another (:func:`category_labels`): a label one object alone holds is no category.
+
 The covariance here is ``(c0 + c1 delta**2) I``: two numbers per action, fitted on
 out-of-fold residuals so that the shares of labels inside the 50 % and 90 % ellipsoids
 (chi-square quantiles with one degree of freedom per property) are the nominal ones. For a
@@ -32,8 +35,53 @@ MIN_VARIANCE = 1e-4
 #: How far (a factor) the best ratio of the two levels' quantiles may fall short of the
 #: nominal one before the upper level, not the lower, is matched.
 RATIO_TOLERANCE = 1.05
+#: The share of the objects that must hold a shared label for the labels to be read as
+#: categories (:func:`category_labels`).
+CATEGORY_SHARE = 0.5
 #: ``rho = c0 / c1`` candidates of the scan, in squared property units.
 _RHO_GRID = np.geomspace(1e-7, 10.0, 241)
+
+
+def category_labels(y, groups) -> np.ndarray:
+    """The labels ``delta`` is measured to: the categories, where the labels have them.
+
+    The calibration's premise is that an estimate near a category's label is accurate. A
+    label that one object alone holds (a continuous property, a mix between categories)
+    is no category: on a lab whose labels are 0 (a pure shake), 1 (a pure twist) or
+    anything between (a mix), the mixes' labels would put every estimate near some label.
+    So where most objects (at least :data:`CATEGORY_SHARE`) hold a label that another
+    object holds too, those shared labels are the categories; otherwise (continuous labels,
+    whose few ties are rounding) every distinct label is kept.
+
+    Parameters
+    ----------
+    y : array_like, shape (n, d)
+    groups : array_like, shape (n,)
+        The probes' objects.
+
+    Returns
+    -------
+    numpy.ndarray, shape (m, d)
+        Distinct labels, in :func:`numpy.unique` order.
+
+    Raises
+    ------
+    InvalidInputError
+        On a ``y`` that is not 2-D or ``groups`` not of its length.
+    """
+    y = np.asarray(y, dtype=float)
+    groups = np.asarray(groups)
+    if y.ndim != 2 or groups.shape != (len(y),):
+        raise InvalidInputError(f"need y of shape (n, d) and groups of shape (n,); got "
+                                f"{y.shape} and {groups.shape}")
+    labels, which = np.unique(y, axis=0, return_inverse=True)
+    objects = np.unique(groups, return_inverse=True)[1].reshape(-1)
+    pairs = np.unique(np.column_stack([which.reshape(-1), objects]), axis=0)
+    holders = np.bincount(pairs[:, 0], minlength=len(labels))  # objects per label
+    shared = holders >= 2
+    if holders[shared].sum() >= CATEGORY_SHARE * holders.sum():
+        return labels[shared]
+    return labels
 
 
 def nearest_distance(estimates, prototypes) -> np.ndarray:

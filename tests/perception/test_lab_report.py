@@ -99,6 +99,7 @@ def test_the_cli_fixes_the_ridge(folders, capsys):
         "break_force"]
     assert prop["kernel"] == "ridge" and prop["feature_family"] == (
         "spectra+time+frequency+cross+catch22")
+    assert prop["C"] is None and prop["alpha"] > 0
     # measured: 3.52 N against the training mean's 13.6 N (the default's RBF/linear
     # choice: 2.07 N)
     assert prop["rmse"] < 0.3 * prop["mean_rmse"]

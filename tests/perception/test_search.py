@@ -46,6 +46,8 @@ def test_the_default_reads_a_stiffness_from_the_force_position_slope(squeeze):
     assert rmse < 0.2 * _rmse(train.y.mean(), test.y)
     assert rmse < 0.85 * physical_rmse(train, test)
     assert model.selection_rule_ == SELECTION_RULE
+    # continuous labels, none shared: the calibration measures delta to every one
+    np.testing.assert_allclose(model.prototypes_, np.unique(train.y, axis=0))
     scored = model.search_["squeeze"][0]
     assert {c["kernel"] for c in scored} == {"linear", "rbf", RIDGE_KERNEL, NULL_KERNEL}
     assert {"feature_family", "cv_rmse", "cv_se", "n_features", "C", "nu"} <= set(scored[0])
@@ -117,17 +119,48 @@ def test_the_ridge_replaces_the_mean_when_its_paired_gain_exceeds_a_standard_err
 
 def test_the_paired_gain_is_over_objects():
     blocks, y = _dense_weak_signal(0, 0.1)
-    groups = np.repeat(np.arange(20), 3)  # three probes an object
-    folds = grouped_folds(4, y, groups)
-    s = Search(blocks, y, folds, {"C": None, "nu": None}, 10, 0, groups=groups)
+    # one probe an object: the plain standard error of the mean difference
+    s = Search(blocks, y, grouped_folds(4, y, np.arange(60)), {"C": None, "nu": None}, 10, 0)
     s.score(("time",), RIDGE_KERNEL, 0)
     s.null(0)
     d = s._sq[(NULL_KERNEL, 0)] - s._sq[(RIDGE_KERNEL, 0)]
-    per_object = d.reshape(20, 3).sum(axis=1)
-    se = np.sqrt(20 / 19 * np.sum((per_object - 3 * d.mean()) ** 2)) / 60
-    assert s.paired_gain(0) == pytest.approx((d.mean(), se))
-    # objects' probes are alike here, so the clustered error exceeds the probes' own
-    assert se > d.std() / np.sqrt(60)
+    assert s.paired_gain(0) == pytest.approx((d.mean(), d.std(ddof=1) / np.sqrt(60)))
+    # each object probed three times, alike: as many differences, a third of the
+    # independent ones, and the standard error grows by about sqrt(3)
+    tripled = np.repeat(y, 3, axis=0) + np.random.default_rng(1).normal(0, 1e-3, (180, 1))
+    groups = np.repeat(np.arange(60), 3)
+    s3 = Search({"time": np.repeat(blocks["time"], 3, axis=0)}, tripled,
+                grouped_folds(4, tripled, groups), {"C": None, "nu": None}, 10, 0,
+                groups=groups)
+    s3.score(("time",), RIDGE_KERNEL, 0)
+    s3.null(0)
+    d3 = s3._sq[(NULL_KERNEL, 0)] - s3._sq[(RIDGE_KERNEL, 0)]
+    gain, se = s3.paired_gain(0)
+    assert gain == pytest.approx(d3.mean())
+    naive = d3.std(ddof=1) / np.sqrt(180)
+    assert 1.5 * naive < se < 2.0 * naive
+
+
+def test_the_ridge_penalty_leaves_out_objects():
+    from sklearn.linear_model import Ridge
+
+    from beliefplan.perception.search import RIDGE_ALPHAS, grouped_loo_alpha
+
+    rng = np.random.default_rng(0)
+    Z = rng.normal(size=(40, 15))
+    y = 0.5 * Z[:, 0] + rng.normal(size=40)
+
+    def brute(groups):  # refit without each object in turn
+        err = [sum(np.sum((Ridge(alpha=a).fit(Z[groups != k], y[groups != k]).predict(
+            Z[groups == k]) - y[groups == k]) ** 2) for k in np.unique(groups))
+            for a in RIDGE_ALPHAS]
+        return RIDGE_ALPHAS[int(np.flatnonzero(np.asarray(err) <= min(err) * (1 + 1e-9))[-1])]
+
+    # measured: 1778 one probe an object; 1e4 when pairs of probes are one object's
+    for groups in (np.arange(40), np.repeat(np.arange(20), 2)):
+        assert grouped_loo_alpha(Z, y, groups) == brute(groups)
+    assert grouped_loo_alpha(Z, y, np.arange(40)) < grouped_loo_alpha(
+        Z, y, np.repeat(np.arange(20), 2))
 
 
 def test_a_ridge_perceiver_reads_every_feature_winsorized():
@@ -182,7 +215,7 @@ def test_threads_search_the_properties_as_one_thread_does():
 
     def search(n_jobs):
         return Search(blocks, y, folds, {"C": None, "nu": None}, 10, 0, n_jobs).choose_all(
-            ("linear", "rbf"), ("time", "catch22"), True)
+            ("linear", "rbf", RIDGE_KERNEL), ("time", "catch22"), True)
 
     one, two = search(None), search(2)
     assert [c for c, _ in one] == [c for c, _ in two]
@@ -235,7 +268,8 @@ def test_cross_is_left_out_of_the_search_beyond_its_channels_and_refused_when_as
 @pytest.mark.parametrize("kw, error, match", [
     ({"feature_family": "wavelets"}, UnknownNameError, "wavelets"),
     ({"feature_family": 3}, InvalidInputError, "feature_family"),
-    ({"kernel": "poly"}, UnknownNameError, "auto, rbf, linear"),
+    ({"kernel": "poly"}, UnknownNameError, "auto, rbf, linear, ridge"),
+    ({"kernel": "ridge", "C_grid": (1.0,)}, InvalidInputError, "C_grid.*ridge"),
 ])
 def test_bad_search_settings_are_named(kw, error, match):
     lab = make_lab("squeeze", 4, seed=0)

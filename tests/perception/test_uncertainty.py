@@ -7,6 +7,7 @@ from scipy.stats import chi2
 from beliefplan.errors import InvalidInputError
 from beliefplan.perception.uncertainty import (
     MIN_VARIANCE,
+    category_labels,
     coverage_shares,
     fit_distance_scale,
     mahalanobis_sq,
@@ -92,6 +93,33 @@ def test_distances():
     covs = np.stack([np.eye(2), 4 * np.eye(2)])
     np.testing.assert_allclose(mahalanobis_sq([[1.0, 0.0], [2.0, 0.0]], np.zeros((2, 2)), covs),
                                [1.0, 1.0])
+
+
+def test_a_category_is_a_label_two_objects_share():
+    # two objects hold 0, two hold 1; a mix of one object, probed twice, is no category
+    y = np.array([[0.0], [0.0], [1.0], [1.0], [0.3], [0.3], [0.7]])
+    groups = np.array([0, 1, 2, 3, 4, 4, 5])
+    np.testing.assert_array_equal(category_labels(y, groups), [[0.0], [1.0]])
+    # continuous labels, none shared: every distinct label
+    np.testing.assert_array_equal(category_labels(y[4:], groups[4:]), [[0.3], [0.7]])
+    # the imu lab: pure shakes (0) and twists (1) are categories, the mixes are not
+    from beliefplan.data.labs import make_lab
+
+    lab = make_lab("imu", 24, seed=0)
+    np.testing.assert_array_equal(category_labels(lab.y, lab.groups), [[0.0], [1.0]])
+    squeeze = make_lab("squeeze", 12, seed=0)
+    assert len(category_labels(squeeze.y, squeeze.groups)) == 12
+    # continuous labels rounded to 0.1: their few ties are no categories
+    rounded = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2])[:, None]
+    np.testing.assert_array_equal(category_labels(rounded, np.arange(13)), np.unique(
+        rounded, axis=0))
+    # objects named by strings
+    named = np.array(["a", "b", "c", "d", "e", "e", "f"])
+    np.testing.assert_array_equal(category_labels(y, named), [[0.0], [1.0]])
+    with pytest.raises(InvalidInputError, match="groups of shape"):
+        category_labels(y[:, 0], groups)
+    with pytest.raises(InvalidInputError, match=r"\(7, 1\) and \(5,\)"):
+        category_labels(y, groups[:5])
 
 
 class _NoisyOracle:
