@@ -251,6 +251,19 @@ def test_the_kitchen_recordings_keep_table_ii_models():
     assert model.search_ == {"bend": ([],) * 6}
 
 
+def test_the_ridge_fits_the_kitchen_recordings_on_their_spectra():
+    # not Table II's models: the search's ridge (or the mean) per property, on the spectra
+    rng = np.random.default_rng(1)
+    channels = arm_channels("right")
+    recs = [HapticRecording(rng.normal(size=(64, len(channels))), channels, 40.0, "bend")
+            for _ in range(12)]
+    y = rng.uniform(0, 1, (12, 6))
+    model = SVRPerceiver(feature_sets="D", kernel="ridge", cv_oof=3).fit(recs, y)
+    assert model.families_ == {"bend": ("spectra",)}
+    assert set(model.kernel_["bend"]) <= {RIDGE_KERNEL, NULL_KERNEL}
+    assert model.predict(recs[:2]).shape == (2, 6)
+
+
 def test_cross_is_left_out_of_the_search_beyond_its_channels_and_refused_when_asked():
     n = MAX_CROSS_CHANNELS + 1
     rng = np.random.default_rng(2)
