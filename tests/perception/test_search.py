@@ -238,12 +238,17 @@ def test_a_perceiver_fits_the_same_in_two_threads():
     np.testing.assert_array_equal(one.predict(train.recordings), two.predict(train.recordings))
 
 
-def test_the_kitchen_recordings_keep_table_ii_models():
+def _kitchen_noise():
+    """Twelve recordings on the kitchen's right-arm channels, six uniform labels."""
     rng = np.random.default_rng(1)
     channels = arm_channels("right")
     recs = [HapticRecording(rng.normal(size=(64, len(channels))), channels, 40.0, "bend")
             for _ in range(12)]
-    y = rng.uniform(0, 1, (12, 6))
+    return recs, rng.uniform(0, 1, (12, 6))
+
+
+def test_the_kitchen_recordings_keep_table_ii_models():
+    recs, y = _kitchen_noise()
     model = SVRPerceiver(feature_sets="D", n_trees=10, cv_oof=3, C_grid=(1.0,),
                          n_features_grid=(10,)).fit(recs, y)
     assert model.families_ == {"bend": ("spectra",)}
@@ -253,11 +258,7 @@ def test_the_kitchen_recordings_keep_table_ii_models():
 
 def test_the_ridge_fits_the_kitchen_recordings_on_their_spectra():
     # not Table II's models: the search's ridge (or the mean) per property, on the spectra
-    rng = np.random.default_rng(1)
-    channels = arm_channels("right")
-    recs = [HapticRecording(rng.normal(size=(64, len(channels))), channels, 40.0, "bend")
-            for _ in range(12)]
-    y = rng.uniform(0, 1, (12, 6))
+    recs, y = _kitchen_noise()
     model = SVRPerceiver(feature_sets="D", kernel="ridge", cv_oof=3).fit(recs, y)
     assert model.families_ == {"bend": ("spectra",)}
     assert set(model.kernel_["bend"]) <= {RIDGE_KERNEL, NULL_KERNEL}
