@@ -14,7 +14,10 @@ of the best; a further family is added (forward selection) only when it lowers t
 RMSE by more than one standard error. Between the kernels' choices and the training mean
 (no feature at all, the null model), the one that reads the fewest features (then the
 mean, then the linear kernel) among those within one standard error of the best. The
-standard error is the folds' spread over the square root of their number.
+standard error is that of the out-of-fold RMSE over the objects (:func:`rmse_se`): the
+spread of three folds' RMSEs is itself a noisy estimate (on one squeeze lab draw it put
+one family set's standard error at a third or less of its neighbours', and forward
+selection then added a family that raised the held-out error by 40 %).
 
 A nu-SVR's loss is absolute beyond its tube, so on skewed labels it fits nearer their
 median than their mean, which RMSE scores. The candidate ``"ridge"`` is the squared-loss
@@ -196,6 +199,54 @@ def grouped_loo_alpha(Z: np.ndarray, y: np.ndarray, groups: np.ndarray,
     return float(alphas[int(np.flatnonzero(errors <= errors.min() * (1 + 1e-12))[-1])])
 
 
+def clustered_se(values: np.ndarray, groups: np.ndarray) -> float:
+    """The standard error of ``values.mean()`` with the objects as independent units.
+
+    The cluster-robust (CR1) form: the per-object sums' spread about their share of the
+    mean. With one value per object it is the plain ``std(ddof=1) / sqrt(n)``.
+
+    Parameters
+    ----------
+    values : numpy.ndarray, shape (n,)
+    groups : numpy.ndarray, shape (n,)
+
+    Returns
+    -------
+    float
+        ``inf`` for fewer than two objects.
+    """
+    _, g = np.unique(groups, return_inverse=True)
+    g = g.reshape(-1)
+    sums, counts = np.bincount(g, weights=values), np.bincount(g)
+    n_g = len(sums)
+    if n_g < 2:
+        return float("inf")
+    mean = values.mean()
+    return float(np.sqrt(n_g / (n_g - 1) * np.sum((sums - counts * mean) ** 2)) / len(values))
+
+
+def rmse_se(sq: np.ndarray, groups: np.ndarray) -> float:
+    """The standard error of an out-of-fold RMSE over the objects.
+
+    The delta method on the clustered standard error of the mean squared error:
+    ``se(RMSE) = se(MSE) / (2 RMSE)``.
+
+    Parameters
+    ----------
+    sq : numpy.ndarray, shape (n,)
+        Every probe's out-of-fold squared error.
+    groups : numpy.ndarray, shape (n,)
+
+    Returns
+    -------
+    float
+    """
+    mse = float(sq.mean())
+    if mse <= 0.0:
+        return 0.0
+    return float(clustered_se(sq, groups) / (2.0 * np.sqrt(mse)))
+
+
 def winsorize(Z: np.ndarray) -> np.ndarray:
     """Standardized features clipped to +-:data:`WINSOR_Z`."""
     return np.clip(Z, -WINSOR_Z, WINSOR_Z)
@@ -236,7 +287,7 @@ class Candidate:
     cv_rmse : float
         Mean over the folds of the RMSE (normalized label units) with the best ``params``.
     cv_se : float
-        The folds' standard deviation over the square root of their number.
+        The standard error of the out-of-fold RMSE over the objects (:func:`rmse_se`).
     params : dict
         ``{"n_features", "C", "nu"}``; the ridge's ``C`` and ``nu`` are None, and it adds
         ``"alpha"``, its penalty.
@@ -342,17 +393,19 @@ class Search:
         points = [(k, float(c), float(v)) for k in ks for c in g["C"] for v in g["nu"]]
 
         scores = np.empty((len(points), len(self.folds)))
+        sq = np.full((len(points), len(self.Y)), np.nan)
         for j, ((train, test), (Ztr, Zte, order)) in enumerate(zip(self.folds, data,
                                                                    strict=True)):
             ytr, yte = self.Y[train, p], self.Y[test, p]
             for i, (k, c, v) in enumerate(points):
                 cols = order[:k]
                 svr = NuSVR(kernel=kernel, gamma="scale", C=c, nu=v).fit(Ztr[:, cols], ytr)
-                scores[i, j] = np.sqrt(np.mean((svr.predict(Zte[:, cols]) - yte) ** 2))
+                sq[i, test] = (svr.predict(Zte[:, cols]) - yte) ** 2
+                scores[i, j] = np.sqrt(np.mean(sq[i, test]))
         i = int(np.argmin(scores.mean(axis=1)))  # ties: the fewest features, smallest C, nu
         k, c, v = points[i]
         return Candidate(families, kernel, float(scores[i].mean()),
-                         float(scores[i].std() / np.sqrt(len(self.folds))),
+                         rmse_se(sq[i], self.groups),
                          {"n_features": int(k), "C": c, "nu": v}, n_cols)
 
     def _score_ridge(self, families: tuple, p: int) -> Candidate:
@@ -379,7 +432,7 @@ class Search:
         alpha = grouped_loo_alpha(winsorize(StandardScaler().fit_transform(X)), y, self.groups)
         scores = np.array(scores)
         return Candidate(families, RIDGE_KERNEL, float(scores.mean()),
-                         float(scores.std() / np.sqrt(len(self.folds))),
+                         rmse_se(sq, self.groups),
                          {"n_features": int(n_cols), "C": None, "nu": None, "alpha": alpha},
                          n_cols)
 
@@ -395,8 +448,7 @@ class Search:
             sq[test] = (y[test] - y[train].mean()) ** 2
         self._sq[(NULL_KERNEL, p)] = sq
         scores = np.array([np.sqrt(sq[test].mean()) for _, test in self.folds])
-        return Candidate((), NULL_KERNEL, float(scores.mean()),
-                         float(scores.std() / np.sqrt(len(self.folds))),
+        return Candidate((), NULL_KERNEL, float(scores.mean()), rmse_se(sq, self.groups),
                          {"n_features": 0, "C": 0.0, "nu": 0.0}, 0)
 
     def _forward(self, kernel: str, searched: tuple, p: int, scored: list) -> Candidate:
@@ -467,14 +519,7 @@ class Search:
         cluster-robust one of a mean (per-object sums of the differences).
         """
         d = self._sq[(NULL_KERNEL, p)] - self._sq[(RIDGE_KERNEL, p)]
-        _, g = np.unique(self.groups, return_inverse=True)
-        sums, counts = np.bincount(g, weights=d), np.bincount(g)
-        gain = float(d.mean())
-        n_g = len(sums)
-        if n_g < 2:
-            return gain, float("inf")
-        se = np.sqrt(n_g / (n_g - 1) * np.sum((sums - counts * gain) ** 2)) / len(d)
-        return gain, float(se)
+        return float(d.mean()), clustered_se(d, self.groups)
 
     def ridge_beats_mean(self, p: int) -> bool:
         """Whether the ridge's paired gain over the mean exceeds one standard error."""

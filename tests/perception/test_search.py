@@ -141,6 +141,29 @@ def test_the_paired_gain_is_over_objects():
     assert 1.5 * naive < se < 2.0 * naive
 
 
+def test_a_candidate_s_standard_error_is_over_objects():
+    from beliefplan.perception.search import rmse_se
+
+    rng = np.random.default_rng(2)
+    sq = rng.exponential(0.01, 60)
+    # one probe an object: the delta method on the plain standard error of the MSE
+    want = sq.std(ddof=1) / np.sqrt(60) / (2 * np.sqrt(sq.mean()))
+    assert rmse_se(sq, np.arange(60)) == pytest.approx(want)
+    assert rmse_se(np.zeros(5), np.arange(5)) == 0.0
+
+
+@pytest.mark.slow
+def test_forward_selection_reads_a_steady_standard_error():
+    # measured on this draw: the three folds' spread put time+cross's standard error at
+    # 0.0019 and catch22 was added (held out: 0.160 N/mm, the physical model 0.155); over
+    # the objects it is not, and the error is 0.113
+    train, test = make_lab("squeeze", 48, seed=2), make_lab("squeeze", 40, seed=3)
+    model = SVRPerceiver(properties=train.properties).fit(train.recordings, train.y,
+                                                          train.groups)
+    assert model.feature_family_["squeeze"] == ("time+cross",)
+    assert _rmse(model.predict(test.recordings), test.y) < 0.8 * physical_rmse(train, test)
+
+
 def test_the_ridge_penalty_leaves_out_objects():
     from sklearn.linear_model import Ridge
 
