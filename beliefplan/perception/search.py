@@ -49,7 +49,6 @@ from sklearn.preprocessing import FunctionTransformer, StandardScaler
 from sklearn.svm import NuSVR
 from sklearn.utils.parallel import Parallel, delayed
 
-from beliefplan.errors import InvalidInputError
 from beliefplan.perception.families import FAMILIES, family_name
 
 #: Candidate numbers of kept features in the search (clipped to a candidate's size).
@@ -65,8 +64,8 @@ SELECTION_RULE = "one-standard-error"
 NULL_KERNEL = "mean"
 #: The kernel name of the squared-loss linear candidate (ridge on every feature).
 RIDGE_KERNEL = "ridge"
-#: The ridge's penalties, chosen by leave-one-out within every fit (on standardized
-#: features: 0.1 is nearly least squares, 1e5 nearly the mean).
+#: The ridge's penalties, chosen by leave-one-object-out (:func:`grouped_loo_alpha`; on
+#: standardized features: 0.1 is nearly least squares, 1e5 nearly the mean).
 RIDGE_ALPHAS = tuple(np.logspace(-1, 5, 25))
 #: Standardized features are clipped to this many standard deviations for the ridge.
 WINSOR_Z = 5.0
@@ -331,8 +330,9 @@ class Search:
     n_jobs : int, optional
         Threads of :meth:`choose_all` (joblib convention); the result does not depend on it.
     groups : numpy.ndarray, shape (n,), optional
-        The probes' objects, over which the ridge's paired comparison with the mean runs
-        (default: every probe its own).
+        The probes' objects (default: every probe its own): the units of every standard
+        error, of the ridge's paired comparison with the mean and of its penalty's
+        leave-one-object-out.
     """
 
     def __init__(self, blocks: Mapping, Y: np.ndarray, folds: list, grid: Mapping,
@@ -425,8 +425,6 @@ class Search:
             # unclipped, as the SVRs' scores
             sq[test] = (ridge.predict(Zte) - y[test]) ** 2
             scores.append(np.sqrt(sq[test].mean()))
-        if np.isnan(sq).any():
-            raise InvalidInputError("the search's folds do not hold out every probe once")
         self._sq[(RIDGE_KERNEL, p)] = sq
         X = np.hstack([self.blocks[f] for f in families])
         alpha = grouped_loo_alpha(winsorize(StandardScaler().fit_transform(X)), y, self.groups)
